@@ -1,0 +1,47 @@
+cmake_minimum_required(VERSION 3.25)
+project(frameless VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+
+option(FRAMELESS_TSAN "Build with ThreadSanitizer" OFF)
+
+find_package(Threads REQUIRED)
+find_package(embree 3 REQUIRED CONFIG)
+find_package(glm REQUIRED CONFIG)
+find_package(OpenImageIO REQUIRED CONFIG)
+find_package(nlohmann_json 3 REQUIRED CONFIG)
+find_package(assimp REQUIRED CONFIG)
+find_package(GTest REQUIRED CONFIG)
+find_package(fmt REQUIRED CONFIG)
+find_package(CLI11 REQUIRED CONFIG)
+
+# Debian's OpenImageIO target names /usr/include/opencv4, which only libopencv-dev provides and
+# which we do not use: drop it rather than pull in OpenCV.
+foreach(prop INTERFACE_INCLUDE_DIRECTORIES INTERFACE_SYSTEM_INCLUDE_DIRECTORIES)
+  get_target_property(dirs OpenImageIO::OpenImageIO ${prop})
+  if(dirs)
+    list(FILTER dirs EXCLUDE REGEX "opencv4")
+    set_target_properties(OpenImageIO::OpenImageIO PROPERTIES ${prop} "${dirs}")
+  endif()
+endforeach()
+
+# Warnings and flags as interface targets, so every target states what it uses.
+add_library(frameless_warnings INTERFACE)
+target_compile_options(frameless_warnings INTERFACE -Wall -Wextra -Wpedantic -Wno-missing-field-initializers)
+
+add_library(frameless_flags INTERFACE)
+target_compile_definitions(frameless_flags INTERFACE GLM_FORCE_XYZW_ONLY)
+if(FRAMELESS_TSAN)
+  target_compile_options(frameless_flags INTERFACE -fsanitize=thread -g -O1)
+  target_link_options(frameless_flags INTERFACE -fsanitize=thread)
+endif()
+
+enable_testing()
+add_subdirectory(server)

@@ -1,0 +1,32 @@
+# The project's fixed commands (README): run, test, build. Each installs what is missing first.
+BUILD ?= build
+JOBS ?= $(shell nproc)
+SCENE ?=
+PORT ?= 8080
+
+.PHONY: all deps build run test test-unit test-python test-tsan regen-references clean
+
+all: build
+
+deps:
+	@deploy/install-deps.sh
+
+$(BUILD)/build.ninja: CMakeLists.txt
+	cmake -S . -B $(BUILD) -G Ninja -DCMAKE_BUILD_TYPE=Release
+
+build: deps $(BUILD)/build.ninja
+	cmake --build $(BUILD) -j $(JOBS)
+
+run: build
+	@$(BUILD)/bin/frameless render $(SCENE) -o $(BUILD)/default.png
+	@echo "rendered the default scene: $(CURDIR)/$(BUILD)/default.png"
+
+test: build
+	cd $(BUILD) && ctest --output-on-failure -j $(JOBS)
+	.venv/bin/python -m pytest -q tests
+
+regen-references: build
+	tests/regression/regen-references.sh $(BUILD)/bin/frameless
+
+clean:
+	rm -rf $(BUILD)

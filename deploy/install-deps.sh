@@ -1,0 +1,66 @@
+#!/usr/bin/env bash
+# Installs what the project needs and is missing: Debian packages (deploy/debian-packages.txt),
+# the Python venv at .venv (client/requirements.txt) and the npm packages (package.json).
+# Idempotent: when nothing is missing it only reads the package database and two stamp files.
+set -euo pipefail
+root=$(cd "$(dirname "$0")/.." && pwd)
+cd "$root"
+
+say() { printf 'install-deps: %s\n' "$*"; }
+
+# --- Debian packages -------------------------------------------------------------------------
+missing=()
+while read -r line; do
+  line=${line%%#*}
+  [ -n "${line// }" ] || continue
+  name=${line%%=*}
+  status=$(dpkg-query -W -f='${Status}' "$name" 2>/dev/null || true)
+  [ "$status" = "install ok installed" ] || missing+=("$line")
+done < deploy/debian-packages.txt
+
+if [ ${#missing[@]} -gt 0 ]; then
+  [ "$(id -u)" = 0 ] || { say "need root to install: ${missing[*]}"; exit 1; }
+  say "installing ${#missing[@]} Debian packages"
+  export DEBIAN_FRONTEND=noninteractive
+  apt-get update -qq
+  wanted=()
+  for line in "${missing[@]}"; do
+    name=${line%%=*} version=${line#*=}
+    if apt-cache madison "$name" 2>/dev/null | awk -F'|' '{gsub(/ /,"",$2); print $2}' | grep -qxF "$version"; then
+      wanted+=("$name=$version")
+    else
+      say "$name $version is no longer in the archive; taking its current bookworm version"
+      wanted+=("$name")
+    fi
+  done
+  apt-get install -y -qq --no-install-recommends "${wanted[@]}"
+fi
+
+# --- Python venv -----------------------------------------------------------------------------
+python=/usr/bin/python3
+requirements=client/requirements.txt
+stamp=.venv/.requirements.sha256
+if [ ! -x .venv/bin/python ]; then
+  say "creating .venv"
+  "$python" -m venv .venv
+fi
+want=$(cat "$requirements" $(ls client/pyproject.toml 2>/dev/null) | sha256sum | cut -d' ' -f1)
+if [ ! -f "$stamp" ] || [ "$(cat "$stamp")" != "$want" ]; then
+  say "installing Python packages"
+  .venv/bin/pip install -q --disable-pip-version-check -r "$requirements"
+  if [ -f client/pyproject.toml ]; then
+    .venv/bin/pip install -q --disable-pip-version-check --no-deps -e client
+  fi
+  echo "$want" > "$stamp"
+fi
+
+# --- npm packages (browser tests) ------------------------------------------------------------
+if [ -f package.json ]; then
+  want=$(cat package.json $(ls package-lock.json 2>/dev/null) | sha256sum | cut -d' ' -f1)
+  stamp=node_modules/.install.sha256
+  if [ ! -f "$stamp" ] || [ "$(cat "$stamp")" != "$want" ]; then
+    say "installing npm packages"
+    npm ci --no-audit --no-fund --loglevel=error
+    echo "$want" > "$stamp"
+  fi
+fi

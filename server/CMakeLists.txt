@@ -1,0 +1,57 @@
+# The render server: a core library (everything but main) linked by the binary and the tests.
+
+# The built-in default scene is scenes/default.json, compiled in so `frameless render` needs no files.
+set(builtin_scene_json ${PROJECT_SOURCE_DIR}/scenes/default.json)
+set(builtin_scene_cpp ${CMAKE_CURRENT_BINARY_DIR}/builtin_scene.cpp)
+add_custom_command(
+  OUTPUT ${builtin_scene_cpp}
+  COMMAND ${CMAKE_COMMAND} -DINPUT=${builtin_scene_json} -DOUTPUT=${builtin_scene_cpp}
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/scene/embed_scene.cmake
+  DEPENDS ${builtin_scene_json} ${CMAKE_CURRENT_SOURCE_DIR}/scene/embed_scene.cmake
+  COMMENT "Embedding the built-in scene")
+
+add_library(frameless_core STATIC
+  util/log.cpp
+  util/json_reader.cpp
+  embree/device.cpp
+  scene/camera.cpp
+  scene/scene.cpp
+  scene/scene_file.cpp
+  scene/mesh_file.cpp
+  scene/sphere_set.cpp
+  ${builtin_scene_cpp}
+  shading/material.cpp
+  render/whitted.cpp
+  render/still.cpp
+  image/image.cpp
+)
+target_include_directories(frameless_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(frameless_core
+  PUBLIC embree glm::glm nlohmann_json::nlohmann_json fmt::fmt Threads::Threads frameless_flags
+  PRIVATE OpenImageIO::OpenImageIO assimp::assimp frameless_warnings)
+# OpenImageIO's headers are needed by image users only through image.h, which hides them.
+
+add_executable(frameless
+  cmd/main.cpp
+  cmd/scene_argument.cpp
+  cmd/render_command.cpp
+)
+target_link_libraries(frameless PRIVATE frameless_core CLI11::CLI11 OpenImageIO::OpenImageIO frameless_warnings)
+
+add_executable(frameless_tests
+  util/json_reader_test.cpp
+  scene/camera_test.cpp
+  scene/scene_test.cpp
+  scene/scene_file_test.cpp
+  shading/fresnel_test.cpp
+  shading/ambient_test.cpp
+  render/whitted_test.cpp
+  render/still_test.cpp
+  ${PROJECT_SOURCE_DIR}/tests/regression/image_regression_test.cpp
+)
+target_link_libraries(frameless_tests PRIVATE frameless_core GTest::gtest_main frameless_warnings)
+target_compile_definitions(frameless_tests PRIVATE
+  FRAMELESS_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  FRAMELESS_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")
+include(GoogleTest)
+gtest_discover_tests(frameless_tests DISCOVERY_TIMEOUT 60)

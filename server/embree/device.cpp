@@ -1,0 +1,38 @@
+#include <fmt/format.h>
+
+#include <stdexcept>
+
+#include "embree/handles.h"
+#include "util/log.h"
+
+namespace frameless::embree {
+namespace {
+
+const char* error_name(RTCError code) {
+  switch (code) {
+    case RTC_ERROR_NONE: return "none";
+    case RTC_ERROR_UNKNOWN: return "unknown";
+    case RTC_ERROR_INVALID_ARGUMENT: return "invalid argument";
+    case RTC_ERROR_INVALID_OPERATION: return "invalid operation";
+    case RTC_ERROR_OUT_OF_MEMORY: return "out of memory";
+    case RTC_ERROR_UNSUPPORTED_CPU: return "unsupported CPU";
+    case RTC_ERROR_CANCELLED: return "cancelled";
+  }
+  return "unrecognized";
+}
+
+void on_error(void*, RTCError code, const char* message) {
+  log::error("embree: {}: {}", error_name(code), message ? message : "");
+}
+
+}  // namespace
+
+Device make_device(const char* config) {
+  RTCDevice raw = rtcNewDevice(config);
+  if (!raw) throw std::runtime_error(fmt::format("embree: cannot create a device: {}", error_name(rtcGetDeviceError(nullptr))));
+  Device device(raw);
+  rtcSetDeviceErrorFunction(raw, on_error, nullptr);
+  return device;
+}
+
+}  // namespace frameless::embree

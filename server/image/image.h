@@ -1,0 +1,36 @@
+#pragma once
+// An RGB float image and its files. Files go through OpenImageIO, the format following the
+// extension (PNG, JPEG, EXR, TIFF, ...); 8-bit formats get the clamped, rounded values.
+
+#include <glm/vec3.hpp>
+#include <string>
+#include <vector>
+
+namespace frameless {
+
+struct Image {
+  int width = 0;
+  int height = 0;
+  std::vector<glm::vec3> pixels;  // row-major, top row first
+
+  Image() = default;
+  Image(int w, int h) : width(w), height(h), pixels(size_t(w) * size_t(h), glm::vec3(0.0f)) {}
+  glm::vec3& at(int x, int y) { return pixels[size_t(y) * size_t(width) + size_t(x)]; }
+  const glm::vec3& at(int x, int y) const { return pixels[size_t(y) * size_t(width) + size_t(x)]; }
+};
+
+// Throws UserError naming the path when the extension is unknown or the file cannot be written.
+void write_image(const Image& image, const std::string& path);
+// Throws UserError naming the path when the file cannot be read.
+Image read_image(const std::string& path);
+
+// Per-channel differences on the 0..255 scale, for regression tests and their messages.
+struct ImageDifference {
+  double mean = 0.0;            // mean absolute difference over all channels
+  double max = 0.0;             // largest absolute difference
+  double fraction_over = 0.0;   // fraction of pixels with some channel differing by more than the threshold
+  std::string to_string() const;
+};
+ImageDifference compare_images(const Image& a, const Image& b, double threshold_255);
+
+}  // namespace frameless

@@ -1,0 +1,56 @@
+#include "render/still.h"
+
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <thread>
+#include <vector>
+
+#include "util/check.h"
+
+namespace frameless {
+
+glm::vec2 sample_position(int i, int n) {
+  if (n == 1) return {0.5f, 0.5f};
+  constexpr double g = 1.32471795724474602596;  // the plastic number
+  double x = 0.5 + double(i) / g, y = 0.5 + double(i) / (g * g);
+  return {float(x - std::floor(x)), float(y - std::floor(y))};
+}
+
+StillResult render_still(const Scene& scene, const CameraSpec& camera_spec, const StillSettings& settings) {
+  FRAMELESS_CHECK(settings.width > 0 && settings.height > 0 && settings.samples_per_pixel > 0);
+  const int threads = std::max(1, settings.threads);
+  StillResult result;
+  result.image = Image(settings.width, settings.height);
+  Camera camera(camera_spec, settings.width, settings.height);
+  WhittedTracer tracer(scene);
+  std::atomic<int> next_row{0};
+  std::vector<RayCounts> counts(static_cast<size_t>(threads));
+  const int n = settings.samples_per_pixel;
+
+  auto work = [&](int thread) {
+    RayCounts local;
+    for (int y; (y = next_row.fetch_add(1, std::memory_order_relaxed)) < settings.height;) {
+      for (int x = 0; x < settings.width; ++x) {
+        glm::vec3 sum(0.0f);
+        for (int i = 0; i < n; ++i) {
+          glm::vec2 s = sample_position(i, n);
+          sum += tracer.trace_primary(camera.ray(float(x) + s.x, float(y) + s.y), local).color;
+        }
+        result.image.at(x, y) = sum / float(n);
+      }
+    }
+    counts[size_t(thread)] = local;
+  };
+
+  auto start = std::chrono::steady_clock::now();
+  std::vector<std::thread> pool;
+  for (int t = 1; t < threads; ++t) pool.emplace_back(work, t);
+  work(0);
+  for (std::thread& t : pool) t.join();
+  result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  for (const RayCounts& c : counts) result.rays += c;
+  return result;
+}
+
+}  // namespace frameless

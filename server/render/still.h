@@ -1,0 +1,32 @@
+#pragma once
+// Still images: every pixel of one camera, traced by a pool of threads that take rows from a
+// shared counter. The interactive engines (frameless and synchronous) live elsewhere.
+
+#include <glm/vec2.hpp>
+
+#include "image/image.h"
+#include "render/whitted.h"
+#include "scene/scene.h"
+
+namespace frameless {
+
+struct StillSettings {
+  int width = 512;
+  int height = 512;
+  int samples_per_pixel = 1;  // 1: the pixel centre; more: a deterministic R2 point set
+  int threads = 1;
+};
+
+struct StillResult {
+  Image image;
+  RayCounts rays;
+  double seconds = 0.0;
+};
+
+StillResult render_still(const Scene& scene, const CameraSpec& camera, const StillSettings& settings);
+
+// Sub-pixel position of sample i of n in [0,1)^2: the centre for n = 1, else the R2 sequence
+// (Roberts 2018), which fills the square evenly for any n.
+glm::vec2 sample_position(int i, int n);
+
+}  // namespace frameless

@@ -1,0 +1,54 @@
+#pragma once
+// A pinhole camera: eye, look_at, up and a vertical field of view; the aspect ratio follows the
+// image. CameraSpec is what users and clients send; Camera turns pixel positions into rays.
+
+#include <glm/vec3.hpp>
+#include <optional>
+#include <string>
+
+namespace frameless {
+
+struct Ray {
+  glm::vec3 origin;
+  glm::vec3 direction;  // unit
+};
+
+struct CameraSpec {
+  glm::vec3 eye{0.0f, 0.0f, 5.0f};
+  glm::vec3 look_at{0.0f};
+  glm::vec3 up{0.0f, 1.0f, 0.0f};
+  float fov_degrees = 45.0f;  // vertical, in (0, 180)
+
+  std::string to_string() const;
+};
+
+// What is wrong with a camera, naming the field, or nothing: non-finite values, eye == look_at,
+// a zero up vector or one parallel to the view, fov outside (0, 180).
+struct CameraProblem {
+  std::string field;
+  std::string problem;
+};
+std::optional<CameraProblem> find_camera_problem(const CameraSpec& spec);
+
+class Camera {
+ public:
+  // spec must be valid (find_camera_problem returns nothing).
+  Camera(const CameraSpec& spec, int width, int height);
+
+  // The ray through image position (x, y) in pixels: (0, 0) is the top-left corner of the
+  // image, (width, height) the bottom-right one; pixel (i, j) has its centre at (i+.5, j+.5).
+  Ray ray(float x, float y) const;
+
+  const CameraSpec& spec() const { return spec_; }
+  int width() const { return width_; }
+  int height() const { return height_; }
+
+ private:
+  CameraSpec spec_;
+  int width_;
+  int height_;
+  glm::vec3 forward_, right_, down_;  // right_ and down_ span one pixel each
+  glm::vec3 top_left_;                 // direction through image position (0, 0)
+};
+
+}  // namespace frameless

@@ -1,0 +1,55 @@
+#include "scene/camera.h"
+
+#include <gtest/gtest.h>
+
+#include <glm/geometric.hpp>
+#include <glm/trigonometric.hpp>
+
+namespace frameless {
+namespace {
+
+TEST(Camera, CentreRayLooksAtTheTarget) {
+  CameraSpec spec{.eye = {1, 2, 3}, .look_at = {4, 2, -1}, .up = {0, 1, 0}, .fov_degrees = 50};
+  Camera camera(spec, 64, 48);
+  Ray r = camera.ray(32, 24);
+  EXPECT_LT(glm::length(r.direction - glm::normalize(spec.look_at - spec.eye)), 1e-6f);
+  EXPECT_EQ(r.origin, spec.eye);
+}
+
+TEST(Camera, VerticalFieldOfViewSpansTheImageHeight) {
+  CameraSpec spec{.eye = {0, 0, 0}, .look_at = {0, 0, -1}, .up = {0, 1, 0}, .fov_degrees = 60};
+  Camera camera(spec, 200, 100);
+  float top = glm::degrees(std::acos(glm::dot(camera.ray(100, 0).direction, glm::vec3(0, 0, -1))));
+  EXPECT_NEAR(top, 30.0f, 1e-3f);
+  EXPECT_GT(camera.ray(100, 0).direction.y, 0.0f) << "row 0 is the top of the image";
+  EXPECT_GT(camera.ray(200, 50).direction.x, 0.0f) << "the last column is on the right";
+  // Square pixels: the horizontal half-angle follows the aspect ratio.
+  float right = std::atan(camera.ray(200, 50).direction.x / -camera.ray(200, 50).direction.z);
+  EXPECT_NEAR(std::tan(right), 2.0f * std::tan(glm::radians(30.0f)), 1e-5f);
+}
+
+TEST(Camera, ProblemsNameTheField) {
+  CameraSpec good;
+  EXPECT_FALSE(find_camera_problem(good));
+  CameraSpec zero_up = good;
+  zero_up.up = {0, 0, 0};
+  EXPECT_EQ(find_camera_problem(zero_up)->field, "up");
+  CameraSpec parallel_up = good;
+  parallel_up.up = good.look_at - good.eye;
+  EXPECT_EQ(find_camera_problem(parallel_up)->field, "up");
+  CameraSpec same = good;
+  same.look_at = same.eye;
+  EXPECT_EQ(find_camera_problem(same)->field, "look_at");
+  for (float fov : {0.0f, -5.0f, 180.0f, 200.0f, NAN}) {
+    CameraSpec f = good;
+    f.fov_degrees = fov;
+    ASSERT_TRUE(find_camera_problem(f)) << fov;
+    EXPECT_EQ(find_camera_problem(f)->field, "fov") << fov;
+  }
+  CameraSpec nan_eye = good;
+  nan_eye.eye.x = NAN;
+  EXPECT_EQ(find_camera_problem(nan_eye)->field, "eye");
+}
+
+}  // namespace
+}  // namespace frameless

@@ -1,0 +1,20 @@
+#pragma once
+// Triangle meshes from files through Assimp (OBJ, PLY, glTF and the rest it reads).
+
+#include <glm/vec3.hpp>
+#include <string>
+#include <vector>
+
+namespace frameless {
+
+struct TriangleMesh {
+  std::vector<glm::vec3> vertices;
+  std::vector<glm::uvec3> triangles;
+  std::vector<glm::vec3> normals;  // per vertex, or empty
+};
+
+// All triangles of every mesh in the file, with node transforms applied. Throws UserError
+// (located at `json_path` of `scene_file`) when the file cannot be read or holds no triangles.
+TriangleMesh load_mesh_file(const std::string& path, const std::string& scene_file, const std::string& json_path);
+
+}  // namespace frameless

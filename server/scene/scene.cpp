@@ -1,0 +1,153 @@
+#include "scene/scene.h"
+
+#include <glm/geometric.hpp>
+#include <cstring>
+
+#include "util/check.h"
+
+namespace frameless {
+
+void Bounds::extend(glm::vec3 p) {
+  lower = glm::min(lower, p);
+  upper = glm::max(upper, p);
+}
+
+void Bounds::extend(const Bounds& b) {
+  if (b.empty()) return;
+  extend(b.lower);
+  extend(b.upper);
+}
+
+float Bounds::diagonal() const { return empty() ? 0.0f : glm::length(upper - lower); }
+
+SceneBuilder::SceneBuilder() {
+  scene_.device_ = embree::make_device();
+  scene_.rtc_scene_ = embree::Scene(rtcNewScene(scene_.device_.get()));
+  rtcSetSceneBuildQuality(scene_.rtc_scene_.get(), RTC_BUILD_QUALITY_HIGH);
+}
+
+uint32_t SceneBuilder::add_spheres(const std::vector<glm::vec4>& spheres, uint32_t material) {
+  FRAMELESS_CHECK(!spheres.empty());
+  embree::Geometry geometry(rtcNewGeometry(scene_.device_.get(), RTC_GEOMETRY_TYPE_SPHERE_POINT));
+  auto* points = static_cast<glm::vec4*>(rtcSetNewGeometryBuffer(
+      geometry.get(), RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT4, sizeof(glm::vec4), spheres.size()));
+  std::memcpy(points, spheres.data(), spheres.size() * sizeof(glm::vec4));
+  for (const glm::vec4& s : spheres) {
+    scene_.bounds_.extend(glm::vec3(s) - glm::vec3(s.w));
+    scene_.bounds_.extend(glm::vec3(s) + glm::vec3(s.w));
+  }
+  rtcCommitGeometry(geometry.get());
+  uint32_t id = rtcAttachGeometry(scene_.rtc_scene_.get(), geometry.get());
+  FRAMELESS_CHECK(id == scene_.geometries_.size());
+  uint32_t object = uint32_t(scene_.object_count_++);
+  scene_.geometries_.push_back({.kind = Scene::GeometryRecord::Kind::spheres, .material = material, .object = object});
+  scene_.primitive_count_ += spheres.size();
+  return object;
+}
+
+uint32_t SceneBuilder::add_triangles(const std::vector<glm::vec3>& vertices, const std::vector<glm::uvec3>& triangles,
+                                     const std::vector<glm::vec3>& normals, uint32_t material) {
+  FRAMELESS_CHECK(!vertices.empty() && !triangles.empty());
+  FRAMELESS_CHECK(normals.empty() || normals.size() == vertices.size());
+  embree::Geometry geometry(rtcNewGeometry(scene_.device_.get(), RTC_GEOMETRY_TYPE_TRIANGLE));
+  // Embree reads vertices with 16-byte loads, so the buffer gets one float of padding.
+  auto* v = static_cast<float*>(rtcSetNewGeometryBuffer(geometry.get(), RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3,
+                                                        3 * sizeof(float), vertices.size() + 1));
+  std::memcpy(v, vertices.data(), vertices.size() * sizeof(glm::vec3));
+  auto* t = static_cast<glm::uvec3*>(rtcSetNewGeometryBuffer(geometry.get(), RTC_BUFFER_TYPE_INDEX, 0,
+                                                             RTC_FORMAT_UINT3, sizeof(glm::uvec3), triangles.size()));
+  std::memcpy(t, triangles.data(), triangles.size() * sizeof(glm::uvec3));
+  for (const glm::vec3& p : vertices) scene_.bounds_.extend(p);
+  rtcCommitGeometry(geometry.get());
+  uint32_t id = rtcAttachGeometry(scene_.rtc_scene_.get(), geometry.get());
+  FRAMELESS_CHECK(id == scene_.geometries_.size());
+  uint32_t object = uint32_t(scene_.object_count_++);
+  Scene::GeometryRecord record{.kind = Scene::GeometryRecord::Kind::triangles, .material = material, .object = object};
+  if (!normals.empty()) {
+    record.triangles = triangles;
+    record.normals = normals;
+  }
+  scene_.geometries_.push_back(std::move(record));
+  scene_.primitive_count_ += triangles.size();
+  return object;
+}
+
+Scene SceneBuilder::finish() {
+  rtcCommitScene(scene_.rtc_scene_.get());
+  float extent = scene_.bounds_.empty() ? 1.0f : scene_.bounds_.diagonal();
+  float magnitude = scene_.bounds_.empty()
+                        ? 1.0f
+                        : glm::max(glm::length(scene_.bounds_.lower), glm::length(scene_.bounds_.upper));
+  // Large enough to clear float rounding of hit points far from the origin, small enough to
+  // keep contact shadows: relative to the scene's size and its distance from the origin.
+  scene_.ray_epsilon_ = 2e-5f * glm::max(extent, magnitude) + 1e-6f;
+  return std::move(scene_);
+}
+
+bool Scene::intersect(const Ray& ray, float t_min, float t_max, SurfaceHit& hit) const {
+  RTCIntersectContext context;
+  rtcInitIntersectContext(&context);
+  RTCRayHit rh;
+  rh.ray.org_x = ray.origin.x;
+  rh.ray.org_y = ray.origin.y;
+  rh.ray.org_z = ray.origin.z;
+  rh.ray.dir_x = ray.direction.x;
+  rh.ray.dir_y = ray.direction.y;
+  rh.ray.dir_z = ray.direction.z;
+  rh.ray.tnear = t_min;
+  rh.ray.tfar = t_max;
+  rh.ray.time = 0.0f;
+  rh.ray.mask = ~0u;
+  rh.ray.id = 0;
+  rh.ray.flags = 0;
+  rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+  rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+  rtcIntersect1(rtc_scene_.get(), &context, &rh);
+  if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return false;
+  complete_hit(ray, rh.hit, rh.ray.tfar, hit);
+  return true;
+}
+
+void Scene::complete_hit(const Ray& ray, const RTCHit& rtc_hit, float t, SurfaceHit& hit) const {
+  const GeometryRecord& g = geometries_[rtc_hit.geomID];
+  hit.t = t;
+  hit.point = ray.origin + t * ray.direction;
+  hit.geometric_normal = glm::normalize(glm::vec3(rtc_hit.Ng_x, rtc_hit.Ng_y, rtc_hit.Ng_z));
+  hit.shading_normal = hit.geometric_normal;
+  if (!g.normals.empty()) {
+    const glm::uvec3& tri = g.triangles[rtc_hit.primID];
+    glm::vec3 n = (1.0f - rtc_hit.u - rtc_hit.v) * g.normals[tri.x] + rtc_hit.u * g.normals[tri.y] +
+                  rtc_hit.v * g.normals[tri.z];
+    float len = glm::length(n);
+    if (len > 0.0f) {
+      n /= len;
+      // Interpolated normals may point to the other side near silhouettes; keep them on the
+      // geometric side so front/back decisions agree.
+      hit.shading_normal = glm::dot(n, hit.geometric_normal) < 0.0f ? -n : n;
+    }
+  }
+  hit.material = g.material;
+  hit.object = g.object;
+}
+
+bool Scene::occluded(glm::vec3 origin, glm::vec3 direction, float t_min, float t_max) const {
+  RTCIntersectContext context;
+  rtcInitIntersectContext(&context);
+  RTCRay r;
+  r.org_x = origin.x;
+  r.org_y = origin.y;
+  r.org_z = origin.z;
+  r.dir_x = direction.x;
+  r.dir_y = direction.y;
+  r.dir_z = direction.z;
+  r.tnear = t_min;
+  r.tfar = t_max;
+  r.time = 0.0f;
+  r.mask = ~0u;
+  r.id = 0;
+  r.flags = 0;
+  rtcOccluded1(rtc_scene_.get(), &context, &r);
+  return r.tfar < 0.0f;
+}
+
+}  // namespace frameless

@@ -1,0 +1,132 @@
+#pragma once
+// A loaded scene, ready to render: the camera it starts with, lights, ambient, materials and
+// the Embree BVH over every object. Immutable once built (render threads share it without
+// locks); built through SceneBuilder.
+
+#include <embree3/rtcore.h>
+
+#include <glm/vec3.hpp>
+#include <glm/vec4.hpp>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "embree/handles.h"
+#include "scene/camera.h"
+#include "shading/ambient.h"
+#include "shading/material.h"
+
+namespace frameless {
+
+struct Light {
+  glm::vec3 position{0.0f};
+  float radius = 0.0f;  // 0: a point light; > 0: a spherical light (hard shadows use its centre)
+  glm::vec3 color{1.0f};
+};
+
+struct Background {
+  bool ambient = false;  // true: the ambient's hemispheres seen in the ray's direction
+  glm::vec3 color{0.0f};
+};
+
+struct RenderSettings {
+  int width = 512;
+  int height = 512;
+  int samples_per_pixel = 1;
+  int max_depth = 6;  // reflection and refraction bounces after the primary ray
+};
+
+struct Bounds {
+  glm::vec3 lower{HUGE_VALF};
+  glm::vec3 upper{-HUGE_VALF};
+  void extend(glm::vec3 p);
+  void extend(const Bounds& b);
+  bool empty() const { return lower.x > upper.x; }
+  glm::vec3 center() const { return 0.5f * (lower + upper); }
+  float diagonal() const;
+};
+
+struct SurfaceHit {
+  float t = 0.0f;
+  glm::vec3 point{0.0f};
+  glm::vec3 geometric_normal{0.0f};  // unit, the outward side as the geometry defines it
+  glm::vec3 shading_normal{0.0f};    // unit, same side as geometric_normal
+  uint32_t material = 0;
+  uint32_t object = 0;
+};
+
+class Scene {
+ public:
+  Scene(Scene&&) = default;
+  Scene& operator=(Scene&&) = default;
+
+  std::string name;
+  CameraSpec camera;
+  std::vector<Light> lights;
+  shading::Ambient ambient;
+  Background background;
+  std::vector<shading::Material> materials;
+  std::vector<std::string> material_names;
+  RenderSettings settings;
+
+  const Bounds& bounds() const { return bounds_; }
+  size_t object_count() const { return object_count_; }
+  size_t primitive_count() const { return primitive_count_; }
+  RTCScene rtc() const { return rtc_scene_.get(); }
+
+  // The nearest hit along the ray with t in (t_min, t_max), or false.
+  bool intersect(const Ray& ray, float t_min, float t_max, SurfaceHit& hit) const;
+  // Whether anything blocks the segment origin + t dir, t in (t_min, t_max).
+  bool occluded(glm::vec3 origin, glm::vec3 direction, float t_min, float t_max) const;
+  // Completes a hit from Embree's record (normals, point, material), for packet tracers.
+  void complete_hit(const Ray& ray, const RTCHit& rtc_hit, float t, SurfaceHit& hit) const;
+
+  // Background radiance for a ray that hits nothing.
+  glm::vec3 background_radiance(glm::vec3 direction) const {
+    return background.ambient ? ambient.at(direction) : background.color;
+  }
+
+  // An offset that lifts secondary-ray origins off a surface, relative to the scene's size.
+  float ray_epsilon() const { return ray_epsilon_; }
+
+ private:
+  friend class SceneBuilder;
+  Scene() = default;
+
+  struct GeometryRecord {
+    enum class Kind { spheres, triangles } kind = Kind::triangles;
+    uint32_t material = 0;
+    uint32_t object = 0;
+    std::vector<glm::uvec3> triangles;  // only for meshes with vertex normals
+    std::vector<glm::vec3> normals;     // per vertex; empty: flat shading
+  };
+
+  embree::Device device_;
+  embree::Scene rtc_scene_;
+  std::vector<GeometryRecord> geometries_;  // indexed by Embree geometry id
+  Bounds bounds_;
+  size_t object_count_ = 0;
+  size_t primitive_count_ = 0;
+  float ray_epsilon_ = 1e-4f;
+};
+
+// Builds a Scene: the loader (or a test) adds objects, then finish() commits the BVH.
+class SceneBuilder {
+ public:
+  SceneBuilder();
+
+  Scene& scene() { return scene_; }
+
+  // Spheres as (center, radius); all share one material and object id. Returns the object id.
+  uint32_t add_spheres(const std::vector<glm::vec4>& spheres, uint32_t material);
+  // A triangle mesh; normals empty or one per vertex. Returns the object id.
+  uint32_t add_triangles(const std::vector<glm::vec3>& vertices, const std::vector<glm::uvec3>& triangles,
+                         const std::vector<glm::vec3>& normals, uint32_t material);
+
+  Scene finish();
+
+ private:
+  Scene scene_;
+};
+
+}  // namespace frameless

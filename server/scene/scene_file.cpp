@@ -1,0 +1,316 @@
+#include "scene/scene_file.h"
+
+#include <fmt/format.h>
+#include <glm/geometric.hpp>
+#include <glm/gtc/matrix_transform.hpp>
+#include <glm/mat4x4.hpp>
+#include <map>
+
+#include "scene/mesh_file.h"
+#include "scene/sphere_set.h"
+#include "util/json_reader.h"
+
+namespace frameless {
+namespace {
+
+using shading::Ambient;
+using shading::Material;
+
+constexpr double kMaxCoordinate = 1e7;  // beyond this, float hit points lose the precision we need
+
+glm::vec3 position(const JsonReader& r) {
+  glm::vec3 p = r.vec3();
+  for (int i = 0; i < 3; ++i)
+    if (std::abs(p[i]) > kMaxCoordinate) r[size_t(i)].fail(fmt::format("coordinate beyond +-{:g}", kMaxCoordinate));
+  return p;
+}
+
+glm::vec3 direction(const JsonReader& r) {
+  glm::vec3 d = position(r);
+  if (!(glm::length(d) > 1e-12f)) r.fail("must not be the zero vector");
+  return glm::normalize(d);
+}
+
+// The part of a document that is being turned into a scene, with what it has read so far.
+class Loader {
+ public:
+  Loader(const nlohmann::json& doc, std::string name, std::filesystem::path base)
+      : root_(doc, name), name_(std::move(name)), base_(std::move(base)) {}
+
+  Scene load() {
+    root_.expect_keys({"name", "camera", "render", "ambient", "background", "lights", "materials", "objects"});
+    Scene& s = builder_.scene();
+    s.name = root_.has("name") ? root_.at("name").string() : std::filesystem::path(name_).stem().string();
+    s.camera = read_camera(root_.at("camera"));
+    if (auto r = root_.find("render")) s.settings = read_render(*r);
+    if (auto a = root_.find("ambient")) s.ambient = read_ambient(*a);
+    if (auto b = root_.find("background")) s.background = read_background(*b);
+    if (auto l = root_.find("lights")) {
+      for (size_t i = 0; i < l->size(); ++i) s.lights.push_back(read_light((*l)[i]));
+    }
+    read_materials(root_.at("materials"));
+    JsonReader objects = root_.at("objects");
+    if (objects.size() == 0) objects.fail("the scene has no objects");
+    for (size_t i = 0; i < objects.size(); ++i) read_object(objects[i]);
+    return builder_.finish();
+  }
+
+ private:
+  CameraSpec read_camera(const JsonReader& r) {
+    r.expect_keys({"eye", "look_at", "up", "fov"});
+    CameraSpec c;
+    c.eye = position(r.at("eye"));
+    c.look_at = position(r.at("look_at"));
+    if (auto up = r.find("up")) c.up = up->vec3();
+    if (auto fov = r.find("fov")) c.fov_degrees = float(fov->number_in(0, 180, true, true));
+    if (auto problem = find_camera_problem(c)) {
+      if (r.has(problem->field)) r.at(problem->field).fail(problem->problem);
+      r.fail(problem->field + " " + problem->problem);
+    }
+    return c;
+  }
+
+  RenderSettings read_render(const JsonReader& r) {
+    r.expect_keys({"width", "height", "samples_per_pixel", "max_depth"});
+    RenderSettings s;
+    if (auto v = r.find("width")) s.width = int(v->integer_in(1, 16384));
+    if (auto v = r.find("height")) s.height = int(v->integer_in(1, 16384));
+    if (auto v = r.find("samples_per_pixel")) s.samples_per_pixel = int(v->integer_in(1, 4096));
+    if (auto v = r.find("max_depth")) s.max_depth = int(v->integer_in(0, 64));
+    return s;
+  }
+
+  Ambient read_ambient(const JsonReader& r) {
+    Ambient a;
+    std::string type = r.at("type").one_of({"constant", "hemispheres"});
+    if (type == "constant") {
+      r.expect_keys({"type", "color"});
+      a.kind = Ambient::Kind::constant;
+      a.a = r.at("color").color();
+    } else {
+      r.expect_keys({"type", "a", "b", "axis", "form"});
+      a.kind = Ambient::Kind::hemispheres;
+      a.a = r.at("a").color();
+      a.b = r.at("b").color();
+      if (auto axis = r.find("axis")) a.axis = direction(*axis);
+      if (auto form = r.find("form"))
+        a.form = form->one_of({"original", "view_factor"}) == "original" ? Ambient::Form::original
+                                                                           : Ambient::Form::view_factor;
+    }
+    return a;
+  }
+
+  Background read_background(const JsonReader& r) {
+    if (r.raw().is_string()) {
+      r.one_of({"ambient"});
+      return {.ambient = true};
+    }
+    return {.ambient = false, .color = r.color()};
+  }
+
+  Light read_light(const JsonReader& r) {
+    std::string type = r.at("type").one_of({"point", "sphere"});
+    Light light;
+    if (type == "point") {
+      r.expect_keys({"type", "position", "color"});
+    } else {
+      r.expect_keys({"type", "position", "radius", "color"});
+      light.radius = float(r.at("radius").positive());
+    }
+    light.position = position(r.at("position"));
+    light.color = r.color_or("color", glm::vec3(1.0f));
+    return light;
+  }
+
+  void read_materials(const JsonReader& r) {
+    r.expect_object();
+    Scene& s = builder_.scene();
+    for (const auto& [name, unused] : r.raw().items()) {
+      JsonReader m = r.at(name);
+      material_ids_[name] = uint32_t(s.materials.size());
+      s.materials.push_back(read_material(m));
+      s.material_names.push_back(name);
+    }
+  }
+
+  Material read_material(const JsonReader& r) {
+    std::string type = r.at("type").one_of({"diffuse", "metal", "dielectric", "polished"});
+    if (type == "diffuse") {
+      r.expect_keys({"type", "color"});
+      return shading::Diffuse{.color = r.color_or("color", glm::vec3(0.8f))};
+    }
+    if (type == "metal") {
+      r.expect_keys({"type", "color", "phong_exponent"});
+      shading::Metal m;
+      m.color = r.color_or("color", m.color);
+      if (auto p = r.find("phong_exponent")) m.phong_exponent = float(p->positive());
+      return m;
+    }
+    if (type == "dielectric") {
+      r.expect_keys({"type", "ior", "extinction", "phong_exponent", "highlight"});
+      shading::Dielectric m;
+      if (auto v = r.find("ior")) m.ior = float(v->positive());
+      m.extinction = r.color_or("extinction", m.extinction);
+      if (auto p = r.find("phong_exponent")) m.phong_exponent = float(p->positive());
+      m.highlight = r.color_or("highlight", m.highlight);
+      return m;
+    }
+    r.expect_keys({"type", "color", "ior", "phong_exponent"});
+    shading::Polished m;
+    m.color = r.color_or("color", m.color);
+    if (auto v = r.find("ior")) m.ior = float(v->positive());
+    if (auto p = r.find("phong_exponent")) m.phong_exponent = float(p->positive());
+    return m;
+  }
+
+  uint32_t material_of(const JsonReader& object) {
+    JsonReader m = object.at("material");
+    std::string name = m.string();
+    auto it = material_ids_.find(name);
+    if (it == material_ids_.end()) {
+      std::string known;
+      for (const auto& [n, id] : material_ids_) known += (known.empty() ? "" : ", ") + n;
+      m.fail(fmt::format("unknown material \"{}\" (defined: {})", name, known.empty() ? "none" : known));
+    }
+    return it->second;
+  }
+
+  // scale, then rotate, then translate.
+  glm::mat4 read_transform(const JsonReader& r) {
+    r.expect_keys({"translate", "rotate", "scale"});
+    glm::mat4 m(1.0f);
+    if (auto t = r.find("translate")) m = glm::translate(m, position(*t));
+    if (auto rot = r.find("rotate")) {
+      rot->expect_keys({"axis", "degrees"});
+      glm::vec3 axis = direction(rot->at("axis"));
+      float degrees = float(rot->at("degrees").number_in(-36000, 36000, false, false));
+      m = glm::rotate(m, glm::radians(degrees), axis);
+    }
+    if (auto s = r.find("scale")) {
+      glm::vec3 scale = s->raw().is_array() ? s->vec3() : glm::vec3(float(s->number()));
+      for (int i = 0; i < 3; ++i)
+        if (!(std::abs(scale[i]) > 1e-12f) || std::abs(scale[i]) > kMaxCoordinate)
+          s->fail("scale factors must be non-zero and finite");
+      m = glm::scale(m, scale);
+    }
+    return m;
+  }
+
+  void add_transformed(TriangleMesh mesh, const std::optional<JsonReader>& transform, uint32_t material) {
+    if (transform) {
+      glm::mat4 m = read_transform(*transform);
+      glm::mat3 normal_matrix = glm::transpose(glm::inverse(glm::mat3(m)));
+      for (glm::vec3& v : mesh.vertices) v = glm::vec3(m * glm::vec4(v, 1.0f));
+      for (glm::vec3& n : mesh.normals) n = glm::normalize(normal_matrix * n);
+      // A mirroring transform flips the winding, and with it the outward side.
+      if (glm::determinant(glm::mat3(m)) < 0)
+        for (glm::uvec3& t : mesh.triangles) std::swap(t.y, t.z);
+    }
+    builder_.add_triangles(mesh.vertices, mesh.triangles, mesh.normals, material);
+  }
+
+  static TriangleMesh quad_mesh(glm::vec3 corner, glm::vec3 e1, glm::vec3 e2) {
+    return {{corner, corner + e1, corner + e1 + e2, corner + e2}, {{0, 1, 2}, {0, 2, 3}}, {}};
+  }
+
+  static TriangleMesh box_mesh(glm::vec3 lo, glm::vec3 hi) {
+    TriangleMesh m;
+    for (int i = 0; i < 8; ++i) m.vertices.emplace_back(i & 1 ? hi.x : lo.x, i & 2 ? hi.y : lo.y, i & 4 ? hi.z : lo.z);
+    // Counter-clockwise seen from outside, so Embree's geometric normals point out.
+    m.triangles = {{0, 2, 3}, {0, 3, 1}, {4, 5, 7}, {4, 7, 6}, {0, 1, 5}, {0, 5, 4},
+                   {2, 6, 7}, {2, 7, 3}, {0, 4, 6}, {0, 6, 2}, {1, 3, 7}, {1, 7, 5}};
+    return m;
+  }
+
+  void read_object(const JsonReader& r) {
+    std::string type = r.at("type").one_of({"sphere", "plane", "quad", "box", "mesh", "sphere_set"});
+    if (type == "sphere") {
+      r.expect_keys({"type", "center", "radius", "material"});
+      glm::vec3 c = position(r.at("center"));
+      float radius = float(r.at("radius").number_in(0, kMaxCoordinate, true, false));
+      builder_.add_spheres({glm::vec4(c, radius)}, material_of(r));
+    } else if (type == "plane") {
+      r.expect_keys({"type", "point", "normal", "size", "material"});
+      glm::vec3 p = position(r.at("point"));
+      glm::vec3 n = direction(r.at("normal"));
+      float half = float(r.find("size") ? r.at("size").number_in(0, kMaxCoordinate, true, false) / 2 : 1000.0);
+      glm::vec3 helper = std::abs(n.x) < 0.9f ? glm::vec3(1, 0, 0) : glm::vec3(0, 1, 0);
+      glm::vec3 u = glm::normalize(glm::cross(helper, n)), v = glm::cross(n, u);
+      builder_.add_triangles(quad_mesh(p - half * u - half * v, 2 * half * u, 2 * half * v).vertices,
+                             quad_mesh({}, {}, {}).triangles, {}, material_of(r));
+    } else if (type == "quad") {
+      r.expect_keys({"type", "corner", "edge1", "edge2", "material"});
+      glm::vec3 c = position(r.at("corner")), e1 = position(r.at("edge1")), e2 = position(r.at("edge2"));
+      if (!(glm::length(glm::cross(e1, e2)) > 1e-12f * glm::length(e1) * glm::length(e2)) || glm::length(e1) == 0)
+        r.at("edge2").fail("edge1 and edge2 must be non-zero and not parallel");
+      TriangleMesh q = quad_mesh(c, e1, e2);
+      builder_.add_triangles(q.vertices, q.triangles, {}, material_of(r));
+    } else if (type == "box") {
+      r.expect_keys({"type", "min", "max", "transform", "material"});
+      glm::vec3 lo = position(r.at("min")), hi = position(r.at("max"));
+      for (int i = 0; i < 3; ++i)
+        if (!(lo[i] < hi[i])) r.at("max")[size_t(i)].fail("max must exceed min on every axis");
+      uint32_t material = material_of(r);
+      add_transformed(box_mesh(lo, hi), r.find("transform"), material);
+    } else if (type == "mesh") {
+      r.expect_keys({"type", "file", "transform", "smooth", "material"});
+      JsonReader file = r.at("file");
+      std::filesystem::path path = base_ / file.string();
+      uint32_t material = material_of(r);
+      TriangleMesh mesh = load_mesh_file(path.string(), name_, file.path());
+      if (auto smooth = r.find("smooth"); smooth && !smooth->boolean()) mesh.normals.clear();
+      add_transformed(std::move(mesh), r.find("transform"), material);
+    } else {
+      r.expect_keys({"type", "file", "generate", "material"});
+      uint32_t material = material_of(r);
+      std::vector<glm::vec4> spheres;
+      if (r.has("file") == r.has("generate")) r.fail("a sphere_set needs exactly one of \"file\" and \"generate\"");
+      if (auto file = r.find("file")) {
+        spheres = read_sphere_set((base_ / file->string()).string(), name_, file->path());
+      } else {
+        spheres = generate_sphere_set(read_recipe(r.at("generate")));
+      }
+      builder_.add_spheres(spheres, material);
+    }
+  }
+
+  SphereSetRecipe read_recipe(const JsonReader& r) {
+    r.expect_keys({"count", "seed", "min", "max", "radius"});
+    SphereSetRecipe recipe;
+    recipe.count = uint64_t(r.at("count").integer_in(1, 100'000'000));
+    if (auto s = r.find("seed")) recipe.seed = uint64_t(s->integer_in(0, INT64_MAX));
+    recipe.lower = position(r.at("min"));
+    recipe.upper = position(r.at("max"));
+    for (int i = 0; i < 3; ++i)
+      if (!(recipe.lower[i] <= recipe.upper[i])) r.at("max")[size_t(i)].fail("max must not be below min");
+    JsonReader radius = r.at("radius");
+    if (radius.size() != 2) radius.fail("expected [min_radius, max_radius]");
+    recipe.min_radius = float(radius[0].positive());
+    recipe.max_radius = float(radius[1].number_in(recipe.min_radius, kMaxCoordinate, false, false));
+    return recipe;
+  }
+
+  JsonReader root_;
+  std::string name_;
+  std::filesystem::path base_;
+  SceneBuilder builder_;
+  std::map<std::string, uint32_t> material_ids_;
+};
+
+}  // namespace
+
+Scene load_scene_json(const nlohmann::json& document, const std::string& name, const std::filesystem::path& base_dir) {
+  return Loader(document, name, base_dir).load();
+}
+
+Scene load_scene_file(const std::string& path) {
+  nlohmann::json document = parse_json_file(path);
+  return load_scene_json(document, path, std::filesystem::path(path).parent_path());
+}
+
+Scene load_builtin_scene() {
+  nlohmann::json document = parse_json_text(kBuiltinSceneJson, "<built-in scene>");
+  return load_scene_json(document, "<built-in scene>", std::filesystem::current_path());
+}
+
+}  // namespace frameless

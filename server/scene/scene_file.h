@@ -1,0 +1,23 @@
+#pragma once
+// Loading scenes from the JSON scene format (scenes/README.md). Every problem in the input is a
+// UserError naming the file, the JSON pointer and what is wrong.
+
+#include <filesystem>
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "scene/scene.h"
+
+namespace frameless {
+
+Scene load_scene_file(const std::string& path);
+
+// `name` is what errors call the document; relative file paths resolve against base_dir.
+Scene load_scene_json(const nlohmann::json& document, const std::string& name,
+                      const std::filesystem::path& base_dir);
+
+// The built-in default scene (scenes/default.json, compiled into the binary).
+Scene load_builtin_scene();
+extern const char* const kBuiltinSceneJson;
+
+}  // namespace frameless

@@ -1,0 +1,204 @@
+"""`frameless render` end to end: images written in each format, every shipped scene renders,
+and every kind of bad input gives exit code 2 and one line naming file, JSON path and problem."""
+import json
+import os
+import pathlib
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from conftest import ROOT
+
+SCENES = sorted((ROOT / "scenes").glob("*.json"))
+
+MINIMAL = {
+    "camera": {"eye": [0, 0, 5], "look_at": [0, 0, 0]},
+    "materials": {"m": {"type": "diffuse"}},
+    "lights": [{"type": "point", "position": [2, 3, 4]}],
+    "objects": [{"type": "sphere", "center": [0, 0, 0], "radius": 1, "material": "m"}],
+}
+
+
+def write_scene(tmp_path, scene, name="scene.json"):
+    path = tmp_path / name
+    path.write_text(scene if isinstance(scene, str) else json.dumps(scene))
+    return path
+
+
+def test_01_default_scene_renders_to_png(run_frameless, tmp_path):
+    out = tmp_path / "out.png"
+    r = run_frameless("render", "-o", out, "--width", 64, "--height", 48)
+    assert r.returncode == 0, r.stderr
+    image = np.asarray(Image.open(out))
+    assert image.shape == (48, 64, 3)
+    assert image.std() > 10, "the default scene is not a flat image"
+    assert "rendered \"default\"" in r.stdout
+
+
+@pytest.mark.parametrize("extension", ["png", "jpg", "exr", "tif"])
+def test_02_format_follows_the_extension(run_frameless, tmp_path, extension):
+    out = tmp_path / f"out.{extension}"
+    r = run_frameless("render", "-o", out, "--width", 32, "--height", 24)
+    assert r.returncode == 0, r.stderr
+    magic = out.read_bytes()[:4]
+    magic = magic[:3] if extension == "jpg" else magic
+    expected = {"png": b"\x89PNG", "jpg": b"\xff\xd8\xff", "exr": b"\x76\x2f\x31\x01", "tif": b"II*\x00"}
+    assert magic == expected[extension], magic
+
+
+@pytest.mark.parametrize("scene", SCENES, ids=[s.stem for s in SCENES])
+def test_03_every_shipped_scene_renders(run_frameless, tmp_path, scene):
+    out = tmp_path / "out.png"
+    r = run_frameless("render", scene, "-o", out, "--width", 48, "--height", 36)
+    assert r.returncode == 0, r.stderr
+    assert np.asarray(Image.open(out)).std() > 3
+
+
+def test_04_help_on_the_command_and_every_subcommand(run_frameless):
+    top = run_frameless("--help")
+    assert top.returncode == 0 and "render" in top.stdout
+    sub = run_frameless("render", "--help")
+    assert sub.returncode == 0
+    for flag in ("--output", "--width", "--height", "--spp", "--threads"):
+        assert flag in sub.stdout, flag
+
+
+def test_05_threads_and_spp_flags(run_frameless, tmp_path):
+    a, b = tmp_path / "a.png", tmp_path / "b.png"
+    assert run_frameless("render", "-o", a, "--width", 40, "--height", 30, "--threads", 1, "--spp", 4).returncode == 0
+    assert run_frameless("render", "-o", b, "--width", 40, "--height", 30, "--threads", 2, "--spp", 4).returncode == 0
+    assert np.array_equal(np.asarray(Image.open(a)), np.asarray(Image.open(b))), "threads change the picture"
+
+
+def expect_user_error(r, *fragments):
+    assert r.returncode == 2, f"exit {r.returncode}\nstdout: {r.stdout}\nstderr: {r.stderr}"
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1, f"expected one line, got: {r.stderr!r}"
+    for f in fragments:
+        assert f in lines[0], f"{f!r} not in {lines[0]!r}"
+    assert "Traceback" not in r.stderr and "terminate" not in r.stderr
+
+
+def patched(**changes):
+    scene = json.loads(json.dumps(MINIMAL))
+    for pointer, value in changes.items():
+        keys = pointer.split("__")
+        node = scene
+        for k in keys[:-1]:
+            node = node[int(k)] if isinstance(node, list) else node[k]
+        last = keys[-1]
+        if isinstance(node, list):
+            node[int(last)] = value
+        else:
+            node[last] = value
+    return scene
+
+
+BAD_SCENES = {
+    "radius_zero": (patched(objects__0__radius=0), "/objects/0/radius", "out of range"),
+    "radius_negative": (patched(objects__0__radius=-2), "/objects/0/radius", "out of range"),
+    "fov_zero": (patched(camera__fov=0), "/camera/fov", "out of range"),
+    "fov_180": (patched(camera__fov=180), "/camera/fov", "out of range"),
+    "ior_zero": (patched(materials__m={"type": "dielectric", "ior": 0}), "/materials/m/ior", "out of range"),
+    "ior_negative": (patched(materials__m={"type": "dielectric", "ior": -1}), "/materials/m/ior", "out of range"),
+    "up_zero": (patched(camera__up=[0, 0, 0]), "/camera/up", "zero vector"),
+    "up_parallel": (patched(camera__up=[0, 0, 1]), "/camera/up", "parallel"),
+    "unknown_key": (patched(objects__0__radiu=1), "/objects/0/radiu", "unknown key"),
+    "unknown_top_key": (patched(camra={}), "/camra", "did you mean \"camera\""),
+    "unknown_object_type": (patched(objects__0__type="torus"), "/objects/0/type", "unknown value"),
+    "unknown_material_type": (patched(materials__m={"type": "glass"}), "/materials/m/type", "unknown value"),
+    "unknown_material": (patched(objects__0__material="gold"), "/objects/0/material", "unknown material"),
+    "wrong_type": (patched(objects__0__radius="big"), "/objects/0/radius", "expected a number"),
+    "wrong_vector": (patched(camera__eye=[0, 0]), "/camera/eye", "3 numbers"),
+    "empty_scene": (patched(objects=[]), "/objects", "no objects"),
+    "mesh_missing": (patched(objects__0={"type": "mesh", "file": "nothere.obj", "material": "m"}),
+                     "/objects/0/file", "does not exist"),
+}
+
+
+@pytest.mark.parametrize("case", BAD_SCENES, ids=list(BAD_SCENES))
+def test_06_bad_scenes_exit_2_naming_file_path_and_problem(run_frameless, tmp_path, case):
+    scene, pointer, problem = BAD_SCENES[case]
+    path = write_scene(tmp_path, scene)
+    r = run_frameless("render", path, "-o", tmp_path / "out.png")
+    expect_user_error(r, str(path), pointer, problem)
+    assert not (tmp_path / "out.png").exists(), "no image for a bad scene"
+
+
+@pytest.mark.parametrize("literal,pointer", [("NaN", "/objects/0/radius"), ("Infinity", "/objects/0/radius"),
+                                             ("1e999", "/objects/0/radius"), ("-1e999", "/objects/0/radius")])
+def test_07_nan_and_infinite_numbers(run_frameless, tmp_path, literal, pointer):
+    text = json.dumps(MINIMAL).replace('"radius": 1', f'"radius": {literal}')
+    r = run_frameless("render", write_scene(tmp_path, text), "-o", tmp_path / "out.png")
+    expect_user_error(r, "scene.json", pointer)
+
+
+def test_08_invalid_json_names_line_and_column(run_frameless, tmp_path):
+    path = write_scene(tmp_path, '{\n  "camera": {"eye": [0, 0, 5],,}\n}')
+    r = run_frameless("render", path, "-o", tmp_path / "out.png")
+    expect_user_error(r, f"{path}:2:", "/camera", "invalid JSON")
+
+
+def test_09_missing_scene_file(run_frameless, tmp_path):
+    r = run_frameless("render", tmp_path / "nope.json", "-o", tmp_path / "out.png")
+    expect_user_error(r, "nope.json", "cannot open")
+
+
+def test_10_mesh_that_fails_to_load(run_frameless, tmp_path):
+    (tmp_path / "broken.obj").write_text("v 0 0 0\nv 1 0\nf 1 2 9\n")
+    (tmp_path / "empty.ply").write_text("ply\nformat ascii 1.0\nend_header\n")
+    for name in ("broken.obj", "empty.ply"):
+        scene = patched(objects__0={"type": "mesh", "file": name, "material": "m"})
+        r = run_frameless("render", write_scene(tmp_path, scene), "-o", tmp_path / "out.png")
+        expect_user_error(r, "scene.json", "/objects/0/file", name)
+
+
+@pytest.mark.parametrize("output,problem", [("/nonexistent-dir/out.png", "does not exist"),
+                                            ("out.unknownformat", "cannot write images of type"),
+                                            (".", "directory")])
+def test_11_unwritable_output(run_frameless, tmp_path, output, problem):
+    out = output if output.startswith("/") or output == "." else str(tmp_path / output)
+    r = run_frameless("render", "-o", out)
+    expect_user_error(r, problem)
+
+
+def test_12_unwritable_output_file_permissions(run_frameless, tmp_path):
+    locked = tmp_path / "locked"
+    locked.mkdir()
+    out = locked / "out.png"
+    out.write_text("")
+    out.chmod(0o444)
+    locked.chmod(0o555)
+    try:
+        r = run_frameless("render", "-o", out, "--width", 8, "--height", 8)
+        if os.geteuid() == 0 and r.returncode == 0:
+            pytest.skip("root writes through read-only permissions")
+        expect_user_error(r, str(out), "cannot write")
+    finally:
+        locked.chmod(0o755)
+
+
+def test_13_bad_flags_exit_2(run_frameless, tmp_path):
+    assert run_frameless("render", "-o", tmp_path / "o.png", "--width", 0).returncode == 2
+    assert run_frameless("render", "-o", tmp_path / "o.png", "--bogus").returncode == 2
+    assert run_frameless("render").returncode == 2, "-o is required"
+    assert run_frameless("explode").returncode == 2
+
+
+def test_14_stanford_bunny_through_assimp(run_frameless, tmp_path, shared_data):
+    bunny = shared_data / "stanford_bunny" / "stanford-bunny.obj"
+    if not bunny.exists():
+        pytest.skip(f"{bunny} not present")
+    scene = {
+        "camera": {"eye": [0, 0.1, 0.35], "look_at": [-0.02, 0.1, 0], "fov": 40},
+        "materials": {"clay": {"type": "diffuse", "color": [0.8, 0.7, 0.6]}},
+        "lights": [{"type": "point", "position": [1, 2, 2]}],
+        "objects": [{"type": "mesh", "file": str(bunny), "material": "clay"}],
+    }
+    out = tmp_path / "bunny.png"
+    r = run_frameless("render", write_scene(tmp_path, scene), "-o", out, "--width", 64, "--height", 64)
+    assert r.returncode == 0, r.stderr
+    image = np.asarray(Image.open(out)).astype(float)
+    covered = (image.sum(axis=2) > 0).mean()
+    assert 0.1 < covered < 0.9, f"the bunny covers {covered:.0%} of the image"
