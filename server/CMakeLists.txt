@@ -23,6 +23,13 @@ add_library(frameless_core STATIC
   shading/material.cpp
   render/whitted.cpp
   render/still.cpp
+  render/packet_tracer.cpp
+  engine/hilbert.cpp
+  engine/pixel_partition.cpp
+  engine/job_queue.cpp
+  engine/camera_mailbox.cpp
+  engine/view.cpp
+  engine/engine.cpp
   image/image.cpp
 )
 target_include_directories(frameless_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
@@ -47,6 +54,10 @@ add_executable(frameless_tests
   shading/ambient_test.cpp
   render/whitted_test.cpp
   render/still_test.cpp
+  engine/hilbert_test.cpp
+  engine/pixel_partition_test.cpp
+  engine/job_queue_test.cpp
+  engine/engine_test.cpp
   ${PROJECT_SOURCE_DIR}/tests/regression/image_regression_test.cpp
 )
 target_link_libraries(frameless_tests PRIVATE frameless_core GTest::gtest_main frameless_warnings)

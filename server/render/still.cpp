@@ -23,21 +23,27 @@ StillResult render_still(const Scene& scene, const CameraSpec& camera_spec, cons
   StillResult result;
   result.image = Image(settings.width, settings.height);
   Camera camera(camera_spec, settings.width, settings.height);
-  WhittedTracer tracer(scene);
+  WhittedTracer tracer(scene, settings.shadows);
+  PacketTracer packets(scene, tracer);
   std::atomic<int> next_row{0};
   std::vector<RayCounts> counts(static_cast<size_t>(threads));
   const int n = settings.samples_per_pixel;
 
   auto work = [&](int thread) {
     RayCounts local;
+    Ray rays[kPacketSize];
+    PrimarySample samples[kPacketSize];
     for (int y; (y = next_row.fetch_add(1, std::memory_order_relaxed)) < settings.height;) {
-      for (int x = 0; x < settings.width; ++x) {
-        glm::vec3 sum(0.0f);
+      for (int x0 = 0; x0 < settings.width; x0 += kPacketSize) {
+        const int count = std::min(kPacketSize, settings.width - x0);
+        glm::vec3 sum[kPacketSize] = {};
         for (int i = 0; i < n; ++i) {
           glm::vec2 s = sample_position(i, n);
-          sum += tracer.trace_primary(camera.ray(float(x) + s.x, float(y) + s.y), local).color;
+          for (int k = 0; k < count; ++k) rays[k] = camera.ray(float(x0 + k) + s.x, float(y) + s.y);
+          packets.trace(rays, count, settings.shading, samples, local);
+          for (int k = 0; k < count; ++k) sum[k] += samples[k].color;
         }
-        result.image.at(x, y) = sum / float(n);
+        for (int k = 0; k < count; ++k) result.image.at(x0 + k, y) = n == 1 ? sum[k] : sum[k] / float(n);
       }
     }
     counts[size_t(thread)] = local;

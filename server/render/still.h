@@ -1,10 +1,12 @@
 #pragma once
 // Still images: every pixel of one camera, traced by a pool of threads that take rows from a
-// shared counter. The interactive engines (frameless and synchronous) live elsewhere.
+// shared counter, eight pixels of a row to a packet. The interactive engines (engine/) trace
+// through the same PacketTracer, so their pictures of a still camera equal this one.
 
 #include <glm/vec2.hpp>
 
 #include "image/image.h"
+#include "render/packet_tracer.h"
 #include "render/whitted.h"
 #include "scene/scene.h"
 
@@ -15,6 +17,8 @@ struct StillSettings {
   int height = 512;
   int samples_per_pixel = 1;  // 1: the pixel centre; more: a deterministic R2 point set
   int threads = 1;
+  Shading shading = Shading::full;
+  bool shadows = true;
 };
 
 struct StillResult {

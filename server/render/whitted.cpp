@@ -48,6 +48,7 @@ bool WhittedTracer::lit(glm::vec3 point, glm::vec3 normal, const Light& light, g
   if (!(distance > 0.0f)) return true;
   to_light = offset / distance;
   if (glm::dot(to_light, normal) <= 0.0f) return false;
+  if (!shadows_) return true;
   ++counts.shadow;
   return !scene_.occluded(origin, to_light, 0.0f, distance * (1.0f - 1e-5f));
 }

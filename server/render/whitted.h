@@ -33,7 +33,8 @@ struct PrimarySample {
 
 class WhittedTracer {
  public:
-  explicit WhittedTracer(const Scene& scene) : scene_(scene) {}
+  // shadows: false makes every light visible (s = 1), trading shadows for speed.
+  explicit WhittedTracer(const Scene& scene, bool shadows = true) : scene_(scene), shadows_(shadows) {}
 
   PrimarySample trace_primary(const Ray& ray, RayCounts& counts) const;
 
@@ -51,6 +52,7 @@ class WhittedTracer {
   bool lit(glm::vec3 point, glm::vec3 normal, const Light& light, glm::vec3& to_light, RayCounts& counts) const;
 
   const Scene& scene_;
+  bool shadows_;
 };
 
 }  // namespace frameless

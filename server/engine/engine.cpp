@@ -1,0 +1,106 @@
+#include "engine/engine.h"
+
+#include <algorithm>
+
+#include "util/check.h"
+
+namespace frameless::engine {
+
+Engine::Engine(int threads) {
+  FRAMELESS_CHECK(threads > 0);
+  seen_generation_ = std::make_unique<std::atomic<uint64_t>[]>(size_t(threads));
+  for (int i = 0; i < threads; ++i) threads_.emplace_back([this, i] { run(i); });
+}
+
+Engine::~Engine() {
+  {
+    std::lock_guard lock(mutex_);
+    quit_.store(true);
+  }
+  wake_.notify_all();
+  for (std::thread& t : threads_) t.join();
+}
+
+std::shared_ptr<View> Engine::create_view(std::shared_ptr<const Scene> scene, const ViewConfig& config) {
+  auto view = std::make_shared<View>(std::move(scene), config, threads());
+  {
+    std::lock_guard lock(mutex_);
+    views_.push_back(view);
+    generation_.fetch_add(1, std::memory_order_release);
+  }
+  wake_.notify_all();
+  return view;
+}
+
+void Engine::remove_view(const std::shared_ptr<View>& view) {
+  uint64_t generation;
+  {
+    std::lock_guard lock(mutex_);
+    views_.erase(std::remove(views_.begin(), views_.end(), view), views_.end());
+    generation = generation_.fetch_add(1, std::memory_order_release) + 1;
+  }
+  wake_.notify_all();
+  // Each thread takes the new list at its next quantum, or is parked and holds none.
+  std::unique_lock lock(mutex_);
+  parked_changed_.wait(lock, [&] {
+    for (size_t i = 0; i < threads_.size(); ++i)
+      if (seen_generation_[i].load(std::memory_order_acquire) < generation) return false;
+    return true;
+  });
+}
+
+size_t Engine::view_count() const {
+  std::lock_guard lock(mutex_);
+  return views_.size();
+}
+
+void Engine::pause() {
+  std::unique_lock lock(mutex_);
+  pause_requested_.store(true);
+  parked_changed_.wait(lock, [&] { return parked_ == threads(); });
+}
+
+void Engine::resume() {
+  {
+    std::lock_guard lock(mutex_);
+    pause_requested_.store(false);
+  }
+  wake_.notify_all();
+}
+
+void Engine::park(int index, std::unique_lock<std::mutex>& lock) {
+  seen_generation_[size_t(index)].store(UINT64_MAX, std::memory_order_release);  // holds no View
+  ++parked_;
+  parked_changed_.notify_all();
+  wake_.wait(lock, [&] { return quit_.load() || (!pause_requested_.load() && !views_.empty()); });
+  --parked_;
+}
+
+void Engine::run(int index) {
+  std::vector<std::shared_ptr<View>> views;
+  uint64_t seen = UINT64_MAX;
+  while (!quit_.load(std::memory_order_relaxed)) {
+    if (pause_requested_.load(std::memory_order_relaxed) || seen != generation_.load(std::memory_order_acquire)) {
+      std::unique_lock lock(mutex_);
+      views.clear();
+      if (pause_requested_.load() || views_.empty()) {
+        park(index, lock);
+        if (quit_.load()) break;
+      }
+      views = views_;
+      seen = generation_.load();
+      seen_generation_[size_t(index)].store(seen, std::memory_order_release);
+      parked_changed_.notify_all();
+      continue;
+    }
+    bool worked = false;
+    for (const std::shared_ptr<View>& view : views) worked |= view->render_quantum(index, kQuantumPixels) > 0;
+    // Only sync Views waiting on another thread's last job: let that thread run.
+    if (!worked) std::this_thread::yield();
+  }
+  std::lock_guard lock(mutex_);
+  seen_generation_[size_t(index)].store(UINT64_MAX, std::memory_order_release);
+  parked_changed_.notify_all();
+}
+
+}  // namespace frameless::engine

@@ -1,0 +1,58 @@
+#pragma once
+// The pool of render threads. It renders every View it holds, quantum by quantum in turn, so
+// Views (the service's sessions) share the threads fairly; Views come and go while it runs.
+// Network and display code never run on these threads, and these threads take no lock that
+// a reader holds: the only lock is the View list's, taken when the list changes.
+
+#include <atomic>
+#include <condition_variable>
+#include <memory>
+#include <mutex>
+#include <thread>
+#include <vector>
+
+#include "engine/view.h"
+
+namespace frameless::engine {
+
+class Engine {
+ public:
+  explicit Engine(int threads);
+  ~Engine();  // stops and joins every thread
+  Engine(const Engine&) = delete;
+  Engine& operator=(const Engine&) = delete;
+
+  int threads() const { return int(threads_.size()); }
+
+  // Makes a View for this engine's threads and starts rendering it.
+  std::shared_ptr<View> create_view(std::shared_ptr<const Scene> scene, const ViewConfig& config);
+  // Stops rendering the View; returns once no thread renders it any more.
+  void remove_view(const std::shared_ptr<View>& view);
+  size_t view_count() const;
+
+  // Parks every thread between quanta and returns when all are parked: Views are then in a
+  // known state (their pixel state may be read). resume() starts them again.
+  void pause();
+  void resume();
+
+  // Pixels a thread renders of one View before turning to the next.
+  static constexpr uint32_t kQuantumPixels = 4096;
+
+ private:
+  void run(int index);
+  void park(int index, std::unique_lock<std::mutex>& lock);
+
+  mutable std::mutex mutex_;
+  std::condition_variable wake_;
+  std::condition_variable parked_changed_;
+  std::vector<std::shared_ptr<View>> views_;
+  std::atomic<uint64_t> generation_{0};
+  std::atomic<bool> quit_{false};
+  std::atomic<bool> pause_requested_{false};
+  int parked_ = 0;
+  // Per thread: the generation of the list it renders, so remove_view can wait for it to let go.
+  std::unique_ptr<std::atomic<uint64_t>[]> seen_generation_;
+  std::vector<std::thread> threads_;
+};
+
+}  // namespace frameless::engine

@@ -1,0 +1,241 @@
+#include "engine/engine.h"
+
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <thread>
+
+#include "render/still.h"
+#include "scene/scene_file.h"
+
+namespace frameless::engine {
+namespace {
+
+using namespace std::chrono_literals;
+
+std::shared_ptr<const Scene> default_scene() {
+  static std::shared_ptr<const Scene> scene = std::make_shared<Scene>(load_builtin_scene());
+  return scene;
+}
+
+ViewConfig config(Mode mode, int w, int h, ViewSettings settings = {}) {
+  ViewConfig c;
+  c.mode = mode;
+  c.width = w;
+  c.height = h;
+  c.settings = settings;
+  c.camera = {default_scene()->camera, 0};
+  return c;
+}
+
+// Waits until every chunk of the View has been updated at least `passes` times.
+bool wait_for_passes(const View& view, uint64_t passes, std::chrono::seconds limit = 60s) {
+  auto deadline = std::chrono::steady_clock::now() + limit;
+  while (std::chrono::steady_clock::now() < deadline) {
+    bool all = true;
+    for (uint32_t c = 0; c < view.layout().chunks.size() && all; ++c) all = view.chunk_version(c) >= passes;
+    if (all) return true;
+    std::this_thread::sleep_for(2ms);
+  }
+  return false;
+}
+
+std::vector<uint32_t> still_rgba(const CameraSpec& camera, int w, int h) {
+  Image image = render_still(*default_scene(), camera, {.width = w, .height = h, .threads = 1}).image;
+  std::vector<uint32_t> rgba(image.pixels.size());
+  for (size_t i = 0; i < rgba.size(); ++i) rgba[i] = pack_rgba8(image.pixels[i]);
+  return rgba;
+}
+
+size_t count_differences(const std::vector<uint32_t>& a, const std::vector<uint32_t>& b) {
+  size_t n = 0;
+  for (size_t i = 0; i < a.size(); ++i) n += a[i] != b[i];
+  return n;
+}
+
+TEST(Engine, FramelessPassesOfAStillCameraEqualTheStillImage) {
+  const int w = 97, h = 61;  // odd sizes: the generalized curve and partial chunks
+  Engine engine(2);
+  auto view = engine.create_view(default_scene(), config(Mode::frameless, w, h));
+  ASSERT_TRUE(wait_for_passes(*view, 2));
+  engine.pause();
+  std::vector<uint32_t> want = still_rgba(default_scene()->camera, w, h);
+  EXPECT_EQ(count_differences(view->read_image(), want), 0u) << "pixels differing from the still image";
+  // The float state matches too, not only its 8-bit image.
+  Image still = render_still(*default_scene(), default_scene()->camera, {.width = w, .height = h, .threads = 1}).image;
+  for (int t = 0; t < engine.threads(); ++t) {
+    const auto& state = view->pixel_state(t);
+    const auto& index = view->pixel_indices(t);
+    for (size_t i = 0; i < state.size(); ++i) ASSERT_EQ(state[i].mean, still.pixels[index[i]]) << "pixel " << index[i];
+  }
+  engine.resume();
+}
+
+TEST(Engine, SyncFramesEqualTheStillImage) {
+  const int w = 131, h = 67;  // partial tiles at the right and bottom
+  Engine engine(2);
+  auto view = engine.create_view(default_scene(), config(Mode::sync, w, h));
+  auto deadline = std::chrono::steady_clock::now() + 60s;
+  while (view->stats().frames < 2 && std::chrono::steady_clock::now() < deadline) std::this_thread::sleep_for(2ms);
+  ASSERT_GE(view->stats().frames, 2u);
+  EXPECT_EQ(count_differences(view->read_image(), still_rgba(default_scene()->camera, w, h)), 0u);
+  engine.pause();
+  ViewStats s = view->stats();
+  EXPECT_GE(s.pixels, s.frames * uint64_t(w * h));
+  engine.resume();
+}
+
+TEST(Engine, ViewsComeAndGoWhileRendering) {
+  Engine engine(2);
+  auto a = engine.create_view(default_scene(), config(Mode::frameless, 64, 48));
+  auto b = engine.create_view(default_scene(), config(Mode::sync, 64, 48));
+  ASSERT_TRUE(wait_for_passes(*a, 1));
+  ASSERT_TRUE(wait_for_passes(*b, 1));
+  // Both Views progress: the pool shares its threads.
+  uint64_t a0 = a->stats().pixels, b0 = b->stats().pixels;
+  std::this_thread::sleep_for(100ms);
+  EXPECT_GT(a->stats().pixels, a0);
+  EXPECT_GT(b->stats().pixels, b0);
+  engine.remove_view(a);
+  uint64_t a1 = a->stats().pixels;
+  std::this_thread::sleep_for(50ms);
+  EXPECT_EQ(a->stats().pixels, a1) << "a removed View is not rendered any more";
+  // Camera and settings change while rendering.
+  CameraState moved{default_scene()->camera, 7};
+  moved.spec.eye.x += 0.5f;
+  b->set_camera(moved);
+  ViewSettings s = b->settings();
+  s.shading = Shading::eyelight;
+  b->set_settings(s);
+  auto deadline = std::chrono::steady_clock::now() + 30s;
+  while (b->chunk_camera_sequence(0) != 7 && std::chrono::steady_clock::now() < deadline)
+    std::this_thread::sleep_for(1ms);
+  EXPECT_EQ(b->chunk_camera_sequence(0), 7u);
+  engine.remove_view(b);
+  EXPECT_EQ(engine.view_count(), 0u);
+  auto c = engine.create_view(default_scene(), config(Mode::frameless, 32, 32));
+  EXPECT_TRUE(wait_for_passes(*c, 1)) << "threads wake for a View added after the list was empty";
+}
+
+TEST(Engine, FairShareBetweenTwoFramelessViews) {
+  Engine engine(2);
+  auto a = engine.create_view(default_scene(), config(Mode::frameless, 160, 120));
+  auto b = engine.create_view(default_scene(), config(Mode::frameless, 160, 120));
+  std::this_thread::sleep_for(300ms);
+  engine.pause();
+  double pa = double(a->stats().pixels), pb = double(b->stats().pixels);
+  EXPECT_GT(pa, 0);
+  EXPECT_NEAR(pa / (pa + pb), 0.5, 0.1) << pa << " vs " << pb;
+  engine.resume();
+}
+
+// Runs one full pass of every thread's pixels on the calling thread, no Engine threads.
+void render_passes(View& view, int threads, int passes) {
+  for (int p = 0; p < passes; ++p)
+    for (int t = 0; t < threads; ++t) {
+      uint64_t left = view.thread_pixel_count(t);
+      while (left > 0) left -= view.render_quantum(t, uint32_t(left));
+    }
+}
+
+TEST(Frameless, BlendingConvergesAtTheRateAlphaPredicts) {
+  const int w = 40, h = 30, threads = 2;
+  ViewSettings replace;
+  replace.camera_pickup_fraction = 1.0f;
+  View view(default_scene(), config(Mode::frameless, w, h, replace), threads);
+  render_passes(view, threads, 1);
+  std::vector<std::vector<PixelState>> before = {view.pixel_state(0), view.pixel_state(1)};
+
+  CameraSpec other = default_scene()->camera;
+  other.eye = {1.5f, 2.0f, 5.0f};
+  view.set_camera({other, 1});
+  ViewSettings blend = replace;
+  blend.blend_alpha = 0.3f;
+  view.set_settings(blend);
+  const int k = 5;
+  render_passes(view, threads, k);
+  Image target = render_still(*default_scene(), other, {.width = w, .height = h, .threads = 1}).image;
+  const float keep = std::pow(1.0f - blend.blend_alpha, float(k));
+  for (int t = 0; t < threads; ++t) {
+    for (size_t i = 0; i < view.pixel_state(t).size(); ++i) {
+      glm::vec3 want = target.pixels[view.pixel_indices(t)[i]] + keep * (before[size_t(t)][i].mean -
+                                                                         target.pixels[view.pixel_indices(t)[i]]);
+      glm::vec3 got = view.pixel_state(t)[i].mean;
+      for (int c = 0; c < 3; ++c) ASSERT_NEAR(got[c], want[c], 1e-5f) << "pixel " << view.pixel_indices(t)[i];
+      EXPECT_EQ(view.pixel_state(t)[i].visits, uint32_t(k + 1));
+    }
+  }
+}
+
+TEST(Frameless, JitterConvergesToTheSupersampledImage) {
+  const int w = 40, h = 30, threads = 2;
+  const Scene& scene = *default_scene();
+  // The reference: the mean of the four jitter positions of every pixel.
+  Camera camera(scene.camera, w, h);
+  WhittedTracer tracer(scene);
+  PacketTracer packets(scene, tracer);
+  std::vector<glm::vec3> want(size_t(w * h));
+  for (int i = 0; i < w * h; ++i) {
+    Ray rays[4];
+    PrimarySample s[4];
+    RayCounts counts;
+    for (int j = 0; j < 4; ++j)
+      rays[j] = camera.ray(float(i % w) + kJitterPositions[j][0], float(i / w) + kJitterPositions[j][1]);
+    packets.trace(rays, 4, Shading::full, s, counts);
+    want[size_t(i)] = (s[0].color + s[1].color + s[2].color + s[3].color) * 0.25f;
+  }
+  for (float alpha : {1.0f, 0.5f}) {
+    ViewSettings settings;
+    settings.jitter = true;
+    settings.blend_alpha = alpha;
+    settings.camera_pickup_fraction = 1.0f;
+    View view(default_scene(), config(Mode::frameless, w, h, settings), threads);
+    const int passes = alpha == 1.0f ? 2 : 30;
+    render_passes(view, threads, passes);
+    double worst = 0.0;
+    for (int t = 0; t < threads; ++t)
+      for (size_t i = 0; i < view.pixel_state(t).size(); ++i)
+        for (int c = 0; c < 3; ++c)
+          worst = std::max(worst, double(std::abs(view.pixel_state(t)[i].mean[c] - want[view.pixel_indices(t)[i]][c])));
+    EXPECT_LT(worst, alpha == 1.0f ? 1e-5 : 1e-3) << "alpha " << alpha << " after " << passes << " passes";
+  }
+}
+
+TEST(Frameless, PerPixelStateRecordsDepthObjectAndTime) {
+  View view(default_scene(), config(Mode::frameless, 32, 24), 1);
+  render_passes(view, 1, 1);
+  size_t hits = 0, misses = 0;
+  for (const PixelState& s : view.pixel_state(0)) {
+    EXPECT_EQ(s.visits, 1u);
+    EXPECT_GE(s.last_update, 0.0f);
+    if (s.object == UINT32_MAX) {
+      ++misses;
+      EXPECT_EQ(s.depth, HUGE_VALF);
+    } else {
+      ++hits;
+      EXPECT_GT(s.depth, 0.0f);
+      EXPECT_LT(s.object, default_scene()->object_count());
+    }
+  }
+  EXPECT_GT(hits, 0u);
+  EXPECT_GT(misses, 0u);
+}
+
+TEST(Frameless, ChunkVersionsTellWhatChanged) {
+  View view(default_scene(), config(Mode::frameless, 64, 64), 2);
+  for (uint32_t c = 0; c < view.layout().chunks.size(); ++c) EXPECT_EQ(view.chunk_version(c), 0u);
+  // One small quantum of thread 0 touches only some of its chunks.
+  view.render_quantum(0, 64);
+  std::vector<ThreadChunks> parts = partition_chunks(view.layout(), 2, 1);
+  size_t changed = 0;
+  for (uint32_t c = 0; c < view.layout().chunks.size(); ++c) {
+    if (view.chunk_version(c) == 0) continue;
+    ++changed;
+    EXPECT_EQ(c % 2, 0u) << "only thread 0's chunks changed";
+  }
+  EXPECT_EQ(changed, 1u) << "64 pixels lie in the first chunk of its permutation";
+  EXPECT_EQ(view.chunk_version(parts[0].chunks[0]), 1u);
+}
+
+}  // namespace
+}  // namespace frameless::engine

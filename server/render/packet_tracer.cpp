@@ -1,0 +1,62 @@
+#include "render/packet_tracer.h"
+
+#include <embree3/rtcore.h>
+
+#include <glm/geometric.hpp>
+
+#include "util/check.h"
+
+namespace frameless {
+
+void PacketTracer::trace(const Ray* rays, int count, Shading shading, PrimarySample* out, RayCounts& counts) const {
+  FRAMELESS_CHECK(count > 0 && count <= kPacketSize);
+  alignas(32) int valid[kPacketSize];
+  RTCRayHit8 packet;
+  for (int i = 0; i < kPacketSize; ++i) {
+    const Ray& r = rays[i < count ? i : 0];
+    valid[i] = i < count ? -1 : 0;
+    packet.ray.org_x[i] = r.origin.x;
+    packet.ray.org_y[i] = r.origin.y;
+    packet.ray.org_z[i] = r.origin.z;
+    packet.ray.dir_x[i] = r.direction.x;
+    packet.ray.dir_y[i] = r.direction.y;
+    packet.ray.dir_z[i] = r.direction.z;
+    packet.ray.tnear[i] = 0.0f;
+    packet.ray.tfar[i] = HUGE_VALF;
+    packet.ray.time[i] = 0.0f;
+    packet.ray.mask[i] = ~0u;
+    packet.ray.id[i] = unsigned(i);
+    packet.ray.flags[i] = 0;
+    packet.hit.geomID[i] = RTC_INVALID_GEOMETRY_ID;
+    packet.hit.instID[0][i] = RTC_INVALID_GEOMETRY_ID;
+  }
+  RTCIntersectContext context;
+  rtcInitIntersectContext(&context);
+  context.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+  rtcIntersect8(valid, scene_.rtc(), &context, &packet);
+  counts.primary += uint64_t(count);
+
+  for (int i = 0; i < count; ++i) {
+    const Ray& ray = rays[i];
+    if (packet.hit.geomID[i] == RTC_INVALID_GEOMETRY_ID) {
+      out[i] = {glm::clamp(scene_.background_radiance(ray.direction), 0.0f, 1.0f), HUGE_VALF, UINT32_MAX};
+      continue;
+    }
+    RTCHit hit;
+    hit.Ng_x = packet.hit.Ng_x[i];
+    hit.Ng_y = packet.hit.Ng_y[i];
+    hit.Ng_z = packet.hit.Ng_z[i];
+    hit.u = packet.hit.u[i];
+    hit.v = packet.hit.v[i];
+    hit.primID = packet.hit.primID[i];
+    hit.geomID = packet.hit.geomID[i];
+    SurfaceHit surface;
+    scene_.complete_hit(ray, hit, packet.ray.tfar[i], surface);
+    glm::vec3 color = shading == Shading::eyelight
+                          ? glm::vec3(std::abs(glm::dot(surface.shading_normal, ray.direction)))
+                          : tracer_.shade_primary_hit(ray, surface, counts);
+    out[i] = {color, surface.t, surface.object};
+  }
+}
+
+}  // namespace frameless

@@ -1,0 +1,43 @@
+#pragma once
+// Primary rays eight at a time through Embree's packet interface (rtcIntersect8 with the
+// coherent flag: about 1.9x single rays here on coherent pixel groups), then per-ray shading.
+// The still renderer and both interactive engines trace every pixel through this one path, so
+// their images agree bit for bit.
+
+#include <cstdint>
+#include <glm/vec3.hpp>
+
+#include "render/whitted.h"
+#include "scene/camera.h"
+#include "scene/scene.h"
+
+namespace frameless {
+
+enum class Shading {
+  eyelight,  // one primary ray coloured by |n.v| (as Embree's viewer does): the ray-casting ceiling
+  full,      // the Whitted tracer
+};
+
+inline const char* to_string(Shading s) { return s == Shading::eyelight ? "eyelight" : "full"; }
+
+inline constexpr int kPacketSize = 8;
+
+class PacketTracer {
+ public:
+  PacketTracer(const Scene& scene, const WhittedTracer& tracer) : scene_(scene), tracer_(tracer) {}
+
+  // Traces rays[0..count) (count <= kPacketSize) and writes out[0..count).
+  void trace(const Ray* rays, int count, Shading shading, PrimarySample* out, RayCounts& counts) const;
+
+ private:
+  const Scene& scene_;
+  const WhittedTracer& tracer_;
+};
+
+// Pixel colour to the 8-bit value images and the display hold: clamp and round.
+inline uint8_t to_byte(float v) { return uint8_t(v <= 0.0f ? 0.0f : v >= 1.0f ? 255.0f : v * 255.0f + 0.5f); }
+inline uint32_t pack_rgba8(glm::vec3 c) {
+  return uint32_t(to_byte(c.x)) | uint32_t(to_byte(c.y)) << 8 | uint32_t(to_byte(c.z)) << 16 | 0xff000000u;
+}
+
+}  // namespace frameless
