@@ -18,6 +18,7 @@ add_library(frameless_core STATIC
   scene/scene.cpp
   scene/scene_file.cpp
   scene/mesh_file.cpp
+  scene/mesh_generators.cpp
   scene/sphere_set.cpp
   ${builtin_scene_cpp}
   shading/material.cpp
@@ -30,6 +31,7 @@ add_library(frameless_core STATIC
   engine/camera_mailbox.cpp
   engine/view.cpp
   engine/engine.cpp
+  bench/bench.cpp
   image/image.cpp
 )
 target_include_directories(frameless_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
@@ -42,6 +44,7 @@ add_executable(frameless
   cmd/main.cpp
   cmd/scene_argument.cpp
   cmd/render_command.cpp
+  cmd/bench_command.cpp
 )
 target_link_libraries(frameless PRIVATE frameless_core CLI11::CLI11 OpenImageIO::OpenImageIO frameless_warnings)
 
@@ -58,6 +61,7 @@ add_executable(frameless_tests
   engine/pixel_partition_test.cpp
   engine/job_queue_test.cpp
   engine/engine_test.cpp
+  engine/camera_mailbox_test.cpp
   ${PROJECT_SOURCE_DIR}/tests/regression/image_regression_test.cpp
 )
 target_link_libraries(frameless_tests PRIVATE frameless_core GTest::gtest_main frameless_warnings)

@@ -10,5 +10,6 @@ namespace frameless::cmd {
 using Action = std::function<int()>;
 
 Action add_render_command(CLI::App& app);
+Action add_bench_command(CLI::App& app);
 
 }  // namespace frameless::cmd

@@ -121,9 +121,12 @@ TEST(Engine, FairShareBetweenTwoFramelessViews) {
   Engine engine(2);
   auto a = engine.create_view(default_scene(), config(Mode::frameless, 160, 120));
   auto b = engine.create_view(default_scene(), config(Mode::frameless, 160, 120));
-  std::this_thread::sleep_for(300ms);
+  // Compare what each got over the same window, once both exist and render.
+  std::this_thread::sleep_for(100ms);
+  uint64_t a0 = a->stats().pixels, b0 = b->stats().pixels;
+  std::this_thread::sleep_for(400ms);
   engine.pause();
-  double pa = double(a->stats().pixels), pb = double(b->stats().pixels);
+  double pa = double(a->stats().pixels - a0), pb = double(b->stats().pixels - b0);
   EXPECT_GT(pa, 0);
   EXPECT_NEAR(pa / (pa + pb), 0.5, 0.1) << pa << " vs " << pb;
   engine.resume();

@@ -7,6 +7,7 @@
 #include <map>
 
 #include "scene/mesh_file.h"
+#include "scene/mesh_generators.h"
 #include "scene/sphere_set.h"
 #include "util/json_reader.h"
 
@@ -253,11 +254,15 @@ class Loader {
       uint32_t material = material_of(r);
       add_transformed(box_mesh(lo, hi), r.find("transform"), material);
     } else if (type == "mesh") {
-      r.expect_keys({"type", "file", "transform", "smooth", "material"});
-      JsonReader file = r.at("file");
-      std::filesystem::path path = base_ / file.string();
+      r.expect_keys({"type", "file", "generate", "transform", "smooth", "material"});
+      if (r.has("file") == r.has("generate")) r.fail("a mesh needs exactly one of \"file\" and \"generate\"");
       uint32_t material = material_of(r);
-      TriangleMesh mesh = load_mesh_file(path.string(), name_, file.path());
+      TriangleMesh mesh;
+      if (auto file = r.find("file")) {
+        mesh = load_mesh_file((base_ / file->string()).string(), name_, file->path());
+      } else {
+        mesh = make_torus_knot(read_knot(r.at("generate")));
+      }
       if (auto smooth = r.find("smooth"); smooth && !smooth->boolean()) mesh.normals.clear();
       add_transformed(std::move(mesh), r.find("transform"), material);
     } else {
@@ -272,6 +277,20 @@ class Loader {
       }
       builder_.add_spheres(spheres, material);
     }
+  }
+
+  TorusKnotRecipe read_knot(const JsonReader& r) {
+    r.expect_keys({"shape", "p", "q", "radius", "tube_radius", "segments", "sides"});
+    r.at("shape").one_of({"torus_knot"});
+    TorusKnotRecipe k;
+    if (auto v = r.find("p")) k.p = int(v->integer_in(1, 100));
+    if (auto v = r.find("q")) k.q = int(v->integer_in(1, 100));
+    if (auto v = r.find("radius")) k.radius = float(v->number_in(0, kMaxCoordinate, true, false));
+    if (auto v = r.find("tube_radius")) k.tube_radius = float(v->number_in(0, kMaxCoordinate, true, false));
+    if (auto v = r.find("segments")) k.segments = int(v->integer_in(3, 100000));
+    if (auto v = r.find("sides")) k.sides = int(v->integer_in(3, 10000));
+    if (int64_t(k.segments) * k.sides > 50'000'000) r.fail("segments x sides exceeds 50 million vertices");
+    return k;
   }
 
   SphereSetRecipe read_recipe(const JsonReader& r) {

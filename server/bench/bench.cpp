@@ -1,0 +1,144 @@
+#include "bench/bench.h"
+
+#include <embree3/rtcore.h>
+
+#include <atomic>
+#include <chrono>
+#include <thread>
+#include <vector>
+
+#include "engine/engine.h"
+
+namespace frameless::bench {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double seconds_since(Clock::time_point start) { return std::chrono::duration<double>(Clock::now() - start).count(); }
+
+}  // namespace
+
+double raw_primary_rays_per_s(const Scene& scene, int width, int height, int threads, double seconds, bool packets) {
+  Camera camera(scene.camera, width, height);
+  std::atomic<uint64_t> total_rays{0};
+  std::atomic<uint64_t> hits{0};  // consumed, so the loop cannot be optimized away
+  std::atomic<bool> stop{false};
+  std::atomic<int64_t> next_row{0};
+
+  auto work = [&] {
+    RTCIntersectContext context;
+    rtcInitIntersectContext(&context);
+    if (packets) context.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+    uint64_t rays = 0, local_hits = 0;
+    while (!stop.load(std::memory_order_relaxed)) {
+      int y = int(next_row.fetch_add(1, std::memory_order_relaxed) % height);
+      for (int x0 = 0; x0 < width; x0 += 8) {
+        int count = std::min(8, width - x0);
+        if (packets) {
+          alignas(32) int valid[8];
+          RTCRayHit8 rh;
+          for (int k = 0; k < 8; ++k) {
+            Ray r = camera.ray(float(x0 + std::min(k, count - 1)) + 0.5f, float(y) + 0.5f);
+            valid[k] = k < count ? -1 : 0;
+            rh.ray.org_x[k] = r.origin.x, rh.ray.org_y[k] = r.origin.y, rh.ray.org_z[k] = r.origin.z;
+            rh.ray.dir_x[k] = r.direction.x, rh.ray.dir_y[k] = r.direction.y, rh.ray.dir_z[k] = r.direction.z;
+            rh.ray.tnear[k] = 0.0f, rh.ray.tfar[k] = HUGE_VALF, rh.ray.time[k] = 0.0f;
+            rh.ray.mask[k] = ~0u, rh.ray.id[k] = 0, rh.ray.flags[k] = 0;
+            rh.hit.geomID[k] = RTC_INVALID_GEOMETRY_ID;
+          }
+          rtcIntersect8(valid, scene.rtc(), &context, &rh);
+          for (int k = 0; k < count; ++k) local_hits += rh.hit.geomID[k] != RTC_INVALID_GEOMETRY_ID;
+        } else {
+          for (int k = 0; k < count; ++k) {
+            Ray r = camera.ray(float(x0 + k) + 0.5f, float(y) + 0.5f);
+            RTCRayHit rh;
+            rh.ray.org_x = r.origin.x, rh.ray.org_y = r.origin.y, rh.ray.org_z = r.origin.z;
+            rh.ray.dir_x = r.direction.x, rh.ray.dir_y = r.direction.y, rh.ray.dir_z = r.direction.z;
+            rh.ray.tnear = 0.0f, rh.ray.tfar = HUGE_VALF, rh.ray.time = 0.0f;
+            rh.ray.mask = ~0u, rh.ray.id = 0, rh.ray.flags = 0;
+            rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+            rtcIntersect1(scene.rtc(), &context, &rh);
+            local_hits += rh.hit.geomID != RTC_INVALID_GEOMETRY_ID;
+          }
+        }
+        rays += uint64_t(count);
+      }
+    }
+    total_rays.fetch_add(rays);
+    hits.fetch_add(local_hits);
+  };
+
+  auto start = Clock::now();
+  std::vector<std::thread> pool;
+  for (int t = 0; t < threads; ++t) pool.emplace_back(work);
+  std::this_thread::sleep_for(std::chrono::duration<double>(seconds));
+  stop.store(true);
+  for (std::thread& t : pool) t.join();
+  double elapsed = seconds_since(start);
+  return hits.load() <= total_rays.load() ? double(total_rays.load()) / elapsed : 0.0;
+}
+
+nlohmann::json run_bench(std::shared_ptr<const Scene> scene, const BenchOptions& o) {
+  // The ceiling first, on idle threads; a fraction of the engine's time is plenty for a steady rate.
+  const double raw_seconds = std::clamp(o.seconds / 4.0, 0.25, 2.0);
+  double raw_single = raw_primary_rays_per_s(*scene, o.width, o.height, o.threads, raw_seconds, false);
+  double raw_packets = raw_primary_rays_per_s(*scene, o.width, o.height, o.threads, raw_seconds, true);
+
+  engine::Engine pool(o.threads);
+  engine::ViewConfig config;
+  config.mode = o.mode;
+  config.width = o.width;
+  config.height = o.height;
+  config.settings.shading = o.shading;
+  config.settings.blend_alpha = o.blend_alpha;
+  config.settings.jitter = o.jitter;
+  config.camera = {scene->camera, 0};
+  auto view = pool.create_view(scene, config);
+  // Warm up (first touches of the buffers, Embree's lazy setup), then measure a window.
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  engine::ViewStats before = view->stats();
+  auto start = Clock::now();
+  std::this_thread::sleep_for(std::chrono::duration<double>(o.seconds));
+  engine::ViewStats after = view->stats();
+  double elapsed = seconds_since(start);
+  pool.remove_view(view);
+
+  auto rate = [&](uint64_t a, uint64_t b) { return double(b - a) / elapsed; };
+  nlohmann::json thread_pixels = nlohmann::json::array();
+  for (size_t t = 0; t < after.thread_pixels.size(); ++t)
+    thread_pixels.push_back(after.thread_pixels[t] - before.thread_pixels[t]);
+  uint64_t rays_before = before.rays.total(), rays_after = after.rays.total();
+  nlohmann::json j = {
+      {"scene", scene->name},
+      {"primitives", scene->primitive_count()},
+      {"mode", engine::to_string(o.mode)},
+      {"threads", o.threads},
+      {"width", o.width},
+      {"height", o.height},
+      {"shading", to_string(o.shading)},
+      {"blend_alpha", o.blend_alpha},
+      {"jitter", o.jitter},
+      {"seconds", elapsed},
+      {"pixels_per_s", rate(before.pixels, after.pixels)},
+      {"rays_per_s", rate(rays_before, rays_after)},
+      {"rays_per_s_split",
+       {{"primary", rate(before.rays.primary, after.rays.primary)},
+        {"shadow", rate(before.rays.shadow, after.rays.shadow)},
+        {"secondary", rate(before.rays.secondary, after.rays.secondary)}}},
+      {"thread_pixels", thread_pixels},
+      {"raw_primary_rays_per_s", raw_single},
+      {"raw_primary_packet_rays_per_s", raw_packets},
+      {"pixels_per_raw_primary_ray", rate(before.pixels, after.pixels) / raw_single},
+  };
+  if (o.mode == engine::Mode::sync) {
+    double frames = double(after.frames - before.frames);
+    double busy = after.busy_seconds - before.busy_seconds;
+    j["frames_per_s"] = frames / elapsed;
+    j["frames"] = after.frames - before.frames;
+    // Time not spent tracing inside jobs: taking jobs, waiting at the frame's end, swapping.
+    j["dispatch_overhead"] = 1.0 - busy / (double(o.threads) * elapsed);
+  }
+  return j;
+}
+
+}  // namespace frameless::bench

@@ -1,0 +1,32 @@
+#pragma once
+// `frameless bench`: the engines' throughput on a scene, beside the ceiling a plain Embree
+// primary-ray loop reaches on the same scene, camera and resolution in the same run.
+
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "engine/view.h"
+#include "scene/scene.h"
+
+namespace frameless::bench {
+
+struct BenchOptions {
+  engine::Mode mode = engine::Mode::frameless;
+  int threads = 1;
+  double seconds = 5.0;
+  int width = 512;
+  int height = 512;
+  Shading shading = Shading::full;
+  float blend_alpha = 1.0f;
+  bool jitter = false;
+};
+
+// Runs the raw primary-ray loop, then the engine, and returns the figures as one JSON object.
+nlohmann::json run_bench(std::shared_ptr<const Scene> scene, const BenchOptions& options);
+
+// The plain Embree loop: every pixel's primary ray through rtcIntersect1 (or rtcIntersect8 with
+// the coherent flag over 8-pixel row runs), rows shared by `threads` threads, for about
+// `seconds`. Returns rays per second.
+double raw_primary_rays_per_s(const Scene& scene, int width, int height, int threads, double seconds, bool packets);
+
+}  // namespace frameless::bench

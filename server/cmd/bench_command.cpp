@@ -1,0 +1,80 @@
+#include <fmt/format.h>
+
+#include <memory>
+#include <thread>
+
+#include "bench/bench.h"
+#include "cmd/commands.h"
+#include "cmd/scene_argument.h"
+
+namespace frameless::cmd {
+namespace {
+
+struct BenchArguments {
+  std::string scene;
+  std::string mode = "frameless";
+  std::string shading = "full";
+  int threads = 0;
+  double seconds = 5.0;
+  int width = 512;
+  int height = 512;
+  float alpha = 1.0f;
+  bool jitter = false;
+  bool json = false;
+};
+
+void print_table(const nlohmann::json& j) {
+  fmt::print("scene {} ({} primitives), {} mode, {} shading, {} threads, {}x{}, {:.2f} s\n",
+             j["scene"].get<std::string>(), j["primitives"].get<uint64_t>(), j["mode"].get<std::string>(),
+             j["shading"].get<std::string>(), j["threads"].get<int>(), j["width"].get<int>(), j["height"].get<int>(),
+             j["seconds"].get<double>());
+  fmt::print("  pixels/s              {:12.0f}\n", j["pixels_per_s"].get<double>());
+  fmt::print("  rays/s                {:12.0f}  (primary {:.0f}, shadow {:.0f}, secondary {:.0f})\n",
+             j["rays_per_s"].get<double>(), j["rays_per_s_split"]["primary"].get<double>(),
+             j["rays_per_s_split"]["shadow"].get<double>(), j["rays_per_s_split"]["secondary"].get<double>());
+  fmt::print("  raw primary rays/s    {:12.0f}  (rtcIntersect1; packets of 8: {:.0f})\n",
+             j["raw_primary_rays_per_s"].get<double>(), j["raw_primary_packet_rays_per_s"].get<double>());
+  fmt::print("  pixels per raw ray    {:12.3f}\n", j["pixels_per_raw_primary_ray"].get<double>());
+  if (j.contains("frames_per_s"))
+    fmt::print("  frames/s              {:12.2f}  (dispatch and barrier overhead {:.2f}%)\n",
+               j["frames_per_s"].get<double>(), 100.0 * j["dispatch_overhead"].get<double>());
+  fmt::print("  pixels per thread     {}\n", j["thread_pixels"].dump());
+}
+
+int run_bench_command(const BenchArguments& a) {
+  std::shared_ptr<const Scene> scene = std::make_shared<Scene>(load_scene_argument(a.scene));
+  bench::BenchOptions o;
+  o.mode = a.mode == "sync" ? engine::Mode::sync : engine::Mode::frameless;
+  o.shading = a.shading == "eyelight" ? Shading::eyelight : Shading::full;
+  o.threads = a.threads ? a.threads : int(std::max(1u, std::thread::hardware_concurrency()));
+  o.seconds = a.seconds;
+  o.width = a.width;
+  o.height = a.height;
+  o.blend_alpha = a.alpha;
+  o.jitter = a.jitter;
+  nlohmann::json j = bench::run_bench(scene, o);
+  if (a.json) fmt::print("{}\n", j.dump());
+  else print_table(j);
+  return 0;
+}
+
+}  // namespace
+
+Action add_bench_command(CLI::App& app) {
+  auto a = std::make_shared<BenchArguments>();
+  CLI::App* c = app.add_subcommand("bench", "Measure the render engines' throughput against a raw Embree ray loop");
+  c->add_option("scene", a->scene, "Scene file (JSON); the built-in default scene when omitted");
+  c->add_option("--mode", a->mode, "frameless or sync")->check(CLI::IsMember({"frameless", "sync"}));
+  c->add_option("--threads", a->threads, "Render threads (default: one per core)")->check(CLI::Range(1, 1024));
+  c->add_option("--seconds", a->seconds, "How long to measure the engine")->check(CLI::Range(0.1, 3600.0));
+  c->add_option("--width", a->width, "Image width")->check(CLI::Range(1, 16384));
+  c->add_option("--height", a->height, "Image height")->check(CLI::Range(1, 16384));
+  c->add_option("--shading", a->shading, "eyelight (one primary ray, |n.v|) or full (the Whitted tracer)")
+      ->check(CLI::IsMember({"eyelight", "full"}));
+  c->add_option("--alpha", a->alpha, "Frameless blend alpha in (0, 1]")->check(CLI::Range(0.001f, 1.0f));
+  c->add_flag("--jitter", a->jitter, "Frameless jittered anti-aliasing");
+  c->add_flag("--json", a->json, "Print one JSON object instead of a table");
+  return [c, a] { return c->parsed() ? run_bench_command(*a) : -1; };
+}
+
+}  // namespace frameless::cmd

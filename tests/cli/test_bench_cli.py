@@ -1,0 +1,55 @@
+"""`frameless bench --json`: one JSON object with the figures the engines' targets are judged by.
+Behaviour only (keys, consistency, positive rates); no test asserts a speed."""
+import json
+
+import pytest
+
+from conftest import ROOT
+
+
+def bench(run_frameless, *args):
+    r = run_frameless("bench", "--seconds", 0.3, "--width", 96, "--height", 64, "--json", *args, timeout=120)
+    assert r.returncode == 0, r.stderr
+    lines = [l for l in r.stdout.splitlines() if l.strip()]
+    assert len(lines) == 1, r.stdout
+    return json.loads(lines[0])
+
+
+@pytest.mark.parametrize("mode", ["frameless", "sync"])
+@pytest.mark.parametrize("shading", ["eyelight", "full"])
+def test_01_reports_every_figure(run_frameless, mode, shading):
+    j = bench(run_frameless, "--mode", mode, "--shading", shading, "--threads", 2)
+    assert j["mode"] == mode and j["shading"] == shading and j["threads"] == 2
+    assert (j["width"], j["height"]) == (96, 64)
+    assert j["seconds"] >= 0.3
+    for key in ("pixels_per_s", "rays_per_s", "raw_primary_rays_per_s", "raw_primary_packet_rays_per_s"):
+        assert j[key] > 0, key
+    split = j["rays_per_s_split"]
+    assert split["primary"] > 0
+    assert abs(split["primary"] + split["shadow"] + split["secondary"] - j["rays_per_s"]) <= 1e-6 * j["rays_per_s"] + 1
+    if shading == "eyelight":
+        assert split["shadow"] == 0 and split["secondary"] == 0
+        # Counters are read one after another while threads run: equal up to one quantum.
+        assert split["primary"] == pytest.approx(j["pixels_per_s"], rel=2e-3)
+    assert len(j["thread_pixels"]) == 2 and all(p > 0 for p in j["thread_pixels"])
+    if mode == "sync":
+        assert j["frames_per_s"] > 0
+        assert 0 <= j["dispatch_overhead"] < 1
+    else:
+        assert "frames_per_s" not in j
+
+
+def test_02_scene_argument_and_table_output(run_frameless):
+    r = run_frameless("bench", ROOT / "scenes" / "knot.json", "--seconds", 0.2, "--width", 64, "--height", 48,
+                      "--threads", 1)
+    assert r.returncode == 0, r.stderr
+    assert "knot" in r.stdout and "pixels/s" in r.stdout and "raw primary rays/s" in r.stdout
+    assert "96002 primitives" in r.stdout, "600 x 80 x 2 knot triangles and a 2-triangle floor"
+
+
+def test_03_bad_arguments_exit_2(run_frameless):
+    assert run_frameless("bench", "--mode", "async").returncode == 2
+    assert run_frameless("bench", "--shading", "toon").returncode == 2
+    assert run_frameless("bench", "--threads", 0).returncode == 2
+    r = run_frameless("bench", "/no/such/scene.json", "--seconds", 0.1)
+    assert r.returncode == 2 and "cannot open" in r.stderr
