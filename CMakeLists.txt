@@ -21,6 +21,10 @@ find_package(assimp REQUIRED CONFIG)
 find_package(GTest REQUIRED CONFIG)
 find_package(fmt REQUIRED CONFIG)
 find_package(CLI11 REQUIRED CONFIG)
+find_package(Boost 1.74 REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(zstd REQUIRED IMPORTED_TARGET libzstd)
+pkg_check_modules(turbojpeg REQUIRED IMPORTED_TARGET libturbojpeg)
 
 # Debian's OpenImageIO target names /usr/include/opencv4, which only libopencv-dev provides and
 # which we do not use: drop it rather than pull in OpenCV.

@@ -32,12 +32,22 @@ add_library(frameless_core STATIC
   engine/view.cpp
   engine/engine.cpp
   bench/bench.cpp
+  net/tiles.cpp
+  net/delta.cpp
+  net/delta_stream.cpp
+  net/protocol.cpp
+  net/metrics.cpp
+  net/session.cpp
   image/image.cpp
 )
 target_include_directories(frameless_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(frameless_core
   PUBLIC embree glm::glm nlohmann_json::nlohmann_json fmt::fmt Threads::Threads frameless_flags
-  PRIVATE OpenImageIO::OpenImageIO assimp::assimp frameless_warnings)
+  PRIVATE OpenImageIO::OpenImageIO assimp::assimp PkgConfig::zstd PkgConfig::turbojpeg frameless_warnings)
+
+# Beast is header-only and slow to compile: the one file that uses it is a library of its own.
+add_library(frameless_net STATIC net/server.cpp)
+target_link_libraries(frameless_net PUBLIC frameless_core Boost::headers PRIVATE frameless_warnings)
 # OpenImageIO's headers are needed by image users only through image.h, which hides them.
 
 add_executable(frameless
@@ -45,8 +55,10 @@ add_executable(frameless
   cmd/scene_argument.cpp
   cmd/render_command.cpp
   cmd/bench_command.cpp
+  cmd/serve_command.cpp
 )
-target_link_libraries(frameless PRIVATE frameless_core CLI11::CLI11 OpenImageIO::OpenImageIO frameless_warnings)
+target_link_libraries(frameless PRIVATE frameless_core frameless_net CLI11::CLI11 OpenImageIO::OpenImageIO frameless_warnings)
+target_compile_definitions(frameless PRIVATE FRAMELESS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 add_executable(frameless_tests
   util/json_reader_test.cpp

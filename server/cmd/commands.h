@@ -11,5 +11,6 @@ using Action = std::function<int()>;
 
 Action add_render_command(CLI::App& app);
 Action add_bench_command(CLI::App& app);
+Action add_serve_command(CLI::App& app);
 
 }  // namespace frameless::cmd

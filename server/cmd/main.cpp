@@ -14,7 +14,8 @@ int main(int argc, char** argv) {
   using namespace frameless;
   CLI::App app{"frameless: an interactive ray tracer after Parker et al., \"Interactive Ray Tracing\" (1999)"};
   app.require_subcommand(1);
-  std::vector<cmd::Action> actions = {cmd::add_render_command(app), cmd::add_bench_command(app)};
+  std::vector<cmd::Action> actions = {cmd::add_render_command(app), cmd::add_bench_command(app),
+                                       cmd::add_serve_command(app)};
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

@@ -102,6 +102,12 @@ std::vector<uint32_t> View::read_image() const {
   }
 }
 
+void View::read_row(int x, int y, int count, uint32_t* out) const {
+  const auto& buffer = display_[front_.load(std::memory_order_acquire)];
+  const size_t base = size_t(y) * size_t(width()) + size_t(x);
+  for (int i = 0; i < count; ++i) out[i] = buffer[base + size_t(i)].load(std::memory_order_relaxed);
+}
+
 ViewStats View::stats() const {
   ViewStats s;
   for (const Worker& w : workers_) {

@@ -103,6 +103,8 @@ class View {
   void read_chunk(uint32_t chunk, uint32_t* out) const;
   // The whole image as row-major RGBA8.
   std::vector<uint32_t> read_image() const;
+  // count pixels of row y from column x, RGBA8.
+  void read_row(int x, int y, int count, uint32_t* out) const;
   ViewStats stats() const;
 
   // --- rendering (the Engine's threads) ---

@@ -1,0 +1,196 @@
+#include "net/delta.h"
+
+#include <turbojpeg.h>
+#include <zstd.h>
+
+#include <algorithm>
+#include <bit>
+#include <cmath>
+#include <cstring>
+#include <fmt/format.h>
+#include <memory>
+
+#include "util/check.h"
+
+namespace frameless::net {
+namespace {
+
+// The protocol is little-endian, as is every machine we build for; these keep it explicit.
+static_assert(std::endian::native == std::endian::little, "deltas are encoded little-endian");
+
+template <typename T>
+void put(std::vector<uint8_t>& out, T value) {
+  const auto* bytes = reinterpret_cast<const uint8_t*>(&value);
+  out.insert(out.end(), bytes, bytes + sizeof(T));
+}
+
+template <typename T>
+T get(const uint8_t* p) {
+  T v;
+  std::memcpy(&v, p, sizeof(T));
+  return v;
+}
+
+struct JpegCompressor {
+  tjhandle handle = tjInitCompress();
+  ~JpegCompressor() { tjDestroy(handle); }
+};
+struct JpegDecompressor {
+  tjhandle handle = tjInitDecompress();
+  ~JpegDecompressor() { tjDestroy(handle); }
+};
+
+int atlas_columns(size_t tiles) { return std::max(1, int(std::ceil(std::sqrt(double(tiles))))); }
+
+}  // namespace
+
+const char* to_string(Encoding e) {
+  switch (e) {
+    case Encoding::raw: return "raw";
+    case Encoding::zstd: return "zstd";
+    case Encoding::jpeg: return "jpeg";
+  }
+  return "?";
+}
+
+std::optional<Encoding> encoding_from_string(const std::string& name) {
+  for (Encoding e : kEncodings)
+    if (name == to_string(e)) return e;
+  return std::nullopt;
+}
+
+size_t raw_payload_bytes(const TileGrid& grid, const std::vector<uint32_t>& tiles) {
+  size_t bytes = 0;
+  for (uint32_t t : tiles) bytes += size_t(grid.tile_width(int(t))) * size_t(grid.tile_height(int(t))) * 3;
+  return bytes;
+}
+
+std::vector<uint8_t> encode_delta(const Delta& d, int jpeg_quality) {
+  const TileGrid grid(int(d.width), int(d.height), d.tile_size);
+  FRAMELESS_CHECK(d.rgb.size() == raw_payload_bytes(grid, d.tiles));
+  std::vector<uint8_t> out;
+  out.reserve(kDeltaHeaderBytes + 4 * d.tiles.size() + (d.encoding == Encoding::raw ? d.rgb.size() : d.rgb.size() / 4));
+  for (char c : {'F', 'L', 'D', '1'}) out.push_back(uint8_t(c));
+  put<uint8_t>(out, uint8_t(d.encoding));
+  put<uint8_t>(out, 0);
+  put<uint16_t>(out, d.tile_size);
+  put<uint32_t>(out, d.sequence);
+  put<uint32_t>(out, d.camera_sequence);
+  put<double>(out, d.camera_client_time);
+  put<double>(out, d.server_time_ms);
+  put<uint32_t>(out, d.width);
+  put<uint32_t>(out, d.height);
+  put<uint32_t>(out, uint32_t(d.tiles.size()));
+  for (uint32_t t : d.tiles) put<uint32_t>(out, t);
+
+  switch (d.encoding) {
+    case Encoding::raw:
+      out.insert(out.end(), d.rgb.begin(), d.rgb.end());
+      break;
+    case Encoding::zstd: {
+      size_t base = out.size();
+      out.resize(base + ZSTD_compressBound(d.rgb.size()));
+      // Level 1: the fastest setting still saves most of the bytes on rendered images.
+      size_t n = ZSTD_compress(out.data() + base, out.size() - base, d.rgb.data(), d.rgb.size(), 1);
+      FRAMELESS_CHECK(!ZSTD_isError(n));
+      out.resize(base + n);
+      break;
+    }
+    case Encoding::jpeg: {
+      if (d.tiles.empty()) break;
+      const int ts = d.tile_size, cols = atlas_columns(d.tiles.size());
+      const int rows = int((d.tiles.size() + size_t(cols) - 1) / size_t(cols));
+      const int aw = cols * ts, ah = rows * ts;
+      std::vector<uint8_t> atlas(size_t(aw) * size_t(ah) * 3, 0);
+      size_t offset = 0;
+      for (size_t k = 0; k < d.tiles.size(); ++k) {
+        int tw = grid.tile_width(int(d.tiles[k])), th = grid.tile_height(int(d.tiles[k]));
+        int ax = int(k % size_t(cols)) * ts, ay = int(k / size_t(cols)) * ts;
+        for (int y = 0; y < th; ++y) {
+          std::memcpy(&atlas[(size_t(ay + y) * size_t(aw) + size_t(ax)) * 3], &d.rgb[offset], size_t(tw) * 3);
+          offset += size_t(tw) * 3;
+        }
+      }
+      thread_local JpegCompressor compressor;
+      unsigned char* jpeg = nullptr;
+      unsigned long jpeg_size = 0;
+      int rc = tjCompress2(compressor.handle, atlas.data(), aw, aw * 3, ah, TJPF_RGB, &jpeg, &jpeg_size, TJSAMP_420,
+                           std::clamp(jpeg_quality, 1, 100), TJFLAG_FASTDCT);
+      FRAMELESS_CHECK(rc == 0);
+      out.insert(out.end(), jpeg, jpeg + jpeg_size);
+      tjFree(jpeg);
+      break;
+    }
+  }
+  return out;
+}
+
+DecodeResult decode_delta(const uint8_t* data, size_t size) {
+  auto fail = [](std::string why) { return DecodeResult{std::nullopt, std::move(why)}; };
+  if (size < kDeltaHeaderBytes) return fail("shorter than the header");
+  if (std::memcmp(data, "FLD1", 4) != 0) return fail("bad magic");
+  Delta d;
+  uint8_t encoding = data[4];
+  if (encoding > 2) return fail(fmt::format("unknown encoding {}", encoding));
+  d.encoding = Encoding(encoding);
+  d.tile_size = get<uint16_t>(data + 6);
+  d.sequence = get<uint32_t>(data + 8);
+  d.camera_sequence = get<uint32_t>(data + 12);
+  d.camera_client_time = get<double>(data + 16);
+  d.server_time_ms = get<double>(data + 24);
+  d.width = get<uint32_t>(data + 32);
+  d.height = get<uint32_t>(data + 36);
+  uint32_t n = get<uint32_t>(data + 40);
+  if (d.tile_size == 0 || d.width == 0 || d.height == 0 || d.width > 65536 || d.height > 65536)
+    return fail("bad image or tile size");
+  const TileGrid grid(int(d.width), int(d.height), d.tile_size);
+  if (n > uint32_t(grid.count()) || size < kDeltaHeaderBytes + 4 * size_t(n)) return fail("bad tile count");
+  for (uint32_t i = 0; i < n; ++i) {
+    uint32_t t = get<uint32_t>(data + kDeltaHeaderBytes + 4 * i);
+    if (t >= uint32_t(grid.count()) || (i > 0 && t <= d.tiles.back())) return fail("tile indices not ascending in range");
+    d.tiles.push_back(t);
+  }
+  const uint8_t* payload = data + kDeltaHeaderBytes + 4 * size_t(n);
+  const size_t payload_size = size - (kDeltaHeaderBytes + 4 * size_t(n));
+  const size_t raw = raw_payload_bytes(grid, d.tiles);
+  switch (d.encoding) {
+    case Encoding::raw:
+      if (payload_size != raw) return fail("raw payload size mismatch");
+      d.rgb.assign(payload, payload + payload_size);
+      break;
+    case Encoding::zstd: {
+      unsigned long long content = ZSTD_getFrameContentSize(payload, payload_size);
+      if (content != raw) return fail("zstd content size mismatch");
+      d.rgb.resize(raw);
+      size_t got = ZSTD_decompress(d.rgb.data(), raw, payload, payload_size);
+      if (ZSTD_isError(got) || got != raw) return fail("zstd frame does not decompress");
+      break;
+    }
+    case Encoding::jpeg: {
+      if (n == 0) break;
+      thread_local JpegDecompressor decompressor;
+      int w = 0, h = 0, subsampling = 0, colorspace = 0;
+      if (tjDecompressHeader3(decompressor.handle, payload, (unsigned long)payload_size, &w, &h, &subsampling,
+                              &colorspace) != 0)
+        return fail("not a JPEG");
+      const int ts = d.tile_size, cols = atlas_columns(n);
+      if (w != cols * ts || h != int((n + uint32_t(cols) - 1) / uint32_t(cols)) * ts) return fail("atlas size mismatch");
+      std::vector<uint8_t> atlas(size_t(w) * size_t(h) * 3);
+      if (tjDecompress2(decompressor.handle, payload, (unsigned long)payload_size, atlas.data(), w, w * 3, h, TJPF_RGB,
+                        0) != 0)
+        return fail("JPEG does not decode");
+      for (size_t k = 0; k < n; ++k) {
+        int tw = grid.tile_width(int(d.tiles[k])), th = grid.tile_height(int(d.tiles[k]));
+        int ax = int(k % size_t(cols)) * ts, ay = int(k / size_t(cols)) * ts;
+        for (int y = 0; y < th; ++y) {
+          const uint8_t* row = &atlas[(size_t(ay + y) * size_t(w) + size_t(ax)) * 3];
+          d.rgb.insert(d.rgb.end(), row, row + size_t(tw) * 3);
+        }
+      }
+      break;
+    }
+  }
+  return {std::move(d), ""};
+}
+
+}  // namespace frameless::net

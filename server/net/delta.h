@@ -1,0 +1,46 @@
+#pragma once
+// Deltas, the binary server-to-client message of proto/PROTOCOL.md: a header, the changed
+// tiles' indices, and their RGB8 pixels raw, in one zstd frame, or as one JPEG atlas.
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "net/tiles.h"
+
+namespace frameless::net {
+
+enum class Encoding : uint8_t { raw = 0, zstd = 1, jpeg = 2 };
+const char* to_string(Encoding e);
+std::optional<Encoding> encoding_from_string(const std::string& name);
+inline constexpr Encoding kEncodings[] = {Encoding::raw, Encoding::zstd, Encoding::jpeg};
+
+inline constexpr size_t kDeltaHeaderBytes = 44;
+
+struct Delta {
+  Encoding encoding = Encoding::raw;
+  uint32_t sequence = 0;
+  uint32_t camera_sequence = 0;
+  double camera_client_time = 0.0;
+  double server_time_ms = 0.0;
+  uint32_t width = 0, height = 0;
+  uint16_t tile_size = kTileSize;
+  std::vector<uint32_t> tiles;  // ascending
+  std::vector<uint8_t> rgb;     // the raw payload: each tile's pixels in turn, RGB8
+};
+
+// Encodes the delta; jpeg_quality in [1, 100] for the jpeg encoding.
+std::vector<uint8_t> encode_delta(const Delta& delta, int jpeg_quality = 80);
+
+// Decodes a delta (the payload back to raw RGB8), or says what is wrong with it.
+struct DecodeResult {
+  std::optional<Delta> delta;
+  std::string error;
+};
+DecodeResult decode_delta(const uint8_t* data, size_t size);
+
+// The raw payload size of a set of tiles.
+size_t raw_payload_bytes(const TileGrid& grid, const std::vector<uint32_t>& tiles);
+
+}  // namespace frameless::net

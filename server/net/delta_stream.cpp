@@ -1,0 +1,83 @@
+#include "net/delta_stream.h"
+
+#include <algorithm>
+
+namespace frameless::net {
+
+void DeltaStream::reset(const engine::View& view) {
+  grid_ = TileGrid(view.width(), view.height());
+  chunk_tiles_ = tiles_of_chunks(view.layout(), grid_);
+  sent_versions_.assign(view.layout().chunks.size(), 0);
+  tile_changed_.assign(size_t(grid_.count()), 0);
+  // Deltas of the old View still in flight do not count against the new one.
+  last_acked_ = last_sent_;
+}
+
+void DeltaStream::camera_sent(uint32_t session_sequence, uint32_t client_sequence, double client_time) {
+  cameras_.push_back({session_sequence, client_sequence, client_time});
+  if (cameras_.size() > kCamerasKept) cameras_.pop_front();
+}
+
+std::optional<std::vector<uint8_t>> DeltaStream::next(const engine::View& view, Encoding encoding, int jpeg_quality,
+                                                      double server_time_ms, DeltaStats* stats) {
+  if (!can_send() || sent_versions_.empty()) return std::nullopt;
+  uint32_t newest_camera = 0;
+  uint64_t coalesced = 0;
+  bool any = false;
+  for (uint32_t c = 0; c < sent_versions_.size(); ++c) {
+    uint64_t v = view.chunk_version(c);  // acquire: the chunk's pixels are at least this new
+    if (v == sent_versions_[c]) continue;
+    any = true;
+    coalesced += v - sent_versions_[c] - 1;
+    sent_versions_[c] = v;
+    newest_camera = std::max(newest_camera, view.chunk_camera_sequence(c));
+    for (uint32_t t : chunk_tiles_[c]) tile_changed_[t] = 1;
+  }
+  if (!any) return std::nullopt;
+
+  Delta d;
+  d.encoding = encoding;
+  d.sequence = ++last_sent_;
+  d.server_time_ms = server_time_ms;
+  d.width = uint32_t(grid_.width);
+  d.height = uint32_t(grid_.height);
+  d.tile_size = uint16_t(grid_.tile_size);
+  for (uint32_t t = 0; t < tile_changed_.size(); ++t)
+    if (tile_changed_[t]) d.tiles.push_back(t), tile_changed_[t] = 0;
+  d.rgb.resize(raw_payload_bytes(grid_, d.tiles));
+  uint8_t* out = d.rgb.data();
+  std::vector<uint32_t> row(size_t(grid_.tile_size));
+  for (uint32_t t : d.tiles) {
+    int x0 = grid_.x0(int(t)), y0 = grid_.y0(int(t)), w = grid_.tile_width(int(t)), h = grid_.tile_height(int(t));
+    for (int y = 0; y < h; ++y) {
+      view.read_row(x0, y0 + y, w, row.data());
+      for (int x = 0; x < w; ++x) {
+        *out++ = uint8_t(row[size_t(x)]);
+        *out++ = uint8_t(row[size_t(x)] >> 8);
+        *out++ = uint8_t(row[size_t(x)] >> 16);
+      }
+    }
+  }
+  // Echo this client's newest camera that the pixels reflect (others in the session steer too).
+  for (auto it = cameras_.rbegin(); it != cameras_.rend(); ++it) {
+    if (it->session_sequence <= newest_camera) {
+      d.camera_sequence = it->client_sequence;
+      d.camera_client_time = it->client_time;
+      break;
+    }
+  }
+  if (stats) {
+    stats->tiles = d.tiles.size();
+    stats->pixels = d.rgb.size() / 3;
+    stats->coalesced_updates = coalesced;
+  }
+  return encode_delta(d, jpeg_quality);
+}
+
+bool DeltaStream::ack(uint32_t seq) {
+  if (seq > last_sent_) return false;
+  last_acked_ = std::max(last_acked_, seq);
+  return true;
+}
+
+}  // namespace frameless::net

@@ -1,0 +1,67 @@
+#pragma once
+// The JSON messages of proto/PROTOCOL.md: parsing and checking what clients send, and building
+// what the server sends. No networking here, so every rule is unit-tested on its own.
+
+#include <cstdint>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <variant>
+
+#include "engine/view.h"
+#include "net/delta.h"
+#include "scene/camera.h"
+
+namespace frameless::net {
+
+inline constexpr int kProtocolVersion = 1;
+inline constexpr size_t kMaxClientMessageBytes = 64 * 1024;
+inline constexpr uint32_t kMaxUnackedDeltas = 2;
+inline constexpr int kMinSize = 16, kMaxWidth = 3840, kMaxHeight = 2160;
+
+struct HelloMessage {
+  int version = 0;
+  std::string client;
+  std::optional<Encoding> encoding;
+};
+struct CameraMessage {
+  uint32_t seq = 0;
+  double time = 0.0;
+  CameraSpec spec;
+};
+struct SettingsMessage {
+  std::optional<float> alpha;
+  std::optional<bool> jitter, shadows;
+  std::optional<Encoding> encoding;
+  std::optional<int> jpeg_quality;
+  std::optional<int> width, height;
+};
+struct AckMessage {
+  uint32_t seq = 0;
+};
+using ClientMessage = std::variant<HelloMessage, CameraMessage, SettingsMessage, AckMessage>;
+
+// What is wrong with a client message, and what the server does about it.
+struct ProtocolError {
+  enum class Kind {
+    invalid_json,  // close 1007
+    unknown_type,  // error reply
+    bad_field,     // error reply
+  } kind = Kind::bad_field;
+  std::string message;   // "camera: /fov: 200 is out of range: must be in (0, 180)"
+  std::string field;     // "fov"
+  std::string for_type;  // "camera"
+};
+
+std::variant<ClientMessage, ProtocolError> parse_client_message(std::string_view text);
+
+const char* to_string(ProtocolError::Kind kind);
+nlohmann::json error_message(const std::string& code, const std::string& message, const std::string& field = "",
+                             const std::string& for_type = "");
+nlohmann::json camera_json(const CameraSpec& spec, uint32_t seq);
+
+// Session names: 1 to 64 of [A-Za-z0-9_.-].
+bool valid_session_name(std::string_view name);
+
+}  // namespace frameless::net

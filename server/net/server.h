@@ -1,0 +1,41 @@
+#pragma once
+// The service: one port for HTTP (the browser client's files, /healthz, /metrics) and the
+// WebSocket /ws, on Boost.Beast with one network thread. Network code never renders; it reads
+// Views through their lock-free display words and chunk versions.
+
+#include <cstdint>
+#include <memory>
+#include <string>
+
+#include "engine/engine.h"
+#include "net/session.h"
+
+namespace frameless::net {
+
+struct ServerOptions {
+  std::string bind = "127.0.0.1";
+  uint16_t port = 8080;  // 0: any free port
+  std::string web_root;  // the browser client's folder (client/web)
+  std::string vendor_root;  // node_modules, for the client's third-party modules
+  SessionDefaults defaults;
+};
+
+class Server {
+ public:
+  Server(engine::Engine& engine, std::shared_ptr<const Scene> scene, ServerOptions options);
+  ~Server();
+
+  // Binds and listens; throws UserError when the address cannot be used. Returns the port.
+  uint16_t listen();
+  // Serves until SIGINT or SIGTERM (or stop()), then closes every client with 1001 and returns.
+  void run();
+  // Any thread: begin the same clean shutdown a signal starts.
+  void stop();
+
+  struct Impl;  // Beast lives in server.cpp alone: it is slow to compile
+
+ private:
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace frameless::net
