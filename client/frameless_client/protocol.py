@@ -1,0 +1,188 @@
+"""The Frameless streaming protocol (proto/PROTOCOL.md), version 1: message builders, delta
+decoding and a framebuffer that deltas are applied to. Shared by every Python tool."""
+from __future__ import annotations
+
+import io
+import json
+import math
+import struct
+from dataclasses import dataclass, field
+
+import numpy as np
+import zstandard
+from PIL import Image
+
+VERSION = 1
+MAGIC = b"FLD1"
+HEADER = struct.Struct("<4sBBHIIddIII")  # 44 bytes
+ENCODINGS = {0: "raw", 1: "zstd", 2: "jpeg"}
+ENCODING_IDS = {name: i for i, name in ENCODINGS.items()}
+# Deltas of a full 4K frame, raw, plus headroom: what a client must let its socket receive.
+MAX_DELTA_BYTES = 3840 * 2160 * 3 + 65536 * 4 + 4096
+
+
+class ProtocolError(ValueError):
+    """A server message that does not follow the protocol."""
+
+
+@dataclass
+class Delta:
+    encoding: str
+    sequence: int
+    camera_sequence: int
+    camera_client_time: float
+    server_time_ms: float
+    width: int
+    height: int
+    tile_size: int
+    tiles: list[int]
+    rgb: bytes  # each tile's pixels in turn, RGB8
+
+    def tile_rect(self, tile: int) -> tuple[int, int, int, int]:
+        return tile_rect(self.width, self.height, self.tile_size, tile)
+
+
+def tiles_x(width: int, tile_size: int) -> int:
+    return (width + tile_size - 1) // tile_size
+
+
+def tile_rect(width: int, height: int, tile_size: int, tile: int) -> tuple[int, int, int, int]:
+    """(x0, y0, w, h) of a tile: row-major, the last column and row cut to the image."""
+    cols = tiles_x(width, tile_size)
+    x0, y0 = (tile % cols) * tile_size, (tile // cols) * tile_size
+    return x0, y0, min(tile_size, width - x0), min(tile_size, height - y0)
+
+
+def raw_payload_bytes(width: int, height: int, tile_size: int, tiles: list[int]) -> int:
+    total = 0
+    for t in tiles:
+        _, _, w, h = tile_rect(width, height, tile_size, t)
+        total += w * h * 3
+    return total
+
+
+def decode_delta(data: bytes) -> Delta:
+    """Parses a binary delta, decoding its payload back to raw RGB8 tiles."""
+    if len(data) < HEADER.size:
+        raise ProtocolError("delta shorter than its header")
+    magic, enc, _reserved, tile_size, seq, cam_seq, cam_time, server_time, width, height, n = HEADER.unpack_from(data)
+    if magic != MAGIC:
+        raise ProtocolError(f"bad delta magic {magic!r}")
+    if enc not in ENCODINGS:
+        raise ProtocolError(f"unknown delta encoding {enc}")
+    if tile_size == 0 or width == 0 or height == 0:
+        raise ProtocolError("zero image or tile size")
+    count = tiles_x(width, tile_size) * ((height + tile_size - 1) // tile_size)
+    if n > count or len(data) < HEADER.size + 4 * n:
+        raise ProtocolError("bad tile count")
+    tiles = list(struct.unpack_from(f"<{n}I", data, HEADER.size))
+    if any(t >= count for t in tiles) or any(b <= a for a, b in zip(tiles, tiles[1:])):
+        raise ProtocolError("tile indices not ascending within the image")
+    payload = data[HEADER.size + 4 * n:]
+    raw_size = raw_payload_bytes(width, height, tile_size, tiles)
+    encoding = ENCODINGS[enc]
+    if encoding == "raw":
+        rgb = bytes(payload)
+    elif encoding == "zstd":
+        try:
+            rgb = zstandard.ZstdDecompressor().decompress(payload, max_output_size=raw_size)
+        except zstandard.ZstdError as e:
+            raise ProtocolError(f"zstd payload: {e}") from e
+    else:
+        rgb = _decode_jpeg_atlas(payload, width, height, tile_size, tiles)
+    if len(rgb) != raw_size:
+        raise ProtocolError(f"payload holds {len(rgb)} bytes of pixels, the tiles need {raw_size}")
+    return Delta(encoding, seq, cam_seq, cam_time, server_time, width, height, tile_size, tiles, rgb)
+
+
+def _decode_jpeg_atlas(payload: bytes, width: int, height: int, tile_size: int, tiles: list[int]) -> bytes:
+    if not tiles:
+        return b""
+    cols = max(1, math.ceil(math.sqrt(len(tiles))))
+    rows = (len(tiles) + cols - 1) // cols
+    try:
+        atlas = np.asarray(Image.open(io.BytesIO(payload)).convert("RGB"))
+    except Exception as e:  # Pillow raises many kinds for bad data
+        raise ProtocolError(f"jpeg payload: {e}") from e
+    if atlas.shape[:2] != (rows * tile_size, cols * tile_size):
+        raise ProtocolError(f"jpeg atlas is {atlas.shape[1]}x{atlas.shape[0]}, expected "
+                            f"{cols * tile_size}x{rows * tile_size}")
+    parts = []
+    for k, t in enumerate(tiles):
+        _, _, w, h = tile_rect(width, height, tile_size, t)
+        ax, ay = (k % cols) * tile_size, (k // cols) * tile_size
+        parts.append(np.ascontiguousarray(atlas[ay:ay + h, ax:ax + w]).tobytes())
+    return b"".join(parts)
+
+
+@dataclass
+class Framebuffer:
+    """The client's copy of the image, RGB8, top row first; deltas are written into it."""
+    width: int
+    height: int
+    pixels: np.ndarray = field(init=False)
+
+    def __post_init__(self):
+        self.pixels = np.zeros((self.height, self.width, 3), dtype=np.uint8)
+
+    def apply(self, delta: Delta) -> int:
+        """Writes the delta's tiles; returns the number of pixels written."""
+        if (delta.width, delta.height) != (self.width, self.height):
+            raise ProtocolError(f"delta for {delta.width}x{delta.height}, framebuffer is {self.width}x{self.height}")
+        rgb = np.frombuffer(delta.rgb, dtype=np.uint8)
+        offset = written = 0
+        for t in delta.tiles:
+            x0, y0, w, h = delta.tile_rect(t)
+            n = w * h * 3
+            self.pixels[y0:y0 + h, x0:x0 + w] = rgb[offset:offset + n].reshape(h, w, 3)
+            offset += n
+            written += w * h
+        return written
+
+
+# --- client messages ---
+
+def hello(client: str = "frameless-python/1", encoding: str | None = None) -> str:
+    m = {"type": "hello", "version": VERSION, "client": client}
+    if encoding:
+        m["encoding"] = encoding
+    return json.dumps(m)
+
+
+def camera(seq: int, time_ms: float, eye, look_at, up, fov: float) -> str:
+    return json.dumps({"type": "camera", "seq": seq, "time": time_ms, "eye": list(map(float, eye)),
+                       "look_at": list(map(float, look_at)), "up": list(map(float, up)), "fov": float(fov)})
+
+
+def settings(**members) -> str:
+    return json.dumps({"type": "settings", **members})
+
+
+def ack(seq: int) -> str:
+    return json.dumps({"type": "ack", "seq": seq})
+
+
+def parse_server_message(text: str) -> dict:
+    """A text message from the server, checked for the members its type must have."""
+    try:
+        message = json.loads(text)
+    except json.JSONDecodeError as e:
+        raise ProtocolError(f"server sent invalid JSON: {e}") from e
+    if not isinstance(message, dict) or not isinstance(message.get("type"), str):
+        raise ProtocolError("server message without a type")
+    required = {
+        "hello": ("version", "session", "width", "height", "tile_size", "tiles_x", "tiles_y", "encodings",
+                  "max_unacked", "scene", "camera", "settings", "limits"),
+        "camera": ("seq", "eye", "look_at", "up", "fov"),
+        "settings": ("alpha", "jitter", "shadows", "width", "height"),
+        "stats": ("session_clients", "render_pixels_per_s", "deltas_sent", "bytes_sent"),
+        "error": ("code", "message"),
+    }.get(message["type"])
+    if required is None:
+        raise ProtocolError(f"unknown server message type {message['type']!r}")
+    missing = [k for k in required if k not in message]
+    if missing:
+        raise ProtocolError(f"{message['type']} message lacks {', '.join(missing)}")
+    if message["type"] == "hello" and message["version"] != VERSION:
+        raise ProtocolError(f"server speaks protocol version {message['version']}, this client {VERSION}")
+    return message
