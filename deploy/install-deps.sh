@@ -36,6 +36,14 @@ if [ ${#missing[@]} -gt 0 ]; then
   apt-get install -y -qq --no-install-recommends "${wanted[@]}"
 fi
 
+# Node.js and npm for the browser client's packages and tests: the machine's own when it has
+# them (any recent one), Debian's otherwise.
+if ! command -v node >/dev/null || ! command -v npm >/dev/null; then
+  say "installing Debian's nodejs and npm"
+  apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends nodejs npm
+fi
+
 # --- Python venv -----------------------------------------------------------------------------
 python=/usr/bin/python3
 requirements=client/requirements.txt

@@ -320,6 +320,7 @@ http::response<http::string_body> Server::Impl::respond(const http::request<http
   std::string target(req.target());
   if (auto q = target.find('?'); q != std::string::npos) target.resize(q);
   if (target == "/healthz") return reply(http::status::ok, "ok\n", "text/plain");
+  if (target == "/favicon.ico") return reply(http::status::no_content, "", "image/x-icon");
   if (target == "/metrics")
     return reply(http::status::ok, metrics.prometheus_text(sessions.rendered_pixels(), sessions.rendered_rays()),
                  "text/plain; version=0.0.4");

@@ -1,0 +1,91 @@
+// The page: wires transport, protocol client, display and controls, and keeps the HUD.
+import { Transport } from './transport.js';
+import { StreamClient } from './stream_client.js';
+import { Display, decodeJpegInBrowser } from './display.js';
+import { CameraControls } from './camera_controls.js';
+
+const $ = (id) => document.getElementById(id);
+const params = new URLSearchParams(location.search);
+const session = params.get('session');
+const wsUrl = `${location.protocol === 'https:' ? 'wss' : 'ws'}://${location.host}/ws${session ? `?session=${encodeURIComponent(session)}` : ''}`;
+
+const canvas = $('view');
+const display = new Display(canvas);
+const client = new StreamClient(new Transport(wsUrl), { encoding: $('encoding').value, jpegDecoder: decodeJpegInBrowser });
+let controls = null;
+
+// What tests and scripts can read: window.frameless.
+const state = { cameraSeq: 0, reflectedSeq: 0, deltas: 0, session: null, width: 0, height: 0, errors: [] };
+window.frameless = state;
+
+client.onstate = (s, detail) => { $('status').textContent = detail ? `${s}: ${detail}` : s; state.connection = s; };
+client.onerror = (e) => { state.errors.push(String(e.message || e)); console.warn(e); };
+client.onhello = (h) => {
+  display.resize(h.width, h.height);
+  const camera = { eye: h.camera.eye, lookAt: h.camera.look_at, up: h.camera.up, fov: h.camera.fov };
+  if (!controls) controls = new CameraControls(canvas, camera);
+  else controls.set(camera);
+  $('alpha').value = h.settings.alpha;
+  $('alpha-value').textContent = h.settings.alpha;
+  $('jitter').checked = h.settings.jitter;
+  $('shadows').checked = h.settings.shadows;
+  Object.assign(state, { session: h.session, width: h.width, height: h.height });
+};
+client.ondelta = (delta, rgb) => { display.apply(delta, rgb); state.deltas += 1; state.reflectedSeq = client.reflectedSeq; };
+client.oncamera = (camera) => controls && controls.set(camera);
+client.onsettings = (s) => {
+  $('alpha').value = s.alpha;
+  $('alpha-value').textContent = s.alpha;
+  $('jitter').checked = s.jitter;
+  $('shadows').checked = s.shadows;
+};
+
+$('alpha').addEventListener('input', (e) => {
+  $('alpha-value').textContent = e.target.value;
+  client.sendSettings({ alpha: Number(e.target.value) });
+});
+$('jitter').addEventListener('change', (e) => client.sendSettings({ jitter: e.target.checked }));
+$('shadows').addEventListener('change', (e) => client.sendSettings({ shadows: e.target.checked }));
+$('encoding').addEventListener('change', (e) => client.sendSettings({ encoding: e.target.value }));
+
+// One loop at the display's rate: steer, send the camera while it moves, draw, acknowledge.
+let lastFrame = performance.now(), frames = 0;
+let hudTime = lastFrame, hudStats = { deltas: 0, bytes: 0, pixels: 0 };
+function frame(now) {
+  const seconds = Math.min(0.1, (now - lastFrame) / 1000);
+  lastFrame = now;
+  if (controls) {
+    controls.tick(seconds);
+    if (controls.changed) {
+      client.sendCamera(controls.camera);
+      state.cameraSeq = client.cameraSeq;
+      controls.changed = false;
+    }
+  }
+  display.draw();
+  client.acknowledgeDrawn();
+  frames += 1;
+  if (now - hudTime >= 500) updateHud(now);
+  requestAnimationFrame(frame);
+}
+
+function updateHud(now) {
+  const dt = (now - hudTime) / 1000;
+  const s = client.stats;
+  const fmt = (v, digits = 1) => (Number.isFinite(v) ? v.toFixed(digits) : '–');
+  $('hud-fps').textContent = fmt(frames / dt, 0);
+  $('hud-deltas').textContent = fmt((s.deltas - hudStats.deltas) / dt, 0);
+  $('hud-pixels').textContent = fmt((s.pixels - hudStats.pixels) / dt / 1e6, 2);
+  $('hud-mbits').textContent = fmt(((s.bytes - hudStats.bytes) * 8) / dt / 1e6, 1);
+  const recent = s.latencies.slice(-20).sort((a, b) => a - b);
+  $('hud-latency').textContent = recent.length ? fmt(recent[Math.floor(recent.length / 2)], 0) : '–';
+  $('hud-seq').textContent = String(client.cameraSeq);
+  if (s.latencies.length > 1000) s.latencies.splice(0, s.latencies.length - 1000);
+  Object.assign(state, { fps: frames / dt, latencies: [...s.latencies] });
+  hudStats = { deltas: s.deltas, bytes: s.bytes, pixels: s.pixels };
+  hudTime = now;
+  frames = 0;
+}
+
+client.start();
+requestAnimationFrame(frame);

@@ -1,0 +1,139 @@
+// The Frameless streaming protocol, version 1 (proto/PROTOCOL.md): message builders and delta
+// decoding. No DOM here, so node's test runner checks it against proto/vectors/.
+import { decompress as zstdDecompress } from 'fzstd';
+
+export const VERSION = 1;
+export const HEADER_BYTES = 44;
+export const ENCODINGS = ['raw', 'zstd', 'jpeg'];
+
+export class ProtocolError extends Error {}
+
+export function tileRect(width, height, tileSize, tile) {
+  const cols = Math.ceil(width / tileSize);
+  const x0 = (tile % cols) * tileSize;
+  const y0 = Math.floor(tile / cols) * tileSize;
+  return { x0, y0, w: Math.min(tileSize, width - x0), h: Math.min(tileSize, height - y0) };
+}
+
+export function rawPayloadBytes(width, height, tileSize, tiles) {
+  let total = 0;
+  for (const t of tiles) {
+    const r = tileRect(width, height, tileSize, t);
+    total += r.w * r.h * 3;
+  }
+  return total;
+}
+
+// Parses a delta's header and tile list; `payload` is still encoded (see decodePayload).
+export function parseDelta(buffer) {
+  const bytes = buffer instanceof Uint8Array ? buffer : new Uint8Array(buffer);
+  if (bytes.length < HEADER_BYTES) throw new ProtocolError('delta shorter than its header');
+  const view = new DataView(bytes.buffer, bytes.byteOffset, bytes.byteLength);
+  const magic = String.fromCharCode(bytes[0], bytes[1], bytes[2], bytes[3]);
+  if (magic !== 'FLD1') throw new ProtocolError(`bad delta magic ${JSON.stringify(magic)}`);
+  const encoding = ENCODINGS[bytes[4]];
+  if (!encoding) throw new ProtocolError(`unknown delta encoding ${bytes[4]}`);
+  const d = {
+    encoding,
+    tileSize: view.getUint16(6, true),
+    sequence: view.getUint32(8, true),
+    cameraSequence: view.getUint32(12, true),
+    cameraClientTime: view.getFloat64(16, true),
+    serverTimeMs: view.getFloat64(24, true),
+    width: view.getUint32(32, true),
+    height: view.getUint32(36, true),
+  };
+  const n = view.getUint32(40, true);
+  if (!d.tileSize || !d.width || !d.height) throw new ProtocolError('zero image or tile size');
+  const count = Math.ceil(d.width / d.tileSize) * Math.ceil(d.height / d.tileSize);
+  if (n > count || bytes.length < HEADER_BYTES + 4 * n) throw new ProtocolError('bad tile count');
+  d.tiles = new Array(n);
+  for (let i = 0; i < n; i++) {
+    const t = view.getUint32(HEADER_BYTES + 4 * i, true);
+    if (t >= count || (i > 0 && t <= d.tiles[i - 1])) throw new ProtocolError('tile indices not ascending within the image');
+    d.tiles[i] = t;
+  }
+  d.payload = bytes.subarray(HEADER_BYTES + 4 * n);
+  d.rawBytes = rawPayloadBytes(d.width, d.height, d.tileSize, d.tiles);
+  return d;
+}
+
+// The raw RGB8 payload (each tile's pixels in turn). jpegDecoder(bytes) must resolve to
+// {width, height, data: RGBA Uint8ClampedArray}: the browser's image decoder, injected.
+export async function decodePayload(d, jpegDecoder) {
+  let rgb;
+  if (d.encoding === 'raw') rgb = d.payload;
+  else if (d.encoding === 'zstd') rgb = zstdDecompress(d.payload);
+  else rgb = await decodeJpegAtlas(d, jpegDecoder);
+  if (rgb.length !== d.rawBytes) throw new ProtocolError(`payload holds ${rgb.length} bytes of pixels, the tiles need ${d.rawBytes}`);
+  return rgb;
+}
+
+async function decodeJpegAtlas(d, jpegDecoder) {
+  if (d.tiles.length === 0) return new Uint8Array(0);
+  if (!jpegDecoder) throw new ProtocolError('no JPEG decoder');
+  const cols = Math.max(1, Math.ceil(Math.sqrt(d.tiles.length)));
+  const rows = Math.ceil(d.tiles.length / cols);
+  const atlas = await jpegDecoder(d.payload);
+  if (atlas.width !== cols * d.tileSize || atlas.height !== rows * d.tileSize)
+    throw new ProtocolError(`jpeg atlas is ${atlas.width}x${atlas.height}, expected ${cols * d.tileSize}x${rows * d.tileSize}`);
+  const out = new Uint8Array(d.rawBytes);
+  let o = 0;
+  d.tiles.forEach((t, k) => {
+    const r = tileRect(d.width, d.height, d.tileSize, t);
+    const ax = (k % cols) * d.tileSize, ay = Math.floor(k / cols) * d.tileSize;
+    for (let y = 0; y < r.h; y++) {
+      let i = ((ay + y) * atlas.width + ax) * 4;
+      for (let x = 0; x < r.w; x++, i += 4) {
+        out[o++] = atlas.data[i];
+        out[o++] = atlas.data[i + 1];
+        out[o++] = atlas.data[i + 2];
+      }
+    }
+  });
+  return out;
+}
+
+// Writes decoded tiles into an RGB8 framebuffer of width x height; returns the rows touched.
+export function applyTiles(d, rgb, framebuffer) {
+  let o = 0, top = d.height, bottom = 0;
+  for (const t of d.tiles) {
+    const r = tileRect(d.width, d.height, d.tileSize, t);
+    for (let y = 0; y < r.h; y++) {
+      const row = ((r.y0 + y) * d.width + r.x0) * 3;
+      framebuffer.set(rgb.subarray(o, o + r.w * 3), row);
+      o += r.w * 3;
+    }
+    top = Math.min(top, r.y0);
+    bottom = Math.max(bottom, r.y0 + r.h);
+  }
+  return { top, bottom };
+}
+
+export const hello = (client = 'frameless-web/1', encoding) =>
+  JSON.stringify(encoding ? { type: 'hello', version: VERSION, client, encoding } : { type: 'hello', version: VERSION, client });
+export const cameraMessage = (seq, time, c) =>
+  JSON.stringify({ type: 'camera', seq, time, eye: c.eye, look_at: c.lookAt, up: c.up, fov: c.fov });
+export const settingsMessage = (members) => JSON.stringify({ type: 'settings', ...members });
+export const ack = (seq) => JSON.stringify({ type: 'ack', seq });
+
+const REQUIRED = {
+  hello: ['version', 'session', 'width', 'height', 'tile_size', 'tiles_x', 'tiles_y', 'encodings', 'max_unacked',
+          'scene', 'camera', 'settings', 'limits'],
+  camera: ['seq', 'eye', 'look_at', 'up', 'fov'],
+  settings: ['alpha', 'jitter', 'shadows', 'width', 'height'],
+  stats: ['session_clients', 'render_pixels_per_s', 'deltas_sent', 'bytes_sent'],
+  error: ['code', 'message'],
+};
+
+export function parseServerMessage(text) {
+  let m;
+  try { m = JSON.parse(text); } catch (e) { throw new ProtocolError(`server sent invalid JSON: ${e.message}`); }
+  if (typeof m !== 'object' || m === null || typeof m.type !== 'string') throw new ProtocolError('server message without a type');
+  const required = REQUIRED[m.type];
+  if (!required) throw new ProtocolError(`unknown server message type ${JSON.stringify(m.type)}`);
+  const missing = required.filter((k) => !(k in m));
+  if (missing.length) throw new ProtocolError(`${m.type} message lacks ${missing.join(', ')}`);
+  if (m.type === 'hello' && m.version !== VERSION) throw new ProtocolError(`server speaks version ${m.version}, this client ${VERSION}`);
+  return m;
+}

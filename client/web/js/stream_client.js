@@ -1,0 +1,107 @@
+// The protocol's state machine over a Transport: hello, then deltas in and camera, settings and
+// acks out. One failure path (the transport's close) leads back to connecting. Decoding is
+// serialized through a queue so deltas apply in order; each is acknowledged once drawn.
+import * as protocol from './protocol.js';
+
+export class StreamClient {
+  constructor(transport, { encoding = 'zstd', jpegDecoder = null, now = () => performance.now() } = {}) {
+    this.transport = transport;
+    this.encoding = encoding;
+    this.jpegDecoder = jpegDecoder;
+    this.now = now;
+    this.state = 'connecting';
+    this.hello = null;
+    this.cameraSeq = 0;
+    this.sentCameras = new Map();  // seq -> client time, until a delta reflects it
+    this.reflectedSeq = 0;
+    this.decoding = Promise.resolve();
+    this.drawnUnacked = [];
+    this.stats = { deltas: 0, bytes: 0, pixels: 0, latencies: [] };
+    this.onhello = () => {};
+    this.ondelta = () => {};     // (delta, rgb): apply to the display
+    this.oncamera = () => {};    // another client of the session steered
+    this.onsettings = () => {};
+    this.onstate = () => {};
+    this.onerror = () => {};
+    transport.onopen = () => {
+      this.setState('awaiting_hello');
+      transport.send(protocol.hello('frameless-web/1', this.encoding));
+    };
+    transport.onmessage = (data) => this.receive(data);
+    transport.onclose = (code, reason) => {
+      this.setState('connecting', code ? `closed (${code}${reason ? ': ' + reason : ''}), reconnecting` : 'reconnecting');
+      this.drawnUnacked = [];
+    };
+  }
+
+  start() { this.transport.connect(); }
+
+  setState(state, detail = '') {
+    this.state = state;
+    this.onstate(state, detail);
+  }
+
+  receive(data) {
+    if (typeof data === 'string') return this.receiveText(data);
+    if (this.state !== 'streaming') return;
+    const bytes = data.byteLength;
+    // Chain decodes so they finish in arrival order even when JPEG decoding is asynchronous.
+    this.decoding = this.decoding.then(async () => {
+      const delta = protocol.parseDelta(data);
+      const rgb = await protocol.decodePayload(delta, this.jpegDecoder);
+      this.stats.deltas += 1;
+      this.stats.bytes += bytes;
+      this.stats.pixels += rgb.length / 3;
+      this.noteLatency(delta);
+      this.ondelta(delta, rgb);
+      this.drawnUnacked.push(delta.sequence);
+    }).catch((e) => this.onerror(e));
+  }
+
+  receiveText(text) {
+    let m;
+    try { m = protocol.parseServerMessage(text); } catch (e) { return this.onerror(e); }
+    if (m.type === 'hello') {
+      this.hello = m;
+      this.drawnUnacked = [];
+      this.setState('streaming', `session ${m.session}, ${m.width}x${m.height}`);
+      this.onhello(m);
+    } else if (m.type === 'camera') {
+      this.oncamera({ eye: m.eye, lookAt: m.look_at, up: m.up, fov: m.fov });
+    } else if (m.type === 'settings') {
+      this.onsettings(m);
+    } else if (m.type === 'error') {
+      this.onerror(new Error(`${m.code}: ${m.message}`));
+    }
+  }
+
+  // A delta reflects every camera up to its sequence: latency is measured to the first such.
+  noteLatency(delta) {
+    if (delta.cameraSequence <= this.reflectedSeq) return;
+    this.reflectedSeq = delta.cameraSequence;
+    const sent = this.sentCameras.get(delta.cameraSequence);
+    if (sent !== undefined) this.stats.latencies.push(this.now() - sent);
+    for (const seq of this.sentCameras.keys()) if (seq <= delta.cameraSequence) this.sentCameras.delete(seq);
+  }
+
+  // Called after the display drew: acknowledge what it showed.
+  acknowledgeDrawn() {
+    if (!this.drawnUnacked.length || this.state !== 'streaming') return;
+    this.transport.send(protocol.ack(this.drawnUnacked[this.drawnUnacked.length - 1]));
+    this.drawnUnacked = [];
+  }
+
+  sendCamera(camera) {
+    if (this.state !== 'streaming') return;
+    this.cameraSeq += 1;
+    const time = this.now();
+    this.sentCameras.set(this.cameraSeq, time);
+    if (this.sentCameras.size > 512) this.sentCameras.delete(this.sentCameras.keys().next().value);
+    this.transport.send(protocol.cameraMessage(this.cameraSeq, time, camera));
+  }
+
+  sendSettings(members) {
+    if (members.encoding) this.encoding = members.encoding;
+    if (this.state === 'streaming') this.transport.send(protocol.settingsMessage(members));
+  }
+}
