@@ -1,0 +1,302 @@
+"""The service end to end over loopback: handshake, deltas that reassemble the still image,
+flow control with a stalled client, sessions, bad input with the right close codes while
+another client keeps streaming, metrics and clean shutdown. Every loop is bounded in time."""
+import asyncio
+import json
+import signal
+import subprocess
+import time
+
+import numpy as np
+import pytest
+from PIL import Image
+from websockets.asyncio.client import connect
+from websockets.exceptions import ConnectionClosed
+
+from conftest import BUILD
+from frameless_client import protocol as p
+from service_fixtures import LiveServer
+
+W, H = 96, 64
+
+
+@pytest.fixture
+def server():
+    s = LiveServer(width=W, height=H)
+    yield s
+    s.stop()
+
+
+def still_image(tmp_path, camera=None):
+    """`frameless render` of the built-in scene at the service's size, as an RGB array."""
+    out = tmp_path / "still.png"
+    args = [str(BUILD / "bin" / "frameless"), "render", "-o", str(out), "--width", str(W), "--height", str(H)]
+    subprocess.run(args, check=True, capture_output=True)
+    return np.asarray(Image.open(out).convert("RGB"))
+
+
+class Client:
+    """A minimal viewer: hello, then deltas applied to a framebuffer and acknowledged."""
+
+    def __init__(self, ws, hello):
+        self.ws, self.hello = ws, hello
+        self.fb = p.Framebuffer(hello["width"], hello["height"])
+        self.deltas, self.texts = [], []
+
+    @classmethod
+    async def open(cls, url, encoding="raw", session=None):
+        ws = await connect(url + (f"?session={session}" if session else ""), max_size=p.MAX_DELTA_BYTES)
+        await ws.send(p.hello(encoding=encoding))
+        hello = p.parse_server_message(await asyncio.wait_for(ws.recv(), 10))
+        assert hello["type"] == "hello"
+        return cls(ws, hello)
+
+    async def pump(self, seconds, ack=True):
+        """Receives for `seconds`, acknowledging each delta; returns the deltas received."""
+        got = []
+        deadline = time.monotonic() + seconds
+        while (left := deadline - time.monotonic()) > 0:
+            try:
+                m = await asyncio.wait_for(self.ws.recv(), left)
+            except asyncio.TimeoutError:
+                break
+            if isinstance(m, bytes):
+                d = p.decode_delta(m)
+                if (d.width, d.height) != (self.fb.width, self.fb.height):
+                    self.fb = p.Framebuffer(d.width, d.height)
+                self.fb.apply(d)
+                got.append(d)
+                if ack:
+                    await self.ws.send(p.ack(d.sequence))
+            else:
+                msg = p.parse_server_message(m)
+                self.texts.append(msg)
+                if msg["type"] == "hello":
+                    self.fb = p.Framebuffer(msg["width"], msg["height"])
+        self.deltas += got
+        return got
+
+
+def run(coro):
+    return asyncio.run(asyncio.wait_for(coro, 120))
+
+
+def test_01_healthz_metrics_and_the_page(server):
+    assert server.get("/healthz") == (200, "ok\n")
+    status, page = server.get("/")
+    assert status == 200 and "<canvas" in page and "js/app.js" in page
+    status, module = server.get("/vendor/fzstd/esm/index.mjs")
+    assert status == 200 and "export" in module
+    m = server.metrics()
+    for name in ("frameless_pixels_updated_total", "frameless_deltas_sent_total", "frameless_clients_connected",
+                 "frameless_camera_updates_total", "frameless_coalesced_chunk_updates_total",
+                 'frameless_encoded_bytes_sent_total{encoding="zstd"}'):
+        assert name in m, name
+    with pytest.raises(Exception):
+        server.get("/../../etc/passwd")
+
+
+@pytest.mark.parametrize("encoding", ["raw", "zstd", "jpeg"])
+def test_02_deltas_reassemble_the_still_image(server, tmp_path, encoding):
+    want = still_image(tmp_path)
+
+    async def go():
+        c = await Client.open(server.ws, encoding)
+        assert c.hello["width"] == W and c.hello["encodings"] == ["raw", "zstd", "jpeg"]
+        await c.pump(1.5)
+        assert c.deltas and all(d.encoding == encoding for d in c.deltas)
+        await c.ws.close()
+        return c.fb.pixels
+
+    got = run(go()).astype(int)
+    diff = np.abs(got - want.astype(int))
+    if encoding == "jpeg":
+        assert diff.mean() < 6, f"jpeg mean error {diff.mean():.2f}"
+    else:
+        assert diff.max() == 0, f"lossless encodings reproduce the still image exactly; max diff {diff.max()}"
+
+
+def test_03_stalled_client_gets_no_more_than_max_unacked_and_loses_nothing(server, tmp_path):
+    want = still_image(tmp_path)
+
+    async def go():
+        stalled = await Client.open(server.ws)
+        other = await Client.open(server.ws)
+        # The stalled one never acks: after max_unacked deltas the server stops sending to it.
+        first = await stalled.pump(1.0, ack=False)
+        assert 1 <= len(first) <= stalled.hello["max_unacked"], len(first)
+        # Meanwhile the other client streams on as usual.
+        before = len(other.deltas)
+        await asyncio.gather(stalled.pump(1.0, ack=False), other.pump(1.0))
+        assert len(stalled.deltas) == len(first), "no deltas past max_unacked"
+        assert len(other.deltas) - before >= 5, "a stalled client does not slow the others"
+        # Resuming: one ack, and what changed meanwhile arrives; the image is complete.
+        await stalled.ws.send(p.ack(stalled.deltas[-1].sequence))
+        await stalled.pump(1.0)
+        assert len(stalled.deltas) > len(first)
+        return stalled.fb.pixels
+
+    assert np.array_equal(run(go()), want), "the resumed client's image equals the still image"
+
+
+def test_04_camera_moves_the_image_and_latency_is_echoed(server):
+    async def go():
+        c = await Client.open(server.ws)
+        await c.pump(0.8)
+        before = c.fb.pixels.copy()
+        cam = c.hello["camera"]
+        t0 = time.monotonic() * 1000
+        await c.ws.send(p.camera(1, t0, [cam["eye"][0] + 1.5, cam["eye"][1], cam["eye"][2]], cam["look_at"],
+                                 cam["up"], cam["fov"]))
+        got = await c.pump(1.5)
+        reflecting = [d for d in got if d.camera_sequence >= 1]
+        assert reflecting, "deltas reflect the new camera"
+        assert reflecting[0].camera_client_time == pytest.approx(t0), "the client's own time is echoed"
+        assert not np.array_equal(c.fb.pixels, before), "the image changed"
+        await c.ws.close()
+
+    run(go())
+
+
+def test_05_shared_sessions_share_camera_and_view_separate_ones_do_not(server):
+    async def go():
+        a = await Client.open(server.ws, session="demo")
+        b = await Client.open(server.ws, session="demo")
+        c = await Client.open(server.ws, session="other")
+        assert a.hello["session"] == b.hello["session"] == "demo" and c.hello["session"] == "other"
+        cam = a.hello["camera"]
+        await a.ws.send(p.camera(1, 0.0, [2.0, 2.0, 5.0], cam["look_at"], cam["up"], cam["fov"]))
+        await asyncio.gather(a.pump(1.5), b.pump(1.5), c.pump(1.5))
+        forwarded = [t for t in b.texts if t["type"] == "camera"]
+        assert forwarded and forwarded[-1]["eye"] == [2.0, 2.0, 5.0], "b is told a steered"
+        assert not [t for t in c.texts if t["type"] == "camera"], "another session is not"
+        assert np.array_equal(a.fb.pixels, b.fb.pixels), "one View for the session"
+        assert not np.array_equal(a.fb.pixels, c.fb.pixels)
+        m = server.metrics()
+        assert m["frameless_sessions_active"] == 2 and m["frameless_clients_connected"] == 3
+        for x in (a, b, c):
+            await x.ws.close()
+
+    run(go())
+    deadline = time.monotonic() + 10
+    while time.monotonic() < deadline and server.metrics()["frameless_sessions_active"] != 0:
+        time.sleep(0.05)
+    assert server.metrics()["frameless_sessions_active"] == 0, "sessions end with their last client"
+
+
+def test_06_settings_change_resolution_and_blend(server):
+    async def go():
+        c = await Client.open(server.ws, session="res")
+        await c.ws.send(p.settings(width=48, height=32, alpha=0.5, jitter=True, encoding="zstd"))
+        await c.pump(1.5)
+        replies = [t for t in c.texts if t["type"] == "settings"]
+        assert replies and replies[-1]["width"] == 48 and replies[-1]["alpha"] == 0.5
+        assert replies[-1]["jitter"] is True and replies[-1]["encoding"] == "zstd"
+        assert any(t["type"] == "hello" and t["width"] == 48 for t in c.texts), "a new hello for the new size"
+        assert c.deltas[-1].width == 48 and c.deltas[-1].encoding == "zstd"
+        await c.ws.close()
+
+    run(go())
+
+
+CAMERA_OK = {"type": "camera", "seq": 1, "time": 0, "eye": [0, 1, 5], "look_at": [0, 0, 0], "up": [0, 1, 0], "fov": 40}
+
+# (name, what to send after the hello, expected: error code to reply, or close code)
+BAD_AFTER_HELLO = [
+    ("unknown_type", json.dumps({"type": "teleport"}), ("error", "unknown_type")),
+    ("no_type", json.dumps({"seq": 1}), ("error", "unknown_type")),
+    ("missing_field", json.dumps({k: v for k, v in CAMERA_OK.items() if k != "fov"}), ("error", "bad_field", "fov")),
+    ("wrong_type", json.dumps({**CAMERA_OK, "eye": "here"}), ("error", "bad_field", "eye")),
+    ("nan", json.dumps({**CAMERA_OK, "fov": float("nan")}), ("close", 1007)),
+    ("infinite", json.dumps({**CAMERA_OK, "eye": [1e999, 0, 0]}).replace("Infinity", "1e999"), ("close", 1007)),
+    ("absurd_fov", json.dumps({**CAMERA_OK, "fov": 400}), ("error", "bad_field", "fov")),
+    ("absurd_eye", json.dumps({**CAMERA_OK, "eye": [1e30, 0, 0]}), ("error", "bad_field", "eye")),
+    ("up_parallel", json.dumps({**CAMERA_OK, "up": [0, -1, -5]}), ("error", "bad_field", "up")),
+    ("negative_seq", json.dumps({**CAMERA_OK, "seq": -3}), ("error", "bad_field", "seq")),
+    ("bad_alpha", json.dumps({"type": "settings", "alpha": 0}), ("error", "bad_field", "alpha")),
+    ("huge_size", json.dumps({"type": "settings", "width": 100000, "height": 10}), ("error", "bad_field", "width")),
+    ("unknown_member", json.dumps({**CAMERA_OK, "zoom": 2}), ("error", "bad_field", "zoom")),
+    ("ack_unsent", json.dumps({"type": "ack", "seq": 999999}), ("error", "bad_state")),
+    ("invalid_json", "{not json", ("close", 1007)),
+    ("not_an_object", "[1, 2, 3]", ("close", 1007)),
+    ("binary", b"\x00\x01binary", ("close", 1003)),
+    ("oversized", json.dumps({"type": "camera", "pad": "x" * 70000}), ("close", 1009)),
+    ("second_hello", p.hello(), ("close", 1008)),
+]
+
+
+async def expect_outcome(ws, expected):
+    deadline = time.monotonic() + 10
+    while time.monotonic() < deadline:
+        try:
+            m = await asyncio.wait_for(ws.recv(), deadline - time.monotonic())
+        except ConnectionClosed as e:
+            assert expected[0] == "close", f"closed with {e.rcvd.code if e.rcvd else None}, expected {expected}"
+            assert e.rcvd is not None and e.rcvd.code == expected[1], f"close code {e.rcvd and e.rcvd.code}"
+            return
+        if isinstance(m, str):
+            msg = json.loads(m)
+            if msg["type"] == "error":
+                assert expected[0] == "error", f"error reply {msg}, expected {expected}"
+                assert msg["code"] == expected[1], msg
+                if len(expected) > 2:
+                    assert msg.get("field") == expected[2], msg
+                return
+    pytest.fail(f"neither an error nor a close within 10 s (expected {expected})")
+
+
+@pytest.mark.parametrize("case", BAD_AFTER_HELLO, ids=[c[0] for c in BAD_AFTER_HELLO])
+def test_07_bad_input_gets_an_error_or_the_right_close_while_others_stream(server, case):
+    name, message, expected = case
+
+    async def go():
+        watcher = await Client.open(server.ws)
+        await watcher.pump(0.3)
+        bad = await connect(server.ws, max_size=p.MAX_DELTA_BYTES)
+        await bad.send(p.hello())
+        await bad.recv()
+        before = len(watcher.deltas)
+        await asyncio.gather(bad.send(message), watcher.pump(0.2))
+        await asyncio.gather(expect_outcome(bad, expected), watcher.pump(0.8))
+        assert len(watcher.deltas) > before, "the other client kept receiving deltas"
+        if expected[0] == "error":
+            # The connection stays usable after an error reply.
+            await bad.send(json.dumps(CAMERA_OK))
+            await bad.send(p.ack(1))
+        await bad.close()
+        await watcher.ws.close()
+
+    run(go())
+
+
+@pytest.mark.parametrize("first", [json.dumps(CAMERA_OK), json.dumps({"type": "ack", "seq": 1}),
+                                   json.dumps({"type": "hello", "version": 99})],
+                         ids=["camera_before_hello", "ack_before_hello", "wrong_version"])
+def test_08_messages_before_the_hello_close_1008(server, first):
+    async def go():
+        ws = await connect(server.ws)
+        await ws.send(first)
+        await expect_outcome(ws, ("close", 1008))
+
+    run(go())
+
+
+def test_09_bad_session_names_are_refused_before_the_upgrade(server):
+    async def go():
+        for name in ("has space", "x" * 65, "semi;colon", ""):
+            with pytest.raises(Exception):
+                await connect(server.ws + "?session=" + name)
+
+    run(go())
+    assert server.process.poll() is None, "the server is still up"
+
+
+def test_10_clean_shutdown_closes_clients_with_1001(server):
+    async def go():
+        c = await Client.open(server.ws)
+        await c.pump(0.3)
+        server.process.send_signal(signal.SIGINT)
+        await expect_outcome(c.ws, ("close", 1001))
+
+    run(go())
+    assert server.process.wait(timeout=15) == 0, "threads joined and a normal exit"
