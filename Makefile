@@ -18,11 +18,11 @@ build: deps $(BUILD)/build.ninja
 	cmake --build $(BUILD) -j $(JOBS)
 
 run: build
-	@$(BUILD)/bin/frameless render $(SCENE) -o $(BUILD)/default.png
-	@echo "rendered the default scene: $(CURDIR)/$(BUILD)/default.png"
+	$(BUILD)/bin/frameless serve $(SCENE) --port $(PORT)
 
 test: build
 	cd $(BUILD) && ctest --output-on-failure -j $(JOBS)
+	node --test client/web/tests/
 	.venv/bin/python -m pytest -q tests
 	$(MAKE) --no-print-directory test-tsan
 

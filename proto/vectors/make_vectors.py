@@ -1,0 +1,135 @@
+#!/usr/bin/env python3
+"""Writes the golden protocol vectors and vectors.json, their description.
+
+Built from proto/PROTOCOL.md directly (struct, zstandard, Pillow), not from any of the three
+decoders under test. Run from the project's venv:  .venv/bin/python proto/vectors/make_vectors.py
+"""
+import io
+import json
+import math
+import pathlib
+import struct
+
+import zstandard
+from PIL import Image
+
+HERE = pathlib.Path(__file__).resolve().parent
+W, H, TILE = 40, 20, 16  # 3 x 2 tiles; the last column 8 wide, the last row 4 high
+TILES = [0, 2, 5]
+
+
+def rect(t):
+    cols = (W + TILE - 1) // TILE
+    x0, y0 = (t % cols) * TILE, (t // cols) * TILE
+    return x0, y0, min(TILE, W - x0), min(TILE, H - y0)
+
+
+def pixel(x, y, t):
+    return ((x * 6) % 256, (y * 12) % 256, (40 + 70 * t) % 256)
+
+
+def raw_payload():
+    out = bytearray()
+    for t in TILES:
+        x0, y0, w, h = rect(t)
+        for y in range(y0, y0 + h):
+            for x in range(x0, x0 + w):
+                out += bytes(pixel(x, y, t))
+    return bytes(out)
+
+
+def header(encoding, seq, cam_seq, cam_time, server_time, tiles):
+    return (struct.pack("<4sBBHIIddIII", b"FLD1", encoding, 0, TILE, seq, cam_seq, cam_time, server_time, W, H,
+                        len(tiles)) + struct.pack(f"<{len(tiles)}I", *tiles))
+
+
+def jpeg_atlas(raw):
+    cols = max(1, math.ceil(math.sqrt(len(TILES))))
+    rows = (len(TILES) + cols - 1) // cols
+    atlas = Image.new("RGB", (cols * TILE, rows * TILE))
+    offset = 0
+    for k, t in enumerate(TILES):
+        _, _, w, h = rect(t)
+        tile = Image.frombytes("RGB", (w, h), raw[offset:offset + w * h * 3])
+        offset += w * h * 3
+        atlas.paste(tile, ((k % cols) * TILE, (k // cols) * TILE))
+    buffer = io.BytesIO()
+    atlas.save(buffer, format="JPEG", quality=95)
+    return buffer.getvalue()
+
+
+def main():
+    raw = raw_payload()
+    common = {"tile_size": TILE, "width": W, "height": H, "tiles": TILES,
+              "pixels_rule": "tile t, pixel (x, y): RGB = ((6x) % 256, (12y) % 256, (40 + 70t) % 256)",
+              "rgb_bytes": len(raw)}
+    vectors = []
+    files = {
+        "delta_raw.bin": (header(0, 7, 3, 1234.5, 1.7e12, TILES) + raw,
+                          {"encoding": "raw", "sequence": 7, "camera_sequence": 3, "camera_client_time": 1234.5,
+                           "server_time_ms": 1.7e12, "exact": True}),
+        "delta_zstd.bin": (header(1, 8, 3, 1234.5, 1.7e12 + 16, TILES) + zstandard.ZstdCompressor(level=3).compress(raw),
+                           {"encoding": "zstd", "sequence": 8, "camera_sequence": 3, "camera_client_time": 1234.5,
+                            "server_time_ms": 1.7e12 + 16, "exact": True}),
+        "delta_jpeg.bin": (header(2, 9, 4, 2000.25, 1.7e12 + 32, TILES) + jpeg_atlas(raw),
+                           {"encoding": "jpeg", "sequence": 9, "camera_sequence": 4, "camera_client_time": 2000.25,
+                            "server_time_ms": 1.7e12 + 32, "exact": False, "max_mean_error": 6.0}),
+        "delta_empty.bin": (header(0, 10, 0, 0.0, 1.7e12 + 48, []),
+                            {"encoding": "raw", "sequence": 10, "camera_sequence": 0, "camera_client_time": 0.0,
+                             "server_time_ms": 1.7e12 + 48, "exact": True, "tiles": [], "rgb_bytes": 0}),
+    }
+    for name, (data, description) in files.items():
+        (HERE / name).write_bytes(data)
+        vectors.append({"file": name, "kind": "delta", **common, **description})
+
+    bad = {
+        "bad_magic.bin": b"XXXX" + files["delta_raw.bin"][0][4:],
+        "bad_truncated.bin": files["delta_raw.bin"][0][:30],
+        "bad_tile_order.bin": header(0, 1, 0, 0.0, 0.0, [2, 0]) + raw[:0],
+        "bad_payload_size.bin": files["delta_raw.bin"][0][:-5],
+    }
+    for name, data in bad.items():
+        (HERE / name).write_bytes(data)
+        vectors.append({"file": name, "kind": "bad_delta"})
+
+    hello = {"type": "hello", "version": 1, "session": "demo", "width": W, "height": H, "tile_size": TILE,
+             "tiles_x": 3, "tiles_y": 2, "encodings": ["raw", "zstd", "jpeg"], "encoding": "zstd",
+             "max_unacked": 2, "mode": "frameless",
+             "scene": {"name": "default", "bounds": {"min": [-30, 0, -30], "max": [30, 2, 30]}},
+             "camera": {"seq": 0, "eye": [0, 1.6, 6.2], "look_at": [0, 0.8, 0], "up": [0, 1, 0], "fov": 40},
+             "settings": {"alpha": 1.0, "jitter": False, "shadows": True},
+             "limits": {"max_message_bytes": 65536, "max_width": 3840, "max_height": 2160,
+                        "min_width": 16, "min_height": 16}}
+    server_messages = [
+        ("server_hello.json", hello),
+        ("server_error.json", {"type": "error", "code": "bad_field", "message": "camera: /fov: 200 is out of range",
+                               "field": "fov", "for": "camera"}),
+        ("server_stats.json", {"type": "stats", "session_clients": 2, "render_pixels_per_s": 24500000,
+                               "deltas_sent": 812, "bytes_sent": 9000000, "camera_seq": 17}),
+    ]
+    for name, message in server_messages:
+        (HERE / name).write_text(json.dumps(message, indent=1) + "\n")
+        vectors.append({"file": name, "kind": "server_message", "type": message["type"]})
+
+    client_messages = [
+        ("client_camera.json", {"type": "camera", "seq": 17, "time": 123456.25, "eye": [0, 1.6, 6.2],
+                                "look_at": [0, 0.8, 0], "up": [0, 1, 0], "fov": 40}, "ok", None),
+        ("client_settings.json", {"type": "settings", "alpha": 0.5, "jitter": True, "encoding": "jpeg",
+                                  "jpeg_quality": 75, "width": 960, "height": 540}, "ok", None),
+        ("client_ack.json", {"type": "ack", "seq": 41}, "ok", None),
+        ("client_hello.json", {"type": "hello", "version": 1, "client": "test", "encoding": "zstd"}, "ok", None),
+        ("client_bad_fov.json", {"type": "camera", "seq": 1, "time": 0, "eye": [0, 0, 5], "look_at": [0, 0, 0],
+                                 "up": [0, 1, 0], "fov": 200}, "bad_field", "fov"),
+        ("client_bad_type.json", {"type": "warp"}, "unknown_type", "type"),
+        ("client_bad_member.json", {"type": "ack", "seq": 1, "extra": True}, "bad_field", "extra"),
+    ]
+    for name, message, outcome, field in client_messages:
+        (HERE / name).write_text(json.dumps(message) + "\n")
+        vectors.append({"file": name, "kind": "client_message", "type": message["type"], "outcome": outcome,
+                        "field": field})
+
+    (HERE / "vectors.json").write_text(json.dumps({"version": 1, "vectors": vectors}, indent=1) + "\n")
+
+
+if __name__ == "__main__":
+    main()

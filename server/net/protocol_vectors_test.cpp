@@ -1,0 +1,155 @@
+// The shared golden vectors of proto/vectors/ (written from PROTOCOL.md by make_vectors.py),
+// decoded here as the Python and JavaScript clients decode them in their own tests.
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "net/delta.h"
+#include "net/protocol.h"
+
+namespace frameless::net {
+namespace {
+
+namespace fs = std::filesystem;
+const fs::path kVectors = fs::path(FRAMELESS_SOURCE_DIR) / "proto" / "vectors";
+
+std::string read(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+nlohmann::json vectors() { return nlohmann::json::parse(read(kVectors / "vectors.json"))["vectors"]; }
+
+// The rule make_vectors.py paints tiles with.
+std::vector<uint8_t> expected_rgb(const nlohmann::json& v) {
+  TileGrid grid(v["width"], v["height"], v["tile_size"]);
+  std::vector<uint8_t> rgb;
+  for (uint32_t t : v["tiles"].get<std::vector<uint32_t>>())
+    for (int y = grid.y0(int(t)); y < grid.y0(int(t)) + grid.tile_height(int(t)); ++y)
+      for (int x = grid.x0(int(t)); x < grid.x0(int(t)) + grid.tile_width(int(t)); ++x) {
+        rgb.push_back(uint8_t((x * 6) % 256));
+        rgb.push_back(uint8_t((y * 12) % 256));
+        rgb.push_back(uint8_t((40 + 70 * int(t)) % 256));
+      }
+  return rgb;
+}
+
+TEST(ProtocolVectors, DeltasDecodeToWhatTheyDescribe) {
+  int checked = 0;
+  for (const auto& v : vectors()) {
+    if (v["kind"] != "delta") continue;
+    SCOPED_TRACE(v["file"].get<std::string>());
+    std::string bytes = read(kVectors / v["file"].get<std::string>());
+    DecodeResult r = decode_delta(reinterpret_cast<const uint8_t*>(bytes.data()), bytes.size());
+    ASSERT_TRUE(r.delta) << r.error;
+    const Delta& d = *r.delta;
+    EXPECT_EQ(to_string(d.encoding), v["encoding"].get<std::string>());
+    EXPECT_EQ(d.sequence, v["sequence"].get<uint32_t>());
+    EXPECT_EQ(d.camera_sequence, v["camera_sequence"].get<uint32_t>());
+    EXPECT_EQ(d.camera_client_time, v["camera_client_time"].get<double>());
+    EXPECT_EQ(d.server_time_ms, v["server_time_ms"].get<double>());
+    EXPECT_EQ(d.width, v["width"].get<uint32_t>());
+    EXPECT_EQ(d.tiles, v["tiles"].get<std::vector<uint32_t>>());
+    std::vector<uint8_t> want = expected_rgb(v);
+    ASSERT_EQ(d.rgb.size(), want.size());
+    if (v["exact"]) {
+      EXPECT_EQ(d.rgb, want);
+    } else {
+      double error = 0;
+      for (size_t i = 0; i < want.size(); ++i) error += std::abs(int(d.rgb[i]) - int(want[i]));
+      EXPECT_LE(error / double(want.size()), v["max_mean_error"].get<double>());
+    }
+    ++checked;
+  }
+  EXPECT_EQ(checked, 4);
+}
+
+TEST(ProtocolVectors, TheEncoderWritesTheRawVectorByteForByte) {
+  for (const auto& v : vectors()) {
+    if (v["file"] != "delta_raw.bin") continue;
+    Delta d;
+    d.encoding = Encoding::raw;
+    d.sequence = v["sequence"];
+    d.camera_sequence = v["camera_sequence"];
+    d.camera_client_time = v["camera_client_time"];
+    d.server_time_ms = v["server_time_ms"];
+    d.width = v["width"];
+    d.height = v["height"];
+    d.tile_size = v["tile_size"];
+    d.tiles = v["tiles"].get<std::vector<uint32_t>>();
+    d.rgb = expected_rgb(v);
+    std::vector<uint8_t> encoded = encode_delta(d);
+    std::string want = read(kVectors / "delta_raw.bin");
+    EXPECT_EQ(std::string(encoded.begin(), encoded.end()), want);
+    // zstd and jpeg round-trip through our own decoder.
+    for (Encoding e : {Encoding::zstd, Encoding::jpeg}) {
+      d.encoding = e;
+      std::vector<uint8_t> bytes = encode_delta(d, 95);
+      DecodeResult r = decode_delta(bytes.data(), bytes.size());
+      ASSERT_TRUE(r.delta) << r.error;
+      EXPECT_EQ(r.delta->tiles, d.tiles);
+      if (e == Encoding::zstd) {
+        EXPECT_EQ(r.delta->rgb, d.rgb);
+      }
+    }
+    return;
+  }
+  FAIL() << "delta_raw.bin not described";
+}
+
+TEST(ProtocolVectors, BadDeltasAreRefused) {
+  int checked = 0;
+  for (const auto& v : vectors()) {
+    if (v["kind"] != "bad_delta") continue;
+    std::string bytes = read(kVectors / v["file"].get<std::string>());
+    DecodeResult r = decode_delta(reinterpret_cast<const uint8_t*>(bytes.data()), bytes.size());
+    EXPECT_FALSE(r.delta) << v["file"];
+    EXPECT_FALSE(r.error.empty());
+    ++checked;
+  }
+  EXPECT_EQ(checked, 4);
+}
+
+TEST(ProtocolVectors, ClientMessagesParseOrAreRefusedNamingTheField) {
+  int checked = 0;
+  for (const auto& v : vectors()) {
+    if (v["kind"] != "client_message") continue;
+    SCOPED_TRACE(v["file"].get<std::string>());
+    auto parsed = parse_client_message(read(kVectors / v["file"].get<std::string>()));
+    if (v["outcome"] == "ok") {
+      EXPECT_TRUE(std::holds_alternative<ClientMessage>(parsed));
+    } else {
+      ASSERT_TRUE(std::holds_alternative<ProtocolError>(parsed));
+      const ProtocolError& e = std::get<ProtocolError>(parsed);
+      EXPECT_EQ(to_string(e.kind), v["outcome"].get<std::string>());
+      EXPECT_EQ(e.field, v["field"].get<std::string>()) << e.message;
+    }
+    ++checked;
+  }
+  EXPECT_EQ(checked, 7);
+}
+
+TEST(Protocol, CameraFieldsAreChecked) {
+  auto err = [](const char* text) {
+    auto r = parse_client_message(text);
+    return std::holds_alternative<ProtocolError>(r) ? std::get<ProtocolError>(r) : ProtocolError{};
+  };
+  EXPECT_EQ(err(R"({"type":"camera","seq":1,"eye":[0,0,0],"look_at":[0,0,0],"up":[0,1,0],"fov":40})").field, "look_at");
+  EXPECT_EQ(err(R"({"type":"camera","seq":1,"eye":[0,0,5],"look_at":[0,0,0],"up":[0,0,0],"fov":40})").field, "up");
+  EXPECT_EQ(err(R"({"type":"camera","seq":0,"eye":[0,0,5],"look_at":[0,0,0],"up":[0,1,0],"fov":40})").field, "seq");
+  EXPECT_EQ(err(R"({"type":"settings","width":64})").kind, ProtocolError::Kind::bad_field);
+  EXPECT_EQ(err("NaN").kind, ProtocolError::Kind::invalid_json);
+  EXPECT_EQ(err("\"text\"").kind, ProtocolError::Kind::invalid_json);
+  EXPECT_TRUE(valid_session_name("demo-1_a.b"));
+  EXPECT_FALSE(valid_session_name(""));
+  EXPECT_FALSE(valid_session_name("a b"));
+  EXPECT_FALSE(valid_session_name(std::string(65, 'a')));
+}
+
+}  // namespace
+}  // namespace frameless::net

@@ -1,0 +1,54 @@
+// Drives the browser client in Debian's headless Chromium through playwright-core:
+//   node drive_viewer.mjs URL OUT_DIR
+// waits until the canvas stops changing (converged), saves it as before.png, drags the mouse
+// across it, waits for deltas reflecting the new camera, saves after.png, and prints the
+// client's state (window.frameless) before and after as one JSON line.
+import { chromium } from 'playwright-core';
+import { writeFileSync } from 'node:fs';
+
+const [url, outDir] = process.argv.slice(2);
+const browser = await chromium.launch({
+  executablePath: '/usr/bin/chromium',
+  args: ['--no-sandbox', '--use-angle=swiftshader', '--enable-unsafe-swiftshader', '--disable-background-networking',
+         '--disable-component-update', '--no-first-run'],
+});
+try {
+  const page = await browser.newPage({ viewport: { width: 900, height: 700 } });
+  const problems = [];
+  page.on('pageerror', (e) => problems.push(e.message));
+  await page.goto(url);
+  const canvasPng = async () => Buffer.from((await page.evaluate(() =>
+    document.getElementById('view').toDataURL('image/png'))).split(',')[1], 'base64');
+  const waitFor = async (predicate, limitMs) => {
+    const deadline = Date.now() + limitMs;
+    while (Date.now() < deadline) {
+      if (await page.evaluate(predicate)) return true;
+      await page.waitForTimeout(50);
+    }
+    return false;
+  };
+  const streaming = await waitFor(() => window.frameless && window.frameless.deltas > 5, 30000);
+  // Converged: two canvas reads a second apart are identical.
+  let previous = null, before = null;
+  for (let i = 0; i < 30 && streaming; i++) {
+    await page.waitForTimeout(700);
+    const png = await canvasPng();
+    if (previous && png.equals(previous)) { before = png; break; }
+    previous = png;
+  }
+  const stateBefore = await page.evaluate(() => ({ ...window.frameless, latencies: undefined }));
+  if (before) writeFileSync(`${outDir}/before.png`, before);
+
+  const box = await page.locator('#view').boundingBox();
+  await page.mouse.move(box.x + box.width / 2, box.y + box.height / 2);
+  await page.mouse.down();
+  await page.mouse.move(box.x + box.width / 2 + 150, box.y + box.height / 2 + 20, { steps: 15 });
+  await page.mouse.up();
+  await waitFor(() => window.frameless.cameraSeq > 0 && window.frameless.reflectedSeq >= window.frameless.cameraSeq, 30000);
+  await page.waitForTimeout(1000);
+  writeFileSync(`${outDir}/after.png`, await canvasPng());
+  const stateAfter = await page.evaluate(() => window.frameless);
+  console.log(JSON.stringify({ streaming, converged: !!before, before: stateBefore, after: stateAfter, problems }));
+} finally {
+  await browser.close();
+}

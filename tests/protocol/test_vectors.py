@@ -1,0 +1,71 @@
+"""The shared golden vectors of proto/vectors/, decoded by the Python protocol module (the C++
+server and the JavaScript client decode the same files in their own tests)."""
+import json
+
+import numpy as np
+import pytest
+
+from conftest import ROOT
+from frameless_client import protocol as p
+
+VECTORS = ROOT / "proto" / "vectors"
+ALL = json.loads((VECTORS / "vectors.json").read_text())["vectors"]
+
+
+def of_kind(kind):
+    return [v for v in ALL if v["kind"] == kind]
+
+
+def expected_rgb(v):
+    out = bytearray()
+    for t in v["tiles"]:
+        x0, y0, w, h = p.tile_rect(v["width"], v["height"], v["tile_size"], t)
+        for y in range(y0, y0 + h):
+            for x in range(x0, x0 + w):
+                out += bytes(((x * 6) % 256, (y * 12) % 256, (40 + 70 * t) % 256))
+    return bytes(out)
+
+
+@pytest.mark.parametrize("v", of_kind("delta"), ids=lambda v: v["file"])
+def test_01_deltas_decode_to_what_they_describe(v):
+    d = p.decode_delta((VECTORS / v["file"]).read_bytes())
+    for key in ("encoding", "sequence", "camera_sequence", "camera_client_time", "server_time_ms", "width",
+                "height", "tile_size", "tiles"):
+        assert getattr(d, key) == v[key], key
+    want = expected_rgb(v)
+    assert len(d.rgb) == len(want) == v["rgb_bytes"]
+    if v["exact"]:
+        assert d.rgb == want
+    else:
+        error = np.abs(np.frombuffer(d.rgb, np.uint8).astype(int) - np.frombuffer(want, np.uint8).astype(int)).mean()
+        assert error <= v["max_mean_error"], error
+
+
+def test_02_framebuffer_places_tiles(tmp_path):
+    v = next(x for x in of_kind("delta") if x["file"] == "delta_raw.bin")
+    fb = p.Framebuffer(v["width"], v["height"])
+    assert fb.apply(p.decode_delta((VECTORS / v["file"]).read_bytes())) == v["rgb_bytes"] // 3
+    # Tile 5 is the bottom-right one, cut to 8x4: its first pixel is at (32, 16).
+    assert tuple(fb.pixels[16, 32]) == ((32 * 6) % 256, (16 * 12) % 256, (40 + 70 * 5) % 256)
+    assert tuple(fb.pixels[0, 16]) == (0, 0, 0), "tile 1 was not in the delta"
+
+
+@pytest.mark.parametrize("v", of_kind("bad_delta"), ids=lambda v: v["file"])
+def test_03_bad_deltas_are_refused(v):
+    with pytest.raises(p.ProtocolError):
+        p.decode_delta((VECTORS / v["file"]).read_bytes())
+
+
+@pytest.mark.parametrize("v", of_kind("server_message"), ids=lambda v: v["file"])
+def test_04_server_messages_parse(v):
+    assert p.parse_server_message((VECTORS / v["file"]).read_text())["type"] == v["type"]
+
+
+def test_05_client_message_builders_match_the_vectors():
+    camera = json.loads((VECTORS / "client_camera.json").read_text())
+    built = json.loads(p.camera(camera["seq"], camera["time"], camera["eye"], camera["look_at"], camera["up"],
+                                camera["fov"]))
+    assert built == camera
+    assert json.loads(p.ack(41)) == json.loads((VECTORS / "client_ack.json").read_text())
+    with pytest.raises(p.ProtocolError):
+        p.parse_server_message('{"type": "hello", "version": 2}')
