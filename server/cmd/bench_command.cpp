@@ -46,7 +46,7 @@ int run_bench_command(const BenchArguments& a) {
   bench::BenchOptions o;
   o.mode = a.mode == "sync" ? engine::Mode::sync : engine::Mode::frameless;
   o.shading = a.shading == "eyelight" ? Shading::eyelight : Shading::full;
-  o.threads = a.threads ? a.threads : int(std::max(1u, std::thread::hardware_concurrency()));
+  o.threads = resolve_threads(a.threads);
   o.seconds = a.seconds;
   o.width = a.width;
   o.height = a.height;
@@ -63,9 +63,9 @@ int run_bench_command(const BenchArguments& a) {
 Action add_bench_command(CLI::App& app) {
   auto a = std::make_shared<BenchArguments>();
   CLI::App* c = app.add_subcommand("bench", "Measure the render engines' throughput against a raw Embree ray loop");
-  c->add_option("scene", a->scene, "Scene file (JSON); the built-in default scene when omitted");
+  add_scene_argument(c, a->scene);
   c->add_option("--mode", a->mode, "frameless or sync")->check(CLI::IsMember({"frameless", "sync"}));
-  c->add_option("--threads", a->threads, "Render threads (default: one per core)")->check(CLI::Range(1, 1024));
+  add_threads_option(c, a->threads);
   c->add_option("--seconds", a->seconds, "How long to measure the engine")->check(CLI::Range(0.1, 3600.0));
   c->add_option("--width", a->width, "Image width")->check(CLI::Range(1, 16384));
   c->add_option("--height", a->height, "Image height")->check(CLI::Range(1, 16384));

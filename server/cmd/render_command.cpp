@@ -45,7 +45,7 @@ int run_render(const RenderOptions& o) {
   s.width = o.width ? o.width : scene.settings.width;
   s.height = o.height ? o.height : scene.settings.height;
   s.samples_per_pixel = o.spp ? o.spp : scene.settings.samples_per_pixel;
-  s.threads = o.threads ? o.threads : int(std::max(1u, std::thread::hardware_concurrency()));
+  s.threads = resolve_threads(o.threads);
   StillResult r = render_still(scene, scene.camera, s);
   write_image(r.image, o.output);
   fmt::print("rendered \"{}\" at {}x{}, {} spp, {} threads in {:.3f} s ({:.2f} Mrays/s) -> {}\n", scene.name, s.width,
@@ -58,13 +58,13 @@ int run_render(const RenderOptions& o) {
 Action add_render_command(CLI::App& app) {
   auto options = std::make_shared<RenderOptions>();
   CLI::App* c = app.add_subcommand("render", "Render a still image of a scene");
-  c->add_option("scene", options->scene, "Scene file (JSON); the built-in default scene when omitted");
+  add_scene_argument(c, options->scene);
   c->add_option("-o,--output", options->output, "Output image; the format follows the extension (.png, .jpg, .exr)")
       ->required();
   c->add_option("--width", options->width, "Image width in pixels (default: the scene's)")->check(CLI::Range(1, 16384));
   c->add_option("--height", options->height, "Image height in pixels (default: the scene's)")->check(CLI::Range(1, 16384));
   c->add_option("--spp", options->spp, "Samples per pixel (default: the scene's)")->check(CLI::Range(1, 4096));
-  c->add_option("--threads", options->threads, "Render threads (default: one per core)")->check(CLI::Range(1, 1024));
+  add_threads_option(c, options->threads);
   return [c, options] { return c->parsed() ? run_render(*options) : -1; };
 }
 

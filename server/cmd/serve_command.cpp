@@ -27,7 +27,7 @@ struct ServeArguments {
 
 int run_serve(const ServeArguments& a) {
   std::shared_ptr<const Scene> scene = std::make_shared<Scene>(load_scene_argument(a.scene));
-  const int threads = a.threads ? a.threads : int(std::max(1u, std::thread::hardware_concurrency()));
+  const int threads = resolve_threads(a.threads);
   engine::Engine engine(threads);
   net::ServerOptions options;
   options.bind = a.bind;
@@ -53,10 +53,10 @@ int run_serve(const ServeArguments& a) {
 Action add_serve_command(CLI::App& app) {
   auto a = std::make_shared<ServeArguments>();
   CLI::App* c = app.add_subcommand("serve", "Serve the interactive renderer over HTTP and WebSocket");
-  c->add_option("scene", a->scene, "Scene file (JSON); the built-in default scene when omitted");
+  add_scene_argument(c, a->scene);
   c->add_option("--port", a->port, "TCP port (0: any free one; the URL line says which)")->check(CLI::Range(0, 65535));
   c->add_option("--bind", a->bind, "Address to listen on (127.0.0.1, ::1, 0.0.0.0, ...)");
-  c->add_option("--threads", a->threads, "Render threads (default: one per core)")->check(CLI::Range(1, 1024));
+  add_threads_option(c, a->threads);
   c->add_option("--width", a->width, "Default View width")->check(CLI::Range(net::kMinSize, net::kMaxWidth));
   c->add_option("--height", a->height, "Default View height")->check(CLI::Range(net::kMinSize, net::kMaxHeight));
   c->add_option("--mode", a->mode, "frameless or sync")->check(CLI::IsMember({"frameless", "sync"}));
