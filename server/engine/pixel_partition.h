@@ -14,8 +14,11 @@ struct Chunk {
   uint32_t size = 0;
 };
 
-// The chunks of an image along its Hilbert curve. Every chunk holds chunk_size pixels except
-// possibly the last; on a power-of-two square with chunk_size 4^k each chunk is a 2^k square.
+// The chunks of an image along a Hilbert curve. With chunk_size = 4^k (the default 256) every
+// chunk is a 2^k x 2^k square tile of the image (cut at the right and bottom edges), the tiles
+// taken along a generalized Hilbert curve over the tile grid; this is the bounding power-of-two
+// curve of each tile with pixels outside the image skipped. Any other chunk_size cuts the
+// image's generalized curve into runs of chunk_size pixels (the last possibly shorter).
 struct ChunkLayout {
   int width = 0;
   int height = 0;
@@ -33,8 +36,10 @@ struct ThreadChunks {
   uint32_t pixel_count = 0;
 };
 
-// Deals chunk i to thread i % threads, then shuffles each thread's list with a generator seeded
-// by (seed, thread), so the same seed gives the same permutation.
+// Deals the chunks round-robin along the curve (chunk i to thread i % threads while chunks are
+// equal; a thread that is a cut edge chunk ahead skips its turn, so pixel counts stay within
+// one chunk), then shuffles each thread's list with a generator seeded by (seed, thread), so
+// the same seed gives the same permutation.
 std::vector<ThreadChunks> partition_chunks(const ChunkLayout& layout, int threads, uint64_t seed);
 
 }  // namespace frameless::engine

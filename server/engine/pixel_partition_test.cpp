@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 #include <set>
 
 namespace frameless::engine {
@@ -19,15 +20,33 @@ TEST_P(Partition, ChunksAreContiguousAndThreadsBalanced) {
   ChunkLayout layout = ChunkLayout::make(w, h, chunk_size);
   // Chunks tile the curve in order, with no gaps or overlaps.
   uint32_t next = 0;
+  const bool square = chunk_size == 1 || chunk_size == 4 || chunk_size == 16 || chunk_size == 64 || chunk_size == 256;
   for (size_t c = 0; c < layout.chunks.size(); ++c) {
-    EXPECT_EQ(layout.chunks[c].begin, next) << layout.to_string();
-    if (c + 1 < layout.chunks.size()) {
-      EXPECT_EQ(layout.chunks[c].size, uint32_t(chunk_size));
+    const Chunk& chunk = layout.chunks[c];
+    EXPECT_EQ(chunk.begin, next) << layout.to_string();
+    EXPECT_GT(chunk.size, 0u);
+    EXPECT_LE(chunk.size, uint32_t(chunk_size));
+    if (square) {
+      // A square tile of the image, cut at its edges: the chunk fills its bounding box.
+      int x0 = w, y0 = h, x1 = -1, y1 = -1;
+      for (uint32_t i = 0; i < chunk.size; ++i) {
+        int x = int(layout.order[chunk.begin + i] % uint32_t(w)), y = int(layout.order[chunk.begin + i] / uint32_t(w));
+        x0 = std::min(x0, x), y0 = std::min(y0, y), x1 = std::max(x1, x), y1 = std::max(y1, y);
+      }
+      EXPECT_EQ(uint32_t((x1 - x0 + 1) * (y1 - y0 + 1)), chunk.size) << "chunk " << c << " of " << layout.to_string();
+      int side = int(std::lround(std::sqrt(double(chunk_size))));
+      EXPECT_EQ(x0 % side, 0);
+      EXPECT_EQ(y0 % side, 0);
+    } else if (c + 1 < layout.chunks.size()) {
+      EXPECT_EQ(chunk.size, uint32_t(chunk_size)) << "runs along the curve are full but the last";
     }
-    next += layout.chunks[c].size;
+    next += chunk.size;
   }
   EXPECT_EQ(next, uint32_t(w * h));
 
+  // With equal chunks (no cut edge tiles) the dealing is plain round-robin.
+  bool all_full = true;
+  for (size_t c = 0; c + 1 < layout.chunks.size(); ++c) all_full &= layout.chunks[c].size == uint32_t(chunk_size);
   std::vector<ThreadChunks> parts = partition_chunks(layout, threads, 42);
   ASSERT_EQ(parts.size(), size_t(threads));
   std::vector<int> owner(layout.chunks.size(), -1);
@@ -37,7 +56,9 @@ TEST_P(Partition, ChunksAreContiguousAndThreadsBalanced) {
     for (uint32_t c : parts[size_t(t)].chunks) {
       ASSERT_EQ(owner[c], -1) << "chunk " << c << " dealt twice";
       owner[c] = t;
-      EXPECT_EQ(int(c % uint32_t(threads)), t) << "round-robin along the curve";
+      if (all_full) {
+        EXPECT_EQ(int(c % uint32_t(threads)), t) << "round-robin along the curve";
+      }
       pixels += layout.chunks[c].size;
     }
     EXPECT_EQ(pixels, parts[size_t(t)].pixel_count);
@@ -49,7 +70,8 @@ TEST_P(Partition, ChunksAreContiguousAndThreadsBalanced) {
 
 INSTANTIATE_TEST_SUITE_P(Sizes, Partition,
                          testing::Values(Case{1, 1, 256, 2}, Case{7, 5, 4, 3}, Case{640, 480, 256, 2},
-                                         Case{1280, 720, 256, 7}, Case{1280, 720, 64, 16}, Case{333, 101, 100, 4}));
+                                         Case{1280, 720, 256, 7}, Case{1280, 720, 64, 16}, Case{333, 101, 100, 4},
+                                         Case{333, 101, 256, 4}, Case{1000, 1, 16, 3}));
 
 TEST(Partition, SameSeedSamePermutationOtherSeedAnother) {
   ChunkLayout layout = ChunkLayout::make(640, 480, 256);
