@@ -31,8 +31,12 @@ namespace asio = boost::asio;
 using tcp = asio::ip::tcp;
 using namespace std::chrono_literals;
 
-// How often a connection looks for changed tiles when it may send.
+// How often a connection looks for changed tiles when it may send, and the least time between
+// two deltas to one client: changes coalesce for at least this long, so a fast client gets at
+// most 250 deltas a second instead of a stream of tiny ones, each with its own header (and, for
+// JPEG, its own encoder setup), for at most this much added latency.
 constexpr auto kPollInterval = 4ms;
+constexpr auto kMinDeltaInterval = 4ms;
 // Control messages waiting to go out to one client; a client that lets more pile up is dropped.
 constexpr size_t kMaxQueuedTexts = 256;
 
@@ -246,10 +250,13 @@ class Server::Impl::Connection : public std::enable_shared_from_this<Connection>
       return;
     }
     if (!session_) return;
+    auto now = std::chrono::steady_clock::now();
+    if (now - last_delta_time_ < kMinDeltaInterval) return;  // the poll timer comes back
     DeltaStats stats;
     auto delta = stream_.next(*session_->view(), encoding_, jpeg_quality_, unix_ms(), &stats);
     if (!delta) return;
     writing_ = true;
+    last_delta_time_ = now;
     outgoing_delta_ = std::move(*delta);
     Metrics& m = server_.metrics;
     ++m.deltas_sent;
@@ -302,6 +309,7 @@ class Server::Impl::Connection : public std::enable_shared_from_this<Connection>
   std::vector<uint8_t> outgoing_delta_;
   bool writing_ = false, closing_ = false, finished_ = false, counted_ = false;
   uint64_t deltas_sent_ = 0, bytes_sent_ = 0, last_pixels_ = 0;
+  std::chrono::steady_clock::time_point last_delta_time_{};
 };
 
 http::response<http::string_body> Server::Impl::respond(const http::request<http::string_body>& req) {
