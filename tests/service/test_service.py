@@ -56,9 +56,8 @@ class Client:
         got = []
         deadline = time.monotonic() + seconds
         while (left := deadline - time.monotonic()) > 0:
-            try:
-                m = await asyncio.wait_for(self.ws.recv(), left)
-            except asyncio.TimeoutError:
+            m = await next_message(self, left)
+            if m is None:
                 break
             if isinstance(m, bytes):
                 d = p.decode_delta(m)
@@ -75,6 +74,23 @@ class Client:
                     self.fb = p.Framebuffer(msg["width"], msg["height"])
         self.deltas += got
         return got
+
+
+async def next_message(holder, timeout):
+    """The next message of holder.ws, or None after `timeout`. A timed-out receive is kept for
+    the next call, never cancelled: cancelling one mid-message breaks the websockets client."""
+    pending = getattr(holder, "pending", None) or asyncio.ensure_future(holder.ws.recv())
+    done, _ = await asyncio.wait({pending}, timeout=timeout)
+    if not done:
+        holder.pending = pending
+        return None
+    holder.pending = None
+    return pending.result()
+
+
+class Bare:
+    def __init__(self, ws):
+        self.ws = ws
 
 
 def run(coro):
@@ -227,9 +243,12 @@ BAD_AFTER_HELLO = [
 
 async def expect_outcome(ws, expected):
     deadline = time.monotonic() + 10
+    holder = ws if hasattr(ws, "ws") else Bare(ws)  # a Client keeps its pending receive
     while time.monotonic() < deadline:
         try:
-            m = await asyncio.wait_for(ws.recv(), deadline - time.monotonic())
+            m = await next_message(holder, deadline - time.monotonic())
+            if m is None:
+                break
         except ConnectionClosed as e:
             assert expected[0] == "close", f"closed with {e.rcvd.code if e.rcvd else None}, expected {expected}"
             assert e.rcvd is not None and e.rcvd.code == expected[1], f"close code {e.rcvd and e.rcvd.code}"
@@ -296,7 +315,7 @@ def test_10_clean_shutdown_closes_clients_with_1001(server):
         c = await Client.open(server.ws)
         await c.pump(0.3)
         server.process.send_signal(signal.SIGINT)
-        await expect_outcome(c.ws, ("close", 1001))
+        await expect_outcome(c, ("close", 1001))
 
     run(go())
     assert server.process.wait(timeout=15) == 0, "threads joined and a normal exit"

@@ -1,0 +1,183 @@
+"""frameless-load: N concurrent viewers against one server, each acknowledging what it decodes
+and, with --motion orbit, sending cameras at a display rate. Reports per client and in total
+deltas/s, pixel updates/s, bytes/s, the interval between deltas and camera-to-pixel latency.
+Bounded: it stops by itself after --duration seconds and talks only to the URL it was given
+(a loopback one unless --allow-remote)."""
+from __future__ import annotations
+
+import argparse
+import asyncio
+import json
+import math
+import os
+import sys
+import time
+
+from . import protocol
+from .stream import Stream, StreamStats, is_loopback, percentile
+
+
+async def run_client(index, args, start, results):
+    session = "load" if args.session_mode == "shared" else f"load-{os.getpid()}-{index}"
+    record = {"client": index, "session": session, "connected": False, "stats": StreamStats()}
+    results.append(record)
+    try:
+        async with Stream(args.url, session, args.encoding, client=f"frameless-load/1 #{index}") as stream:
+            record["connected"] = True
+            record["stats"] = stream.stats
+            until = start + args.duration
+            tasks = [asyncio.create_task(stream.receive(until=until))]
+            if args.motion == "orbit":
+                tasks.append(asyncio.create_task(orbit(stream, index, args, until)))
+            done, pending = await asyncio.wait(tasks, return_when=asyncio.FIRST_EXCEPTION)
+            for t in pending:
+                t.cancel()
+            for t in done:
+                if t.exception():
+                    raise t.exception()
+    except Exception as e:  # a failure is a figure, not a crash of the whole run
+        s = record["stats"]
+        s.error = f"{type(e).__name__}: {e}"
+        code = getattr(getattr(e, "rcvd", None), "code", None)
+        if code:
+            s.close_code = code
+
+
+async def orbit(stream, index, args, until):
+    c = stream.hello["camera"]
+    eye, look_at = c["eye"], c["look_at"]
+    radius = math.hypot(eye[0] - look_at[0], eye[2] - look_at[2])
+    phase = 2 * math.pi * index / max(1, args.clients)
+    frame = 1.0 / args.rate
+    t0 = time.monotonic()
+    while time.monotonic() < until:
+        a = phase + 0.4 * (time.monotonic() - t0)
+        await stream.send_camera([look_at[0] + radius * math.sin(a), eye[1], look_at[2] + radius * math.cos(a)],
+                                 look_at, c["up"], c["fov"])
+        await asyncio.sleep(frame)
+
+
+def summarize(stats: StreamStats, seconds):
+    return {
+        "deltas_per_s": stats.deltas / seconds,
+        "pixels_per_s": stats.pixels / seconds,
+        "bytes_per_s": stats.bytes / seconds,
+        "interval_ms": {"p50": percentile(stats.intervals_ms, 0.5), "p95": percentile(stats.intervals_ms, 0.95)},
+        "latency_ms": {q: percentile(stats.latencies_ms, v) for q, v in (("p50", 0.5), ("p95", 0.95), ("p99", 0.99))},
+        "latency_samples": len(stats.latencies_ms),
+    }
+
+
+def report(results, args, seconds):
+    clients = []
+    for r in results:
+        s = r["stats"]
+        clients.append({"client": r["client"], "session": r["session"], "connected": r["connected"],
+                        "close_code": s.close_code, "error": s.error, **summarize(s, seconds)})
+    merged = StreamStats()
+    for r in results:
+        s = r["stats"]
+        merged.deltas += s.deltas
+        merged.pixels += s.pixels
+        merged.bytes += s.bytes
+        merged.intervals_ms += s.intervals_ms
+        merged.latencies_ms += s.latencies_ms
+    total = summarize(merged, seconds)
+    total["clients"] = len(results)
+    total["connection_failures"] = sum(1 for r in results if not r["connected"] or r["stats"].error)
+    total["close_codes"] = sorted({r["stats"].close_code for r in results if r["stats"].close_code})
+    config = {"url": args.url, "clients": args.clients, "duration_s": args.duration, "session_mode": args.session_mode,
+              "motion": args.motion, "encoding": args.encoding, "measured_s": seconds}
+    return {"config": config, "total": total, "clients": clients}
+
+
+def fmt(v, digits=1):
+    return "-" if v is None else f"{v:.{digits}f}"
+
+
+def print_table(result):
+    c = result["config"]
+    print(f"frameless-load: {c['clients']} clients, {c['session_mode']} sessions, {c['motion']}, {c['encoding']}, "
+          f"{c['measured_s']:.1f} s against {c['url']}")
+    print(f"{'client':>7} {'deltas/s':>9} {'Mpx/s':>7} {'MB/s':>7} {'int p50':>8} {'int p95':>8} "
+          f"{'lat p50':>8} {'lat p95':>8} {'lat p99':>8}  status")
+    rows = result["clients"] + [{"client": "total", **result["total"], "error": None, "connected": True,
+                                 "close_code": None}]
+    for r in rows:
+        status = "ok" if r["connected"] and not r["error"] else (r["error"] or "not connected")
+        print(f"{r['client']:>7} {r['deltas_per_s']:9.1f} {r['pixels_per_s'] / 1e6:7.2f} {r['bytes_per_s'] / 1e6:7.2f} "
+              f"{fmt(r['interval_ms']['p50']):>8} {fmt(r['interval_ms']['p95']):>8} {fmt(r['latency_ms']['p50']):>8} "
+              f"{fmt(r['latency_ms']['p95']):>8} {fmt(r['latency_ms']['p99']):>8}  {status}")
+    t = result["total"]
+    print(f"connection failures: {t['connection_failures']}, close codes: {t['close_codes'] or 'none'}")
+
+
+def plot(results, path, seconds):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    bins = max(1, int(seconds / 0.25))
+    pixels = [0.0] * bins
+    fig, (rate_ax, latency_ax) = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
+    for r in results:
+        lat = [(t, l) for t, _, l in r["stats"].timeline if l is not None]
+        for t, n, _ in r["stats"].timeline:
+            pixels[min(bins - 1, int(t / 0.25))] += n
+        if lat:
+            latency_ax.plot([t for t, _ in lat], [l for _, l in lat], ".", markersize=3, label=f"client {r['client']}")
+    rate_ax.plot([(i + 0.5) * 0.25 for i in range(bins)], [p / 0.25 / 1e6 for p in pixels])
+    rate_ax.set_ylabel("pixel updates (M/s, all clients)")
+    rate_ax.set_title("frameless-load")
+    latency_ax.set_ylabel("camera-to-pixel latency (ms)")
+    latency_ax.set_xlabel("seconds")
+    if len(results) <= 16 and any(r["stats"].latencies_ms for r in results):
+        latency_ax.legend(fontsize=7, ncol=4)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+
+
+async def run(args):
+    results = []
+    start = time.monotonic()
+    await asyncio.gather(*(run_client(i, args, start, results) for i in range(args.clients)))
+    return sorted(results, key=lambda r: r["client"]), time.monotonic() - start
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="frameless-load", description="Load test of a Frameless server")
+    parser.add_argument("url", help="the server's WebSocket URL, e.g. ws://127.0.0.1:8080/ws")
+    parser.add_argument("--clients", type=int, default=4)
+    parser.add_argument("--duration", type=float, default=10.0, help="seconds; the run stops by itself")
+    parser.add_argument("--session-mode", choices=["shared", "separate"], default="separate")
+    parser.add_argument("--motion", choices=["static", "orbit"], default="static")
+    parser.add_argument("--encoding", choices=list(protocol.ENCODING_IDS), default="zstd")
+    parser.add_argument("--rate", type=float, default=60.0, help="camera updates per second per client (orbit)")
+    parser.add_argument("--json", metavar="OUT", help="write the figures as JSON")
+    parser.add_argument("--plot", metavar="OUT.png", help="plot update rate and latency over time")
+    parser.add_argument("--allow-remote", action="store_true", help="allow a server that is not on loopback")
+    args = parser.parse_args(argv)
+    if not 1 <= args.clients <= 1000:
+        parser.error("--clients must be in [1, 1000]")
+    if not 0.1 <= args.duration <= 3600:
+        parser.error("--duration must be in [0.1, 3600] seconds")
+    if not 0.1 <= args.rate <= 1000:
+        parser.error("--rate must be in [0.1, 1000]")
+    if not args.allow_remote and not is_loopback(args.url):
+        parser.error(f"{args.url} is not a loopback address; pass --allow-remote to load a remote server")
+    results, seconds = asyncio.run(run(args))
+    result = report(results, args, seconds)
+    print_table(result)
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump(result, f, indent=1)
+    if args.plot:
+        plot(results, args.plot, seconds)
+    if not any(r["connected"] for r in results):
+        print(f"frameless-load: no client could connect to {args.url}", file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

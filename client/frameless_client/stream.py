@@ -1,0 +1,176 @@
+"""One viewer's connection to the service, the part the desktop viewer and the load test share:
+the hello, deltas decoded into a framebuffer and acknowledged, cameras sent, and the figures
+(deltas, pixels, bytes, intervals between deltas, camera-to-pixel latency)."""
+from __future__ import annotations
+
+import asyncio
+import time
+from dataclasses import dataclass, field
+from urllib.parse import urlsplit
+
+from websockets.asyncio.client import connect
+from websockets.exceptions import ConnectionClosed
+
+from . import protocol
+
+
+@dataclass
+class StreamStats:
+    started: float = 0.0
+    deltas: int = 0
+    pixels: int = 0
+    bytes: int = 0
+    intervals_ms: list = field(default_factory=list)
+    latencies_ms: list = field(default_factory=list)
+    timeline: list = field(default_factory=list)  # (seconds since start, pixels in delta, latency or None)
+    close_code: int | None = None
+    error: str | None = None
+
+
+def is_loopback(url: str) -> bool:
+    host = urlsplit(url).hostname or ""
+    return host in ("localhost", "::1") or host.startswith("127.")
+
+
+def session_url(url: str, session: str | None) -> str:
+    return f"{url}?session={session}" if session else url
+
+
+class Stream:
+    """A connection's state. `ack_policy`: 'decoded' acknowledges each delta once it is applied
+    to the framebuffer; 'drawn' waits until the owner calls mark_drawn() (a display did)."""
+
+    def __init__(self, url: str, session: str | None = None, encoding: str = "zstd", ack_policy: str = "decoded",
+                 client: str = "frameless-python/1", clock=time.monotonic):
+        self.url, self.session, self.encoding = url, session, encoding
+        self.ack_policy, self.client, self.clock = ack_policy, client, clock
+        self.hello: dict | None = None
+        self.framebuffer: protocol.Framebuffer | None = None
+        self.framebuffer_version = 0
+        self.stats = StreamStats()
+        self.camera_seq = 0
+        self.reflected_seq = 0
+        self.last_applied_seq = 0
+        self.drawn_seq = 0
+        self.acked_seq = 0
+        self.on_text = lambda message: None
+        self.on_framebuffer = lambda: None  # after a delta was applied (called on the network loop)
+        self._sent_cameras: dict[int, float] = {}
+        self._last_delta_time: float | None = None
+        self._ws = None
+        self._pending = None
+
+    async def __aenter__(self):
+        self._ws = await connect(session_url(self.url, self.session), max_size=protocol.MAX_DELTA_BYTES,
+                                 open_timeout=10, close_timeout=5)
+        await self._ws.send(protocol.hello(self.client, self.encoding))
+        first = await asyncio.wait_for(self._ws.recv(), 10)
+        if not isinstance(first, str):
+            raise protocol.ProtocolError("the server sent a delta before its hello")
+        self._take_hello(protocol.parse_server_message(first))
+        self.stats.started = self.clock()
+        return self
+
+    async def __aexit__(self, *exc):
+        if self._pending is not None:
+            self._pending.cancel()
+        await self._ws.close()
+
+    def _take_hello(self, message):
+        if message["type"] != "hello":
+            raise protocol.ProtocolError(f"expected the server's hello, got {message['type']}")
+        self.hello = message
+        self.framebuffer = protocol.Framebuffer(message["width"], message["height"])
+        self.framebuffer_version += 1
+
+    async def send_camera(self, eye, look_at, up, fov):
+        self.camera_seq += 1
+        now = self.clock()
+        self._sent_cameras[self.camera_seq] = now
+        if len(self._sent_cameras) > 1024:
+            self._sent_cameras.pop(next(iter(self._sent_cameras)))
+        await self._ws.send(protocol.camera(self.camera_seq, now * 1000.0, eye, look_at, up, fov))
+
+    async def send_settings(self, **members):
+        await self._ws.send(protocol.settings(**members))
+
+    def mark_drawn(self, seq: int):
+        self.drawn_seq = max(self.drawn_seq, seq)
+
+    async def flush_acks(self):
+        target = self.last_applied_seq if self.ack_policy == "decoded" else self.drawn_seq
+        if target > self.acked_seq:
+            self.acked_seq = target
+            await self._ws.send(protocol.ack(target))
+
+    async def receive(self, until: float | None = None, lock=None):
+        """Receives until `until` (a clock value) or the connection closes."""
+        try:
+            while until is None or self.clock() < until:
+                timeout = None if until is None else max(0.0, until - self.clock())
+                message = await self.next_message(timeout)
+                if message is None:
+                    break
+                if isinstance(message, bytes):
+                    self._take_delta(message, lock)
+                    await self.flush_acks()
+                else:
+                    parsed = protocol.parse_server_message(message)
+                    if parsed["type"] == "hello":
+                        if lock:
+                            with lock:
+                                self._take_hello(parsed)
+                        else:
+                            self._take_hello(parsed)
+                    self.on_text(parsed)
+        except ConnectionClosed as e:
+            self.stats.close_code = e.rcvd.code if e.rcvd else 1006
+            raise
+
+    async def next_message(self, timeout):
+        """The next message, or None after `timeout` seconds. A receive that times out is kept
+        for the next call rather than cancelled: cancelling one mid-message breaks the socket."""
+        if self._pending is None:
+            self._pending = asyncio.ensure_future(self._ws.recv())
+        done, _ = await asyncio.wait({self._pending}, timeout=timeout)
+        if not done:
+            return None
+        task, self._pending = self._pending, None
+        return task.result()
+
+    def _take_delta(self, data: bytes, lock):
+        delta = protocol.decode_delta(data)
+        now = self.clock()
+        if lock:
+            with lock:
+                written = self.framebuffer.apply(delta)
+        else:
+            written = self.framebuffer.apply(delta)
+        self.framebuffer_version += 1
+        self.last_applied_seq = delta.sequence
+        s = self.stats
+        s.deltas += 1
+        s.pixels += written
+        s.bytes += len(data)
+        if self._last_delta_time is not None:
+            s.intervals_ms.append((now - self._last_delta_time) * 1000.0)
+        self._last_delta_time = now
+        latency = None
+        if delta.camera_sequence > self.reflected_seq:
+            self.reflected_seq = delta.camera_sequence
+            sent = self._sent_cameras.pop(delta.camera_sequence, None)
+            if sent is not None:
+                latency = (now - sent) * 1000.0
+                s.latencies_ms.append(latency)
+            for seq in [q for q in self._sent_cameras if q < delta.camera_sequence]:
+                del self._sent_cameras[seq]
+        s.timeline.append((now - s.started, written, latency))
+        self.on_framebuffer()
+
+
+def percentile(values, q):
+    """The q-quantile (0..1) by nearest rank; None for no values."""
+    if not values:
+        return None
+    ordered = sorted(values)
+    return ordered[min(len(ordered) - 1, max(0, int(round(q * (len(ordered) - 1)))))]

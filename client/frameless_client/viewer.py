@@ -1,0 +1,332 @@
+"""frameless-view: the desktop viewer. A window (glfw + moderngl), or an offscreen EGL context
+with --headless, showing the stream and steering the camera at the display's own rate.
+
+One thread owns the socket (an asyncio loop): it decodes deltas into the framebuffer and sends
+the newest camera. The GL thread (main) uploads what changed and draws; it never waits on the
+network, taking the framebuffer lock only to copy rows."""
+from __future__ import annotations
+
+import argparse
+import asyncio
+import os
+import sys
+import threading
+import time
+
+import moderngl
+import numpy as np
+from PIL import Image
+
+from . import protocol
+from .camera_controls import CameraControls
+from .stream import Stream, percentile
+
+VERTEX = """#version 330
+in vec2 corner;
+out vec2 uv;
+void main() {
+    uv = vec2(corner.x * 0.5 + 0.5, 0.5 - corner.y * 0.5);
+    gl_Position = vec4(corner, 0.0, 1.0);
+}"""
+FRAGMENT = """#version 330
+uniform sampler2D image;
+in vec2 uv;
+out vec4 color;
+void main() { color = vec4(texture(image, uv).rgb, 1.0); }"""
+
+
+class Network(threading.Thread):
+    """Owns the connection; reconnects (backing off) until stopped. Shares with the GL thread:
+    `lock` over the framebuffer, `camera` (the newest to send), `drawn_seq`, and `status`."""
+
+    def __init__(self, url, session, encoding):
+        super().__init__(daemon=True, name="frameless-network")
+        self.url, self.session, self.encoding = url, session, encoding
+        self.lock = threading.Lock()
+        self.stream: Stream | None = None
+        self.camera = None
+        self.remote_camera = None
+        self.settings = None
+        self.status = "connecting"
+        self.connected_once = False
+        self.stop_requested = threading.Event()
+        self.loop = None
+
+    def say(self, status):
+        if status != self.status:
+            self.status = status
+            print(f"frameless-view: {status}", file=sys.stderr, flush=True)
+
+    def run(self):
+        self.loop = asyncio.new_event_loop()
+        self.loop.run_until_complete(self.connect_forever())
+
+    async def connect_forever(self):
+        backoff = 0.25
+        while not self.stop_requested.is_set():
+            try:
+                stream = Stream(self.url, self.session, self.encoding, ack_policy="drawn", client="frameless-view/1")
+                async with stream:
+                    with self.lock:
+                        self.stream = stream
+                    self.connected_once = True
+                    backoff = 0.25
+                    h = stream.hello
+                    self.say(f"connected to {self.url}: session {h['session']}, {h['width']}x{h['height']}")
+                    stream.on_text = self.on_text
+                    await asyncio.gather(stream.receive(lock=self.lock), self.send_loop(stream))
+            except asyncio.CancelledError:
+                return
+            except Exception as e:  # every way a connection ends: refused, closed, protocol
+                code = getattr(getattr(e, "rcvd", None), "code", None)
+                reason = f"closed by the server ({code})" if code else (str(e) or type(e).__name__)
+                self.say(f"cannot reach {self.url}: {reason}; retrying" if not self.connected_once
+                         else f"connection to {self.url} lost: {reason}; reconnecting")
+            await asyncio.sleep(backoff)
+            backoff = min(3.0, backoff * 2)
+
+    def on_text(self, message):
+        if message["type"] == "camera":
+            self.remote_camera = (message["eye"], message["look_at"], message["up"], message["fov"])
+        elif message["type"] == "settings":
+            self.settings = message
+
+    async def send_loop(self, stream):
+        """The newest camera from the GL thread, and acknowledgements of what it drew."""
+        while not self.stop_requested.is_set():
+            camera, self.camera = self.camera, None
+            if camera is not None:
+                await stream.send_camera(*camera)
+            await stream.flush_acks()
+            await asyncio.sleep(0.004)
+
+    def stop(self):
+        self.stop_requested.set()
+
+
+class Hud:
+    """The browser HUD's figures: display fps, deltas/s, pixel updates/s, Mbit/s, latency."""
+
+    def __init__(self):
+        self.time, self.frames, self.last = time.monotonic(), 0, (0, 0, 0)
+        self.text = "waiting for the server"
+
+    def tick(self, stream):
+        self.frames += 1
+        now = time.monotonic()
+        if now - self.time < 0.5 or stream is None:
+            return False
+        dt = now - self.time
+        s = stream.stats
+        deltas, pixels, nbytes = s.deltas - self.last[0], s.pixels - self.last[1], s.bytes - self.last[2]
+        latency = percentile(s.latencies_ms[-20:], 0.5)
+        self.text = (f"{self.frames / dt:.0f} fps | {deltas / dt:.0f} deltas/s | {pixels / dt / 1e6:.2f} Mpx/s | "
+                     f"{nbytes * 8 / dt / 1e6:.1f} Mbit/s | latency {latency:.0f} ms" if latency is not None else
+                     f"{self.frames / dt:.0f} fps | {deltas / dt:.0f} deltas/s | {pixels / dt / 1e6:.2f} Mpx/s | "
+                     f"{nbytes * 8 / dt / 1e6:.1f} Mbit/s | latency -")
+        self.time, self.frames, self.last = now, 0, (s.deltas, s.pixels, s.bytes)
+        return True
+
+
+class Renderer:
+    """The GL side: a texture of the framebuffer drawn over the whole target."""
+
+    def __init__(self, ctx):
+        self.ctx = ctx
+        self.program = ctx.program(vertex_shader=VERTEX, fragment_shader=FRAGMENT)
+        quad = ctx.buffer(np.array([-1, -1, 1, -1, -1, 1, 1, 1], dtype="f4").tobytes())
+        self.vao = ctx.vertex_array(self.program, [(quad, "2f", "corner")])
+        self.texture = None
+        self.version = -1
+
+    def upload(self, network: Network):
+        stream = network.stream
+        if stream is None or stream.framebuffer is None or stream.framebuffer_version == self.version:
+            return False
+        with network.lock:
+            fb = stream.framebuffer
+            if self.texture is None or self.texture.size != (fb.width, fb.height):
+                if self.texture is not None:
+                    self.texture.release()
+                self.texture = self.ctx.texture((fb.width, fb.height), 3)
+                self.texture.filter = (moderngl.LINEAR, moderngl.LINEAR)
+                self.texture.repeat_x = self.texture.repeat_y = False
+            self.texture.write(fb.pixels.tobytes())
+            self.version = stream.framebuffer_version
+            drawn = stream.last_applied_seq
+        stream.mark_drawn(drawn)
+        return True
+
+    def draw(self, target):
+        target.use()
+        target.clear(0.07, 0.07, 0.07)
+        if self.texture is not None:
+            self.texture.use(0)
+            self.vao.render(moderngl.TRIANGLE_STRIP)
+
+
+def save_screenshot(target, path):
+    w, h = target.size
+    pixels = np.frombuffer(target.read(components=3), dtype=np.uint8).reshape(h, w, 3)
+    Image.fromarray(np.flipud(pixels)).save(path)
+
+
+def run_headless(network: Network, args) -> int:
+    ctx = moderngl.create_context(standalone=True, backend="egl")
+    renderer, hud = Renderer(ctx), Hud()
+    fbo = None
+    deadline = time.monotonic() + args.seconds if args.seconds else None
+    while deadline is None or time.monotonic() < deadline:
+        renderer.upload(network)
+        if renderer.texture is not None and (fbo is None or fbo.size != renderer.texture.size):
+            fbo = ctx.simple_framebuffer(renderer.texture.size)
+        if fbo is not None:
+            renderer.draw(fbo)
+        if hud.tick(network.stream) and args.verbose:
+            print(f"frameless-view: {hud.text}", flush=True)
+        time.sleep(1 / 60)
+    return finish(network, fbo, args)
+
+
+def finish(network, target, args) -> int:
+    network.stop()
+    if args.screenshot:
+        if target is None:
+            print(f"frameless-view: nothing to save: no image arrived from {args.url}", file=sys.stderr)
+            return 1
+        save_screenshot(target, args.screenshot)
+        print(f"frameless-view: saved {args.screenshot}")
+    return 0 if network.connected_once else 1
+
+
+def run_window(network: Network, args) -> int:
+    import glfw
+
+    if not glfw.init():
+        print("frameless-view: cannot open a window (no display?); try --headless", file=sys.stderr)
+        return 1
+    glfw.window_hint(glfw.CONTEXT_VERSION_MAJOR, 3)
+    glfw.window_hint(glfw.CONTEXT_VERSION_MINOR, 3)
+    glfw.window_hint(glfw.OPENGL_PROFILE, glfw.OPENGL_CORE_PROFILE)
+    glfw.window_hint(glfw.RESIZABLE, True)
+    # One window pixel per image pixel: wait (briefly) for the hello to know the image's size.
+    waited_until = time.monotonic() + min(5.0, args.seconds or 5.0)
+    while network.stream is None and time.monotonic() < waited_until:
+        time.sleep(0.02)
+    width, height = (network.stream.hello["width"], network.stream.hello["height"]) if network.stream \
+        else (args.width, args.height)
+    window = glfw.create_window(width, height, "frameless-view", None, None)
+    if not window:
+        glfw.terminate()
+        print("frameless-view: cannot create an OpenGL 3.3 window; try --headless", file=sys.stderr)
+        return 1
+    glfw.make_context_current(window)
+    glfw.swap_interval(1)
+    ctx = moderngl.create_context()
+    renderer, hud = Renderer(ctx), Hud()
+    controls: CameraControls | None = None
+    keys, drag = set(), {"last": None, "mode": None}
+    sized_for = (width, height)
+
+    def on_button(win, button, action, mods):
+        if action == glfw.PRESS:
+            drag["last"] = glfw.get_cursor_pos(win)
+            drag["mode"] = "pan" if button == glfw.MOUSE_BUTTON_RIGHT or mods & glfw.MOD_SHIFT else "orbit"
+        elif action == glfw.RELEASE:
+            drag["last"] = None
+
+    def on_cursor(win, x, y):
+        if drag["last"] is None or controls is None:
+            return
+        dx, dy = x - drag["last"][0], y - drag["last"][1]
+        drag["last"] = (x, y)
+        if drag["mode"] == "orbit":
+            controls.orbit(dx * 0.008, dy * 0.008)
+        else:
+            controls.pan(dx, dy, glfw.get_window_size(win)[1])
+
+    def on_scroll(win, dx, dy):
+        if controls is not None:
+            controls.zoom(float(np.exp(-dy * 0.1)))
+
+    def on_key(win, key, scancode, action, mods):
+        name = glfw.get_key_name(key, scancode)
+        if not name:
+            return
+        if action == glfw.PRESS:
+            keys.add(name.lower())
+        elif action == glfw.RELEASE:
+            keys.discard(name.lower())
+
+    glfw.set_mouse_button_callback(window, on_button)
+    glfw.set_cursor_pos_callback(window, on_cursor)
+    glfw.set_scroll_callback(window, on_scroll)
+    glfw.set_key_callback(window, on_key)
+
+    start = last = time.monotonic()
+    while not glfw.window_should_close(window):
+        now = time.monotonic()
+        if args.seconds and now - start >= args.seconds:
+            break
+        glfw.poll_events()
+        stream = network.stream
+        if stream is not None and stream.hello is not None:
+            c = stream.hello["camera"]
+            if controls is None:
+                controls = CameraControls(c["eye"], c["look_at"], c["up"], c["fov"])
+            size = (stream.hello["width"], stream.hello["height"])
+            if size != sized_for:
+                glfw.set_window_size(window, *size)  # one window pixel per image pixel
+                sized_for = size
+        if controls is not None:
+            if network.remote_camera is not None:
+                controls.set(*network.remote_camera)
+                network.remote_camera = None
+            controls.fly(keys, now - last)
+            if controls.changed:
+                network.camera = controls.camera()  # the newest wins; the network thread sends it
+                controls.changed = False
+        last = now
+        renderer.upload(network)
+        fw, fh = glfw.get_framebuffer_size(window)
+        ctx.viewport = (0, 0, fw, fh)
+        renderer.draw(ctx.screen)
+        if hud.tick(network.stream):
+            glfw.set_window_title(window, f"frameless-view: {network.status} | {hud.text}")
+        if args.screenshot and args.seconds and time.monotonic() - start >= args.seconds - 0.05:
+            break
+        glfw.swap_buffers(window)
+    code = finish(network, ctx.screen if renderer.texture is not None else None, args)
+    glfw.terminate()
+    return code
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="frameless-view", description="Desktop viewer of a Frameless server")
+    parser.add_argument("url", nargs="?", default="ws://127.0.0.1:8080/ws", help="the server's WebSocket URL")
+    parser.add_argument("--session", help="join the shared session NAME")
+    parser.add_argument("--encoding", default="zstd", choices=list(protocol.ENCODING_IDS))
+    parser.add_argument("--headless", action="store_true",
+                        help="render offscreen through EGL (the default when there is no DISPLAY)")
+    parser.add_argument("--screenshot", metavar="OUT.png", help="save what the window shows after --seconds")
+    parser.add_argument("--seconds", type=float, default=0.0, help="exit after this many seconds (0: run until closed)")
+    parser.add_argument("--width", type=int, default=1280, help="window width before the first hello")
+    parser.add_argument("--height", type=int, default=720, help="window height before the first hello")
+    parser.add_argument("--verbose", action="store_true", help="print the HUD figures (headless)")
+    args = parser.parse_args(argv)
+    if args.screenshot and not args.seconds:
+        parser.error("--screenshot needs --seconds")
+    network = Network(args.url, args.session, args.encoding)
+    network.start()
+    try:
+        if args.headless or not os.environ.get("DISPLAY"):
+            return run_headless(network, args)
+        return run_window(network, args)
+    except KeyboardInterrupt:
+        return 0
+    finally:
+        network.stop()
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,91 @@
+"""frameless-load against a live server: 4 clients for 5 s give non-zero rates, sane latencies
+and exit 0, with the JSON and plot it promises; a viewer killed mid-stream next to them does
+not disturb their figures."""
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from conftest import ROOT
+from service_fixtures import LiveServer
+
+LOAD = ROOT / ".venv" / "bin" / "frameless-load"
+
+
+@pytest.fixture
+def server():
+    s = LiveServer(width=128, height=96)
+    yield s
+    s.stop()
+
+
+def run_load(server, tmp_path, *extra):
+    out = tmp_path / "load.json"
+    r = subprocess.run([str(LOAD), server.ws, "--clients", "4", "--duration", "5", "--json", str(out), *extra],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stdout + r.stderr
+    return json.loads(out.read_text()), r.stdout
+
+
+@pytest.mark.parametrize("mode", ["shared", "separate"])
+def test_01_four_clients_for_five_seconds(server, tmp_path, mode):
+    result, stdout = run_load(server, tmp_path, "--session-mode", mode, "--motion", "orbit", "--plot",
+                              str(tmp_path / "load.png"))
+    total = result["total"]
+    assert total["deltas_per_s"] > 0 and total["pixels_per_s"] > 0 and total["bytes_per_s"] > 0
+    assert total["connection_failures"] == 0 and total["close_codes"] == []
+    lat = total["latency_ms"]
+    assert lat["p50"] is not None and 0 < lat["p50"] <= lat["p95"] <= lat["p99"] < 5000, lat
+    assert len(result["clients"]) == 4
+    for c in result["clients"]:
+        assert c["connected"] and c["error"] is None
+        assert c["deltas_per_s"] > 0 and c["pixels_per_s"] > 0
+        assert c["latency_ms"]["p50"] is not None
+    sessions = {c["session"] for c in result["clients"]}
+    assert len(sessions) == (1 if mode == "shared" else 4)
+    assert "total" in stdout and "connection failures: 0" in stdout
+    assert (tmp_path / "load.png").stat().st_size > 1000
+
+
+VICTIM = """
+import asyncio, sys
+from websockets.asyncio.client import connect
+from frameless_client import protocol as p
+async def main():
+    async with connect(sys.argv[1], max_size=p.MAX_DELTA_BYTES) as ws:
+        await ws.send(p.hello())
+        async for m in ws:
+            if isinstance(m, bytes):
+                await ws.send(p.ack(p.decode_delta(m).sequence))
+                print("delta", flush=True)
+asyncio.run(main())
+"""
+
+
+def test_02_a_client_killed_mid_stream_does_not_disturb_the_others(server, tmp_path):
+    victim = subprocess.Popen([sys.executable, "-c", VICTIM, server.ws], stdout=subprocess.PIPE, text=True,
+                              env={**os.environ, "PYTHONPATH": str(ROOT / "client")})
+    assert victim.stdout.readline().strip() == "delta", "the victim streams"
+    load = subprocess.Popen([str(LOAD), server.ws, "--clients", "4", "--duration", "5", "--json",
+                             str(tmp_path / "load.json")], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(2)
+    victim.send_signal(signal.SIGKILL)
+    victim.wait(timeout=10)
+    out, err = load.communicate(timeout=120)
+    assert load.returncode == 0, out + err
+    result = json.loads((tmp_path / "load.json").read_text())
+    assert result["total"]["connection_failures"] == 0
+    rates = [c["deltas_per_s"] for c in result["clients"]]
+    assert min(rates) > 0 and max(rates) < 3 * min(rates), f"per-client delta rates {rates}"
+    assert server.process.poll() is None, "the server is still up"
+    assert server.get("/healthz") == (200, "ok\n")
+
+
+def test_03_refuses_non_loopback_targets(tmp_path):
+    r = subprocess.run([str(LOAD), "ws://192.0.2.1:8080/ws", "--duration", "1"], capture_output=True, text=True,
+                       timeout=30)
+    assert r.returncode == 2 and "not a loopback address" in r.stderr

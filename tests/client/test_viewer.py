@@ -1,0 +1,100 @@
+"""frameless-view end to end: its screenshot, headless (EGL) and in a real window under Xvfb,
+matches `frameless render` of the same camera; it says clearly when the server is unreachable
+and shows the stream once the server comes up."""
+import shutil
+import socket
+import subprocess
+import time
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from conftest import BUILD, ROOT
+from service_fixtures import LiveServer
+
+W, H = 160, 120
+VIEW = ROOT / ".venv" / "bin" / "frameless-view"
+# Tolerance: the window shows one texel per pixel, so only GL rounding may differ from the PNG:
+# mean channel difference at most 1/255 and at most 0.5% of pixels off by more than 8/255.
+MEAN_TOLERANCE, PIXEL_THRESHOLD, PIXEL_FRACTION = 1.0, 8, 0.005
+
+
+def still(tmp_path):
+    out = tmp_path / "still.png"
+    subprocess.run([str(BUILD / "bin" / "frameless"), "render", "-o", str(out), "--width", str(W), "--height", str(H)],
+                   check=True, capture_output=True)
+    return np.asarray(Image.open(out).convert("RGB")).astype(int)
+
+
+def expect_matches(shot, want):
+    got = np.asarray(Image.open(shot).convert("RGB")).astype(int)
+    assert got.shape == want.shape, f"screenshot is {got.shape}, the render {want.shape}"
+    diff = np.abs(got - want)
+    over = (diff.max(axis=2) > PIXEL_THRESHOLD).mean()
+    assert diff.mean() <= MEAN_TOLERANCE and over <= PIXEL_FRACTION, \
+        f"screenshot vs render: mean {diff.mean():.3f}/255, {over:.2%} of pixels over {PIXEL_THRESHOLD}/255"
+
+
+@pytest.fixture
+def server():
+    s = LiveServer(width=W, height=H)
+    yield s
+    s.stop()
+
+
+def test_01_headless_screenshot_matches_the_render(server, tmp_path):
+    shot = tmp_path / "shot.png"
+    r = subprocess.run([str(VIEW), server.ws, "--headless", "--screenshot", str(shot), "--seconds", "3"],
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0, r.stderr
+    expect_matches(shot, still(tmp_path))
+
+
+def test_02_window_under_xvfb_matches_the_render(server, tmp_path):
+    if not shutil.which("xvfb-run"):
+        pytest.fail("xvfb-run missing: run deploy/install-deps.sh")
+    shot = tmp_path / "shot.png"
+    r = subprocess.run(["xvfb-run", "-a", "-s", "-screen 0 1280x800x24", str(VIEW), server.ws, "--screenshot",
+                        str(shot), "--seconds", "4"], capture_output=True, text=True, timeout=90)
+    assert r.returncode == 0, r.stderr
+    assert "connected to" in r.stderr
+    expect_matches(shot, still(tmp_path))
+
+
+def free_port():
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_03_unreachable_then_reconnects_when_the_server_comes_up(tmp_path):
+    port = free_port()
+    shot = tmp_path / "shot.png"
+    viewer = subprocess.Popen([str(VIEW), f"ws://127.0.0.1:{port}/ws", "--headless", "--screenshot", str(shot),
+                               "--seconds", "8"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(1.5)
+    server = subprocess.Popen([str(BUILD / "bin" / "frameless"), "serve", "--port", str(port), "--width", str(W),
+                               "--height", str(H), "--threads", "2"], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    try:
+        out, err = viewer.communicate(timeout=60)
+    finally:
+        server.terminate()
+        server.wait(timeout=15)
+    assert viewer.returncode == 0, err
+    assert f"cannot reach ws://127.0.0.1:{port}/ws" in err, err
+    assert "Traceback" not in err
+    assert "connected to" in err, "it connected once the server was up"
+    expect_matches(shot, still(tmp_path))
+
+
+def test_04_server_going_away_is_a_message_not_a_traceback(tmp_path):
+    server = LiveServer(width=W, height=H)
+    viewer = subprocess.Popen([str(VIEW), server.ws, "--headless", "--seconds", "4"], stdout=subprocess.PIPE,
+                              stderr=subprocess.PIPE, text=True)
+    time.sleep(2)
+    server.stop()
+    out, err = viewer.communicate(timeout=60)
+    assert viewer.returncode == 0, err
+    assert "lost" in err and "reconnecting" in err, err
+    assert "Traceback" not in err
