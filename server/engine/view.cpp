@@ -77,27 +77,16 @@ ViewSettings View::settings() const {
           pickup_fraction_.load(std::memory_order_relaxed)};
 }
 
-void View::read_chunk(uint32_t chunk, uint32_t* out) const {
-  const Chunk& c = layout_.chunks[chunk];
-  // In sync mode a reader slower than a whole frame could see the buffer reused under it:
-  // retry until a copy lies within one displayed frame.
-  for (int attempt = 0;; ++attempt) {
-    uint64_t frame = frames_completed_.load(std::memory_order_acquire);
-    const auto& buffer = display_[front_.load(std::memory_order_acquire)];
-    for (uint32_t i = 0; i < c.size; ++i) out[i] = buffer[layout_.order[c.begin + i]].load(std::memory_order_relaxed);
-    if (mode_ == Mode::frameless || attempt == 3 ||
-        frames_completed_.load(std::memory_order_acquire) <= frame + 1)
-      return;
-  }
-}
-
 std::vector<uint32_t> View::read_image() const {
   std::vector<uint32_t> image(display_[0].size());
   for (int attempt = 0;; ++attempt) {
     uint64_t frame = frames_completed_.load(std::memory_order_acquire);
     const auto& buffer = display_[front_.load(std::memory_order_acquire)];
     for (size_t i = 0; i < image.size(); ++i) image[i] = buffer[i].load(std::memory_order_relaxed);
-    if (mode_ == Mode::frameless || attempt == 3 || frames_completed_.load(std::memory_order_acquire) <= frame + 1)
+    // As a sequence lock's reader: once a frame is finished the buffer just read becomes the
+    // next frame's back buffer, so the copy is whole only if no frame finished meanwhile.
+    std::atomic_thread_fence(std::memory_order_acquire);
+    if (mode_ == Mode::frameless || attempt == 3 || frames_completed_.load(std::memory_order_relaxed) == frame)
       return image;
   }
 }

@@ -99,12 +99,13 @@ class View {
   uint32_t chunk_camera_sequence(uint32_t chunk) const {
     return chunk_camera_[chunk].load(std::memory_order_relaxed);
   }
-  // The chunk's pixels as RGBA8, in curve order (layout().order from chunks[c].begin).
-  void read_chunk(uint32_t chunk, uint32_t* out) const;
   // The whole image as row-major RGBA8.
   std::vector<uint32_t> read_image() const;
   // count pixels of row y from column x, RGBA8.
   void read_row(int x, int y, int count, uint32_t* out) const;
+  // Sync mode: frames finished so far. A reader that copies across a change of this number may
+  // hold rows of two frames, and copies again.
+  uint64_t frames_completed() const { return frames_completed_.load(std::memory_order_acquire); }
   ViewStats stats() const;
 
   // --- rendering (the Engine's threads) ---

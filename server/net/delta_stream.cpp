@@ -1,6 +1,7 @@
 #include "net/delta_stream.h"
 
 #include <algorithm>
+#include <atomic>
 
 namespace frameless::net {
 
@@ -45,18 +46,25 @@ std::optional<std::vector<uint8_t>> DeltaStream::next(const engine::View& view, 
   for (uint32_t t = 0; t < tile_changed_.size(); ++t)
     if (tile_changed_[t]) d.tiles.push_back(t), tile_changed_[t] = 0;
   d.rgb.resize(raw_payload_bytes(grid_, d.tiles));
-  uint8_t* out = d.rgb.data();
   std::vector<uint32_t> row(size_t(grid_.tile_size));
-  for (uint32_t t : d.tiles) {
-    int x0 = grid_.x0(int(t)), y0 = grid_.y0(int(t)), w = grid_.tile_width(int(t)), h = grid_.tile_height(int(t));
-    for (int y = 0; y < h; ++y) {
-      view.read_row(x0, y0 + y, w, row.data());
-      for (int x = 0; x < w; ++x) {
-        *out++ = uint8_t(row[size_t(x)]);
-        *out++ = uint8_t(row[size_t(x)] >> 8);
-        *out++ = uint8_t(row[size_t(x)] >> 16);
+  // In sync mode the displayed frame may be swapped while we copy: copy again (the versions
+  // just taken are then older than the pixels, so the next delta repeats them: nothing lost).
+  for (int attempt = 0; attempt < 3; ++attempt) {
+    const uint64_t frame = view.frames_completed();
+    uint8_t* out = d.rgb.data();
+    for (uint32_t t : d.tiles) {
+      int x0 = grid_.x0(int(t)), y0 = grid_.y0(int(t)), w = grid_.tile_width(int(t)), h = grid_.tile_height(int(t));
+      for (int y = 0; y < h; ++y) {
+        view.read_row(x0, y0 + y, w, row.data());
+        for (int x = 0; x < w; ++x) {
+          *out++ = uint8_t(row[size_t(x)]);
+          *out++ = uint8_t(row[size_t(x)] >> 8);
+          *out++ = uint8_t(row[size_t(x)] >> 16);
+        }
       }
     }
+    std::atomic_thread_fence(std::memory_order_acquire);  // the copy before the re-check
+    if (view.mode() == engine::Mode::frameless || view.frames_completed() == frame) break;
   }
   // Echo this client's newest camera that the pixels reflect (others in the session steer too).
   for (auto it = cameras_.rbegin(); it != cameras_.rend(); ++it) {
