@@ -31,6 +31,14 @@ T get(const uint8_t* p) {
   return v;
 }
 
+struct ZstdCompressor {
+  ZSTD_CCtx* context = ZSTD_createCCtx();
+  ~ZstdCompressor() { ZSTD_freeCCtx(context); }
+};
+struct ZstdDecompressor {
+  ZSTD_DCtx* context = ZSTD_createDCtx();
+  ~ZstdDecompressor() { ZSTD_freeDCtx(context); }
+};
 struct JpegCompressor {
   tjhandle handle = tjInitCompress();
   ~JpegCompressor() { tjDestroy(handle); }
@@ -90,8 +98,11 @@ std::vector<uint8_t> encode_delta(const Delta& d, int jpeg_quality) {
     case Encoding::zstd: {
       size_t base = out.size();
       out.resize(base + ZSTD_compressBound(d.rgb.size()));
-      // Level 1: the fastest setting still saves most of the bytes on rendered images.
-      size_t n = ZSTD_compress(out.data() + base, out.size() - base, d.rgb.data(), d.rgb.size(), 1);
+      // One context per thread, kept: making one per call costs more than compressing a small
+      // delta. Level 1: the fastest setting still saves most of the bytes on rendered images.
+      thread_local ZstdCompressor compressor;
+      size_t n = ZSTD_compressCCtx(compressor.context, out.data() + base, out.size() - base, d.rgb.data(),
+                                   d.rgb.size(), 1);
       FRAMELESS_CHECK(!ZSTD_isError(n));
       out.resize(base + n);
       break;
@@ -162,7 +173,8 @@ DecodeResult decode_delta(const uint8_t* data, size_t size) {
       unsigned long long content = ZSTD_getFrameContentSize(payload, payload_size);
       if (content != raw) return fail("zstd content size mismatch");
       d.rgb.resize(raw);
-      size_t got = ZSTD_decompress(d.rgb.data(), raw, payload, payload_size);
+      thread_local ZstdDecompressor decompressor;
+      size_t got = ZSTD_decompressDCtx(decompressor.context, d.rgb.data(), raw, payload, payload_size);
       if (ZSTD_isError(got) || got != raw) return fail("zstd frame does not decompress");
       break;
     }

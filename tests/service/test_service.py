@@ -319,3 +319,19 @@ def test_10_clean_shutdown_closes_clients_with_1001(server):
 
     run(go())
     assert server.process.wait(timeout=15) == 0, "threads joined and a normal exit"
+
+
+def test_11_sync_mode_streams_whole_frames_equal_to_the_still_image(tmp_path):
+    sync = LiveServer("--mode", "sync", width=W, height=H)
+    try:
+        async def go():
+            c = await Client.open(sync.ws, "zstd")
+            assert c.hello["mode"] == "sync"
+            await c.pump(1.5)
+            assert c.deltas
+            await c.ws.close()
+            return c.fb.pixels
+
+        assert np.array_equal(run(go()), still_image(tmp_path))
+    finally:
+        assert sync.stop() == 0
