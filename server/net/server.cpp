@@ -323,8 +323,11 @@ http::response<http::string_body> Server::Impl::respond(const http::request<http
     res.prepare_payload();
     return res;
   };
-  if (req.method() != http::verb::get && req.method() != http::verb::head)
-    return reply(http::status::method_not_allowed, "GET only\n", "text/plain");
+  if (req.method() != http::verb::get) {
+    auto res = reply(http::status::method_not_allowed, "GET only\n", "text/plain");
+    res.set(http::field::allow, "GET");
+    return res;
+  }
   std::string target(req.target());
   if (auto q = target.find('?'); q != std::string::npos) target.resize(q);
   if (target == "/healthz") return reply(http::status::ok, "ok\n", "text/plain");
