@@ -32,7 +32,23 @@ View::View(std::shared_ptr<const Scene> scene, const ViewConfig& config, int thr
   FRAMELESS_CHECK(!find_camera_problem(config.camera.spec));
   set_settings(config.settings);
   const size_t n = size_t(config.width) * size_t(config.height);
-  for (auto& buffer : display_) buffer = std::vector<std::atomic<uint32_t>>(n);
+  slot_.resize(n);
+  size_t slots = n;
+  int side = 1;
+  while (side * side < config.chunk_size) side *= 2;
+  if (side * side == config.chunk_size && side > 1) {
+    tile_side_ = side;
+    tiles_x_display_ = (config.width + side - 1) / side;
+    const int tiles_y = (config.height + side - 1) / side;
+    slots = size_t(tiles_x_display_) * size_t(tiles_y) * size_t(side) * size_t(side);
+    for (int y = 0; y < config.height; ++y)
+      for (int x = 0; x < config.width; ++x)
+        slot_[size_t(y) * size_t(config.width) + size_t(x)] =
+            uint32_t(((y / side) * tiles_x_display_ + x / side) * side * side + (y % side) * side + x % side);
+  } else {
+    for (size_t i = 0; i < n; ++i) slot_[i] = uint32_t(i);
+  }
+  for (auto& buffer : display_) buffer = std::vector<std::atomic<uint32_t>>(slots);
   chunk_version_ = std::make_unique<std::atomic<uint64_t>[]>(layout_.chunks.size());
   chunk_camera_ = std::make_unique<std::atomic<uint32_t>[]>(layout_.chunks.size());
 
@@ -50,6 +66,8 @@ View::View(std::shared_ptr<const Scene> scene, const ViewConfig& config, int thr
       }
       w.span_begin.push_back(uint32_t(w.pixels.size()));
       w.state.resize(w.pixels.size());
+      w.slots.reserve(w.pixels.size());
+      for (uint32_t p : w.pixels) w.slots.push_back(slot_[p]);
     }
   } else {
     tiles_x_ = uint32_t((config.width + kTileWidth - 1) / kTileWidth);
@@ -78,11 +96,11 @@ ViewSettings View::settings() const {
 }
 
 std::vector<uint32_t> View::read_image() const {
-  std::vector<uint32_t> image(display_[0].size());
+  std::vector<uint32_t> image(slot_.size());
   for (int attempt = 0;; ++attempt) {
     uint64_t frame = frames_completed_.load(std::memory_order_acquire);
     const auto& buffer = display_[front_.load(std::memory_order_acquire)];
-    for (size_t i = 0; i < image.size(); ++i) image[i] = buffer[i].load(std::memory_order_relaxed);
+    for (size_t i = 0; i < image.size(); ++i) image[i] = buffer[slot_[i]].load(std::memory_order_relaxed);
     // As a sequence lock's reader: once a frame is finished the buffer just read becomes the
     // next frame's back buffer, so the copy is whole only if no frame finished meanwhile.
     std::atomic_thread_fence(std::memory_order_acquire);
@@ -94,7 +112,16 @@ std::vector<uint32_t> View::read_image() const {
 void View::read_row(int x, int y, int count, uint32_t* out) const {
   const auto& buffer = display_[front_.load(std::memory_order_acquire)];
   const size_t base = size_t(y) * size_t(width()) + size_t(x);
-  for (int i = 0; i < count; ++i) out[i] = buffer[base + size_t(i)].load(std::memory_order_relaxed);
+  for (int i = 0; i < count; ++i) out[i] = buffer[slot_[base + size_t(i)]].load(std::memory_order_relaxed);
+}
+
+void View::read_tile(int tx, int ty, int w, int h, uint32_t* out) const {
+  FRAMELESS_CHECK(tile_side_ > 0);
+  const auto& buffer = display_[front_.load(std::memory_order_acquire)];
+  const size_t base = size_t(ty * tiles_x_display_ + tx) * size_t(tile_side_) * size_t(tile_side_);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x)
+      *out++ = buffer[base + size_t(y * tile_side_ + x)].load(std::memory_order_relaxed);
 }
 
 ViewStats View::stats() const {
@@ -199,7 +226,7 @@ uint64_t View::render_frameless(int thread, uint32_t max_pixels) {
       }
       ps.last_update = now;
       ++ps.visits;
-      display[w.pixels[w.cursor + k]].store(pack_rgba8(ps.mean), std::memory_order_relaxed);
+      display[w.slots[w.cursor + k]].store(pack_rgba8(ps.mean), std::memory_order_relaxed);
     }
     w.cursor += group;
     done += uint32_t(group);
@@ -244,7 +271,8 @@ uint64_t View::render_sync(int thread) {
           for (int k = 0; k < count; ++k) ray[k] = camera.ray(float(x + k) + 0.5f, float(y) + 0.5f);
           packets.trace(ray, count, frame_settings_.shading, sample, rays);
           for (int k = 0; k < count; ++k)
-            back[size_t(y) * size_t(W) + size_t(x + k)].store(pack_rgba8(sample[k].color), std::memory_order_relaxed);
+            back[slot_[size_t(y) * size_t(W) + size_t(x + k)]].store(pack_rgba8(sample[k].color),
+                                                                    std::memory_order_relaxed);
           pixels += uint64_t(count);
         }
       }

@@ -103,6 +103,11 @@ class View {
   std::vector<uint32_t> read_image() const;
   // count pixels of row y from column x, RGBA8.
   void read_row(int x, int y, int count, uint32_t* out) const;
+  // With square chunks of tile_size x tile_size (the default), the display is stored tile by
+  // tile, so a tile is one contiguous run of memory for the renderer writing it and for the
+  // network reading it. Then read_tile copies tile (tx, ty) row by row, w x h RGBA8 words.
+  bool stored_in_tiles(int tile_size) const { return tile_side_ == tile_size; }
+  void read_tile(int tx, int ty, int w, int h, uint32_t* out) const;
   // Sync mode: frames finished so far. A reader that copies across a change of this number may
   // hold rows of two frames, and copies again.
   uint64_t frames_completed() const { return frames_completed_.load(std::memory_order_acquire); }
@@ -123,6 +128,7 @@ class View {
  private:
   struct alignas(64) Worker {
     std::vector<uint32_t> pixels;        // pixel indices in visit order, chunk after chunk
+    std::vector<uint32_t> slots;         // their display slots
     std::vector<uint32_t> span_chunk;    // chunk id of each span
     std::vector<uint32_t> span_begin;    // offset in pixels of each span, plus one past the end
     std::vector<PixelState> state;       // parallel to pixels
@@ -153,7 +159,11 @@ class View {
   std::atomic<float> pickup_fraction_;
 
   // Display: buffer 0 in frameless mode; sync renders into 1 - front while front is shown.
+  // Pixel p lives in slot slot_[p]: tile-major for square chunks, row-major otherwise.
   std::vector<std::atomic<uint32_t>> display_[2];
+  std::vector<uint32_t> slot_;
+  int tile_side_ = 0;  // 0: row-major
+  int tiles_x_display_ = 0;
   std::atomic<int> front_{0};
   std::unique_ptr<std::atomic<uint64_t>[]> chunk_version_;
   std::unique_ptr<std::atomic<uint32_t>[]> chunk_camera_;

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <cstring>
 
 namespace frameless::net {
 
@@ -10,6 +11,13 @@ void DeltaStream::reset(const engine::View& view) {
   chunk_tiles_ = tiles_of_chunks(view.layout(), grid_);
   sent_versions_.assign(view.layout().chunks.size(), 0);
   tile_changed_.assign(size_t(grid_.count()), 0);
+  tile_chunk_.assign(size_t(grid_.count()), -1);
+  bool one_to_one = true;
+  for (size_t c = 0; c < chunk_tiles_.size(); ++c) {
+    one_to_one &= chunk_tiles_[c].size() == 1 && tile_chunk_[chunk_tiles_[c][0]] == -1;
+    if (!chunk_tiles_[c].empty()) tile_chunk_[chunk_tiles_[c][0]] = int64_t(c);
+  }
+  if (!one_to_one || chunk_tiles_.size() != size_t(grid_.count())) tile_chunk_.assign(size_t(grid_.count()), -1);
   // Deltas of the old View still in flight do not count against the new one.
   last_acked_ = last_sent_;
 }
@@ -20,7 +28,7 @@ void DeltaStream::camera_sent(uint32_t session_sequence, uint32_t client_sequenc
 }
 
 std::optional<std::vector<uint8_t>> DeltaStream::next(const engine::View& view, Encoding encoding, int jpeg_quality,
-                                                      double server_time_ms, DeltaStats* stats) {
+                                                      double server_time_ms, DeltaStats* stats, TileCache* cache) {
   if (!can_send() || sent_versions_.empty()) return std::nullopt;
   uint32_t newest_camera = 0;
   uint64_t coalesced = 0;
@@ -46,21 +54,41 @@ std::optional<std::vector<uint8_t>> DeltaStream::next(const engine::View& view, 
   for (uint32_t t = 0; t < tile_changed_.size(); ++t)
     if (tile_changed_[t]) d.tiles.push_back(t), tile_changed_[t] = 0;
   d.rgb.resize(raw_payload_bytes(grid_, d.tiles));
-  std::vector<uint32_t> row(size_t(grid_.tile_size));
+  std::vector<uint32_t> tile(size_t(grid_.tile_size) * size_t(grid_.tile_size));
   // In sync mode the displayed frame may be swapped while we copy: copy again (the versions
   // just taken are then older than the pixels, so the next delta repeats them: nothing lost).
   for (int attempt = 0; attempt < 3; ++attempt) {
     const uint64_t frame = view.frames_completed();
     uint8_t* out = d.rgb.data();
+    const bool tiled = view.stored_in_tiles(grid_.tile_size);
+    const bool cached = cache && tiled && view.mode() == engine::Mode::frameless && tile_chunk_[0] >= 0 &&
+                        cache->sized_for(grid_.count());
     for (uint32_t t : d.tiles) {
       int x0 = grid_.x0(int(t)), y0 = grid_.y0(int(t)), w = grid_.tile_width(int(t)), h = grid_.tile_height(int(t));
-      for (int y = 0; y < h; ++y) {
-        view.read_row(x0, y0 + y, w, row.data());
-        for (int x = 0; x < w; ++x) {
-          *out++ = uint8_t(row[size_t(x)]);
-          *out++ = uint8_t(row[size_t(x)] >> 8);
-          *out++ = uint8_t(row[size_t(x)] >> 16);
-        }
+      const size_t bytes = size_t(w) * size_t(h) * 3;
+      // The version this client is being sent: the cached copy serves it if read at that version
+      // (pixels read after a version are at least that new, so sharing them loses nothing).
+      const uint64_t version = cached ? sent_versions_[size_t(tile_chunk_[t])] : 0;
+      if (cached && cache->fresh(t, version)) {
+        std::memcpy(out, cache->slot(t), bytes);
+        out += bytes;
+        continue;
+      }
+      if (tiled) {
+        view.read_tile(int(t) % grid_.tiles_x, int(t) / grid_.tiles_x, w, h, tile.data());
+      } else {
+        for (int y = 0; y < h; ++y) view.read_row(x0, y0 + y, w, tile.data() + size_t(y * w));
+      }
+      uint8_t* first = out;
+      for (int i = 0; i < w * h; ++i) {
+        uint32_t p = tile[size_t(i)];
+        *out++ = uint8_t(p);
+        *out++ = uint8_t(p >> 8);
+        *out++ = uint8_t(p >> 16);
+      }
+      if (cached) {
+        std::memcpy(cache->slot(t), first, bytes);
+        cache->mark(t, version);
       }
     }
     std::atomic_thread_fence(std::memory_order_acquire);  // the copy before the re-check

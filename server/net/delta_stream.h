@@ -20,6 +20,28 @@
 
 namespace frameless::net {
 
+// The RGB8 pixels of each tile as last read from a View, with the chunk version they were read
+// at. The clients of one session share one, so a tile that changed is read and converted once,
+// not once per client. Used when tiles and chunks coincide (the default layout) in frameless
+// mode; sync frames are read afresh for each delta.
+class TileCache {
+ public:
+  void reset(int tiles, int tile_size) {
+    versions_.assign(size_t(tiles), UINT64_MAX);
+    rgb_.assign(size_t(tiles) * size_t(tile_size) * size_t(tile_size) * 3, 0);
+    tile_bytes_ = size_t(tile_size) * size_t(tile_size) * 3;
+  }
+  bool fresh(uint32_t tile, uint64_t version) const { return tile < versions_.size() && versions_[tile] == version; }
+  uint8_t* slot(uint32_t tile) { return &rgb_[size_t(tile) * tile_bytes_]; }
+  void mark(uint32_t tile, uint64_t version) { versions_[tile] = version; }
+  bool sized_for(int tiles) const { return versions_.size() == size_t(tiles); }
+
+ private:
+  std::vector<uint64_t> versions_;
+  std::vector<uint8_t> rgb_;
+  size_t tile_bytes_ = 0;
+};
+
 struct DeltaStats {
   uint64_t tiles = 0;
   uint64_t pixels = 0;
@@ -41,8 +63,10 @@ class DeltaStream {
   uint32_t last_sent() const { return last_sent_; }
 
   // The next delta, or nothing when no tile changed or too many deltas are unacknowledged.
+  // cache, when given, is shared with the other clients of the same View.
   std::optional<std::vector<uint8_t>> next(const engine::View& view, Encoding encoding, int jpeg_quality,
-                                           double server_time_ms, DeltaStats* stats = nullptr);
+                                           double server_time_ms, DeltaStats* stats = nullptr,
+                                           TileCache* cache = nullptr);
 
   // False when seq was never sent (the client is confused: an error reply).
   bool ack(uint32_t seq);
@@ -59,6 +83,7 @@ class DeltaStream {
   std::vector<std::vector<uint32_t>> chunk_tiles_;
   std::vector<uint64_t> sent_versions_;
   std::vector<uint8_t> tile_changed_;  // scratch
+  std::vector<int64_t> tile_chunk_;    // the one chunk a tile is, or -1 when chunks are not tiles
   std::deque<SentCamera> cameras_;
   uint32_t last_sent_ = 0;
   uint32_t last_acked_ = 0;

@@ -33,10 +33,10 @@ using namespace std::chrono_literals;
 
 // How often a connection looks for changed tiles when it may send, and the least time between
 // two deltas to one client: changes coalesce for at least this long, so a fast client gets at
-// most 250 deltas a second instead of a stream of tiny ones, each with its own header (and, for
+// most 125 deltas a second (twice a 60 Hz display) instead of a stream of tiny ones, each with its own header (and, for
 // JPEG, its own encoder setup), for at most this much added latency.
-constexpr auto kPollInterval = 4ms;
-constexpr auto kMinDeltaInterval = 4ms;
+constexpr auto kPollInterval = 8ms;
+constexpr auto kMinDeltaInterval = 8ms;
 // Control messages waiting to go out to one client; a client that lets more pile up is dropped.
 constexpr size_t kMaxQueuedTexts = 256;
 
@@ -253,7 +253,7 @@ class Server::Impl::Connection : public std::enable_shared_from_this<Connection>
     auto now = std::chrono::steady_clock::now();
     if (now - last_delta_time_ < kMinDeltaInterval) return;  // the poll timer comes back
     DeltaStats stats;
-    auto delta = stream_.next(*session_->view(), encoding_, jpeg_quality_, unix_ms(), &stats);
+    auto delta = stream_.next(*session_->view(), encoding_, jpeg_quality_, unix_ms(), &stats, &session_->tile_cache());
     if (!delta) return;
     writing_ = true;
     last_delta_time_ = now;

@@ -19,6 +19,12 @@ Session::Session(std::string name, engine::Engine& engine, std::shared_ptr<const
   config.settings = d.settings;
   config.camera = {scene_->camera, 0};
   view_ = engine_.create_view(scene_, config);
+  reset_tile_cache();
+}
+
+void Session::reset_tile_cache() {
+  TileGrid grid(view_->width(), view_->height());
+  tile_cache_.reset(grid.count(), grid.tile_size);
 }
 
 Session::~Session() { engine_.remove_view(view_); }
@@ -50,6 +56,7 @@ void Session::apply_settings(const SettingsMessage& m) {
     view_ = engine_.create_view(scene_, config);
     engine_.remove_view(old);
     pixels_of_replaced_views_ += old->stats().pixels;
+    reset_tile_cache();
     for (SessionClient* c : clients_) c->view_replaced();
   }
 }

@@ -12,6 +12,7 @@
 #include <string>
 
 #include "engine/engine.h"
+#include "net/delta_stream.h"
 #include "net/protocol.h"
 
 namespace frameless::net {
@@ -39,6 +40,8 @@ class Session {
 
   const std::string& name() const { return name_; }
   const std::shared_ptr<engine::View>& view() const { return view_; }
+  // The session's clients read changed tiles through one cache.
+  TileCache& tile_cache() { return tile_cache_; }
   const std::set<SessionClient*>& clients() const { return clients_; }
 
   void join(SessionClient* client) { clients_.insert(client); }
@@ -53,6 +56,8 @@ class Session {
   uint64_t rendered_pixels() const;   // by every View this session has had
 
  private:
+  void reset_tile_cache();
+
   std::string name_;
   engine::Engine& engine_;
   std::shared_ptr<const Scene> scene_;
@@ -61,6 +66,7 @@ class Session {
   uint64_t pixels_of_replaced_views_ = 0;
   uint32_t camera_sequence_ = 0;
   std::set<SessionClient*> clients_;
+  TileCache tile_cache_;
 };
 
 class SessionRegistry {
