@@ -75,6 +75,7 @@ add_executable(frameless_tests
   engine/engine_test.cpp
   engine/camera_mailbox_test.cpp
   net/protocol_vectors_test.cpp
+  net/delta_stream_test.cpp
   ${PROJECT_SOURCE_DIR}/tests/regression/image_regression_test.cpp
 )
 target_link_libraries(frameless_tests PRIVATE frameless_core GTest::gtest_main frameless_warnings)

@@ -10,6 +10,7 @@ void DeltaStream::reset(const engine::View& view) {
   grid_ = TileGrid(view.width(), view.height());
   chunk_tiles_ = tiles_of_chunks(view.layout(), grid_);
   sent_versions_.assign(view.layout().chunks.size(), 0);
+  baseline_ = 0;
   tile_changed_.assign(size_t(grid_.count()), 0);
   tile_chunk_.assign(size_t(grid_.count()), -1);
   bool one_to_one = true;
@@ -27,27 +28,88 @@ void DeltaStream::camera_sent(uint32_t session_sequence, uint32_t client_sequenc
   if (cameras_.size() > kCamerasKept) cameras_.pop_front();
 }
 
+void ChunkSnapshot::take(const engine::View& view, uint64_t new_id) {
+  const size_t n = view.layout().chunks.size();
+  versions.resize(n);
+  cameras.resize(n);
+  for (uint32_t c = 0; c < n; ++c) {
+    versions[c] = view.chunk_version(c);  // acquire: the chunk's pixels are at least this new
+    cameras[c] = view.chunk_camera_sequence(c);
+  }
+  id = new_id;
+}
+
 std::optional<std::vector<uint8_t>> DeltaStream::next(const engine::View& view, Encoding encoding, int jpeg_quality,
-                                                      double server_time_ms, DeltaStats* stats, TileCache* cache) {
-  if (!can_send() || sent_versions_.empty()) return std::nullopt;
-  uint32_t newest_camera = 0;
+                                                      double server_time_ms, DeltaStats* stats) {
+  own_snapshot_.take(view, own_snapshot_.id + 1);
+  return next(view, own_snapshot_, encoding, jpeg_quality, server_time_ms, stats);
+}
+
+namespace {
+
+// The members of a delta's header that differ between the clients sharing its payload.
+void set_client_fields(std::vector<uint8_t>& bytes, uint32_t sequence, uint32_t camera_sequence,
+                       double camera_client_time, double server_time_ms) {
+  std::memcpy(&bytes[8], &sequence, 4);
+  std::memcpy(&bytes[12], &camera_sequence, 4);
+  std::memcpy(&bytes[16], &camera_client_time, 8);
+  std::memcpy(&bytes[24], &server_time_ms, 8);
+}
+
+}  // namespace
+
+std::optional<std::vector<uint8_t>> DeltaStream::next(const engine::View& view, const ChunkSnapshot& snapshot,
+                                                      Encoding encoding, int jpeg_quality, double server_time_ms,
+                                                      DeltaStats* stats, TileCache* cache, SharedDeltas* shared) {
+  if (!can_send() || sent_versions_.empty() || snapshot.id == baseline_ ||
+      snapshot.versions.size() != sent_versions_.size())
+    return std::nullopt;
+  const SharedDeltas::Key key{baseline_, snapshot.id, encoding, jpeg_quality};
+  const SharedDeltas::Entry* entry = shared ? shared->find(key) : nullptr;
+  if (entry) {
+    ++shared->reused;
+  } else {
+    SharedDeltas::Entry built = build(view, snapshot, encoding, jpeg_quality, cache);
+    entry = shared ? &shared->put(key, std::move(built)) : &(scratch_ = std::move(built));
+  }
+  // Whether built now or by another client, this client has now been sent the snapshot.
+  baseline_ = snapshot.id;
+  sent_versions_ = snapshot.versions;
+  if (entry->bytes.empty()) return std::nullopt;
+
+  // Echo this client's newest camera that the pixels reflect (others in the session steer too).
+  uint32_t camera_sequence = 0;
+  double camera_time = 0.0;
+  for (auto it = cameras_.rbegin(); it != cameras_.rend(); ++it) {
+    if (it->session_sequence <= entry->newest_camera) {
+      camera_sequence = it->client_sequence;
+      camera_time = it->client_time;
+      break;
+    }
+  }
+  std::vector<uint8_t> bytes = entry->bytes;
+  set_client_fields(bytes, ++last_sent_, camera_sequence, camera_time, server_time_ms);
+  if (stats) *stats = entry->stats;
+  return bytes;
+}
+
+SharedDeltas::Entry DeltaStream::build(const engine::View& view, const ChunkSnapshot& snapshot, Encoding encoding,
+                                       int jpeg_quality, TileCache* cache) {
+  SharedDeltas::Entry entry;
   uint64_t coalesced = 0;
   bool any = false;
   for (uint32_t c = 0; c < sent_versions_.size(); ++c) {
-    uint64_t v = view.chunk_version(c);  // acquire: the chunk's pixels are at least this new
+    uint64_t v = snapshot.versions[c];
     if (v == sent_versions_[c]) continue;
     any = true;
-    coalesced += v - sent_versions_[c] - 1;
-    sent_versions_[c] = v;
-    newest_camera = std::max(newest_camera, view.chunk_camera_sequence(c));
+    coalesced += v > sent_versions_[c] ? v - sent_versions_[c] - 1 : 0;
+    entry.newest_camera = std::max(entry.newest_camera, snapshot.cameras[c]);
     for (uint32_t t : chunk_tiles_[c]) tile_changed_[t] = 1;
   }
-  if (!any) return std::nullopt;
+  if (!any) return entry;
 
   Delta d;
   d.encoding = encoding;
-  d.sequence = ++last_sent_;
-  d.server_time_ms = server_time_ms;
   d.width = uint32_t(grid_.width);
   d.height = uint32_t(grid_.height);
   d.tile_size = uint16_t(grid_.tile_size);
@@ -68,7 +130,7 @@ std::optional<std::vector<uint8_t>> DeltaStream::next(const engine::View& view, 
       const size_t bytes = size_t(w) * size_t(h) * 3;
       // The version this client is being sent: the cached copy serves it if read at that version
       // (pixels read after a version are at least that new, so sharing them loses nothing).
-      const uint64_t version = cached ? sent_versions_[size_t(tile_chunk_[t])] : 0;
+      const uint64_t version = cached ? snapshot.versions[size_t(tile_chunk_[t])] : 0;
       if (cached && cache->fresh(t, version)) {
         std::memcpy(out, cache->slot(t), bytes);
         out += bytes;
@@ -94,20 +156,9 @@ std::optional<std::vector<uint8_t>> DeltaStream::next(const engine::View& view, 
     std::atomic_thread_fence(std::memory_order_acquire);  // the copy before the re-check
     if (view.mode() == engine::Mode::frameless || view.frames_completed() == frame) break;
   }
-  // Echo this client's newest camera that the pixels reflect (others in the session steer too).
-  for (auto it = cameras_.rbegin(); it != cameras_.rend(); ++it) {
-    if (it->session_sequence <= newest_camera) {
-      d.camera_sequence = it->client_sequence;
-      d.camera_client_time = it->client_time;
-      break;
-    }
-  }
-  if (stats) {
-    stats->tiles = d.tiles.size();
-    stats->pixels = d.rgb.size() / 3;
-    stats->coalesced_updates = coalesced;
-  }
-  return encode_delta(d, jpeg_quality);
+  entry.stats = {d.tiles.size(), d.rgb.size() / 3, coalesced};
+  entry.bytes = encode_delta(d, jpeg_quality);
+  return entry;
 }
 
 bool DeltaStream::ack(uint32_t seq) {

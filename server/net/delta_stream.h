@@ -10,6 +10,8 @@
 
 #include <cstdint>
 #include <deque>
+#include <map>
+#include <tuple>
 #include <optional>
 #include <vector>
 
@@ -48,6 +50,46 @@ struct DeltaStats {
   uint64_t coalesced_updates = 0;  // chunk updates merged into this delta beyond one per chunk
 };
 
+// The chunk versions (and cameras) of a View at one moment. A session takes one at most every
+// few milliseconds and every client's delta is built against the newest, so clients that were
+// sent the same snapshot before get the same delta now, built and encoded once.
+struct ChunkSnapshot {
+  uint64_t id = 0;  // 0: before any (every chunk at version 0)
+  std::vector<uint64_t> versions;
+  std::vector<uint32_t> cameras;
+  void take(const engine::View& view, uint64_t new_id);
+};
+
+// Deltas built against the current snapshot, keyed by what they were built from, for the other
+// clients of the session that need the same one. Cleared whenever a new snapshot is taken.
+class SharedDeltas {
+ public:
+  struct Entry {
+    std::vector<uint8_t> bytes;  // empty: nothing changed
+    uint32_t newest_camera = 0;
+    DeltaStats stats;
+  };
+  struct Key {
+    uint64_t baseline, snapshot;
+    Encoding encoding;
+    int jpeg_quality;
+    bool operator<(const Key& o) const {
+      return std::tie(baseline, snapshot, encoding, jpeg_quality) <
+             std::tie(o.baseline, o.snapshot, o.encoding, o.jpeg_quality);
+    }
+  };
+  const Entry* find(const Key& key) const {
+    auto it = entries_.find(key);
+    return it == entries_.end() ? nullptr : &it->second;
+  }
+  const Entry& put(const Key& key, Entry entry) { return entries_[key] = std::move(entry); }
+  void clear() { entries_.clear(); }
+  uint64_t reused = 0;  // deltas served from an entry another client's delta made
+
+ private:
+  std::map<Key, Entry> entries_;
+};
+
 class DeltaStream {
  public:
   DeltaStream() = default;
@@ -63,15 +105,23 @@ class DeltaStream {
   uint32_t last_sent() const { return last_sent_; }
 
   // The next delta, or nothing when no tile changed or too many deltas are unacknowledged.
-  // cache, when given, is shared with the other clients of the same View.
+  // The delta from what this client was last sent to `snapshot`; cache and shared, when given,
+  // are the session's (its clients' common tile pixels and deltas).
+  std::optional<std::vector<uint8_t>> next(const engine::View& view, const ChunkSnapshot& snapshot,
+                                           Encoding encoding, int jpeg_quality, double server_time_ms,
+                                           DeltaStats* stats = nullptr, TileCache* cache = nullptr,
+                                           SharedDeltas* shared = nullptr);
+  // Takes a snapshot of its own and builds against it (a client with a View to itself, tests).
   std::optional<std::vector<uint8_t>> next(const engine::View& view, Encoding encoding, int jpeg_quality,
-                                           double server_time_ms, DeltaStats* stats = nullptr,
-                                           TileCache* cache = nullptr);
+                                           double server_time_ms, DeltaStats* stats = nullptr);
 
   // False when seq was never sent (the client is confused: an error reply).
   bool ack(uint32_t seq);
 
  private:
+  SharedDeltas::Entry build(const engine::View& view, const ChunkSnapshot& snapshot, Encoding encoding,
+                            int jpeg_quality, TileCache* cache);
+
   struct SentCamera {
     uint32_t session_sequence;
     uint32_t client_sequence;
@@ -85,6 +135,9 @@ class DeltaStream {
   std::vector<uint8_t> tile_changed_;  // scratch
   std::vector<int64_t> tile_chunk_;    // the one chunk a tile is, or -1 when chunks are not tiles
   std::deque<SentCamera> cameras_;
+  ChunkSnapshot own_snapshot_;
+  SharedDeltas::Entry scratch_;  // the delta just built, when there is no session to share it
+  uint64_t baseline_ = 0;  // the snapshot this client was last sent
   uint32_t last_sent_ = 0;
   uint32_t last_acked_ = 0;
 };

@@ -253,7 +253,9 @@ class Server::Impl::Connection : public std::enable_shared_from_this<Connection>
     auto now = std::chrono::steady_clock::now();
     if (now - last_delta_time_ < kMinDeltaInterval) return;  // the poll timer comes back
     DeltaStats stats;
-    auto delta = stream_.next(*session_->view(), encoding_, jpeg_quality_, unix_ms(), &stats, &session_->tile_cache());
+    if (!stream_.can_send()) return;
+    auto delta = stream_.next(*session_->view(), session_->snapshot(), encoding_, jpeg_quality_, unix_ms(), &stats,
+                              &session_->tile_cache(), &session_->shared_deltas());
     if (!delta) return;
     writing_ = true;
     last_delta_time_ = now;

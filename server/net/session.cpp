@@ -25,6 +25,18 @@ Session::Session(std::string name, engine::Engine& engine, std::shared_ptr<const
 void Session::reset_tile_cache() {
   TileGrid grid(view_->width(), view_->height());
   tile_cache_.reset(grid.count(), grid.tile_size);
+  shared_deltas_.clear();
+  snapshot_time_ = {};  // the next snapshot() takes one of the new View
+}
+
+const ChunkSnapshot& Session::snapshot() {
+  auto now = std::chrono::steady_clock::now();
+  if (now - snapshot_time_ >= kSnapshotInterval) {
+    snapshot_.take(*view_, ++snapshot_ids_);
+    snapshot_time_ = now;
+    shared_deltas_.clear();
+  }
+  return snapshot_;
 }
 
 Session::~Session() { engine_.remove_view(view_); }

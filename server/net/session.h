@@ -5,6 +5,7 @@
 //
 // Runs on the network thread only: no locks. Views and the Engine are safe to use from it.
 
+#include <chrono>
 #include <map>
 #include <memory>
 #include <nlohmann/json.hpp>
@@ -40,8 +41,13 @@ class Session {
 
   const std::string& name() const { return name_; }
   const std::shared_ptr<engine::View>& view() const { return view_; }
-  // The session's clients read changed tiles through one cache.
+  // The session's clients read changed tiles through one cache, build their deltas against one
+  // snapshot of chunk versions (taken at most every kSnapshotInterval) and share the deltas
+  // that come out the same.
   TileCache& tile_cache() { return tile_cache_; }
+  SharedDeltas& shared_deltas() { return shared_deltas_; }
+  const ChunkSnapshot& snapshot();
+  static constexpr std::chrono::milliseconds kSnapshotInterval{8};
   const std::set<SessionClient*>& clients() const { return clients_; }
 
   void join(SessionClient* client) { clients_.insert(client); }
@@ -67,6 +73,10 @@ class Session {
   uint32_t camera_sequence_ = 0;
   std::set<SessionClient*> clients_;
   TileCache tile_cache_;
+  SharedDeltas shared_deltas_;
+  ChunkSnapshot snapshot_;
+  uint64_t snapshot_ids_ = 0;
+  std::chrono::steady_clock::time_point snapshot_time_{};
 };
 
 class SessionRegistry {
