@@ -57,3 +57,38 @@ def test_01_viewer_converges_to_the_still_image_and_the_mouse_steers(chromium, t
     moved = np.asarray(Image.open(tmp_path / "after.png").convert("RGB")).astype(int)
     assert np.abs(moved - got).mean() > 2, "the image changed after the drag"
     assert after["latencies"], "camera-to-pixel latency was measured"
+
+
+def test_02_the_page_reconnects_after_the_server_restarts(chromium, tmp_path):
+    import socket
+    import time
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    serve = [str(BUILD / "bin" / "frameless"), "serve", "--port", str(port), "--width", "64", "--height", "48",
+             "--threads", "2"]
+    server = subprocess.Popen(serve, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    viewer = subprocess.Popen(["node", str(pathlib.Path(__file__).with_name("reconnect_viewer.mjs")),
+                               f"http://127.0.0.1:{port}/", "14"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                              text=True, cwd=ROOT)
+    try:
+        time.sleep(5)
+        server.terminate()
+        server.wait(timeout=15)
+        time.sleep(2)
+        server = subprocess.Popen(serve, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+        out, err = viewer.communicate(timeout=120)
+    finally:
+        server.terminate()
+        server.wait(timeout=15)
+    assert viewer.returncode == 0, err
+    samples = [json.loads(line) for line in out.splitlines() if line.startswith("{")]
+    states = [(s["t"], s.get("connection"), s.get("deltas", 0)) for s in samples]
+    first_up = next((t for t, c, _ in states if c == "streaming"), None)
+    assert first_up is not None and first_up < 5, f"the page never streamed: {states}"
+    down = next((t for t, c, _ in states if t > first_up and c == "connecting"), None)
+    assert down is not None, f"the page never noticed the server going away: {states}"
+    back = [(t, d) for t, c, d in states if t > down and c == "streaming"]
+    assert back, f"the page did not reconnect: {states}"
+    deltas_at_back = back[0][1]
+    assert states[-1][2] > deltas_at_back, "deltas flow again after the reconnect"
