@@ -237,8 +237,8 @@ class Loader {
       float half = float(r.find("size") ? r.at("size").number_in(0, kMaxCoordinate, true, false) / 2 : 1000.0);
       glm::vec3 helper = std::abs(n.x) < 0.9f ? glm::vec3(1, 0, 0) : glm::vec3(0, 1, 0);
       glm::vec3 u = glm::normalize(glm::cross(helper, n)), v = glm::cross(n, u);
-      builder_.add_triangles(quad_mesh(p - half * u - half * v, 2 * half * u, 2 * half * v).vertices,
-                             quad_mesh({}, {}, {}).triangles, {}, material_of(r));
+      TriangleMesh q = quad_mesh(p - half * u - half * v, 2 * half * u, 2 * half * v);
+      builder_.add_triangles(q.vertices, q.triangles, {}, material_of(r));
     } else if (type == "quad") {
       r.expect_keys({"type", "corner", "edge1", "edge2", "material"});
       glm::vec3 c = position(r.at("corner")), e1 = position(r.at("edge1")), e2 = position(r.at("edge2"));

@@ -3,15 +3,11 @@
 // waits until the canvas stops changing (converged), saves it as before.png, drags the mouse
 // across it, waits for deltas reflecting the new camera, saves after.png, and prints the
 // client's state (window.frameless) before and after as one JSON line.
-import { chromium } from 'playwright-core';
+import { launchChromium } from './chromium.mjs';
 import { writeFileSync } from 'node:fs';
 
 const [url, outDir] = process.argv.slice(2);
-const browser = await chromium.launch({
-  executablePath: '/usr/bin/chromium',
-  args: ['--no-sandbox', '--use-angle=swiftshader', '--enable-unsafe-swiftshader', '--disable-background-networking',
-         '--disable-component-update', '--no-first-run'],
-});
+const browser = await launchChromium();
 try {
   const page = await browser.newPage({ viewport: { width: 900, height: 700 } });
   const problems = [];

@@ -1,14 +1,10 @@
 // Opens the browser client and reports its connection state over time, so a test can restart
 // the server underneath it:  node reconnect_viewer.mjs URL SECONDS
 // Prints one JSON line per 250 ms: {t, connection, deltas, session}.
-import { chromium } from 'playwright-core';
+import { launchChromium } from './chromium.mjs';
 
 const [url, seconds] = process.argv.slice(2);
-const browser = await chromium.launch({
-  executablePath: '/usr/bin/chromium',
-  args: ['--no-sandbox', '--use-angle=swiftshader', '--enable-unsafe-swiftshader', '--disable-background-networking',
-         '--disable-component-update', '--no-first-run'],
-});
+const browser = await launchChromium();
 try {
   const page = await browser.newPage({ viewport: { width: 400, height: 300 } });
   await page.goto(url);
