@@ -20,11 +20,14 @@ add_library(frameless_core STATIC
   scene/mesh_file.cpp
   scene/mesh_generators.cpp
   scene/sphere_set.cpp
+  scene/dynamic_objects.cpp
+  scene/penumbra_scene.cpp
   ${builtin_scene_cpp}
   shading/material.cpp
   render/whitted.cpp
   render/still.cpp
   render/packet_tracer.cpp
+  render/shadows.cpp
   engine/hilbert.cpp
   engine/pixel_partition.cpp
   engine/job_queue.cpp
@@ -68,12 +71,14 @@ add_executable(frameless_tests
   shading/fresnel_test.cpp
   shading/ambient_test.cpp
   render/whitted_test.cpp
+  render/shadows_test.cpp
   render/still_test.cpp
   engine/hilbert_test.cpp
   engine/pixel_partition_test.cpp
   engine/job_queue_test.cpp
   engine/engine_test.cpp
   engine/camera_mailbox_test.cpp
+  scene/dynamic_objects_test.cpp
   net/protocol_vectors_test.cpp
   net/delta_stream_test.cpp
   ${PROJECT_SOURCE_DIR}/tests/regression/image_regression_test.cpp

@@ -110,6 +110,7 @@ nlohmann::json run_bench(std::shared_ptr<const Scene> scene, const BenchOptions&
   uint64_t rays_before = before.rays.total(), rays_after = after.rays.total();
   nlohmann::json j = {
       {"scene", scene->name},
+      {"shadow_method", to_string(scene->shadows.method)},
       {"primitives", scene->primitive_count()},
       {"mode", engine::to_string(o.mode)},
       {"threads", o.threads},

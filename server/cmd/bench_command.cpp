@@ -21,6 +21,7 @@ struct BenchArguments {
   float alpha = 1.0f;
   bool jitter = false;
   bool json = false;
+  SceneOverrides overrides;
 };
 
 void print_table(const nlohmann::json& j) {
@@ -42,7 +43,7 @@ void print_table(const nlohmann::json& j) {
 }
 
 int run_bench_command(const BenchArguments& a) {
-  std::shared_ptr<const Scene> scene = std::make_shared<Scene>(load_scene_argument(a.scene));
+  std::shared_ptr<const Scene> scene = std::make_shared<Scene>(load_scene_argument(a.scene, a.overrides));
   bench::BenchOptions o;
   o.mode = a.mode == "sync" ? engine::Mode::sync : engine::Mode::frameless;
   o.shading = a.shading == "eyelight" ? Shading::eyelight : Shading::full;
@@ -73,6 +74,7 @@ Action add_bench_command(CLI::App& app) {
       ->check(CLI::IsMember({"eyelight", "full"}));
   c->add_option("--alpha", a->alpha, "Frameless blend alpha in (0, 1]")->check(CLI::Range(0.001f, 1.0f));
   c->add_flag("--jitter", a->jitter, "Frameless jittered anti-aliasing");
+  add_shadow_options(c, a->overrides);
   c->add_flag("--json", a->json, "Print one JSON object instead of a table");
   return [c, a] { return c->parsed() ? run_bench_command(*a) : -1; };
 }

@@ -20,6 +20,8 @@ struct RenderOptions {
   int height = 0;  // 0: the scene's
   int spp = 0;     // 0: the scene's
   int threads = 0; // 0: every core
+  float time = 0.0f;
+  SceneOverrides overrides;
 };
 
 // Fails before the render, not after it, when the image could never be written.
@@ -40,12 +42,13 @@ void check_output_path(const std::string& path) {
 
 int run_render(const RenderOptions& o) {
   check_output_path(o.output);
-  Scene scene = load_scene_argument(o.scene);
+  Scene scene = load_scene_argument(o.scene, o.overrides);
   StillSettings s;
   s.width = o.width ? o.width : scene.settings.width;
   s.height = o.height ? o.height : scene.settings.height;
   s.samples_per_pixel = o.spp ? o.spp : scene.settings.samples_per_pixel;
   s.threads = resolve_threads(o.threads);
+  s.time = o.time;
   StillResult r = render_still(scene, scene.camera, s);
   write_image(r.image, o.output);
   fmt::print("rendered \"{}\" at {}x{}, {} spp, {} threads in {:.3f} s ({:.2f} Mrays/s) -> {}\n", scene.name, s.width,
@@ -65,6 +68,8 @@ Action add_render_command(CLI::App& app) {
   c->add_option("--height", options->height, "Image height in pixels (default: the scene's)")->check(CLI::Range(1, 16384));
   c->add_option("--spp", options->spp, "Samples per pixel (default: the scene's)")->check(CLI::Range(1, 4096));
   add_threads_option(c, options->threads);
+  add_shadow_options(c, options->overrides);
+  c->add_option("--time", options->time, "Scene time in seconds: where moving objects are (default 0)");
   return [c, options] { return c->parsed() ? run_render(*options) : -1; };
 }
 

@@ -8,11 +8,19 @@
 
 namespace frameless::cmd {
 
+// What the command line may change in the scene before it is built.
+struct SceneOverrides {
+  std::string shadows;  // a shadow method; empty: the scene's
+  int shadow_rays = 0;  // the beam method's rays; 0: the scene's
+};
+
 // An empty path means the built-in default scene.
-Scene load_scene_argument(const std::string& path);
+Scene load_scene_argument(const std::string& path, const SceneOverrides& overrides = {});
 
 // The options every subcommand shares: the optional SCENE and --threads (0: one per core).
 void add_scene_argument(CLI::App* command, std::string& scene);
+// --shadows METHOD and --shadow-rays N.
+void add_shadow_options(CLI::App* command, SceneOverrides& overrides);
 void add_threads_option(CLI::App* command, int& threads);
 int resolve_threads(int threads);
 

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <chrono>
+#include <cstring>
 #include <thread>
 
 #include "render/still.h"
@@ -83,6 +84,64 @@ TEST(Engine, SyncFramesEqualTheStillImage) {
   ViewStats s = view->stats();
   EXPECT_GE(s.pixels, s.frames * uint64_t(w * h));
   engine.resume();
+}
+
+std::shared_ptr<const Scene> bouncing_scene() {
+  static std::shared_ptr<const Scene> scene = std::make_shared<Scene>(load_scene_json(nlohmann::json::parse(R"({
+    "camera": {"eye": [0, 1.5, 6], "look_at": [0, 1.5, 0], "fov": 45},
+    "lights": [{"type": "point", "position": [3, 8, 4]}],
+    "materials": {"floor": {"type": "diffuse"}, "ball": {"type": "diffuse", "color": [0.9, 0.2, 0.1]}},
+    "objects": [
+      {"type": "plane", "point": [0, 0, 0], "normal": [0, 1, 0], "size": 20, "material": "floor"},
+      {"type": "sphere", "center": [0, 2.5, 0], "radius": 0.5, "material": "ball",
+       "motion": {"type": "bounce", "floor": 0}}]})"), "bouncing", "."));
+  return scene;
+}
+
+TEST(Engine, DynamicObjectsMoveBetweenFramesWithoutTouchingTheStaticBvh) {
+  const int w = 48, h = 40;
+  auto scene = bouncing_scene();
+  const RTCScene bvh = scene->rtc();
+  RTCBounds before;
+  rtcGetSceneBounds(bvh, &before);
+  const float T = scene->dynamic.spheres()[0].period();
+  for (Mode mode : {Mode::sync, Mode::frameless}) {
+    Engine engine(2);
+    ViewConfig c;
+    c.mode = mode;
+    c.width = w;
+    c.height = h;
+    c.camera = {scene->camera, 0};
+    auto view = engine.create_view(scene, c);
+    std::vector<uint32_t> seen[2];
+    for (int k = 0; k < 2; ++k) {
+      const float time = k == 0 ? 0.0f : T / 2;  // at the top, then on the floor
+      view->pin_scene_time(time);
+      // Two whole updates after the pin: everything shown is traced at the pinned time.
+      if (mode == Mode::sync) {
+        uint64_t frames = view->frames_completed();
+        auto deadline = std::chrono::steady_clock::now() + 60s;
+        while (view->frames_completed() < frames + 2 && std::chrono::steady_clock::now() < deadline)
+          std::this_thread::sleep_for(1ms);
+      } else {
+        uint64_t passes = view->chunk_version(0);
+        for (uint32_t ch = 1; ch < view->layout().chunks.size(); ++ch) passes = std::max(passes, view->chunk_version(ch));
+        ASSERT_TRUE(wait_for_passes(*view, passes + 2));
+      }
+      engine.pause();
+      seen[k] = view->read_image();
+      engine.resume();
+      Image still = render_still(*scene, scene->camera, {.width = w, .height = h, .threads = 1, .time = time}).image;
+      std::vector<uint32_t> want(still.pixels.size());
+      for (size_t i = 0; i < want.size(); ++i) want[i] = pack_rgba8(still.pixels[i]);
+      EXPECT_EQ(count_differences(seen[k], want), 0u) << to_string(mode) << ": the still image at time " << time;
+    }
+    EXPECT_GT(count_differences(seen[0], seen[1]), size_t(w * h / 50)) << to_string(mode) << ": the ball moved";
+  }
+  RTCBounds after;
+  rtcGetSceneBounds(bvh, &after);
+  EXPECT_EQ(scene->rtc(), bvh);
+  EXPECT_EQ(std::memcmp(&before, &after, sizeof before), 0) << "the static BVH is the same";
 }
 
 TEST(Engine, ViewsComeAndGoWhileRendering) {
@@ -181,7 +240,7 @@ TEST(Frameless, JitterConvergesToTheSupersampledImage) {
   for (int i = 0; i < w * h; ++i) {
     Ray rays[4];
     PrimarySample s[4];
-    RayCounts counts;
+    SampleContext counts;
     for (int j = 0; j < 4; ++j)
       rays[j] = camera.ray(float(i % w) + kJitterPositions[j][0], float(i / w) + kJitterPositions[j][1]);
     packets.trace(rays, 4, Shading::full, s, counts);

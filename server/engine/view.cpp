@@ -76,7 +76,14 @@ View::View(std::shared_ptr<const Scene> scene, const ViewConfig& config, int thr
     frame_camera_ = config.camera;
     frame_camera_object_.emplace(frame_camera_.spec, config.width, config.height);
     frame_settings_ = config.settings;
+    frame_time_ = 0.0f;
   }
+}
+
+float View::scene_time() const {
+  float pinned = pinned_time_.load(std::memory_order_relaxed);
+  if (!std::isnan(pinned)) return pinned;
+  return std::chrono::duration<float>(std::chrono::steady_clock::now() - epoch_).count();
 }
 
 void View::set_settings(const ViewSettings& s) {
@@ -164,13 +171,15 @@ uint64_t View::render_frameless(int thread, uint32_t max_pixels) {
       max_pixels, std::max<uint32_t>(64, uint32_t(std::ceil(s.camera_pickup_fraction * float(w.pixels.size())))));
   const float alpha = s.blend_alpha;
   const float now = std::chrono::duration<float>(std::chrono::steady_clock::now() - epoch_).count();
+  const float time = scene_time();
   const WhittedTracer tracer(*scene_, s.shadows);
   const PacketTracer packets(*scene_, tracer);
   const Camera& camera = *w.camera;
   const int W = width();
   auto& display = display_[0];
 
-  RayCounts rays;
+  SampleContext context;
+  context.time = time;
   Ray ray[kPacketSize];
   PrimarySample sample[kPacketSize];
   uint32_t done = 0;
@@ -197,7 +206,9 @@ uint64_t View::render_frameless(int thread, uint32_t max_pixels) {
         ray[rays_in_packet++] = camera.ray(x + 0.5f, y + 0.5f);
       }
     }
-    packets.trace(ray, rays_in_packet, s.shading, sample, rays);
+    const PixelState& first_state = w.state[w.cursor];
+    context.random.seed(w.pixels[w.cursor], first_state.visits);
+    packets.trace(ray, rays_in_packet, s.shading, sample, context);
     for (size_t k = 0; k < group; ++k) {
       PixelState& ps = w.state[w.cursor + k];
       glm::vec3 value;
@@ -237,7 +248,7 @@ uint64_t View::render_frameless(int thread, uint32_t max_pixels) {
     }
   }
   if (span_touched) close_span();
-  publish(w, rays, done);
+  publish(w, context.counts, done);
   return done;
 }
 
@@ -258,7 +269,8 @@ uint64_t View::render_sync(int thread) {
     const PacketTracer packets(*scene_, tracer);
     const Camera& camera = *frame_camera_object_;
     auto& back = display_[(frame + 1) & 1];  // front is frame & 1 once frame - 1 finished
-    RayCounts rays;
+    SampleContext context;
+    context.time = frame_time_;
     uint64_t pixels = 0;
     Ray ray[kPacketSize];
     PrimarySample sample[kPacketSize];
@@ -269,7 +281,8 @@ uint64_t View::render_sync(int thread) {
         for (int x = x0; x < std::min(x0 + kTileWidth, W); x += kPacketSize) {
           int count = std::min(kPacketSize, std::min(x0 + kTileWidth, W) - x);
           for (int k = 0; k < count; ++k) ray[k] = camera.ray(float(x + k) + 0.5f, float(y) + 0.5f);
-          packets.trace(ray, count, frame_settings_.shading, sample, rays);
+          context.random.seed(uint64_t(y) * uint64_t(W) + uint64_t(x), frame);
+          packets.trace(ray, count, frame_settings_.shading, sample, context);
           for (int k = 0; k < count; ++k)
             back[slot_[size_t(y) * size_t(W) + size_t(x + k)]].store(pack_rgba8(sample[k].color),
                                                                     std::memory_order_relaxed);
@@ -280,7 +293,7 @@ uint64_t View::render_sync(int thread) {
     w.busy_nanoseconds.fetch_add(
         uint64_t(std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now() - start).count()),
         std::memory_order_relaxed);
-    publish(w, rays, pixels);
+    publish(w, context.counts, pixels);
     rendered += pixels;
     if (jobs_done_.fetch_add(1, std::memory_order_acq_rel) + 1 == jobs_.size()) {
       finish_frame(frame);
@@ -302,6 +315,7 @@ void View::finish_frame(uint64_t frame) {
   frame_camera_ = camera_.load();
   frame_camera_object_.emplace(frame_camera_.spec, width(), height());
   frame_settings_ = settings();
+  frame_time_ = scene_time();
   jobs_done_.store(0, std::memory_order_relaxed);
   work_.store((frame + 1) << 32, std::memory_order_release);
 }

@@ -87,6 +87,13 @@ class View {
   void set_settings(const ViewSettings& settings);
   ViewSettings settings() const;
 
+  // The scene's clock, which places dynamic objects: seconds since the View was made, unless
+  // pinned to one time (tests, a paused animation). Frameless samples read it per quantum, sync
+  // frames once per frame.
+  void pin_scene_time(float seconds) { pinned_time_.store(seconds, std::memory_order_relaxed); }
+  void unpin_scene_time() { pinned_time_.store(NAN, std::memory_order_relaxed); }
+  float scene_time() const;
+
   // --- reading (any thread, never blocks the renderers) ---
   Mode mode() const { return mode_; }
   int width() const { return layout_.width; }
@@ -152,6 +159,8 @@ class View {
   ChunkLayout layout_;
   CameraMailbox camera_;
   std::chrono::steady_clock::time_point epoch_ = std::chrono::steady_clock::now();
+  std::atomic<float> pinned_time_{NAN};
+  float frame_time_ = 0.0f;  // sync: the scene time of the frame being rendered
 
   std::atomic<float> alpha_;
   std::atomic<bool> jitter_, shadows_;

@@ -8,7 +8,8 @@
 
 namespace frameless {
 
-void PacketTracer::trace(const Ray* rays, int count, Shading shading, PrimarySample* out, RayCounts& counts) const {
+void PacketTracer::trace(const Ray* rays, int count, Shading shading, PrimarySample* out,
+                         SampleContext& context) const {
   FRAMELESS_CHECK(count > 0 && count <= kPacketSize);
   alignas(32) int valid[kPacketSize];
   RTCRayHit8 packet;
@@ -30,31 +31,37 @@ void PacketTracer::trace(const Ray* rays, int count, Shading shading, PrimarySam
     packet.hit.geomID[i] = RTC_INVALID_GEOMETRY_ID;
     packet.hit.instID[0][i] = RTC_INVALID_GEOMETRY_ID;
   }
-  RTCIntersectContext context;
-  rtcInitIntersectContext(&context);
-  context.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
-  rtcIntersect8(valid, scene_.rtc(), &context, &packet);
-  counts.primary += uint64_t(count);
+  RTCIntersectContext coherent;
+  rtcInitIntersectContext(&coherent);
+  coherent.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+  rtcIntersect8(valid, scene_.rtc(), &coherent, &packet);
+  context.counts.primary += uint64_t(count);
 
   for (int i = 0; i < count; ++i) {
     const Ray& ray = rays[i];
-    if (packet.hit.geomID[i] == RTC_INVALID_GEOMETRY_ID) {
+    SurfaceHit surface;
+    float t_far = packet.ray.tfar[i];
+    DynamicHit moving;
+    if (!scene_.dynamic.empty() &&
+        scene_.dynamic.intersect(ray.origin, ray.direction, 0.0f, t_far, context.time, moving)) {
+      scene_.complete_dynamic_hit(ray, moving, surface);
+    } else if (packet.hit.geomID[i] == RTC_INVALID_GEOMETRY_ID) {
       out[i] = {glm::clamp(scene_.background_radiance(ray.direction), 0.0f, 1.0f), HUGE_VALF, UINT32_MAX};
       continue;
+    } else {
+      RTCHit hit;
+      hit.Ng_x = packet.hit.Ng_x[i];
+      hit.Ng_y = packet.hit.Ng_y[i];
+      hit.Ng_z = packet.hit.Ng_z[i];
+      hit.u = packet.hit.u[i];
+      hit.v = packet.hit.v[i];
+      hit.primID = packet.hit.primID[i];
+      hit.geomID = packet.hit.geomID[i];
+      scene_.complete_hit(ray, hit, packet.ray.tfar[i], surface);
     }
-    RTCHit hit;
-    hit.Ng_x = packet.hit.Ng_x[i];
-    hit.Ng_y = packet.hit.Ng_y[i];
-    hit.Ng_z = packet.hit.Ng_z[i];
-    hit.u = packet.hit.u[i];
-    hit.v = packet.hit.v[i];
-    hit.primID = packet.hit.primID[i];
-    hit.geomID = packet.hit.geomID[i];
-    SurfaceHit surface;
-    scene_.complete_hit(ray, hit, packet.ray.tfar[i], surface);
     glm::vec3 color = shading == Shading::eyelight
                           ? glm::vec3(std::abs(glm::dot(surface.shading_normal, ray.direction)))
-                          : tracer_.shade_primary_hit(ray, surface, counts);
+                          : tracer_.shade_primary_hit(ray, surface, context);
     out[i] = {color, surface.t, surface.object};
   }
 }

@@ -27,7 +27,7 @@ class PacketTracer {
   PacketTracer(const Scene& scene, const WhittedTracer& tracer) : scene_(scene), tracer_(tracer) {}
 
   // Traces rays[0..count) (count <= kPacketSize) and writes out[0..count).
-  void trace(const Ray* rays, int count, Shading shading, PrimarySample* out, RayCounts& counts) const;
+  void trace(const Ray* rays, int count, Shading shading, PrimarySample* out, SampleContext& context) const;
 
  private:
   const Scene& scene_;

@@ -30,10 +30,12 @@ StillResult render_still(const Scene& scene, const CameraSpec& camera_spec, cons
   const int n = settings.samples_per_pixel;
 
   auto work = [&](int thread) {
-    RayCounts local;
+    SampleContext local;
+    local.time = settings.time;
     Ray rays[kPacketSize];
     PrimarySample samples[kPacketSize];
     for (int y; (y = next_row.fetch_add(1, std::memory_order_relaxed)) < settings.height;) {
+      local.random.seed(uint64_t(y));  // per row, so the image does not depend on the threads
       for (int x0 = 0; x0 < settings.width; x0 += kPacketSize) {
         const int count = std::min(kPacketSize, settings.width - x0);
         glm::vec3 sum[kPacketSize] = {};
@@ -46,7 +48,7 @@ StillResult render_still(const Scene& scene, const CameraSpec& camera_spec, cons
         for (int k = 0; k < count; ++k) result.image.at(x0 + k, y) = n == 1 ? sum[k] : sum[k] / float(n);
       }
     }
-    counts[size_t(thread)] = local;
+    counts[size_t(thread)] = local.counts;
   };
 
   auto start = std::chrono::steady_clock::now();

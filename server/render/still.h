@@ -19,6 +19,7 @@ struct StillSettings {
   int threads = 1;
   Shading shading = Shading::full;
   bool shadows = true;
+  float time = 0.0f;  // scene seconds: where dynamic objects are
 };
 
 struct StillResult {

@@ -21,40 +21,27 @@ float phong(glm::vec3 n, glm::vec3 l, glm::vec3 e, float exponent) {
 
 }  // namespace
 
-PrimarySample WhittedTracer::trace_primary(const Ray& ray, RayCounts& counts) const {
-  ++counts.primary;
+PrimarySample WhittedTracer::trace_primary(const Ray& ray, SampleContext& context) const {
+  ++context.counts.primary;
   SurfaceHit hit;
-  if (!scene_.intersect(ray, 0.0f, HUGE_VALF, hit))
+  if (!scene_.intersect(ray, 0.0f, HUGE_VALF, hit, context.time))
     return {glm::clamp(scene_.background_radiance(ray.direction), 0.0f, 1.0f), HUGE_VALF, UINT32_MAX};
-  return {shade_primary_hit(ray, hit, counts), hit.t, hit.object};
+  return {shade_primary_hit(ray, hit, context), hit.t, hit.object};
 }
 
-glm::vec3 WhittedTracer::shade_primary_hit(const Ray& ray, const SurfaceHit& hit, RayCounts& counts) const {
-  return glm::clamp(shade(ray, hit, 0, 1.0f, counts), 0.0f, 1.0f);
+glm::vec3 WhittedTracer::shade_primary_hit(const Ray& ray, const SurfaceHit& hit, SampleContext& context) const {
+  return glm::clamp(shade(ray, hit, 0, 1.0f, context), 0.0f, 1.0f);
 }
 
-glm::vec3 WhittedTracer::trace(const Ray& ray, int depth, float weight, RayCounts& counts) const {
-  ++counts.secondary;
+glm::vec3 WhittedTracer::trace(const Ray& ray, int depth, float weight, SampleContext& context) const {
+  ++context.counts.secondary;
   SurfaceHit hit;
-  if (!scene_.intersect(ray, 0.0f, HUGE_VALF, hit)) return scene_.background_radiance(ray.direction);
-  return shade(ray, hit, depth, weight, counts);
-}
-
-bool WhittedTracer::lit(glm::vec3 point, glm::vec3 normal, const Light& light, glm::vec3& to_light,
-                        RayCounts& counts) const {
-  glm::vec3 origin = point + normal * scene_.ray_epsilon();
-  glm::vec3 offset = light.position - origin;
-  float distance = glm::length(offset);
-  if (!(distance > 0.0f)) return true;
-  to_light = offset / distance;
-  if (glm::dot(to_light, normal) <= 0.0f) return false;
-  if (!shadows_) return true;
-  ++counts.shadow;
-  return !scene_.occluded(origin, to_light, 0.0f, distance * (1.0f - 1e-5f));
+  if (!scene_.intersect(ray, 0.0f, HUGE_VALF, hit, context.time)) return scene_.background_radiance(ray.direction);
+  return shade(ray, hit, depth, weight, context);
 }
 
 glm::vec3 WhittedTracer::shade(const Ray& ray, const SurfaceHit& hit, int depth, float weight,
-                               RayCounts& counts) const {
+                               SampleContext& context) const {
   const bool front = glm::dot(ray.direction, hit.geometric_normal) < 0.0f;
   const glm::vec3 n = front ? hit.shading_normal : -hit.shading_normal;  // facing the viewer
   const glm::vec3 ng = front ? hit.geometric_normal : -hit.geometric_normal;
@@ -65,7 +52,18 @@ glm::vec3 WhittedTracer::shade(const Ray& ray, const SurfaceHit& hit, int depth,
 
   auto reflected = [&](float k) -> glm::vec3 {
     if (!deeper || weight * k < kNegligibleWeight) return glm::vec3(0.0f);
-    return trace({p + ng * eps, shading::reflect(ray.direction, n)}, depth + 1, weight * k, counts);
+    return trace({p + ng * eps, shading::reflect(ray.direction, n)}, depth + 1, weight * k, context);
+  };
+
+  // The sum over lights of s (Equation 1) times a material's term for the light's direction.
+  auto lit_by = [&](auto term) -> glm::vec3 {
+    glm::vec3 L(0.0f);
+    for (size_t i = 0; i < scene_.lights.size(); ++i) {
+      glm::vec3 l;
+      float s = shadows_.visibility(p, ng, i, l, context);
+      if (s > 0.0f) L += s * term(scene_.lights[i], l);
+    }
+    return L;
   };
 
   struct Shade {
@@ -78,24 +76,20 @@ glm::vec3 WhittedTracer::shade(const Ray& ray, const SurfaceHit& hit, int depth,
     bool deeper;
     int depth;
     float weight;
-    RayCounts& counts;
+    SampleContext& context;
     decltype(reflected)& reflect_along;
+    decltype(lit_by)& over_lights;
 
     glm::vec3 operator()(const shading::Diffuse& m) const {
-      glm::vec3 L = m.color * self.scene_.ambient.at(n);
-      for (const Light& light : self.scene_.lights) {
-        glm::vec3 l;
-        if (self.lit(p, ng, light, l, counts)) L += m.color * light.color * glm::max(0.0f, glm::dot(n, l));
-      }
-      return L;
+      return m.color * self.scene_.ambient.at(n) + over_lights([&](const Light& light, glm::vec3 l) {
+               return m.color * light.color * glm::max(0.0f, glm::dot(n, l));
+             });
     }
 
     glm::vec3 operator()(const shading::Metal& m) const {
-      glm::vec3 L(0.0f);
-      for (const Light& light : self.scene_.lights) {
-        glm::vec3 l;
-        if (self.lit(p, ng, light, l, counts)) L += m.color * light.color * phong(n, l, e, m.phong_exponent);
-      }
+      glm::vec3 L = over_lights([&](const Light& light, glm::vec3 l) {
+        return m.color * light.color * phong(n, l, e, m.phong_exponent);
+      });
       float k = glm::max(m.color.x, glm::max(m.color.y, m.color.z));
       return L + m.color * reflect_along(k);
     }
@@ -104,14 +98,12 @@ glm::vec3 WhittedTracer::shade(const Ray& ray, const SurfaceHit& hit, int depth,
       float r0 = shading::schlick_r0(m.ior);
       float n_dot_e = glm::max(0.0f, glm::dot(n, e));
       float ks = shading::schlick(n_dot_e, r0);
-      glm::vec3 L = (1.0f - ks) * m.color * self.scene_.ambient.at(n);
-      for (const Light& light : self.scene_.lights) {
-        glm::vec3 l;
-        if (!self.lit(p, ng, light, l, counts)) continue;
-        float n_dot_l = glm::max(0.0f, glm::dot(n, l));
-        L += light.color * (m.color * n_dot_l * shading::coupled_diffuse_weight(n_dot_l, n_dot_e, r0) +
-                            ks * phong(n, l, e, m.phong_exponent));
-      }
+      glm::vec3 L = (1.0f - ks) * m.color * self.scene_.ambient.at(n) +
+                    over_lights([&](const Light& light, glm::vec3 l) {
+                      float n_dot_l = glm::max(0.0f, glm::dot(n, l));
+                      return light.color * (m.color * n_dot_l * shading::coupled_diffuse_weight(n_dot_l, n_dot_e, r0) +
+                                            ks * phong(n, l, e, m.phong_exponent));
+                    });
       return L + ks * reflect_along(ks);
     }
 
@@ -121,12 +113,11 @@ glm::vec3 WhittedTracer::shade(const Ray& ray, const SurfaceHit& hit, int depth,
       shading::DielectricSplit split = shading::dielectric_split(ray.direction, n, eta, shading::schlick_r0(m.ior));
       glm::vec3 L = split.ks * reflect_along(split.ks);
       if (split.refraction && deeper && weight * split.kt >= kNegligibleWeight)
-        L += split.kt * self.trace({p - ng * eps, split.refraction->direction}, depth + 1, weight * split.kt, counts);
+        L += split.kt * self.trace({p - ng * eps, split.refraction->direction}, depth + 1, weight * split.kt, context);
       if (front) {
-        for (const Light& light : self.scene_.lights) {
-          glm::vec3 l;
-          if (self.lit(p, ng, light, l, counts)) L += m.highlight * light.color * phong(n, l, e, m.phong_exponent);
-        }
+        L += over_lights([&](const Light& light, glm::vec3 l) {
+          return m.highlight * light.color * phong(n, l, e, m.phong_exponent);
+        });
       } else {
         // This ray travelled hit.t inside the medium: Beer-Lambert attenuation per channel.
         L *= glm::exp(-m.extinction * hit.t);
@@ -135,7 +126,7 @@ glm::vec3 WhittedTracer::shade(const Ray& ray, const SurfaceHit& hit, int depth,
     }
   };
 
-  return std::visit(Shade{*this, hit, ray, front, n, ng, e, p, eps, deeper, depth, weight, counts, reflected},
+  return std::visit(Shade{*this, hit, ray, front, n, ng, e, p, eps, deeper, depth, weight, context, reflected, lit_by},
                     scene_.materials[hit.material]);
 }
 

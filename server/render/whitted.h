@@ -1,28 +1,18 @@
 #pragma once
 // The paper's Whitted-style ray tracer: Equation 1 for every light, with the material classes of
 // section 3.1 computing only their non-zero terms, hard shadows, mirror reflection and
-// refraction up to the scene's max_depth. Stateless and const: any number of render threads
+// refraction up to the scene's max_depth; shadows by the scene's method (render/shadows.h).
+// Stateless and const: any number of render threads
 // may share one.
 
 #include <cstdint>
 #include <glm/vec3.hpp>
 
+#include "render/sample_context.h"
+#include "render/shadows.h"
 #include "scene/scene.h"
 
 namespace frameless {
-
-struct RayCounts {
-  uint64_t primary = 0;
-  uint64_t shadow = 0;
-  uint64_t secondary = 0;
-  uint64_t total() const { return primary + shadow + secondary; }
-  RayCounts& operator+=(const RayCounts& o) {
-    primary += o.primary;
-    shadow += o.shadow;
-    secondary += o.secondary;
-    return *this;
-  }
-};
 
 // What a primary ray found, for per-pixel state (object id, depth) as well as colour.
 struct PrimarySample {
@@ -34,25 +24,24 @@ struct PrimarySample {
 class WhittedTracer {
  public:
   // shadows: false makes every light visible (s = 1), trading shadows for speed.
-  explicit WhittedTracer(const Scene& scene, bool shadows = true) : scene_(scene), shadows_(shadows) {}
+  explicit WhittedTracer(const Scene& scene, bool shadows = true) : scene_(scene), shadows_(scene, shadows) {}
 
-  PrimarySample trace_primary(const Ray& ray, RayCounts& counts) const;
+  PrimarySample trace_primary(const Ray& ray, SampleContext& context) const;
 
   // Shades a primary hit found elsewhere (a packet tracer), counting only what it traces.
-  glm::vec3 shade_primary_hit(const Ray& ray, const SurfaceHit& hit, RayCounts& counts) const;
+  glm::vec3 shade_primary_hit(const Ray& ray, const SurfaceHit& hit, SampleContext& context) const;
 
   // Radiance arriving along the ray; depth counts bounces so far; weight is the product of the
   // coefficients that scale this ray's contribution to the pixel, so negligible rays are cut.
-  glm::vec3 trace(const Ray& ray, int depth, float weight, RayCounts& counts) const;
+  glm::vec3 trace(const Ray& ray, int depth, float weight, SampleContext& context) const;
 
   const Scene& scene() const { return scene_; }
 
  private:
-  glm::vec3 shade(const Ray& ray, const SurfaceHit& hit, int depth, float weight, RayCounts& counts) const;
-  bool lit(glm::vec3 point, glm::vec3 normal, const Light& light, glm::vec3& to_light, RayCounts& counts) const;
+  glm::vec3 shade(const Ray& ray, const SurfaceHit& hit, int depth, float weight, SampleContext& context) const;
 
   const Scene& scene_;
-  bool shadows_;
+  ShadowTester shadows_;
 };
 
 }  // namespace frameless

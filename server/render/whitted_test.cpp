@@ -30,8 +30,8 @@ TEST(Whitted, DiffuseSphereFollowsLambertsCosineLawAndIsBlackPastTheTerminator) 
   for (int y = 0; y < size; ++y) {
     for (int x = 0; x < size; ++x) {
       Ray ray = camera.ray(x + 0.5f, y + 0.5f);
-      RayCounts counts;
-      PrimarySample s = tracer.trace_primary(ray, counts);
+      SampleContext context;
+      PrimarySample s = tracer.trace_primary(ray, context);
       // Analytic hit and normal of the unit sphere.
       float b = glm::dot(ray.origin, ray.direction), c = glm::dot(ray.origin, ray.origin) - 1.0f;
       float disc = b * b - c;
@@ -63,11 +63,11 @@ TEST(Whitted, BeerLambertAttenuationThroughAGlassSphere) {
   b.add_spheres({glm::vec4(0, 0, 0, radius)}, 0);
   Scene scene = b.finish();
   WhittedTracer tracer(scene);
-  RayCounts counts;
-  PrimarySample s = tracer.trace_primary({{0, 0, 10}, {0, 0, -1}}, counts);
+  SampleContext context;
+  PrimarySample s = tracer.trace_primary({{0, 0, 10}, {0, 0, -1}}, context);
   for (int i = 0; i < 3; ++i) EXPECT_NEAR(s.color[i], std::exp(-sigma[i] * 2 * radius), 1e-4f) << "channel " << i;
-  EXPECT_EQ(counts.primary, 1u);
-  EXPECT_EQ(counts.secondary, 2u) << "one ray inside, one leaving";
+  EXPECT_EQ(context.counts.primary, 1u);
+  EXPECT_EQ(context.counts.secondary, 2u) << "one ray inside, one leaving";
 }
 
 TEST(Whitted, MetalMirrorsTheBackgroundScaledByItsColour) {
@@ -76,8 +76,8 @@ TEST(Whitted, MetalMirrorsTheBackgroundScaledByItsColour) {
   b.scene().background.color = glm::vec3(0.8f);
   b.add_spheres({glm::vec4(0, 0, 0, 1)}, 0);
   Scene scene = b.finish();
-  RayCounts counts;
-  PrimarySample s = WhittedTracer(scene).trace_primary({{0, 0, 5}, {0, 0, -1}}, counts);
+  SampleContext context;
+  PrimarySample s = WhittedTracer(scene).trace_primary({{0, 0, 5}, {0, 0, -1}}, context);
   EXPECT_NEAR(s.color.x, 0.4f, 1e-5f);
   EXPECT_NEAR(s.color.y, 0.2f, 1e-5f);
   EXPECT_NEAR(s.color.z, 0.8f, 1e-5f);
@@ -94,10 +94,10 @@ TEST(Whitted, ClearGlassConservesEnergy) {
   Scene scene = b.finish();
   WhittedTracer tracer(scene);
   for (float x : {0.0f, 0.3f, 0.6f, 0.9f, 0.99f}) {
-    RayCounts counts;
-    PrimarySample s = tracer.trace_primary({{x, 0, 5}, {0, 0, -1}}, counts);
+    SampleContext context;
+    PrimarySample s = tracer.trace_primary({{x, 0, 5}, {0, 0, -1}}, context);
     EXPECT_NEAR(s.color.x, 1.0f, 0.01f) << "ray at x = " << x;
-    EXPECT_GE(counts.secondary, 2u);
+    EXPECT_GE(context.counts.secondary, 2u);
   }
 }
 
@@ -110,9 +110,9 @@ TEST(Whitted, HardShadowsAreZeroOrOne) {
   b.add_triangles({{-5, 0, -5}, {5, 0, -5}, {5, 0, 5}, {-5, 0, 5}}, {{0, 2, 1}, {0, 3, 2}}, {}, 0);
   Scene scene = b.finish();
   WhittedTracer tracer(scene);
-  RayCounts counts;
-  EXPECT_EQ(tracer.trace_primary({{0, 1, 0.01f}, {0, -1, 0}}, counts).color, glm::vec3(0.0f));
-  EXPECT_NEAR(tracer.trace_primary({{3, 1, 0}, {0, -1, 0}}, counts).color.x,
+  SampleContext context;
+  EXPECT_EQ(tracer.trace_primary({{0, 1, 0.01f}, {0, -1, 0}}, context).color, glm::vec3(0.0f));
+  EXPECT_NEAR(tracer.trace_primary({{3, 1, 0}, {0, -1, 0}}, context).color.x,
               glm::dot(glm::vec3(0, 1, 0), glm::normalize(glm::vec3(-3, 10, 0))), 1e-4f);
 }
 

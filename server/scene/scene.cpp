@@ -1,7 +1,9 @@
 #include "scene/scene.h"
 
-#include <glm/geometric.hpp>
+#include <cmath>
 #include <cstring>
+#include <glm/geometric.hpp>
+#include <numbers>
 
 #include "util/check.h"
 
@@ -16,6 +18,16 @@ void Bounds::extend(const Bounds& b) {
   if (b.empty()) return;
   extend(b.lower);
   extend(b.upper);
+}
+
+const char* to_string(ShadowMethod method) {
+  switch (method) {
+    case ShadowMethod::hard: return "hard";
+    case ShadowMethod::beam: return "beam";
+    case ShadowMethod::approximate: return "approximate";
+    case ShadowMethod::stochastic: return "stochastic";
+  }
+  return "?";
 }
 
 float Bounds::diagonal() const { return empty() ? 0.0f : glm::length(upper - lower); }
@@ -42,13 +54,16 @@ uint32_t SceneBuilder::add_spheres(const std::vector<glm::vec4>& spheres, uint32
   uint32_t object = uint32_t(scene_.object_count_++);
   scene_.geometries_.push_back({.kind = Scene::GeometryRecord::Kind::spheres, .material = material, .object = object});
   scene_.primitive_count_ += spheres.size();
+  sphere_groups_.push_back(spheres);
   return object;
 }
 
 uint32_t SceneBuilder::add_triangles(const std::vector<glm::vec3>& vertices, const std::vector<glm::uvec3>& triangles,
-                                     const std::vector<glm::vec3>& normals, uint32_t material) {
+                                     const std::vector<glm::vec3>& normals, uint32_t material,
+                                     const std::vector<glm::vec2>& uvs) {
   FRAMELESS_CHECK(!vertices.empty() && !triangles.empty());
   FRAMELESS_CHECK(normals.empty() || normals.size() == vertices.size());
+  FRAMELESS_CHECK(uvs.empty() || uvs.size() == vertices.size());
   embree::Geometry geometry(rtcNewGeometry(scene_.device_.get(), RTC_GEOMETRY_TYPE_TRIANGLE));
   // Embree reads vertices with 16-byte loads, so the buffer gets one float of padding.
   auto* v = static_cast<float*>(rtcSetNewGeometryBuffer(geometry.get(), RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3,
@@ -63,14 +78,51 @@ uint32_t SceneBuilder::add_triangles(const std::vector<glm::vec3>& vertices, con
   FRAMELESS_CHECK(id == scene_.geometries_.size());
   uint32_t object = uint32_t(scene_.object_count_++);
   Scene::GeometryRecord record{.kind = Scene::GeometryRecord::Kind::triangles, .material = material, .object = object};
-  if (!normals.empty()) {
+  if (!normals.empty() || !uvs.empty()) {
     record.triangles = triangles;
     record.normals = normals;
+    record.uvs = uvs;
   }
   scene_.geometries_.push_back(std::move(record));
   scene_.primitive_count_ += triangles.size();
+  triangle_groups_.emplace_back(vertices, triangles);
   return object;
 }
+
+uint32_t SceneBuilder::add_dynamic(BouncingSphere sphere) {
+  sphere.object = uint32_t(scene_.object_count_++);
+  scene_.dynamic.add(sphere);
+  // The whole path of the ball belongs to the scene's extent.
+  scene_.bounds_.extend(sphere.rest - glm::vec3(sphere.radius));
+  scene_.bounds_.extend(sphere.rest + sphere.peak * sphere.up + glm::vec3(sphere.radius));
+  return sphere.object;
+}
+
+namespace {
+
+LightBeam make_beam(const Light& light, const Bounds& bounds, int rays) {
+  LightBeam beam;
+  // Vogel's spiral: n points spread evenly over the unit disc for any n.
+  const float golden_angle = std::numbers::pi_v<float> * (3.0f - std::sqrt(5.0f));
+  for (int i = 0; i < rays; ++i) {
+    float r = std::sqrt((float(i) + 0.5f) / float(rays)), a = float(i) * golden_angle;
+    beam.disc.emplace_back(r * std::cos(a), r * std::sin(a));
+  }
+  if (bounds.empty()) return beam;
+  // Far: every point of the scene sees the light within about 5 degrees of one direction, so
+  // one disc, facing the scene's centre, serves all of them.
+  glm::vec3 axis = light.position - bounds.center();
+  float distance = glm::length(axis);
+  if (!(distance > 0.0f) || 0.5f * bounds.diagonal() > 0.09f * distance) return beam;
+  axis /= distance;
+  glm::vec3 helper = std::abs(axis.x) < 0.9f ? glm::vec3(1, 0, 0) : glm::vec3(0, 1, 0);
+  glm::vec3 u = glm::normalize(glm::cross(helper, axis)), w = glm::cross(axis, u);
+  beam.fixed = true;
+  for (glm::vec2 d : beam.disc) beam.points.push_back(light.position + light.radius * (d.x * u + d.y * w));
+  return beam;
+}
+
+}  // namespace
 
 Scene SceneBuilder::finish() {
   rtcCommitScene(scene_.rtc_scene_.get());
@@ -81,10 +133,23 @@ Scene SceneBuilder::finish() {
   // Large enough to clear float rounding of hit points far from the origin, small enough to
   // keep contact shadows: relative to the scene's size and its distance from the origin.
   scene_.ray_epsilon_ = 2e-5f * glm::max(extent, magnitude) + 1e-6f;
+  for (const Light& light : scene_.lights)
+    scene_.beams_.push_back(make_beam(light, scene_.bounds_, scene_.shadows.beam_rays));
+  if (scene_.shadows.method == ShadowMethod::approximate) {
+    float max_radius = 0.0f;
+    for (const Light& light : scene_.lights) max_radius = std::max(max_radius, light.radius);
+    scene_.penumbra_ = std::make_unique<PenumbraScene>(scene_.device_.get(), max_radius, scene_.ray_epsilon_);
+    for (const auto& spheres : sphere_groups_) scene_.penumbra_->add_spheres(spheres);
+    for (const auto& [vertices, triangles] : triangle_groups_) scene_.penumbra_->add_triangles(vertices, triangles);
+    for (RTCGeometry g : hard_occluders_) scene_.penumbra_->add_hard_occluder(g);
+    scene_.penumbra_->commit();
+  }
+  sphere_groups_.clear();
+  triangle_groups_.clear();
   return std::move(scene_);
 }
 
-bool Scene::intersect(const Ray& ray, float t_min, float t_max, SurfaceHit& hit) const {
+bool Scene::intersect(const Ray& ray, float t_min, float t_max, SurfaceHit& hit, float time) const {
   RTCIntersectContext context;
   rtcInitIntersectContext(&context);
   RTCRayHit rh;
@@ -103,9 +168,24 @@ bool Scene::intersect(const Ray& ray, float t_min, float t_max, SurfaceHit& hit)
   rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
   rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
   rtcIntersect1(rtc_scene_.get(), &context, &rh);
+  float t_far = rh.ray.tfar;
+  DynamicHit moving;
+  if (!dynamic.empty() && dynamic.intersect(ray.origin, ray.direction, t_min, t_far, time, moving)) {
+    complete_dynamic_hit(ray, moving, hit);
+    return true;
+  }
   if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return false;
   complete_hit(ray, rh.hit, rh.ray.tfar, hit);
   return true;
+}
+
+void Scene::complete_dynamic_hit(const Ray& ray, const DynamicHit& moving, SurfaceHit& hit) const {
+  hit.t = moving.t;
+  hit.point = ray.origin + moving.t * ray.direction;
+  hit.geometric_normal = hit.shading_normal = moving.normal;
+  hit.uv = glm::vec2(0.0f);
+  hit.material = moving.material;
+  hit.object = moving.object;
 }
 
 void Scene::complete_hit(const Ray& ray, const RTCHit& rtc_hit, float t, SurfaceHit& hit) const {
@@ -114,6 +194,16 @@ void Scene::complete_hit(const Ray& ray, const RTCHit& rtc_hit, float t, Surface
   hit.point = ray.origin + t * ray.direction;
   hit.geometric_normal = glm::normalize(glm::vec3(rtc_hit.Ng_x, rtc_hit.Ng_y, rtc_hit.Ng_z));
   hit.shading_normal = hit.geometric_normal;
+  hit.uv = glm::vec2(rtc_hit.u, rtc_hit.v);
+  if (g.kind == GeometryRecord::Kind::spheres) {
+    // Longitude and latitude around the y axis, so an image wraps a sphere like a globe.
+    const glm::vec3& n = hit.geometric_normal;
+    hit.uv = {0.5f + std::atan2(n.z, n.x) / (2.0f * std::numbers::pi_v<float>),
+              std::acos(glm::clamp(n.y, -1.0f, 1.0f)) / std::numbers::pi_v<float>};
+  } else if (!g.uvs.empty()) {
+    const glm::uvec3& tri = g.triangles[rtc_hit.primID];
+    hit.uv = (1.0f - rtc_hit.u - rtc_hit.v) * g.uvs[tri.x] + rtc_hit.u * g.uvs[tri.y] + rtc_hit.v * g.uvs[tri.z];
+  }
   if (!g.normals.empty()) {
     const glm::uvec3& tri = g.triangles[rtc_hit.primID];
     glm::vec3 n = (1.0f - rtc_hit.u - rtc_hit.v) * g.normals[tri.x] + rtc_hit.u * g.normals[tri.y] +
@@ -130,7 +220,8 @@ void Scene::complete_hit(const Ray& ray, const RTCHit& rtc_hit, float t, Surface
   hit.object = g.object;
 }
 
-bool Scene::occluded(glm::vec3 origin, glm::vec3 direction, float t_min, float t_max) const {
+bool Scene::occluded(glm::vec3 origin, glm::vec3 direction, float t_min, float t_max, float time) const {
+  if (!dynamic.empty() && dynamic.occluded(origin, direction, t_min, t_max, time)) return true;
   RTCIntersectContext context;
   rtcInitIntersectContext(&context);
   RTCRay r;

@@ -5,6 +5,7 @@
 
 #include <embree3/rtcore.h>
 
+#include <glm/vec2.hpp>
 #include <glm/vec3.hpp>
 #include <glm/vec4.hpp>
 #include <memory>
@@ -13,6 +14,8 @@
 
 #include "embree/handles.h"
 #include "scene/camera.h"
+#include "scene/dynamic_objects.h"
+#include "scene/penumbra_scene.h"
 #include "shading/ambient.h"
 #include "shading/material.h"
 
@@ -22,6 +25,29 @@ struct Light {
   glm::vec3 position{0.0f};
   float radius = 0.0f;  // 0: a point light; > 0: a spherical light (hard shadows use its centre)
   glm::vec3 color{1.0f};
+};
+
+// How lights with a radius cast shadows (section 3.2). Point lights always cast hard shadows.
+enum class ShadowMethod {
+  hard,         // one ray to the light's centre
+  beam,         // `beam_rays` rays to fixed points on the light's disc, traced as packets
+  approximate,  // the paper's single-sample method: one ray, occluders with inner and outer offsets
+  stochastic,   // one ray to a random point of the light per sample; blending converges it
+};
+const char* to_string(ShadowMethod method);
+
+struct ShadowSettings {
+  ShadowMethod method = ShadowMethod::hard;
+  int beam_rays = 16;
+};
+
+// The beam method's rays for one light: points on the light's disc (unit disc, Vogel's spiral).
+// When the light is far from everything, the disc faces the scene's centre from every point and
+// its 3D points are precomputed once; otherwise the disc faces each shaded point.
+struct LightBeam {
+  std::vector<glm::vec2> disc;
+  bool fixed = false;
+  std::vector<glm::vec3> points;  // only when fixed
 };
 
 struct Background {
@@ -51,6 +77,7 @@ struct SurfaceHit {
   glm::vec3 point{0.0f};
   glm::vec3 geometric_normal{0.0f};  // unit, the outward side as the geometry defines it
   glm::vec3 shading_normal{0.0f};    // unit, same side as geometric_normal
+  glm::vec2 uv{0.0f};                // texture coordinates: mesh UVs, spline parameters
   uint32_t material = 0;
   uint32_t object = 0;
 };
@@ -68,18 +95,27 @@ class Scene {
   std::vector<shading::Material> materials;
   std::vector<std::string> material_names;
   RenderSettings settings;
+  ShadowSettings shadows;
+  DynamicObjects dynamic;  // moving objects, outside the BVH
 
   const Bounds& bounds() const { return bounds_; }
   size_t object_count() const { return object_count_; }
   size_t primitive_count() const { return primitive_count_; }
   RTCScene rtc() const { return rtc_scene_.get(); }
 
-  // The nearest hit along the ray with t in (t_min, t_max), or false.
-  bool intersect(const Ray& ray, float t_min, float t_max, SurfaceHit& hit) const;
+  // The nearest hit along the ray with t in (t_min, t_max), or false; dynamic objects are where
+  // they are at `time`.
+  bool intersect(const Ray& ray, float t_min, float t_max, SurfaceHit& hit, float time = 0.0f) const;
   // Whether anything blocks the segment origin + t dir, t in (t_min, t_max).
-  bool occluded(glm::vec3 origin, glm::vec3 direction, float t_min, float t_max) const;
+  bool occluded(glm::vec3 origin, glm::vec3 direction, float t_min, float t_max, float time = 0.0f) const;
   // Completes a hit from Embree's record (normals, point, material), for packet tracers.
   void complete_hit(const Ray& ray, const RTCHit& rtc_hit, float t, SurfaceHit& hit) const;
+  // Completes a hit on a dynamic object.
+  void complete_dynamic_hit(const Ray& ray, const DynamicHit& dynamic_hit, SurfaceHit& hit) const;
+
+  // The approximate soft-shadow method's occluders; null unless shadows.method is approximate.
+  const PenumbraScene* penumbra() const { return penumbra_.get(); }
+  const LightBeam& beam(size_t light) const { return beams_[light]; }
 
   // Background radiance for a ray that hits nothing.
   glm::vec3 background_radiance(glm::vec3 direction) const {
@@ -94,16 +130,19 @@ class Scene {
   Scene() = default;
 
   struct GeometryRecord {
-    enum class Kind { spheres, triangles } kind = Kind::triangles;
+    enum class Kind { spheres, triangles, user } kind = Kind::triangles;
     uint32_t material = 0;
     uint32_t object = 0;
     std::vector<glm::uvec3> triangles;  // only for meshes with vertex normals
     std::vector<glm::vec3> normals;     // per vertex; empty: flat shading
+    std::vector<glm::vec2> uvs;         // per vertex; empty: none
   };
 
   embree::Device device_;
   embree::Scene rtc_scene_;
   std::vector<GeometryRecord> geometries_;  // indexed by Embree geometry id
+  std::unique_ptr<PenumbraScene> penumbra_;
+  std::vector<LightBeam> beams_;  // one per light
   Bounds bounds_;
   size_t object_count_ = 0;
   size_t primitive_count_ = 0;
@@ -119,14 +158,25 @@ class SceneBuilder {
 
   // Spheres as (center, radius); all share one material and object id. Returns the object id.
   uint32_t add_spheres(const std::vector<glm::vec4>& spheres, uint32_t material);
-  // A triangle mesh; normals empty or one per vertex. Returns the object id.
+  // A triangle mesh; normals and uvs empty or one per vertex. Returns the object id.
   uint32_t add_triangles(const std::vector<glm::vec3>& vertices, const std::vector<glm::uvec3>& triangles,
-                         const std::vector<glm::vec3>& normals, uint32_t material);
+                         const std::vector<glm::vec3>& normals, uint32_t material,
+                         const std::vector<glm::vec2>& uvs = {});
+  // A moving sphere, outside the BVH; its object id is set here and returned.
+  uint32_t add_dynamic(BouncingSphere sphere);
 
+  RTCDevice device() const { return scene_.device_.get(); }
+
+  // Builds the BVH, and the occluders of the approximate shadows and the beams the scene's
+  // shadow settings ask for.
   Scene finish();
 
  private:
   Scene scene_;
+  std::vector<RTCGeometry> hard_occluders_;  // user geometries, owned by the BVH
+  // Copies of the static occluders, for the approximate method's own BVH.
+  std::vector<std::vector<glm::vec4>> sphere_groups_;
+  std::vector<std::pair<std::vector<glm::vec3>, std::vector<glm::uvec3>>> triangle_groups_;
 };
 
 }  // namespace frameless

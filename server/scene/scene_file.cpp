@@ -39,11 +39,13 @@ class Loader {
       : root_(doc, name), name_(std::move(name)), base_(std::move(base)) {}
 
   Scene load() {
-    root_.expect_keys({"name", "camera", "render", "ambient", "background", "lights", "materials", "objects"});
+    root_.expect_keys(
+        {"name", "camera", "render", "shadows", "ambient", "background", "lights", "materials", "objects"});
     Scene& s = builder_.scene();
     s.name = root_.has("name") ? root_.at("name").string() : std::filesystem::path(name_).stem().string();
     s.camera = read_camera(root_.at("camera"));
     if (auto r = root_.find("render")) s.settings = read_render(*r);
+    if (auto sh = root_.find("shadows")) s.shadows = read_shadows(*sh);
     if (auto a = root_.find("ambient")) s.ambient = read_ambient(*a);
     if (auto b = root_.find("background")) s.background = read_background(*b);
     if (auto l = root_.find("lights")) {
@@ -78,6 +80,21 @@ class Loader {
     if (auto v = r.find("height")) s.height = int(v->integer_in(1, 16384));
     if (auto v = r.find("samples_per_pixel")) s.samples_per_pixel = int(v->integer_in(1, 4096));
     if (auto v = r.find("max_depth")) s.max_depth = int(v->integer_in(0, 64));
+    return s;
+  }
+
+  ShadowSettings read_shadows(const JsonReader& r) {
+    r.expect_keys({"method", "rays"});
+    ShadowSettings s;
+    std::string method = r.at("method").one_of({"hard", "beam", "approximate", "stochastic"});
+    s.method = method == "hard"          ? ShadowMethod::hard
+               : method == "beam"        ? ShadowMethod::beam
+               : method == "approximate" ? ShadowMethod::approximate
+                                         : ShadowMethod::stochastic;
+    if (auto rays = r.find("rays")) {
+      if (s.method != ShadowMethod::beam) rays->fail("only the beam method takes a ray count");
+      s.beam_rays = int(rays->integer_in(1, 1024));
+    }
     return s;
   }
 
@@ -226,10 +243,14 @@ class Loader {
   void read_object(const JsonReader& r) {
     std::string type = r.at("type").one_of({"sphere", "plane", "quad", "box", "mesh", "sphere_set"});
     if (type == "sphere") {
-      r.expect_keys({"type", "center", "radius", "material"});
+      r.expect_keys({"type", "center", "radius", "motion", "material"});
       glm::vec3 c = position(r.at("center"));
       float radius = float(r.at("radius").number_in(0, kMaxCoordinate, true, false));
-      builder_.add_spheres({glm::vec4(c, radius)}, material_of(r));
+      if (auto motion = r.find("motion")) {
+        builder_.add_dynamic(read_bounce(*motion, c, radius, material_of(r)));
+      } else {
+        builder_.add_spheres({glm::vec4(c, radius)}, material_of(r));
+      }
     } else if (type == "plane") {
       r.expect_keys({"type", "point", "normal", "size", "material"});
       glm::vec3 p = position(r.at("point"));
@@ -277,6 +298,21 @@ class Loader {
       }
       builder_.add_spheres(spheres, material);
     }
+  }
+
+  BouncingSphere read_bounce(const JsonReader& r, glm::vec3 center, float radius, uint32_t material) {
+    r.expect_keys({"type", "floor", "gravity", "speed", "up"});
+    r.at("type").one_of({"bounce"});
+    glm::vec3 up = r.find("up") ? direction(r.at("up")) : glm::vec3(0, 1, 0);
+    float floor = float(r.at("floor").number_in(-kMaxCoordinate, kMaxCoordinate, false, false));
+    float gravity = r.find("gravity") ? float(r.at("gravity").number_in(0, 1e4, true, false)) : 9.81f;
+    float speed = r.find("speed") ? float(r.at("speed").number_in(-1e4, 1e4, false, false)) : 0.0f;
+    if (glm::dot(center, up) - radius < floor - 1e-6f * (1.0f + std::abs(floor)))
+      r.at("floor").fail("the ball starts below its floor (center . up - radius < floor)");
+    BouncingSphere b = BouncingSphere::starting_at(center, radius, up, floor, gravity, speed);
+    b.material = material;
+    if (!(b.period() > 0.0f)) r.fail("the ball never leaves the floor: give it a height or a speed");
+    return b;
   }
 
   TorusKnotRecipe read_knot(const JsonReader& r) {

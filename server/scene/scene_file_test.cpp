@@ -113,6 +113,21 @@ INSTANTIATE_TEST_SUITE_P(
                 "/objects/0/normal", "zero vector"},
         BadCase{R"({"objects": [{"type": "sphere_set", "material": "m"}]})", "/objects/0",
                 "exactly one of \"file\" and \"generate\""},
+        BadCase{R"({"shadows": {"method": "soft"}})", "/shadows/method", "unknown value"},
+        BadCase{R"({"shadows": {"method": "hard", "rays": 8}})", "/shadows/rays", "only the beam method"},
+        BadCase{R"({"shadows": {"method": "beam", "rays": 0}})", "/shadows/rays", "out of range"},
+        BadCase{R"({"objects": [{"type": "sphere", "center": [0,0,0], "radius": 1, "material": "m",
+                                 "motion": {"type": "bounce", "floor": 0.5}}]})",
+                "/objects/0/motion/floor", "below its floor"},
+        BadCase{R"({"objects": [{"type": "sphere", "center": [0,1,0], "radius": 1, "material": "m",
+                                 "motion": {"type": "bounce", "floor": 0}}]})",
+                "/objects/0/motion", "never leaves the floor"},
+        BadCase{R"({"objects": [{"type": "sphere", "center": [0,2,0], "radius": 1, "material": "m",
+                                 "motion": {"type": "orbit", "floor": 0}}]})",
+                "/objects/0/motion/type", "unknown value"},
+        BadCase{R"({"objects": [{"type": "sphere", "center": [0,2,0], "radius": 1, "material": "m",
+                                 "motion": {"type": "bounce", "floor": 0, "gravity": 0}}]})",
+                "/objects/0/motion/gravity", "out of range"},
         BadCase{R"({"scale": 2})", "/scale", "unknown key"}));
 
 TEST(SceneFile, HugeNumbersAreErrorsWithTheirPath) {

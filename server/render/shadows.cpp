@@ -1,0 +1,116 @@
+#include "render/shadows.h"
+
+#include <embree3/rtcore.h>
+
+#include <algorithm>
+#include <cmath>
+#include <glm/geometric.hpp>
+#include <numbers>
+
+namespace frameless {
+namespace {
+
+// Two unit vectors completing an orthonormal basis with unit `axis`.
+void basis_around(glm::vec3 axis, glm::vec3& u, glm::vec3& w) {
+  glm::vec3 helper = std::abs(axis.x) < 0.9f ? glm::vec3(1, 0, 0) : glm::vec3(0, 1, 0);
+  u = glm::normalize(glm::cross(helper, axis));
+  w = glm::cross(axis, u);
+}
+
+}  // namespace
+
+float ShadowTester::visibility(glm::vec3 point, glm::vec3 normal, size_t light_index, glm::vec3& to_light,
+                               SampleContext& context) const {
+  const Light& light = scene_.lights[light_index];
+  glm::vec3 origin = point + normal * scene_.ray_epsilon();
+  glm::vec3 offset = light.position - origin;
+  float distance = glm::length(offset);
+  to_light = normal;
+  if (!(distance > 0.0f)) return 1.0f;
+  to_light = offset / distance;
+  if (glm::dot(to_light, normal) <= 0.0f) return 0.0f;
+  if (!enabled_) return 1.0f;
+  if (light.radius > 0.0f && distance > light.radius) {
+    switch (scene_.shadows.method) {
+      case ShadowMethod::hard: break;
+      case ShadowMethod::beam: return beam(origin, light, scene_.beam(light_index), to_light, context);
+      case ShadowMethod::approximate: return approximate(origin, light, to_light, distance, context);
+      case ShadowMethod::stochastic: return stochastic(origin, light, to_light, distance, context);
+    }
+  }
+  ++context.counts.shadow;
+  return scene_.occluded(origin, to_light, 0.0f, distance * (1.0f - 1e-5f), context.time) ? 0.0f : 1.0f;
+}
+
+float ShadowTester::beam(glm::vec3 origin, const Light& light, const LightBeam& beam, glm::vec3 to_light,
+                         SampleContext& context) const {
+  glm::vec3 u, w;
+  if (!beam.fixed) basis_around(to_light, u, w);
+  const int n = int(beam.disc.size());
+  int visible = 0;
+  for (int first = 0; first < n; first += 8) {
+    const int count = std::min(8, n - first);
+    alignas(32) int valid[8];
+    RTCRay8 packet;
+    glm::vec3 direction[8];
+    float length[8];
+    for (int i = 0; i < 8; ++i) {
+      valid[i] = 0;
+      if (i >= count) continue;
+      glm::vec2 d = beam.disc[size_t(first + i)];
+      glm::vec3 target = beam.fixed ? beam.points[size_t(first + i)]
+                                    : light.position + light.radius * (d.x * u + d.y * w);
+      glm::vec3 offset = target - origin;
+      length[i] = glm::length(offset);
+      direction[i] = offset / length[i];
+      packet.org_x[i] = origin.x, packet.org_y[i] = origin.y, packet.org_z[i] = origin.z;
+      packet.dir_x[i] = direction[i].x, packet.dir_y[i] = direction[i].y, packet.dir_z[i] = direction[i].z;
+      packet.tnear[i] = 0.0f;
+      packet.tfar[i] = length[i] * (1.0f - 1e-5f);
+      packet.time[i] = 0.0f;
+      packet.mask[i] = ~0u;
+      packet.id[i] = unsigned(i);
+      packet.flags[i] = 0;
+      valid[i] = -1;
+    }
+    RTCIntersectContext rtc_context;
+    rtcInitIntersectContext(&rtc_context);
+    rtcOccluded8(valid, scene_.rtc(), &rtc_context, &packet);
+    for (int i = 0; i < count; ++i) {
+      if (packet.tfar[i] < 0.0f) continue;
+      if (!scene_.dynamic.empty() &&
+          scene_.dynamic.occluded(origin, direction[i], 0.0f, length[i] * (1.0f - 1e-5f), context.time))
+        continue;
+      ++visible;
+    }
+  }
+  context.counts.shadow += uint64_t(n);
+  return float(visible) / float(n);
+}
+
+float ShadowTester::stochastic(glm::vec3 origin, const Light& light, glm::vec3 to_light, float distance,
+                               SampleContext& context) const {
+  // A point uniform in area on the light's disc as seen from here.
+  glm::vec3 u, w;
+  basis_around(to_light, u, w);
+  float r = light.radius * std::sqrt(context.random.uniform());
+  float a = 2.0f * std::numbers::pi_v<float> * context.random.uniform();
+  glm::vec3 offset = to_light * distance + r * (std::cos(a) * u + std::sin(a) * w);
+  float length = glm::length(offset);
+  ++context.counts.shadow;
+  return scene_.occluded(origin, offset / length, 0.0f, length * (1.0f - 1e-5f), context.time) ? 0.0f : 1.0f;
+}
+
+float ShadowTester::approximate(glm::vec3 origin, const Light& light, glm::vec3 to_light, float distance,
+                                SampleContext& context) const {
+  ++context.counts.shadow;
+  float s = scene_.penumbra()->visibility(origin, to_light, distance, light.radius);
+  for (const BouncingSphere& ball : scene_.dynamic.spheres()) {
+    if (s <= 0.0f) break;
+    s = std::min(s, sphere_penumbra(origin, to_light, scene_.ray_epsilon(), distance, light.radius, ball.center_at(context.time),
+                                    ball.radius));
+  }
+  return s;
+}
+
+}  // namespace frameless

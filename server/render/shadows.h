@@ -1,0 +1,36 @@
+#pragma once
+// How much of a light a surface point sees: the shadow term s of Equation 1, by the scene's
+// shadow method (section 3.2): hard (one ray to the centre), beam (a fixed set of points on the
+// light's disc, traced eight at a time with rtcOccluded8), the paper's approximation (one ray,
+// occluders with inner and outer offsets: scene/penumbra_scene.h) or stochastic (one random
+// point per sample, for frameless blending to converge). Point lights are always hard.
+
+#include <glm/vec3.hpp>
+
+#include "render/sample_context.h"
+#include "scene/scene.h"
+
+namespace frameless {
+
+class ShadowTester {
+ public:
+  // enabled: false makes every light visible (s = 1), trading shadows for speed.
+  ShadowTester(const Scene& scene, bool enabled) : scene_(scene), enabled_(enabled) {}
+
+  // s in [0, 1] for `light` seen from `point` (on a surface with outward normal `normal`, facing
+  // the viewer), and the unit direction toward the light's centre. 0 when the light is behind.
+  float visibility(glm::vec3 point, glm::vec3 normal, size_t light, glm::vec3& to_light, SampleContext& context) const;
+
+ private:
+  float beam(glm::vec3 origin, const Light& light, const LightBeam& beam, glm::vec3 to_light,
+             SampleContext& context) const;
+  float stochastic(glm::vec3 origin, const Light& light, glm::vec3 to_light, float distance,
+                   SampleContext& context) const;
+  float approximate(glm::vec3 origin, const Light& light, glm::vec3 to_light, float distance,
+                    SampleContext& context) const;
+
+  const Scene& scene_;
+  bool enabled_;
+};
+
+}  // namespace frameless

@@ -1,0 +1,230 @@
+#include "render/shadows.h"
+
+#include <gtest/gtest.h>
+
+#include <fmt/format.h>
+#include <fstream>
+#include <glm/geometric.hpp>
+
+#include "render/still.h"
+#include "scene/penumbra_scene.h"
+#include "scene/scene_file.h"
+
+namespace frameless {
+namespace {
+
+// Far enough that the penumbra grows linearly (its width is 2 R t / (D - t), nearly 2 R t / D).
+constexpr float kLightRadius = 2.4f;
+constexpr float kLightHeight = 40.0f;
+
+// A white floor under one spherical light, no ambient, plus `objects`.
+Scene floor_scene(const std::string& method, const std::string& objects, int beam_rays = 16,
+                  glm::vec3 light = {0, kLightHeight, 0}, float light_radius = kLightRadius) {
+  std::string shadows = method == "beam" ? fmt::format(R"({{"method": "beam", "rays": {}}})", beam_rays)
+                                         : fmt::format(R"({{"method": "{}"}})", method);
+  std::string text = fmt::format(R"({{
+    "camera": {{"eye": [0, 6, 0.01], "look_at": [0, 0, 0], "fov": 40}},
+    "render": {{"max_depth": 0}},
+    "shadows": {},
+    "ambient": {{"type": "constant", "color": [0, 0, 0]}},
+    "lights": [{{"type": "sphere", "position": [{}, {}, {}], "radius": {}, "color": [1, 1, 1]}}],
+    "materials": {{"white": {{"type": "diffuse", "color": [1, 1, 1]}}}},
+    "objects": [{{"type": "quad", "corner": [-20, 0, 20], "edge1": [40, 0, 0], "edge2": [0, 0, -40],
+                  "material": "white"}}{}]
+  }})",
+                                 shadows, light.x, light.y, light.z, light_radius, objects);
+  return load_scene_json(nlohmann::json::parse(text), "test scene", ".");
+}
+
+std::string sphere_at(float height, float radius) {
+  return fmt::format(R"(, {{"type": "sphere", "center": [0, {}, 0], "radius": {}, "material": "white"}})", height,
+                     radius);
+}
+
+// s at floor point (x, 0, z).
+float floor_visibility(const Scene& scene, float x, float z) {
+  ShadowTester tester(scene, true);
+  SampleContext context;
+  glm::vec3 l;
+  return tester.visibility({x, 0.0f, z}, {0, 1, 0}, 0, l, context);
+}
+
+// Width along x of the region where 0.02 < s < 0.98, sampled along the line z = z0.
+float penumbra_width(const Scene& scene, float x_from, float x_to, float z0) {
+  const int steps = 4000;
+  int inside = 0;
+  for (int i = 0; i < steps; ++i) {
+    float s = floor_visibility(scene, x_from + (x_to - x_from) * (float(i) + 0.5f) / float(steps), z0);
+    if (s > 0.02f && s < 0.98f) ++inside;
+  }
+  return (x_to - x_from) * float(inside) / float(steps);
+}
+
+struct LineFit {
+  double slope, intercept, worst_residual;
+};
+LineFit fit(const std::vector<double>& x, const std::vector<double>& y) {
+  double n = double(x.size()), sx = 0, sy = 0, sxx = 0, sxy = 0;
+  for (size_t i = 0; i < x.size(); ++i) sx += x[i], sy += y[i], sxx += x[i] * x[i], sxy += x[i] * y[i];
+  double slope = (n * sxy - sx * sy) / (n * sxx - sx * sx), intercept = (sy - slope * sx) / n;
+  double worst = 0;
+  for (size_t i = 0; i < x.size(); ++i) worst = std::max(worst, std::abs(slope * x[i] + intercept - y[i]));
+  return {slope, intercept, worst};
+}
+
+TEST(Penumbra, DiscFractionRunsFromHiddenToVisible) {
+  EXPECT_EQ(disc_visible_fraction(-1.0f), 0.0f);
+  EXPECT_EQ(disc_visible_fraction(-3.0f), 0.0f);
+  EXPECT_EQ(disc_visible_fraction(1.0f), 1.0f);
+  EXPECT_NEAR(disc_visible_fraction(0.0f), 0.5f, 1e-6f);
+  float previous = 0.0f;
+  for (float a = -1.0f; a <= 1.0f; a += 0.01f) {
+    float f = disc_visible_fraction(a);
+    EXPECT_GE(f, previous) << "not monotone at a = " << a;
+    EXPECT_NEAR(f + disc_visible_fraction(-a), 1.0f, 1e-5f) << "not symmetric at a = " << a;
+    previous = f;
+  }
+  // Non-linear: the disc's area, not its width: a quarter of the way in hides less than a quarter.
+  EXPECT_LT(disc_visible_fraction(-0.5f), 0.25f);
+}
+
+TEST(Penumbra, SphereTermsAtTheLimits) {
+  const glm::vec3 p(0.0f), l(0, 1, 0);
+  EXPECT_EQ(sphere_penumbra(p, l, 1e-4f, 10, 1, {0, 5, 0}, 1), 0.0f) << "straight through the centre";
+  EXPECT_EQ(sphere_penumbra(p, l, 1e-4f, 10, 1, {3, 5, 0}, 1), 1.0f) << "well outside the grown sphere";
+  EXPECT_NEAR(sphere_penumbra(p, l, 1e-4f, 10, 1, {1, 5, 0}, 1), 0.5f, 1e-5f) << "grazing the silhouette";
+  EXPECT_EQ(sphere_penumbra({0, 1, 0}, l, 1e-4f, 10, 1, {0, 0, 0}, 1), 1.0f)
+      << "a point on the sphere, its ray leaving, is not shadowed by it";
+  EXPECT_EQ(sphere_penumbra(p, l, 1e-4f, 10, 1, {0, 20, 0}, 1), 1.0f) << "beyond the light";
+}
+
+TEST(Penumbra, WidthGrowsLinearlyWithTheSpheresHeight) {
+  std::vector<double> heights, widths;
+  for (float h : {0.5f, 1.0f, 1.5f, 2.0f, 2.5f}) {
+    Scene scene = floor_scene("approximate", sphere_at(h, 0.5f));
+    heights.push_back(h);
+    widths.push_back(penumbra_width(scene, 0.0f, 2.0f, 0.0f));
+  }
+  LineFit f = fit(heights, widths);
+  std::string table;
+  for (size_t i = 0; i < heights.size(); ++i) table += fmt::format(" h={} w={:.4f}", heights[i], widths[i]);
+  // delta = R t / D with t the height of the silhouette: 2 delta is the width, less the tails
+  // where s is within 0.02 of 0 or 1.
+  EXPECT_GT(f.slope, 0.05) << table;
+  EXPECT_LT(f.worst_residual, 0.02 * widths.back()) << "not linear:" << table;
+  EXPECT_NEAR(f.intercept, 0.0, 0.02 * widths.back()) << "the width should vanish as the height does:" << table;
+}
+
+TEST(Penumbra, IsZeroWhereTheOccluderTouchesTheFloor) {
+  // A wall standing on the floor, its vertical edge at x = 0: the edge's shadow runs from the
+  // wall's foot, its penumbra widening from nothing with the distance from the wall.
+  Scene scene = floor_scene("approximate", R"(, {"type": "quad", "corner": [-3, 0, 0], "edge1": [3, 0, 0],
+                                               "edge2": [0, 10, 0], "material": "white"})",
+                             16, {0.0f, kLightHeight, 20.0f});
+  std::vector<double> distances, widths;
+  for (float d : {0.05f, 0.5f, 1.0f, 1.5f, 2.0f}) {
+    distances.push_back(d);
+    widths.push_back(penumbra_width(scene, -0.5f, 0.5f, -d));
+  }
+  LineFit f = fit(distances, widths);
+  std::string table;
+  for (size_t i = 0; i < widths.size(); ++i) table += fmt::format(" d={} w={:.4f}", distances[i], widths[i]);
+  EXPECT_LT(widths[0], 0.02) << "at the wall's foot:" << table;
+  EXPECT_NEAR(f.intercept, 0.0, 0.05 * widths.back()) << table;
+  EXPECT_LT(f.worst_residual, 0.05 * widths.back()) << table;
+  EXPECT_GT(widths.back(), 0.1) << table;
+}
+
+TEST(Penumbra, NoLightLeaksThroughTheEdgesOfATessellatedOccluder) {
+  // A 4 x 4 sheet of 20 x 20 quads (800 triangles) one unit above the floor.
+  std::string obj;
+  const int n = 20;
+  for (int j = 0; j <= n; ++j)
+    for (int i = 0; i <= n; ++i) obj += fmt::format("v {} 1 {}\n", -2.0 + 4.0 * i / n, -2.0 + 4.0 * j / n);
+  for (int j = 0; j < n; ++j)
+    for (int i = 0; i < n; ++i) {
+      int a = j * (n + 1) + i + 1, b = a + 1, c = a + n + 2, d = a + n + 1;
+      obj += fmt::format("f {} {} {}\nf {} {} {}\n", a, b, c, a, c, d);
+    }
+  auto dir = std::filesystem::temp_directory_path() / "frameless_penumbra_test";
+  std::filesystem::create_directories(dir);
+  { std::ofstream(dir / "sheet.obj") << obj; }
+  std::string objects = R"(, {"type": "mesh", "file": ")" + (dir / "sheet.obj").string() + R"(", "material": "white"})";
+  Scene scene = floor_scene("approximate", objects);
+  int leaks = 0, probes = 0;
+  std::string first;
+  // The umbra: under the sheet, farther than the widest delta (R t / D, t = 1) from its border.
+  for (float z = -1.8f; z <= 1.8f; z += 0.0173f)
+    for (float x = -1.8f; x <= 1.8f; x += 0.0191f) {
+      ++probes;
+      float s = floor_visibility(scene, x, z);
+      if (s > 0.0f && leaks++ == 0) first = fmt::format("s = {} at ({}, {})", s, x, z);
+    }
+  EXPECT_EQ(leaks, 0) << "of " << probes << " probes; first " << first;
+  // Points on the sheet's shared edges: exactly what a per-triangle penumbra would leak through.
+  const std::array<glm::vec3, 3> tri = {glm::vec3(0, 1, 0), glm::vec3(0.2f, 1, 0), glm::vec3(0.2f, 1, 0.2f)};
+  const glm::vec3 below(0.1f, 0.0f, 0.1f), up(0, 1, 0);
+  EXPECT_GT(triangle_penumbra(below, up, 1e-4f, kLightHeight, kLightRadius, tri, {true, true, true}), 0.0f)
+      << "treating the shared diagonal as a border lets light through: the test above can fail";
+  EXPECT_EQ(triangle_penumbra(below, up, 1e-4f, kLightHeight, kLightRadius, tri, {false, false, false}), 0.0f);
+}
+
+// Mean absolute difference of two images over all channels, in [0, 1] units.
+double mean_error(const Image& a, const Image& b) {
+  double sum = 0;
+  for (size_t i = 0; i < a.pixels.size(); ++i)
+    for (int c = 0; c < 3; ++c) sum += std::abs(double(a.pixels[i][c]) - double(b.pixels[i][c]));
+  return sum / double(a.pixels.size() * 3);
+}
+
+Image render_floor(const Scene& scene, int spp) {
+  StillSettings s;
+  s.width = 96;
+  s.height = 72;
+  s.samples_per_pixel = spp;
+  s.threads = 2;
+  // Looking down on the shadow, which the light to the left casts to the right of the ball.
+  CameraSpec camera{.eye = {1.5f, 4, 0.01f}, .look_at = {1.5f, 0, 0}, .up = {0, 1, 0}, .fov_degrees = 40};
+  return render_still(scene, camera, s).image;
+}
+
+TEST(SoftShadows, ApproximateAndBeamAgreeWithTheConvergedStochasticShadow) {
+  // A large light near by, so the penumbra spans many pixels.
+  const std::string ball = sphere_at(1.5f, 0.5f);
+  auto scene = [&](const std::string& method, int rays = 16) {
+    return floor_scene(method, ball, rays, {-8.0f, 10.0f, 0.0f}, 2.0f);
+  };
+  const Image reference = render_floor(scene("stochastic"), 1024);
+  const Image hard = render_floor(scene("hard"), 4);
+  const Image approximate = render_floor(scene("approximate"), 4);
+  double hard_error = mean_error(hard, reference), approximate_error = mean_error(approximate, reference);
+  std::string report = fmt::format("hard {:.4f} approximate {:.4f}", hard_error, approximate_error);
+  double previous = HUGE_VAL;
+  for (int rays : {4, 16, 64}) {
+    double e = mean_error(render_floor(scene("beam", rays), 4), reference);
+    report += fmt::format(" beam{} {:.4f}", rays, e);
+    EXPECT_LT(e, previous) << "the beam's error should fall as its ray count grows: " << report;
+    previous = e;
+  }
+  // The stated bound: the approximation is within 1.5% of full scale on average, and better than
+  // hard shadows.
+  EXPECT_LT(approximate_error, 0.015) << report;
+  EXPECT_LT(approximate_error, hard_error) << report;
+  std::cout << "[ shadows ] mean error against stochastic at 1024 spp: " << report << "\n";
+}
+
+TEST(SoftShadows, PointLightsAndDisabledShadowsStayHard) {
+  Scene scene = floor_scene("stochastic", sphere_at(1.2f, 0.5f));
+  ShadowTester off(scene, false);
+  SampleContext context;
+  glm::vec3 l;
+  EXPECT_EQ(off.visibility({0, 0, 0}, {0, 1, 0}, 0, l, context), 1.0f);
+  EXPECT_EQ(context.counts.shadow, 0u);
+  ShadowTester on(scene, true);
+  EXPECT_EQ(on.visibility({0, 0, 0}, {0, 1, 0}, 0, l, context), 0.0f) << "the umbra";
+  EXPECT_EQ(on.visibility({5, 0, 0}, {0, 1, 0}, 0, l, context), 1.0f) << "in the open";
+  EXPECT_EQ(on.visibility({0, 0, 0}, {0, -1, 0}, 0, l, context), 0.0f) << "facing away";
+}
+
+}  // namespace
+}  // namespace frameless
