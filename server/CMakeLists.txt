@@ -22,6 +22,10 @@ add_library(frameless_core STATIC
   scene/sphere_set.cpp
   scene/dynamic_objects.cpp
   scene/penumbra_scene.cpp
+  scene/bezier_patch.cpp
+  scene/spline_geometry.cpp
+  scene/nurbs.cpp
+  scene/bpt_file.cpp
   ${builtin_scene_cpp}
   shading/material.cpp
   render/whitted.cpp

@@ -5,6 +5,8 @@
 #include <glm/geometric.hpp>
 #include <numbers>
 
+#include "scene/bezier_patch.h"
+#include "scene/spline_geometry.h"
 #include "util/check.h"
 
 namespace frameless {
@@ -89,6 +91,25 @@ uint32_t SceneBuilder::add_triangles(const std::vector<glm::vec3>& vertices, con
   return object;
 }
 
+Scene::~Scene() = default;
+Scene::Scene(Scene&&) noexcept = default;
+Scene& Scene::operator=(Scene&&) noexcept = default;
+
+uint32_t SceneBuilder::add_splines(std::vector<BezierPatch> patches, int depth, uint32_t material) {
+  FRAMELESS_CHECK(!patches.empty());
+  auto surfaces = std::make_unique<SplineSurfaces>(std::move(patches), depth);
+  embree::Geometry geometry(surfaces->make_geometry(scene_.device_.get()));
+  for (size_t i = 0; i < surfaces->patch_count(); ++i) scene_.bounds_.extend(surfaces->patch_bounds(i));
+  uint32_t id = rtcAttachGeometry(scene_.rtc_scene_.get(), geometry.get());
+  FRAMELESS_CHECK(id == scene_.geometries_.size());
+  uint32_t object = uint32_t(scene_.object_count_++);
+  scene_.geometries_.push_back({.kind = Scene::GeometryRecord::Kind::user, .material = material, .object = object});
+  scene_.primitive_count_ += surfaces->patch_count();
+  scene_.splines_.push_back(std::move(surfaces));
+  hard_occluders_.push_back(std::move(geometry));
+  return object;
+}
+
 uint32_t SceneBuilder::add_dynamic(BouncingSphere sphere) {
   sphere.object = uint32_t(scene_.object_count_++);
   scene_.dynamic.add(sphere);
@@ -141,11 +162,12 @@ Scene SceneBuilder::finish() {
     scene_.penumbra_ = std::make_unique<PenumbraScene>(scene_.device_.get(), max_radius, scene_.ray_epsilon_);
     for (const auto& spheres : sphere_groups_) scene_.penumbra_->add_spheres(spheres);
     for (const auto& [vertices, triangles] : triangle_groups_) scene_.penumbra_->add_triangles(vertices, triangles);
-    for (RTCGeometry g : hard_occluders_) scene_.penumbra_->add_hard_occluder(g);
+    for (const embree::Geometry& g : hard_occluders_) scene_.penumbra_->add_hard_occluder(g.get());
     scene_.penumbra_->commit();
   }
   sphere_groups_.clear();
   triangle_groups_.clear();
+  hard_occluders_.clear();
   return std::move(scene_);
 }
 

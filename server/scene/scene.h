@@ -82,10 +82,14 @@ struct SurfaceHit {
   uint32_t object = 0;
 };
 
+class SplineSurfaces;
+struct BezierPatch;
+
 class Scene {
  public:
-  Scene(Scene&&) = default;
-  Scene& operator=(Scene&&) = default;
+  ~Scene();
+  Scene(Scene&&) noexcept;
+  Scene& operator=(Scene&&) noexcept;
 
   std::string name;
   CameraSpec camera;
@@ -142,6 +146,7 @@ class Scene {
   embree::Scene rtc_scene_;
   std::vector<GeometryRecord> geometries_;  // indexed by Embree geometry id
   std::unique_ptr<PenumbraScene> penumbra_;
+  std::vector<std::unique_ptr<SplineSurfaces>> splines_;  // the user geometries' data
   std::vector<LightBeam> beams_;  // one per light
   Bounds bounds_;
   size_t object_count_ = 0;
@@ -162,6 +167,9 @@ class SceneBuilder {
   uint32_t add_triangles(const std::vector<glm::vec3>& vertices, const std::vector<glm::uvec3>& triangles,
                          const std::vector<glm::vec3>& normals, uint32_t material,
                          const std::vector<glm::vec2>& uvs = {});
+  // Spline surfaces as rational Bezier patches, subdivided `depth` times (section 3.3): one
+  // object. Returns the object id.
+  uint32_t add_splines(std::vector<BezierPatch> patches, int depth, uint32_t material);
   // A moving sphere, outside the BVH; its object id is set here and returned.
   uint32_t add_dynamic(BouncingSphere sphere);
 
@@ -173,7 +181,7 @@ class SceneBuilder {
 
  private:
   Scene scene_;
-  std::vector<RTCGeometry> hard_occluders_;  // user geometries, owned by the BVH
+  std::vector<embree::Geometry> hard_occluders_;  // spline geometries, for the penumbra BVH too
   // Copies of the static occluders, for the approximate method's own BVH.
   std::vector<std::vector<glm::vec4>> sphere_groups_;
   std::vector<std::pair<std::vector<glm::vec3>, std::vector<glm::uvec3>>> triangle_groups_;

@@ -6,7 +6,10 @@
 #include <glm/mat4x4.hpp>
 #include <map>
 
+#include "scene/bezier_patch.h"
+#include "scene/bpt_file.h"
 #include "scene/mesh_file.h"
+#include "scene/nurbs.h"
 #include "scene/mesh_generators.h"
 #include "scene/sphere_set.h"
 #include "util/json_reader.h"
@@ -241,7 +244,9 @@ class Loader {
   }
 
   void read_object(const JsonReader& r) {
-    std::string type = r.at("type").one_of({"sphere", "plane", "quad", "box", "mesh", "sphere_set"});
+    std::string type = r.at("type").one_of(
+        {"sphere", "plane", "quad", "box", "mesh", "sphere_set", "bezier_patches", "nurbs", "nurbs_set"});
+    if (type == "bezier_patches" || type == "nurbs" || type == "nurbs_set") return read_splines(r, type);
     if (type == "sphere") {
       r.expect_keys({"type", "center", "radius", "motion", "material"});
       glm::vec3 c = position(r.at("center"));
@@ -298,6 +303,110 @@ class Loader {
       }
       builder_.add_spheres(spheres, material);
     }
+  }
+
+  // Spline surfaces: traced directly, or tessellated into triangles when asked (to compare).
+  void read_splines(const JsonReader& r, const std::string& type) {
+    std::vector<BezierPatch> patches;
+    if (type == "bezier_patches") {
+      r.expect_keys({"type", "file", "transform", "subdivision_depth", "tessellate", "material"});
+      patches = read_bpt_file((base_ / r.at("file").string()).string(), name_, r.at("file").path());
+    } else if (type == "nurbs") {
+      r.expect_keys({"type", "degree", "knots_u", "knots_v", "control_points", "weights", "generate", "transform",
+                     "subdivision_depth", "tessellate", "material"});
+      if (auto g = r.find("generate")) {
+        for (const char* key : {"degree", "knots_u", "knots_v", "control_points", "weights"})
+          if (r.has(key)) r.at(key).fail("a generated surface takes no control net");
+        patches = to_bezier_patches(read_nurbs_recipe(*g));
+      } else {
+        patches = to_bezier_patches(read_nurbs(r, true));
+      }
+    } else {
+      r.expect_keys({"type", "file", "transform", "subdivision_depth", "tessellate", "material"});
+      JsonReader file = r.at("file");
+      std::string path = (base_ / file.string()).string();
+      if (!std::filesystem::exists(path)) file.fail(fmt::format("\"{}\" does not exist", path));
+      nlohmann::json doc = parse_json_file(path);
+      JsonReader surfaces = JsonReader(doc, path).at("surfaces");
+      if (surfaces.size() == 0) surfaces.fail("no surfaces");
+      for (size_t i = 0; i < surfaces.size(); ++i) {
+        std::vector<BezierPatch> more = to_bezier_patches(read_nurbs(surfaces[i], false));
+        patches.insert(patches.end(), more.begin(), more.end());
+      }
+    }
+    if (auto t = r.find("transform")) {
+      glm::mat4 m = read_transform(*t);
+      for (BezierPatch& p : patches) transform_patch(p, m);
+    }
+    int depth = r.find("subdivision_depth") ? int(r.at("subdivision_depth").integer_in(0, 8)) : 3;
+    uint32_t material = material_of(r);
+    if (auto n = r.find("tessellate")) {
+      if (r.has("subdivision_depth")) n->fail("a tessellated surface has no subdivision depth");
+      int quads = int(n->integer_in(1, 1024));
+      if (uint64_t(quads) * uint64_t(quads) * patches.size() > 50'000'000) n->fail("more than 50 million quads");
+      TessellatedPatches t = tessellate(patches, quads);
+      builder_.add_triangles(t.mesh.vertices, t.mesh.triangles, t.mesh.normals, material, t.uvs);
+    } else {
+      builder_.add_splines(std::move(patches), depth, material);
+    }
+  }
+
+  // A NURBS control net. In scene files: "degree": [du, dv]; in surface files (the layout of
+  // ../shared/data/nurbs_impeller): degree_u, degree_v, n_u, n_v and metadata we ignore.
+  NurbsSurface read_nurbs(const JsonReader& r, bool scene_form) {
+    NurbsSurface s;
+    if (scene_form) {
+      JsonReader degree = r.at("degree");
+      if (degree.size() != 2) degree.fail("expected [degree_u, degree_v]");
+      s.degree_u = int(degree[0].integer_in(1, 15));
+      s.degree_v = int(degree[1].integer_in(1, 15));
+    } else {
+      s.degree_u = int(r.at("degree_u").integer_in(1, 15));
+      s.degree_v = int(r.at("degree_v").integer_in(1, 15));
+    }
+    auto knots = [&](const char* key, int degree) {
+      JsonReader k = r.at(key);
+      std::vector<double> out;
+      for (size_t i = 0; i < k.size(); ++i) out.push_back(k[i].number_in(-kMaxCoordinate, kMaxCoordinate, false, false));
+      if (out.size() < size_t(2 * degree + 2)) k.fail(fmt::format("needs at least {} knots", 2 * degree + 2));
+      return out;
+    };
+    s.knots_u = knots("knots_u", s.degree_u);
+    s.knots_v = knots("knots_v", s.degree_v);
+    s.count_u = int(s.knots_u.size()) - s.degree_u - 1;
+    s.count_v = int(s.knots_v.size()) - s.degree_v - 1;
+    if (!scene_form) {
+      if (r.at("n_u").integer() != s.count_u) r.at("n_u").fail("does not match knots_u and degree_u");
+      if (r.at("n_v").integer() != s.count_v) r.at("n_v").fail("does not match knots_v and degree_v");
+    }
+    JsonReader points = r.at("control_points");
+    for (size_t i = 0; i < points.size(); ++i) s.points.push_back(position(points[i]));
+    if (auto w = r.find("weights")) {
+      for (size_t i = 0; i < w->size(); ++i) s.weights.push_back((*w)[i].positive());
+    } else {
+      s.weights.assign(s.points.size(), 1.0);
+    }
+    if (auto problem = find_nurbs_problem(s)) {
+      if (problem->find("weight") != std::string::npos && r.has("weights")) r.at("weights").fail(*problem);
+      if (problem->find("control points") != std::string::npos) points.fail(*problem);
+      if (problem->find("knots_v") != std::string::npos) r.at("knots_v").fail(*problem);
+      if (problem->find("knots_u") != std::string::npos) r.at("knots_u").fail(*problem);
+      r.fail(*problem);
+    }
+    return s;
+  }
+
+  NurbsSurface read_nurbs_recipe(const JsonReader& r) {
+    std::string shape = r.at("shape").one_of({"sphere", "torus"});
+    glm::vec3 center = r.find("center") ? position(r.at("center")) : glm::vec3(0.0f);
+    if (shape == "sphere") {
+      r.expect_keys({"shape", "center", "radius"});
+      return make_nurbs_sphere(center, float(r.at("radius").number_in(0, kMaxCoordinate, true, false)));
+    }
+    r.expect_keys({"shape", "center", "major_radius", "minor_radius"});
+    float major = float(r.at("major_radius").number_in(0, kMaxCoordinate, true, false));
+    float minor = float(r.at("minor_radius").number_in(0, major, true, true));
+    return make_nurbs_torus(center, major, minor);
   }
 
   BouncingSphere read_bounce(const JsonReader& r, glm::vec3 center, float radius, uint32_t material) {
