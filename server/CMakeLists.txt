@@ -83,6 +83,7 @@ add_executable(frameless_tests
   engine/engine_test.cpp
   engine/camera_mailbox_test.cpp
   scene/dynamic_objects_test.cpp
+  scene/spline_test.cpp
   net/protocol_vectors_test.cpp
   net/delta_stream_test.cpp
   ${PROJECT_SOURCE_DIR}/tests/regression/image_regression_test.cpp

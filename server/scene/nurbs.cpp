@@ -14,8 +14,8 @@ using Point = glm::dvec4;  // homogeneous: (w x, w y, w z, w)
 // Inserts knot value x once into the curve (degree p, knots U, control points P).
 void insert_knot(int p, std::vector<double>& U, std::vector<Point>& P, double x) {
   const int n = int(P.size());
-  int k = p;  // the span: U[k] <= x < U[k + 1], within the domain
-  while (k + 1 < n && U[size_t(k + 1)] <= x) ++k;
+  int k = p;  // the span: U[k] <= x < U[k + 1]; at most n, where x is the domain's end
+  while (k < n && U[size_t(k + 1)] <= x) ++k;
   int s = 0;
   for (double u : U) s += u == x;
   std::vector<Point> Q(size_t(n + 1));
@@ -124,9 +124,10 @@ std::vector<BezierPatch> to_bezier_patches(const NurbsSurface& s) {
   const double v_lo = s.knots_v[size_t(q)], v_hi = s.knots_v[size_t(s.count_v)];
   std::vector<BezierPatch> patches;
   for (int l = q; l < nv; ++l) {
-    if (!(V[size_t(l + 1)] > V[size_t(l)])) continue;
+    // Only spans inside the domain (an unclamped vector has some outside it).
+    if (!(V[size_t(l + 1)] > V[size_t(l)]) || V[size_t(l)] < v_lo || V[size_t(l + 1)] > v_hi) continue;
     for (int k = p; k < nu; ++k) {
-      if (!(U[size_t(k + 1)] > U[size_t(k)])) continue;
+      if (!(U[size_t(k + 1)] > U[size_t(k)]) || U[size_t(k)] < u_lo || U[size_t(k + 1)] > u_hi) continue;
       BezierPatch patch;
       patch.degree_u = p;
       patch.degree_v = q;

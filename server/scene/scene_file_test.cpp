@@ -217,6 +217,14 @@ TEST(SceneFile, EveryShippedSceneLoads) {
   for (const auto& entry : fs::directory_iterator(fs::path(FRAMELESS_SOURCE_DIR) / "scenes")) {
     if (entry.path().extension() != ".json") continue;
     SCOPED_TRACE(entry.path().string());
+    // Scenes of the shared models (the teapot) need ../shared/data, which not every machine has.
+    std::ifstream text(entry.path());
+    std::string content((std::istreambuf_iterator<char>(text)), std::istreambuf_iterator<char>());
+    if (content.find("shared/data/") != std::string::npos &&
+        !fs::exists(fs::path(FRAMELESS_SOURCE_DIR) / ".." / "shared" / "data")) {
+      std::cout << "skipped " << entry.path() << ": ../shared/data is absent\n";
+      continue;
+    }
     Scene s = load_scene_file(entry.path().string());
     EXPECT_GT(s.object_count(), 0u);
     ++count;

@@ -24,6 +24,38 @@ bool ray_box(const Bounds& b, glm::vec3 origin, glm::vec3 inverse, float t_min, 
   return true;
 }
 
+// Solves F(u, v) = (n1 . (S - o), n2 . (S - o)) = 0 from (u, v): the true Jacobian at the start,
+// Broyden's rank-one updates after that, so each step costs one evaluation of S alone.
+bool broyden(const BezierPatch& patch, glm::vec3 o, glm::vec3 n1, glm::vec3 n2, float tolerance, float lo_u,
+             float lo_v, float w, float& u, float& v, glm::vec3& point, int& steps) {
+  PatchPoint start = evaluate_with_derivatives(patch, u, v);
+  glm::vec3 r = start.position - o;
+  float F0 = glm::dot(n1, r), F1 = glm::dot(n2, r);
+  float J00 = glm::dot(n1, start.du), J01 = glm::dot(n1, start.dv);
+  float J10 = glm::dot(n2, start.du), J11 = glm::dot(n2, start.dv);
+  while (steps < kMaxIterations) {
+    float det = J00 * J11 - J01 * J10;
+    if (!(std::abs(det) > 1e-30f)) return false;
+    float du = -(J11 * F0 - J01 * F1) / det, dv = -(-J10 * F0 + J00 * F1) / det;
+    u += du;
+    v += dv;
+    ++steps;
+    // Wandered off to another leaf's business (or diverged): give up here.
+    if (!(u > lo_u - w && u < lo_u + 2 * w && v > lo_v - w && v < lo_v + 2 * w)) return false;
+    point = evaluate(patch, u, v);
+    r = point - o;
+    float G0 = glm::dot(n1, r), G1 = glm::dot(n2, r);
+    if (std::abs(G0) + std::abs(G1) < tolerance) return true;
+    // Broyden's update: J += (dF - J dx) dx^T / (dx . dx).
+    float dx2 = du * du + dv * dv;
+    if (!(dx2 > 0.0f)) return false;
+    float e0 = (G0 - F0 - (J00 * du + J01 * dv)) / dx2, e1 = (G1 - F1 - (J10 * du + J11 * dv)) / dx2;
+    J00 += e0 * du, J01 += e0 * dv, J10 += e1 * du, J11 += e1 * dv;
+    F0 = G0, F1 = G1;
+  }
+  return false;
+}
+
 }  // namespace
 
 SplineStats& thread_spline_stats() {
@@ -105,61 +137,48 @@ bool SplineSurfaces::intersect(size_t index, glm::vec3 o, glm::vec3 d, float t_m
       for (int c = 0; c < count; ++c) stack[top++] = children[c];
       continue;
     }
-    // A leaf: Broyden's method from the middle of its interval.
+    // A leaf: Broyden's method from the middle of its interval. Should that fail (a fold) or
+    // meet the surface at a grazing angle (where a second, nearer root may sit in the same
+    // leaf), from the middles of its four quarters too; the nearest solution wins.
     const float w = 1.0f / float(1 << depth_);
     const float lo_u = float(node.i) * w, lo_v = float(node.j) * w;
-    float u = lo_u + 0.5f * w, v = lo_v + 0.5f * w;
-    ++stats.solves;
-    PatchPoint start = evaluate_with_derivatives(patch, u, v);
-    glm::vec3 r = start.position - o;
-    float F0 = glm::dot(n1, r), F1 = glm::dot(n2, r);
-    float J00 = glm::dot(n1, start.du), J01 = glm::dot(n1, start.dv);
-    float J10 = glm::dot(n2, start.du), J11 = glm::dot(n2, start.dv);
-    bool converged = false;
-    int steps = 0;
-    glm::vec3 point = start.position;
-    while (steps < kMaxIterations) {
-      float det = J00 * J11 - J01 * J10;
-      if (!(std::abs(det) > 1e-30f)) break;
-      float du = -(J11 * F0 - J01 * F1) / det, dv = -(-J10 * F0 + J00 * F1) / det;
-      u += du;
-      v += dv;
-      ++steps;
-      // Wandered off to another leaf's business (or diverged): give up here.
-      if (!(u > lo_u - w && u < lo_u + 2 * w && v > lo_v - w && v < lo_v + 2 * w)) break;
-      point = evaluate(patch, u, v);
-      r = point - o;
-      float G0 = glm::dot(n1, r), G1 = glm::dot(n2, r);
-      if (std::abs(G0) + std::abs(G1) < tolerance) {
-        converged = true;
-        break;
-      }
-      // Broyden's update: J += (dF - J dx) dx^T / (dx . dx).
-      float dx2 = du * du + dv * dv;
-      if (!(dx2 > 0.0f)) break;
-      float e0 = (G0 - F0 - (J00 * du + J01 * dv)) / dx2, e1 = (G1 - F1 - (J10 * du + J11 * dv)) / dx2;
-      J00 += e0 * du, J01 += e0 * dv, J10 += e1 * du, J11 += e1 * dv;
-      F0 = G0, F1 = G1;
-    }
-    stats.iterations += uint64_t(steps);
-    if (!converged) continue;
     const float margin = kOverlap * w;
-    if (u < lo_u - margin || u > lo_u + w + margin || v < lo_v - margin || v > lo_v + w + margin) continue;
-    if (u < -1e-5f || u > 1.0f + 1e-5f || v < -1e-5f || v > 1.0f + 1e-5f) continue;
-    ++stats.converged;
-    stats.converged_iterations += uint64_t(steps);
-    float t = glm::dot(d, point - o);
-    if (!(t > t_min && t < t_max)) continue;
-    u = std::clamp(u, 0.0f, 1.0f);
-    v = std::clamp(v, 0.0f, 1.0f);
-    PatchPoint at = evaluate_with_derivatives(patch, u, v);
-    glm::vec3 normal = glm::cross(at.du, at.dv);
-    if (!(glm::length(normal) > 1e-20f)) {
-      // A degenerate edge: the normal a little way toward the patch's middle.
-      PatchPoint in = evaluate_with_derivatives(patch, 0.5f + 0.999f * (u - 0.5f), 0.5f + 0.999f * (v - 0.5f));
-      normal = glm::cross(in.du, in.dv);
+    bool any = false;
+    float best_t = t_max, best_u = 0, best_v = 0;
+    glm::vec3 best_normal(0.0f);
+    for (int attempt = 0; attempt < 5; ++attempt) {
+      float u = lo_u + (attempt == 0 ? 0.5f : float(0.25 + 0.5 * ((attempt - 1) % 2))) * w;
+      float v = lo_v + (attempt == 0 ? 0.5f : float(0.25 + 0.5 * ((attempt - 1) / 2))) * w;
+      int steps = 0;
+      glm::vec3 point;
+      bool ok = broyden(patch, o, n1, n2, tolerance, lo_u, lo_v, w, u, v, point, steps);
+      // The leaf's own part of the surface (with the overlap), inside the patch.
+      ok = ok && u >= lo_u - margin && u <= lo_u + w + margin && v >= lo_v - margin && v <= lo_v + w + margin &&
+           u >= -1e-5f && u <= 1.0f + 1e-5f && v >= -1e-5f && v <= 1.0f + 1e-5f;
+      ++stats.solves;
+      stats.iterations += uint64_t(steps);
+      if (ok) ++stats.converged, stats.converged_iterations += uint64_t(steps);
+      float t = ok ? glm::dot(d, point - o) : 0.0f;
+      if (ok && t > t_min && t < best_t) {
+        u = std::clamp(u, 0.0f, 1.0f);
+        v = std::clamp(v, 0.0f, 1.0f);
+        PatchPoint at = evaluate_with_derivatives(patch, u, v);
+        glm::vec3 normal = glm::cross(at.du, at.dv);
+        if (!(glm::length(normal) > 1e-20f)) {
+          // A degenerate edge: the normal a little way toward the patch's middle.
+          PatchPoint in = evaluate_with_derivatives(patch, 0.5f + 0.999f * (u - 0.5f), 0.5f + 0.999f * (v - 0.5f));
+          normal = glm::cross(in.du, in.dv);
+        }
+        if (glm::length(normal) > 0.0f) {
+          any = true;
+          best_t = t, best_u = u, best_v = v, best_normal = normal;
+        }
+      }
+      if (attempt == 0 && any && std::abs(glm::dot(d, glm::normalize(best_normal))) > 0.25f) break;
     }
-    if (!(glm::length(normal) > 0.0f)) continue;
+    if (!any) continue;
+    const float t = best_t, u = best_u, v = best_v;
+    const glm::vec3 normal = best_normal;
     hit = {t, u, v, normal};
     t_max = t;
     found = true;

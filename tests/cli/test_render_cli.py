@@ -49,6 +49,8 @@ def test_02_format_follows_the_extension(run_frameless, tmp_path, extension):
 
 @pytest.mark.parametrize("scene", SCENES, ids=[s.stem for s in SCENES])
 def test_03_every_shipped_scene_renders(run_frameless, tmp_path, scene):
+    if "shared/data/" in scene.read_text() and not (ROOT.parent / "shared" / "data").is_dir():
+        pytest.skip(f"{scene.name} needs ../shared/data, which is absent")
     out = tmp_path / "out.png"
     r = run_frameless("render", scene, "-o", out, "--width", 48, "--height", 36)
     assert r.returncode == 0, r.stderr
