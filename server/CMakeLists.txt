@@ -28,6 +28,8 @@ add_library(frameless_core STATIC
   scene/bpt_file.cpp
   ${builtin_scene_cpp}
   shading/material.cpp
+  shading/perlin_noise.cpp
+  shading/texture.cpp
   render/whitted.cpp
   render/still.cpp
   render/packet_tracer.cpp
@@ -74,6 +76,7 @@ add_executable(frameless_tests
   scene/scene_file_test.cpp
   shading/fresnel_test.cpp
   shading/ambient_test.cpp
+  shading/texture_test.cpp
   render/whitted_test.cpp
   render/shadows_test.cpp
   render/still_test.cpp

@@ -21,6 +21,10 @@ float phong(glm::vec3 n, glm::vec3 l, glm::vec3 e, float exponent) {
 
 }  // namespace
 
+glm::vec3 WhittedTracer::material_color(int texture, glm::vec3 color, const SurfaceHit& hit) const {
+  return texture < 0 ? color : shading::texture_color(scene_.textures[size_t(texture)], hit.point, hit.uv);
+}
+
 PrimarySample WhittedTracer::trace_primary(const Ray& ray, SampleContext& context) const {
   ++context.counts.primary;
   SurfaceHit hit;
@@ -81,27 +85,30 @@ glm::vec3 WhittedTracer::shade(const Ray& ray, const SurfaceHit& hit, int depth,
     decltype(lit_by)& over_lights;
 
     glm::vec3 operator()(const shading::Diffuse& m) const {
-      return m.color * self.scene_.ambient.at(n) + over_lights([&](const Light& light, glm::vec3 l) {
-               return m.color * light.color * glm::max(0.0f, glm::dot(n, l));
+      const glm::vec3 kd = self.material_color(m.texture, m.color, hit);
+      return kd * self.scene_.ambient.at(n) + over_lights([&](const Light& light, glm::vec3 l) {
+               return kd * light.color * glm::max(0.0f, glm::dot(n, l));
              });
     }
 
     glm::vec3 operator()(const shading::Metal& m) const {
+      const glm::vec3 color = self.material_color(m.texture, m.color, hit);
       glm::vec3 L = over_lights([&](const Light& light, glm::vec3 l) {
-        return m.color * light.color * phong(n, l, e, m.phong_exponent);
+        return color * light.color * phong(n, l, e, m.phong_exponent);
       });
-      float k = glm::max(m.color.x, glm::max(m.color.y, m.color.z));
-      return L + m.color * reflect_along(k);
+      float k = glm::max(color.x, glm::max(color.y, color.z));
+      return L + color * reflect_along(k);
     }
 
     glm::vec3 operator()(const shading::Polished& m) const {
       float r0 = shading::schlick_r0(m.ior);
       float n_dot_e = glm::max(0.0f, glm::dot(n, e));
       float ks = shading::schlick(n_dot_e, r0);
-      glm::vec3 L = (1.0f - ks) * m.color * self.scene_.ambient.at(n) +
+      const glm::vec3 kd = self.material_color(m.texture, m.color, hit);
+      glm::vec3 L = (1.0f - ks) * kd * self.scene_.ambient.at(n) +
                     over_lights([&](const Light& light, glm::vec3 l) {
                       float n_dot_l = glm::max(0.0f, glm::dot(n, l));
-                      return light.color * (m.color * n_dot_l * shading::coupled_diffuse_weight(n_dot_l, n_dot_e, r0) +
+                      return light.color * (kd * n_dot_l * shading::coupled_diffuse_weight(n_dot_l, n_dot_e, r0) +
                                             ks * phong(n, l, e, m.phong_exponent));
                     });
       return L + ks * reflect_along(ks);

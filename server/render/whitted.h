@@ -39,6 +39,8 @@ class WhittedTracer {
 
  private:
   glm::vec3 shade(const Ray& ray, const SurfaceHit& hit, int depth, float weight, SampleContext& context) const;
+  // A material's colour: its own, or its texture's at the hit.
+  glm::vec3 material_color(int texture, glm::vec3 color, const SurfaceHit& hit) const;
 
   const Scene& scene_;
   ShadowTester shadows_;

@@ -141,11 +141,11 @@ void transform_patch(BezierPatch& patch, const glm::mat4& m) {
   }
 }
 
-TessellatedPatches tessellate(const std::vector<BezierPatch>& patches, int n) {
+TriangleMesh tessellate(const std::vector<BezierPatch>& patches, int n) {
   FRAMELESS_CHECK(n >= 1);
-  TessellatedPatches out;
+  TriangleMesh mesh;
   for (const BezierPatch& patch : patches) {
-    const uint32_t base = uint32_t(out.mesh.vertices.size());
+    const uint32_t base = uint32_t(mesh.vertices.size());
     for (int j = 0; j <= n; ++j)
       for (int i = 0; i <= n; ++i) {
         float u = float(i) / float(n), v = float(j) / float(n);
@@ -156,19 +156,19 @@ TessellatedPatches tessellate(const std::vector<BezierPatch>& patches, int n) {
           PatchPoint q = evaluate_with_derivatives(patch, 0.5f + 0.999f * (u - 0.5f), 0.5f + 0.999f * (v - 0.5f));
           normal = glm::cross(q.du, q.dv);
         }
-        out.mesh.vertices.push_back(p.position);
-        out.mesh.normals.push_back(glm::length(normal) > 0.0f ? glm::normalize(normal) : glm::vec3(0, 0, 1));
+        mesh.vertices.push_back(p.position);
+        mesh.normals.push_back(glm::length(normal) > 0.0f ? glm::normalize(normal) : glm::vec3(0, 0, 1));
         const glm::vec4& d = patch.domain;
-        out.uvs.emplace_back(d.x + (d.y - d.x) * u, d.z + (d.w - d.z) * v);
+        mesh.uvs.emplace_back(d.x + (d.y - d.x) * u, d.z + (d.w - d.z) * v);
       }
     for (int j = 0; j < n; ++j)
       for (int i = 0; i < n; ++i) {
         uint32_t a = base + uint32_t(j * (n + 1) + i), b = a + 1, c = a + uint32_t(n + 1) + 1, d = a + uint32_t(n + 1);
-        out.mesh.triangles.push_back({a, b, c});
-        out.mesh.triangles.push_back({a, c, d});
+        mesh.triangles.push_back({a, b, c});
+        mesh.triangles.push_back({a, c, d});
       }
   }
-  return out;
+  return mesh;
 }
 
 }  // namespace frameless

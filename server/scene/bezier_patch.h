@@ -53,10 +53,6 @@ void transform_patch(BezierPatch& patch, const glm::mat4& m);
 
 // Every patch evaluated on an n x n grid of quads: positions, normals from the derivatives and
 // the patches' texture (u, v).
-struct TessellatedPatches {
-  TriangleMesh mesh;
-  std::vector<glm::vec2> uvs;
-};
-TessellatedPatches tessellate(const std::vector<BezierPatch>& patches, int n);
+TriangleMesh tessellate(const std::vector<BezierPatch>& patches, int n);
 
 }  // namespace frameless

@@ -26,7 +26,11 @@ TriangleMesh load_mesh_file(const std::string& path, const std::string& scene_fi
 
   TriangleMesh mesh;
   bool all_have_normals = true;
-  for (unsigned m = 0; m < ai->mNumMeshes; ++m) all_have_normals &= ai->mMeshes[m]->HasNormals();
+  bool all_have_uvs = true;
+  for (unsigned m = 0; m < ai->mNumMeshes; ++m) {
+    all_have_normals &= ai->mMeshes[m]->HasNormals();
+    all_have_uvs &= ai->mMeshes[m]->HasTextureCoords(0);
+  }
   for (unsigned m = 0; m < ai->mNumMeshes; ++m) {
     const aiMesh* am = ai->mMeshes[m];
     if (!(am->mPrimitiveTypes & aiPrimitiveType_TRIANGLE)) continue;
@@ -40,6 +44,7 @@ TriangleMesh load_mesh_file(const std::string& path, const std::string& scene_fi
         const aiVector3D& n = am->mNormals[v];
         mesh.normals.emplace_back(n.x, n.y, n.z);
       }
+      if (all_have_uvs) mesh.uvs.emplace_back(am->mTextureCoords[0][v].x, am->mTextureCoords[0][v].y);
     }
     for (unsigned f = 0; f < am->mNumFaces; ++f) {
       const aiFace& face = am->mFaces[f];

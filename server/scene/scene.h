@@ -18,6 +18,7 @@
 #include "scene/penumbra_scene.h"
 #include "shading/ambient.h"
 #include "shading/material.h"
+#include "shading/texture.h"
 
 namespace frameless {
 
@@ -98,6 +99,8 @@ class Scene {
   Background background;
   std::vector<shading::Material> materials;
   std::vector<std::string> material_names;
+  std::vector<shading::Texture> textures;  // indexed by materials' texture fields
+  std::vector<std::string> texture_names;
   RenderSettings settings;
   ShadowSettings shadows;
   DynamicObjects dynamic;  // moving objects, outside the BVH

@@ -11,6 +11,7 @@
 #include "scene/mesh_file.h"
 #include "scene/nurbs.h"
 #include "scene/mesh_generators.h"
+#include "image/image.h"
 #include "scene/sphere_set.h"
 #include "util/json_reader.h"
 
@@ -42,8 +43,8 @@ class Loader {
       : root_(doc, name), name_(std::move(name)), base_(std::move(base)) {}
 
   Scene load() {
-    root_.expect_keys(
-        {"name", "camera", "render", "shadows", "ambient", "background", "lights", "materials", "objects"});
+    root_.expect_keys({"name", "camera", "render", "shadows", "ambient", "background", "lights", "textures",
+                       "materials", "objects"});
     Scene& s = builder_.scene();
     s.name = root_.has("name") ? root_.at("name").string() : std::filesystem::path(name_).stem().string();
     s.camera = read_camera(root_.at("camera"));
@@ -54,6 +55,7 @@ class Loader {
     if (auto l = root_.find("lights")) {
       for (size_t i = 0; i < l->size(); ++i) s.lights.push_back(read_light((*l)[i]));
     }
+    if (auto t = root_.find("textures")) read_textures(*t);
     read_materials(root_.at("materials"));
     JsonReader objects = root_.at("objects");
     if (objects.size() == 0) objects.fail("the scene has no objects");
@@ -154,16 +156,113 @@ class Loader {
     }
   }
 
+  void read_textures(const JsonReader& r) {
+    r.expect_object();
+    Scene& s = builder_.scene();
+    for (const auto& [name, unused] : r.raw().items()) {
+      texture_ids_[name] = int(s.textures.size());
+      s.textures.push_back(read_texture(r.at(name)));
+      s.texture_names.push_back(name);
+    }
+  }
+
+  shading::Texture read_texture(const JsonReader& r) {
+    std::string type = r.at("type").one_of({"image", "marble", "wood"});
+    auto pair = [&](const char* key, glm::vec2 fallback) {
+      auto v = r.find(key);
+      if (!v) return fallback;
+      if (v->size() != 2) v->fail("expected [u, v]");
+      return glm::vec2(float((*v)[0].number_in(-1e6, 1e6, false, false)), float((*v)[1].number_in(-1e6, 1e6, false, false)));
+    };
+    auto colors = [&](glm::vec3& a, glm::vec3& b) {
+      if (auto c = r.find("colors")) {
+        if (c->size() != 2) c->fail("expected two colours");
+        a = (*c)[0].color();
+        b = (*c)[1].color();
+      }
+    };
+    uint64_t seed = r.find("seed") ? uint64_t(r.at("seed").integer_in(0, INT64_MAX)) : 0;
+    if (type == "image") {
+      r.expect_keys({"type", "file", "wrap", "scale", "offset"});
+      JsonReader file = r.at("file");
+      std::string path = (base_ / file.string()).string();
+      if (!std::filesystem::is_regular_file(path)) file.fail(fmt::format("image \"{}\" does not exist", path));
+      Image image;
+      try {
+        image = read_image(path);
+      } catch (const UserError& e) {
+        file.fail(e.problem());
+      }
+      shading::Wrap wrap[2] = {shading::Wrap::repeat, shading::Wrap::repeat};
+      if (auto w = r.find("wrap")) {
+        auto one = [](const JsonReader& m) {
+          std::string mode = m.one_of({"repeat", "clamp", "mirror"});
+          return mode == "repeat" ? shading::Wrap::repeat : mode == "clamp" ? shading::Wrap::clamp : shading::Wrap::mirror;
+        };
+        if (w->raw().is_array()) {
+          if (w->size() != 2) w->fail("expected a mode or [mode_u, mode_v]");
+          wrap[0] = one((*w)[0]);
+          wrap[1] = one((*w)[1]);
+        } else {
+          wrap[0] = wrap[1] = one(*w);
+        }
+      }
+      std::vector<glm::vec3> texels;
+      texels.reserve(image.pixels.size());
+      for (int y = image.height - 1; y >= 0; --y)
+        for (int x = 0; x < image.width; ++x) texels.push_back(image.at(x, y));
+      return shading::ImageTexture(image.width, image.height, std::move(texels), wrap[0], wrap[1],
+                                   pair("scale", {1, 1}), pair("offset", {0, 0}));
+    }
+    if (type == "marble") {
+      r.expect_keys({"type", "colors", "scale", "frequency", "strength", "octaves", "seed"});
+      shading::MarbleTexture m;
+      colors(m.a, m.b);
+      if (auto v = r.find("scale")) m.scale = float(v->number_in(0, 1e6, true, false));
+      if (auto v = r.find("frequency")) m.frequency = float(v->number_in(0, 1e6, false, false));
+      if (auto v = r.find("strength")) m.strength = float(v->number_in(0, 1e6, false, false));
+      if (auto v = r.find("octaves")) m.octaves = int(v->integer_in(1, 16));
+      m.noise = shading::PerlinNoise(seed);
+      return m;
+    }
+    r.expect_keys({"type", "colors", "center", "axis", "rings", "scale", "strength", "seed"});
+    shading::WoodTexture w;
+    colors(w.a, w.b);
+    if (auto v = r.find("center")) w.center = position(*v);
+    if (auto v = r.find("axis")) w.axis = direction(*v);
+    if (auto v = r.find("rings")) w.rings = float(v->number_in(0, 1e6, true, false));
+    if (auto v = r.find("scale")) w.scale = float(v->number_in(0, 1e6, true, false));
+    if (auto v = r.find("strength")) w.strength = float(v->number_in(0, 1e6, false, false));
+    w.noise = shading::PerlinNoise(seed);
+    return w;
+  }
+
+  // The material's "texture", or -1; a texture replaces the colour, so not both.
+  int texture_of(const JsonReader& m) {
+    auto t = m.find("texture");
+    if (!t) return -1;
+    if (m.has("color")) m.at("color").fail("a material takes a color or a texture, not both");
+    std::string name = t->string();
+    auto it = texture_ids_.find(name);
+    if (it == texture_ids_.end()) {
+      std::string known;
+      for (const auto& [n, id] : texture_ids_) known += (known.empty() ? "" : ", ") + n;
+      t->fail(fmt::format("unknown texture \"{}\" (defined: {})", name, known.empty() ? "none" : known));
+    }
+    return it->second;
+  }
+
   Material read_material(const JsonReader& r) {
     std::string type = r.at("type").one_of({"diffuse", "metal", "dielectric", "polished"});
     if (type == "diffuse") {
-      r.expect_keys({"type", "color"});
-      return shading::Diffuse{.color = r.color_or("color", glm::vec3(0.8f))};
+      r.expect_keys({"type", "color", "texture"});
+      return shading::Diffuse{.color = r.color_or("color", glm::vec3(0.8f)), .texture = texture_of(r)};
     }
     if (type == "metal") {
-      r.expect_keys({"type", "color", "phong_exponent"});
+      r.expect_keys({"type", "color", "texture", "phong_exponent"});
       shading::Metal m;
       m.color = r.color_or("color", m.color);
+      m.texture = texture_of(r);
       if (auto p = r.find("phong_exponent")) m.phong_exponent = float(p->positive());
       return m;
     }
@@ -176,9 +275,10 @@ class Loader {
       m.highlight = r.color_or("highlight", m.highlight);
       return m;
     }
-    r.expect_keys({"type", "color", "ior", "phong_exponent"});
+    r.expect_keys({"type", "color", "texture", "ior", "phong_exponent"});
     shading::Polished m;
     m.color = r.color_or("color", m.color);
+    m.texture = texture_of(r);
     if (auto v = r.find("ior")) m.ior = float(v->positive());
     if (auto p = r.find("phong_exponent")) m.phong_exponent = float(p->positive());
     return m;
@@ -227,11 +327,16 @@ class Loader {
       if (glm::determinant(glm::mat3(m)) < 0)
         for (glm::uvec3& t : mesh.triangles) std::swap(t.y, t.z);
     }
-    builder_.add_triangles(mesh.vertices, mesh.triangles, mesh.normals, material);
+    builder_.add_triangles(mesh.vertices, mesh.triangles, mesh.normals, material, mesh.uvs);
   }
 
-  static TriangleMesh quad_mesh(glm::vec3 corner, glm::vec3 e1, glm::vec3 e2) {
-    return {{corner, corner + e1, corner + e1 + e2, corner + e2}, {{0, 1, 2}, {0, 2, 3}}, {}};
+  // uv_extent: the texture coordinates at the far corner (1 for quads, the size for planes, so
+  // textures on planes repeat per unit of length).
+  static TriangleMesh quad_mesh(glm::vec3 corner, glm::vec3 e1, glm::vec3 e2, glm::vec2 uv_extent = {1, 1}) {
+    return {{corner, corner + e1, corner + e1 + e2, corner + e2},
+            {{0, 1, 2}, {0, 2, 3}},
+            {},
+            {{0, 0}, {uv_extent.x, 0}, uv_extent, {0, uv_extent.y}}};
   }
 
   static TriangleMesh box_mesh(glm::vec3 lo, glm::vec3 hi) {
@@ -263,15 +368,15 @@ class Loader {
       float half = float(r.find("size") ? r.at("size").number_in(0, kMaxCoordinate, true, false) / 2 : 1000.0);
       glm::vec3 helper = std::abs(n.x) < 0.9f ? glm::vec3(1, 0, 0) : glm::vec3(0, 1, 0);
       glm::vec3 u = glm::normalize(glm::cross(helper, n)), v = glm::cross(n, u);
-      TriangleMesh q = quad_mesh(p - half * u - half * v, 2 * half * u, 2 * half * v);
-      builder_.add_triangles(q.vertices, q.triangles, {}, material_of(r));
+      TriangleMesh q = quad_mesh(p - half * u - half * v, 2 * half * u, 2 * half * v, glm::vec2(2 * half));
+      builder_.add_triangles(q.vertices, q.triangles, {}, material_of(r), q.uvs);
     } else if (type == "quad") {
       r.expect_keys({"type", "corner", "edge1", "edge2", "material"});
       glm::vec3 c = position(r.at("corner")), e1 = position(r.at("edge1")), e2 = position(r.at("edge2"));
       if (!(glm::length(glm::cross(e1, e2)) > 1e-12f * glm::length(e1) * glm::length(e2)) || glm::length(e1) == 0)
         r.at("edge2").fail("edge1 and edge2 must be non-zero and not parallel");
       TriangleMesh q = quad_mesh(c, e1, e2);
-      builder_.add_triangles(q.vertices, q.triangles, {}, material_of(r));
+      builder_.add_triangles(q.vertices, q.triangles, {}, material_of(r), q.uvs);
     } else if (type == "box") {
       r.expect_keys({"type", "min", "max", "transform", "material"});
       glm::vec3 lo = position(r.at("min")), hi = position(r.at("max"));
@@ -344,8 +449,8 @@ class Loader {
       if (r.has("subdivision_depth")) n->fail("a tessellated surface has no subdivision depth");
       int quads = int(n->integer_in(1, 1024));
       if (uint64_t(quads) * uint64_t(quads) * patches.size() > 50'000'000) n->fail("more than 50 million quads");
-      TessellatedPatches t = tessellate(patches, quads);
-      builder_.add_triangles(t.mesh.vertices, t.mesh.triangles, t.mesh.normals, material, t.uvs);
+      TriangleMesh t = tessellate(patches, quads);
+      builder_.add_triangles(t.vertices, t.triangles, t.normals, material, t.uvs);
     } else {
       builder_.add_splines(std::move(patches), depth, material);
     }
@@ -459,6 +564,7 @@ class Loader {
   std::filesystem::path base_;
   SceneBuilder builder_;
   std::map<std::string, uint32_t> material_ids_;
+  std::map<std::string, int> texture_ids_;
 };
 
 }  // namespace

@@ -234,8 +234,8 @@ TEST(SplineTeapot, MatchesAFineTessellationOfTheSamePatches) {
   spline_builder.scene().materials.push_back(shading::Diffuse{});
   mesh_builder.scene().materials.push_back(shading::Diffuse{});
   spline_builder.add_splines(patches, 5, 0);
-  TessellatedPatches fine = tessellate(patches, 128);  // 1 million triangles
-  mesh_builder.add_triangles(fine.mesh.vertices, fine.mesh.triangles, {}, 0);
+  TriangleMesh fine = tessellate(patches, 128);  // 1 million triangles
+  mesh_builder.add_triangles(fine.vertices, fine.triangles, {}, 0);
   Scene spline = spline_builder.finish(), mesh = mesh_builder.finish();
   const float size = spline.bounds().diagonal();
 

@@ -11,12 +11,14 @@ namespace frameless::shading {
 // kh = ks = kt = 0: L = kd la + s kd le max(0, n.l).
 struct Diffuse {
   glm::vec3 color{0.8f};  // kd
+  int texture = -1;       // >= 0: kd comes from the scene's texture of this index
 };
 
 // kd = kt = 0, kh = ks = the metal colour: plain Whitted.
 struct Metal {
   glm::vec3 color{0.9f};  // kh = ks
   float phong_exponent = 60.0f;
+  int texture = -1;  // >= 0: the colour comes from the scene's texture of this index
 };
 
 // Glass, water: ks by Schlick, kt = 1 - ks, Beer-Lambert attenuation inside, and a Phong
@@ -34,6 +36,7 @@ struct Polished {
   glm::vec3 color{0.5f};  // kd
   float ior = 1.5f;       // of the coat, giving R0
   float phong_exponent = 100.0f;
+  int texture = -1;  // >= 0: kd comes from the scene's texture of this index
 };
 
 using Material = std::variant<Diffuse, Metal, Dielectric, Polished>;
