@@ -263,6 +263,46 @@ TEST(Frameless, JitterConvergesToTheSupersampledImage) {
   }
 }
 
+TEST(Frameless, StochasticSoftShadowsConvergeThroughBlending) {
+  const int w = 40, h = 30, threads = 2;
+  nlohmann::json doc = nlohmann::json::parse(kBuiltinSceneJson);
+  doc["shadows"] = {{"method", "stochastic"}};
+  doc["lights"][0]["radius"] = 2.5;  // wide penumbrae
+  auto scene = std::make_shared<const Scene>(load_scene_json(doc, "stochastic default", "."));
+  // The reference: each pixel centre's shadows averaged over 512 random light points.
+  Camera camera(scene->camera, w, h);
+  WhittedTracer tracer(*scene);
+  PacketTracer packets(*scene, tracer);
+  std::vector<glm::vec3> want(size_t(w * h), glm::vec3(0.0f));
+  for (int i = 0; i < w * h; ++i) {
+    Ray ray = camera.ray(float(i % w) + 0.5f, float(i / w) + 0.5f);
+    SampleContext context;
+    for (int k = 0; k < 512; ++k) {
+      context.random.seed(uint64_t(i) + 1000000, uint64_t(k));
+      PrimarySample s;
+      packets.trace(&ray, 1, Shading::full, &s, context);
+      want[size_t(i)] += s.color / 512.0f;
+    }
+  }
+  auto error_after = [&](float alpha, int passes) {
+    ViewSettings settings;
+    settings.blend_alpha = alpha;
+    settings.camera_pickup_fraction = 1.0f;
+    ViewConfig c = config(Mode::frameless, w, h, settings);
+    c.camera = {scene->camera, 0};
+    View view(scene, c, threads);
+    render_passes(view, threads, passes);
+    double sum = 0;
+    for (int t = 0; t < threads; ++t)
+      for (size_t i = 0; i < view.pixel_state(t).size(); ++i)
+        for (int k = 0; k < 3; ++k) sum += std::abs(view.pixel_state(t)[i].mean[k] - want[view.pixel_indices(t)[i]][k]);
+    return sum / double(3 * w * h);
+  };
+  const double one_sample = error_after(1.0f, 3), blended = error_after(0.05f, 150);
+  EXPECT_GT(one_sample, 0.001) << "a single sample per pixel should be visibly noisy in the penumbrae";
+  EXPECT_LT(blended, 0.35 * one_sample) << "one sample " << one_sample << ", blended " << blended;
+}
+
 TEST(Frameless, PerPixelStateRecordsDepthObjectAndTime) {
   View view(default_scene(), config(Mode::frameless, 32, 24), 1);
   render_passes(view, 1, 1);

@@ -53,3 +53,13 @@ def test_03_bad_arguments_exit_2(run_frameless):
     assert run_frameless("bench", "--threads", 0).returncode == 2
     r = run_frameless("bench", "/no/such/scene.json", "--seconds", 0.1)
     assert r.returncode == 2 and "cannot open" in r.stderr
+
+
+def test_04_shadow_method_in_the_report(run_frameless):
+    for method in ("hard", "beam", "approximate", "stochastic"):
+        r = run_frameless("bench", "--seconds", 0.2, "--width", 48, "--height", 32, "--threads", 1,
+                          "--shadows", method, "--json")
+        assert r.returncode == 0, r.stderr
+        report = json.loads(r.stdout)
+        assert report["shadow_method"] == method
+        assert report["rays_per_s_split"]["shadow"] > 0

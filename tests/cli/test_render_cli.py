@@ -204,3 +204,59 @@ def test_14_stanford_bunny_through_assimp(run_frameless, tmp_path, shared_data):
     image = np.asarray(Image.open(out)).astype(float)
     covered = (image.sum(axis=2) > 0).mean()
     assert 0.1 < covered < 0.9, f"the bunny covers {covered:.0%} of the image"
+
+
+def render_array(run_frameless, tmp_path, *args, name="out.png"):
+    out = tmp_path / name
+    r = run_frameless("render", *args, "-o", out, "--width", 96, "--height", 72)
+    assert r.returncode == 0, r.stderr
+    return np.asarray(Image.open(out)).astype(float)
+
+
+def test_15_shadow_methods_from_the_command_line(run_frameless, tmp_path):
+    # The default scene's light is a sphere: every soft method changes the shadows' edges only.
+    hard = render_array(run_frameless, tmp_path, "--shadows", "hard", name="hard.png")
+    for method, extra in [("beam", ["--shadow-rays", "32"]), ("approximate", []), ("stochastic", ["--spp", "16"])]:
+        soft = render_array(run_frameless, tmp_path, "--shadows", method, *extra, name=f"{method}.png")
+        changed = (np.abs(soft - hard).max(axis=2) > 8).mean()
+        assert 0.001 < changed < 0.2, f"{method}: {changed:.2%} of pixels differ from hard shadows"
+    r = run_frameless("render", "-o", tmp_path / "x.png", "--shadows", "fuzzy")
+    assert r.returncode == 2 and "fuzzy" in r.stderr
+    # A ray count on a method without rays is the scene's error, located at /shadows/rays.
+    r = run_frameless("render", "-o", tmp_path / "x.png", "--shadows", "hard", "--shadow-rays", "8")
+    assert r.returncode == 2 and "/shadows/rays" in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
+
+
+def test_16_moving_objects_follow_the_time_flag(run_frameless, tmp_path):
+    scene = ROOT / "scenes" / "bouncing.json"
+    a = render_array(run_frameless, tmp_path, scene, "--time", "0", name="t0.png")
+    b = render_array(run_frameless, tmp_path, scene, "--time", "0.3", name="t1.png")
+    again = render_array(run_frameless, tmp_path, scene, "--time", "0", name="t0b.png")
+    assert np.array_equal(a, again), "the same time gives the same picture"
+    moved = (np.abs(a - b).max(axis=2) > 8).mean()
+    assert moved > 0.02, f"only {moved:.2%} of pixels changed between t = 0 and t = 0.3"
+
+
+def test_17_nurbs_impeller_from_a_surfaces_file(run_frameless, tmp_path, shared_data):
+    surfaces = shared_data / "nurbs_impeller" / "impeller_nurbs128.json"
+    if not surfaces.exists():
+        pytest.skip(f"{surfaces} not present")
+    scene = {
+        "camera": {"eye": [0, -160, 120], "look_at": [0, 0, -20], "up": [0, 0, 1], "fov": 45},
+        "lights": [{"type": "point", "position": [100, -200, 300]}],
+        "ambient": {"type": "constant", "color": [0.2, 0.2, 0.22]},
+        "materials": {"steel": {"type": "diffuse", "color": [0.7, 0.72, 0.75]}},
+        "objects": [{"type": "nurbs_set", "file": str(surfaces), "material": "steel"}],
+    }
+    image = render_array(run_frameless, tmp_path, write_scene(tmp_path, scene))
+    covered = (image.sum(axis=2) > 0).mean()
+    # 247 trimmed surfaces drawn untrimmed (the file holds no trimming curves).
+    assert 0.1 < covered < 0.7, f"the impeller covers {covered:.0%} of the image"
+    # A broken surface in such a file is located inside that file.
+    data = json.loads(surfaces.read_text())
+    data["surfaces"][5]["weights"][0] = -1
+    bad = tmp_path / "bad_surfaces.json"
+    bad.write_text(json.dumps(data))
+    scene["objects"][0]["file"] = str(bad)
+    r = run_frameless("render", write_scene(tmp_path, scene, "bad.json"), "-o", tmp_path / "b.png")
+    assert r.returncode == 2 and f"{bad}: /surfaces/5/weights/0" in r.stderr, r.stderr
