@@ -8,45 +8,35 @@
 namespace frameless {
 namespace {
 
-// The basis functions of one evaluation: Bernstein polynomials and their derivatives.
-struct BasisScratch {
-  std::vector<float> bu, dbu, bv, dbv;
-};
+// The largest degree a patch may have (the .bpt and NURBS readers check it).
+constexpr int kMaxDegree = 15;
 
-BasisScratch& scratch() {
-  thread_local BasisScratch s;
-  return s;
-}
-
-// b[0..n] = Bernstein polynomials of degree n at t; db (if not null) their derivatives.
-void bernstein(int n, float t, std::vector<float>& b, std::vector<float>* db) {
-  b.assign(size_t(n + 1), 0.0f);
+// b[0..n] = Bernstein polynomials of degree n at t; db (if not null) their derivatives. The
+// arrays live on the calling thread's stack: per-thread scratch, no allocation, no sharing.
+void bernstein(int n, float t, float* b, float* db) {
   const float s = 1.0f - t;
   b[0] = 1.0f;
   // Degree n - 1 first: the derivatives are n (B_{i-1}^{n-1} - B_i^{n-1}).
   for (int k = 1; k < n; ++k) {
     float carry = 0.0f;
     for (int i = 0; i < k; ++i) {
-      float old = b[size_t(i)];
-      b[size_t(i)] = carry + s * old;
+      float old = b[i];
+      b[i] = carry + s * old;
       carry = t * old;
     }
-    b[size_t(k)] = carry;
+    b[k] = carry;
   }
   if (db) {
-    db->assign(size_t(n + 1), 0.0f);
-    if (n > 0)
-      for (int i = 0; i <= n; ++i)
-        (*db)[size_t(i)] = float(n) * ((i > 0 ? b[size_t(i - 1)] : 0.0f) - (i < n ? b[size_t(i)] : 0.0f));
+    for (int i = 0; i <= n; ++i) db[i] = n > 0 ? float(n) * ((i > 0 ? b[i - 1] : 0.0f) - (i < n ? b[i] : 0.0f)) : 0.0f;
   }
   if (n > 0) {
     float carry = 0.0f;
     for (int i = 0; i < n; ++i) {
-      float old = b[size_t(i)];
-      b[size_t(i)] = carry + s * old;
+      float old = b[i];
+      b[i] = carry + s * old;
       carry = t * old;
     }
-    b[size_t(n)] = carry;
+    b[n] = carry;
   }
 }
 
@@ -85,32 +75,38 @@ BezierPatch restrict_direction(const BezierPatch& p, bool along_u, float a, floa
 }  // namespace
 
 glm::vec3 evaluate(const BezierPatch& patch, float u, float v) {
-  BasisScratch& s = scratch();
-  bernstein(patch.degree_u, u, s.bu, nullptr);
-  bernstein(patch.degree_v, v, s.bv, nullptr);
+  FRAMELESS_CHECK(patch.degree_u <= kMaxDegree && patch.degree_v <= kMaxDegree);
+  float bu[kMaxDegree + 1], bv[kMaxDegree + 1];
+  bernstein(patch.degree_u, u, bu, nullptr);
+  bernstein(patch.degree_v, v, bv, nullptr);
+  const glm::vec4* net = patch.points.data();
+  const int columns = patch.columns();
   glm::vec4 p(0.0f);
   for (int j = 0; j < patch.rows(); ++j) {
     glm::vec4 row(0.0f);
-    for (int i = 0; i < patch.columns(); ++i) row += s.bu[size_t(i)] * patch.at(i, j);
-    p += s.bv[size_t(j)] * row;
+    for (int i = 0; i < columns; ++i) row += bu[i] * net[j * columns + i];
+    p += bv[j] * row;
   }
   return glm::vec3(p) / p.w;
 }
 
 PatchPoint evaluate_with_derivatives(const BezierPatch& patch, float u, float v) {
-  BasisScratch& s = scratch();
-  bernstein(patch.degree_u, u, s.bu, &s.dbu);
-  bernstein(patch.degree_v, v, s.bv, &s.dbv);
+  FRAMELESS_CHECK(patch.degree_u <= kMaxDegree && patch.degree_v <= kMaxDegree);
+  float bu[kMaxDegree + 1], dbu[kMaxDegree + 1], bv[kMaxDegree + 1], dbv[kMaxDegree + 1];
+  bernstein(patch.degree_u, u, bu, dbu);
+  bernstein(patch.degree_v, v, bv, dbv);
+  const glm::vec4* net = patch.points.data();
+  const int columns = patch.columns();
   glm::vec4 p(0.0f), pu(0.0f), pv(0.0f);
   for (int j = 0; j < patch.rows(); ++j) {
     glm::vec4 row(0.0f), row_du(0.0f);
-    for (int i = 0; i < patch.columns(); ++i) {
-      row += s.bu[size_t(i)] * patch.at(i, j);
-      row_du += s.dbu[size_t(i)] * patch.at(i, j);
+    for (int i = 0; i < columns; ++i) {
+      row += bu[i] * net[j * columns + i];
+      row_du += dbu[i] * net[j * columns + i];
     }
-    p += s.bv[size_t(j)] * row;
-    pu += s.bv[size_t(j)] * row_du;
-    pv += s.dbv[size_t(j)] * row;
+    p += bv[j] * row;
+    pu += bv[j] * row_du;
+    pv += dbv[j] * row;
   }
   PatchPoint out;
   out.position = glm::vec3(p) / p.w;

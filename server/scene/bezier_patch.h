@@ -37,8 +37,8 @@ struct PatchPoint {
   glm::vec3 dv{0.0f};
 };
 
-// Uses the calling thread's own scratch arrays for the basis functions: no allocation after a
-// thread's first call, no sharing between threads.
+// The basis functions go in scratch arrays on the calling thread's stack: no allocation, no
+// sharing between threads. Degrees up to 15.
 glm::vec3 evaluate(const BezierPatch& patch, float u, float v);
 PatchPoint evaluate_with_derivatives(const BezierPatch& patch, float u, float v);
 
