@@ -147,6 +147,8 @@ LightBeam make_beam(const Light& light, const Bounds& bounds, int rays) {
 
 Scene SceneBuilder::finish() {
   rtcCommitScene(scene_.rtc_scene_.get());
+  for (Scene::GeometryRecord& g : scene_.geometries_)
+    g.textured = std::visit([](const auto& m) { return m.texture >= 0; }, scene_.materials.at(g.material));
   float extent = scene_.bounds_.empty() ? 1.0f : scene_.bounds_.diagonal();
   float magnitude = scene_.bounds_.empty()
                         ? 1.0f
@@ -217,7 +219,9 @@ void Scene::complete_hit(const Ray& ray, const RTCHit& rtc_hit, float t, Surface
   hit.geometric_normal = glm::normalize(glm::vec3(rtc_hit.Ng_x, rtc_hit.Ng_y, rtc_hit.Ng_z));
   hit.shading_normal = hit.geometric_normal;
   hit.uv = glm::vec2(rtc_hit.u, rtc_hit.v);
-  if (g.kind == GeometryRecord::Kind::spheres) {
+  if (!g.textured) {
+    // Nothing will look the uv up: spare the trigonometry.
+  } else if (g.kind == GeometryRecord::Kind::spheres) {
     // Longitude and latitude around the y axis, so an image wraps a sphere like a globe.
     const glm::vec3& n = hit.geometric_normal;
     hit.uv = {0.5f + std::atan2(n.z, n.x) / (2.0f * std::numbers::pi_v<float>),

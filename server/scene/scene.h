@@ -143,6 +143,7 @@ class Scene {
     std::vector<glm::uvec3> triangles;  // only for meshes with vertex normals
     std::vector<glm::vec3> normals;     // per vertex; empty: flat shading
     std::vector<glm::vec2> uvs;         // per vertex; empty: none
+    bool textured = false;              // its material has a texture: hits need their uv
   };
 
   embree::Device device_;

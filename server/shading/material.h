@@ -28,6 +28,7 @@ struct Dielectric {
   glm::vec3 extinction{0.0f};  // sigma per channel, per unit distance inside the medium
   float phong_exponent = 200.0f;
   glm::vec3 highlight{1.0f};  // kh
+  int texture = -1;           // always -1: glass takes no texture
 };
 
 // The coupled model of Shirley et al. 1997: a diffuse base under a clear coat whose ks follows
