@@ -278,7 +278,7 @@ TEST(Frameless, StochasticSoftShadowsConvergeThroughBlending) {
     Ray ray = camera.ray(float(i % w) + 0.5f, float(i / w) + 0.5f);
     SampleContext context;
     for (int k = 0; k < 512; ++k) {
-      context.random.seed(uint64_t(i) + 1000000, uint64_t(k));
+      context.random.reseed(uint64_t(i) + 1000000, uint64_t(k));
       PrimarySample s;
       packets.trace(&ray, 1, Shading::full, &s, context);
       want[size_t(i)] += s.color / 512.0f;

@@ -4,20 +4,9 @@
 
 #include "engine/hilbert.h"
 #include "util/check.h"
+#include "util/splitmix64.h"
 
 namespace frameless::engine {
-namespace {
-
-// splitmix64, so permutations are identical on every platform and standard library.
-uint64_t mix(uint64_t& state) {
-  uint64_t z = (state += 0x9e3779b97f4a7c15ull);
-  z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
-  z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
-  return z ^ (z >> 31);
-}
-
-}  // namespace
-
 namespace {
 int square_side(int chunk_size) {
   int side = 1;
@@ -82,9 +71,9 @@ std::vector<ThreadChunks> partition_chunks(const ChunkLayout& layout, int thread
     turn = (turn + 1) % parts.size();
   }
   for (size_t t = 0; t < parts.size(); ++t) {
-    uint64_t state = seed * 0x100000001b3ull + t;
+    SplitMix64 random(seed * 0x100000001b3ull + t);
     std::vector<uint32_t>& list = parts[t].chunks;
-    for (size_t i = list.size(); i > 1; --i) std::swap(list[i - 1], list[size_t(mix(state) % i)]);  // Fisher-Yates
+    for (size_t i = list.size(); i > 1; --i) std::swap(list[i - 1], list[size_t(random.next() % i)]);  // Fisher-Yates
   }
   return parts;
 }

@@ -207,7 +207,7 @@ uint64_t View::render_frameless(int thread, uint32_t max_pixels) {
       }
     }
     const PixelState& first_state = w.state[w.cursor];
-    context.random.seed(w.pixels[w.cursor], first_state.visits);
+    context.random.reseed(w.pixels[w.cursor], first_state.visits);
     packets.trace(ray, rays_in_packet, s.shading, sample, context);
     for (size_t k = 0; k < group; ++k) {
       PixelState& ps = w.state[w.cursor + k];
@@ -281,7 +281,7 @@ uint64_t View::render_sync(int thread) {
         for (int x = x0; x < std::min(x0 + kTileWidth, W); x += kPacketSize) {
           int count = std::min(kPacketSize, std::min(x0 + kTileWidth, W) - x);
           for (int k = 0; k < count; ++k) ray[k] = camera.ray(float(x + k) + 0.5f, float(y) + 0.5f);
-          context.random.seed(uint64_t(y) * uint64_t(W) + uint64_t(x), frame);
+          context.random.reseed(uint64_t(y) * uint64_t(W) + uint64_t(x), frame);
           packets.trace(ray, count, frame_settings_.shading, sample, context);
           for (int k = 0; k < count; ++k)
             back[slot_[size_t(y) * size_t(W) + size_t(x + k)]].store(pack_rgba8(sample[k].color),

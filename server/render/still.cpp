@@ -35,7 +35,7 @@ StillResult render_still(const Scene& scene, const CameraSpec& camera_spec, cons
     Ray rays[kPacketSize];
     PrimarySample samples[kPacketSize];
     for (int y; (y = next_row.fetch_add(1, std::memory_order_relaxed)) < settings.height;) {
-      local.random.seed(uint64_t(y));  // per row, so the image does not depend on the threads
+      local.random.reseed(uint64_t(y));  // per row, so the image does not depend on the threads
       for (int x0 = 0; x0 < settings.width; x0 += kPacketSize) {
         const int count = std::min(kPacketSize, settings.width - x0);
         glm::vec3 sum[kPacketSize] = {};

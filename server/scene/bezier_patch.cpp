@@ -13,31 +13,25 @@ constexpr int kMaxDegree = 15;
 
 // b[0..n] = Bernstein polynomials of degree n at t; db (if not null) their derivatives. The
 // arrays live on the calling thread's stack: per-thread scratch, no allocation, no sharing.
+// Raises b[0..k-1] (Bernstein polynomials of degree k - 1 at t) to degree k in place.
+void raise_degree(float* b, int k, float t) {
+  float carry = 0.0f;
+  for (int i = 0; i < k; ++i) {
+    float old = b[i];
+    b[i] = carry + (1.0f - t) * old;
+    carry = t * old;
+  }
+  b[k] = carry;
+}
+
 void bernstein(int n, float t, float* b, float* db) {
-  const float s = 1.0f - t;
   b[0] = 1.0f;
   // Degree n - 1 first: the derivatives are n (B_{i-1}^{n-1} - B_i^{n-1}).
-  for (int k = 1; k < n; ++k) {
-    float carry = 0.0f;
-    for (int i = 0; i < k; ++i) {
-      float old = b[i];
-      b[i] = carry + s * old;
-      carry = t * old;
-    }
-    b[k] = carry;
-  }
+  for (int k = 1; k < n; ++k) raise_degree(b, k, t);
   if (db) {
     for (int i = 0; i <= n; ++i) db[i] = n > 0 ? float(n) * ((i > 0 ? b[i - 1] : 0.0f) - (i < n ? b[i] : 0.0f)) : 0.0f;
   }
-  if (n > 0) {
-    float carry = 0.0f;
-    for (int i = 0; i < n; ++i) {
-      float old = b[i];
-      b[i] = carry + s * old;
-      carry = t * old;
-    }
-    b[n] = carry;
-  }
+  if (n > 0) raise_degree(b, n, t);
 }
 
 // One de Casteljau split of points[first + k * stride], k = 0..n, at t: left and right halves.

@@ -126,20 +126,15 @@ PenumbraScene::~PenumbraScene() = default;
 
 void PenumbraScene::add_spheres(const std::vector<glm::vec4>& spheres) {
   auto group = std::make_unique<Spheres>(Spheres{spheres, grow_});
-  embree::Geometry g(rtcNewGeometry(device_, RTC_GEOMETRY_TYPE_USER));
-  rtcSetGeometryUserPrimitiveCount(g.get(), unsigned(spheres.size()));
-  rtcSetGeometryUserData(g.get(), group.get());
-  rtcSetGeometryBoundsFunction(
-      g.get(),
+  attach(
+      group.get(), spheres.size(),
       [](const RTCBoundsFunctionArguments* args) {
         const Spheres& s = group_of<Spheres>(args->geometryUserPtr);
         glm::vec4 c = s.spheres[args->primID];
         float r = c.w + s.grow;
         *args->bounds_o = {c.x - r, c.y - r, c.z - r, 0.0f, c.x + r, c.y + r, c.z + r, 0.0f};
       },
-      nullptr);
-  rtcSetGeometryIntersectFunction(g.get(), ignore_intersect);
-  rtcSetGeometryOccludedFunction(g.get(), [](const RTCOccludedFunctionNArguments* args) {
+      [](const RTCOccludedFunctionNArguments* args) {
     auto* q = reinterpret_cast<Query*>(args->context);
     const Spheres& s = group_of<Spheres>(args->geometryUserPtr);
     glm::vec4 c = s.spheres[args->primID];
@@ -149,9 +144,7 @@ void PenumbraScene::add_spheres(const std::vector<glm::vec4>& spheres) {
       q->visible = std::min(q->visible, v);
       if (q->visible <= 0.0f) stop(args, i);
     }
-  });
-  rtcCommitGeometry(g.get());
-  rtcAttachGeometry(scene_.get(), g.get());
+      });
   spheres_.push_back(std::move(group));
 }
 
@@ -193,11 +186,8 @@ void PenumbraScene::add_triangles(const std::vector<glm::vec3>& vertices, const 
     }
   }
 
-  embree::Geometry g(rtcNewGeometry(device_, RTC_GEOMETRY_TYPE_USER));
-  rtcSetGeometryUserPrimitiveCount(g.get(), unsigned(triangles.size()));
-  rtcSetGeometryUserData(g.get(), group.get());
-  rtcSetGeometryBoundsFunction(
-      g.get(),
+  attach(
+      group.get(), triangles.size(),
       [](const RTCBoundsFunctionArguments* args) {
         const Triangles& m = group_of<Triangles>(args->geometryUserPtr);
         const glm::uvec3& t = m.triangles[args->primID];
@@ -205,9 +195,7 @@ void PenumbraScene::add_triangles(const std::vector<glm::vec3>& vertices, const 
         glm::vec3 hi = glm::max(m.vertices[t.x], glm::max(m.vertices[t.y], m.vertices[t.z])) + m.grow;
         *args->bounds_o = {lo.x, lo.y, lo.z, 0.0f, hi.x, hi.y, hi.z, 0.0f};
       },
-      nullptr);
-  rtcSetGeometryIntersectFunction(g.get(), ignore_intersect);
-  rtcSetGeometryOccludedFunction(g.get(), [](const RTCOccludedFunctionNArguments* args) {
+      [](const RTCOccludedFunctionNArguments* args) {
     auto* q = reinterpret_cast<Query*>(args->context);
     const Triangles& m = group_of<Triangles>(args->geometryUserPtr);
     const uint32_t f = args->primID;
@@ -226,10 +214,19 @@ void PenumbraScene::add_triangles(const std::vector<glm::vec3>& vertices, const 
       q->visible = std::min(q->visible, v);
       if (q->visible <= 0.0f) stop(args, i);
     }
-  });
+      });
+  triangles_.push_back(std::move(group));
+}
+
+void PenumbraScene::attach(void* user, size_t count, RTCBoundsFunction bounds, RTCOccludedFunctionN occluded) {
+  embree::Geometry g(rtcNewGeometry(device_, RTC_GEOMETRY_TYPE_USER));
+  rtcSetGeometryUserPrimitiveCount(g.get(), unsigned(count));
+  rtcSetGeometryUserData(g.get(), user);
+  rtcSetGeometryBoundsFunction(g.get(), bounds, nullptr);
+  rtcSetGeometryIntersectFunction(g.get(), ignore_intersect);  // only occlusion queries come here
+  rtcSetGeometryOccludedFunction(g.get(), occluded);
   rtcCommitGeometry(g.get());
   rtcAttachGeometry(scene_.get(), g.get());
-  triangles_.push_back(std::move(group));
 }
 
 void PenumbraScene::add_hard_occluder(RTCGeometry geometry) { rtcAttachGeometry(scene_.get(), geometry); }

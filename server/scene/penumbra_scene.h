@@ -58,6 +58,9 @@ class PenumbraScene {
 
  private:
   struct Spheres;
+  // A user geometry over `count` primitives of `user`, answering occlusion queries only.
+  void attach(void* user, size_t count, RTCBoundsFunction bounds, RTCOccludedFunctionN occluded);
+
   RTCDevice device_;
   float grow_;
   float epsilon_;

@@ -7,24 +7,10 @@
 #include <cstring>
 #include <fstream>
 
+#include "util/splitmix64.h"
 #include "util/user_error.h"
 
 namespace frameless {
-namespace {
-
-// splitmix64: tiny, seedable and identical on every platform (unlike std distributions).
-struct SplitMix64 {
-  uint64_t state;
-  uint64_t next() {
-    uint64_t z = (state += 0x9e3779b97f4a7c15ull);
-    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
-    z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
-    return z ^ (z >> 31);
-  }
-  float uniform() { return float(next() >> 40) * (1.0f / 16777216.0f); }
-};
-
-}  // namespace
 
 std::vector<glm::vec4> read_sphere_set(const std::string& path, const std::string& scene_file,
                                        const std::string& json_path) {
@@ -65,7 +51,7 @@ void write_sphere_set(const std::string& path, const std::vector<glm::vec4>& sph
 }
 
 std::vector<glm::vec4> generate_sphere_set(const SphereSetRecipe& recipe) {
-  SplitMix64 rng{recipe.seed};
+  SplitMix64 rng(recipe.seed);
   std::vector<glm::vec4> spheres(recipe.count);
   glm::vec3 extent = recipe.upper - recipe.lower;
   for (glm::vec4& s : spheres) {

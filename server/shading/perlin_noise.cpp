@@ -1,6 +1,9 @@
 #include "shading/perlin_noise.h"
 
 #include <cmath>
+#include <utility>
+
+#include "util/splitmix64.h"
 
 namespace frameless::shading {
 namespace {
@@ -22,14 +25,8 @@ PerlinNoise::PerlinNoise(uint64_t seed) {
   std::array<uint8_t, 256> p;
   for (int i = 0; i < 256; ++i) p[size_t(i)] = uint8_t(i);
   // Fisher-Yates with SplitMix64 draws.
-  uint64_t state = seed;
-  for (int i = 255; i > 0; --i) {
-    uint64_t z = (state += 0x9e3779b97f4a7c15ull);
-    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
-    z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
-    z ^= z >> 31;
-    std::swap(p[size_t(i)], p[size_t(z % uint64_t(i + 1))]);
-  }
+  SplitMix64 random(seed);
+  for (int i = 255; i > 0; --i) std::swap(p[size_t(i)], p[size_t(random.next() % uint64_t(i + 1))]);
   for (int i = 0; i < 512; ++i) permutation_[size_t(i)] = p[size_t(i & 255)];
 }
 
