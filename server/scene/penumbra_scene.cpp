@@ -135,15 +135,15 @@ void PenumbraScene::add_spheres(const std::vector<glm::vec4>& spheres) {
         *args->bounds_o = {c.x - r, c.y - r, c.z - r, 0.0f, c.x + r, c.y + r, c.z + r, 0.0f};
       },
       [](const RTCOccludedFunctionNArguments* args) {
-    auto* q = reinterpret_cast<Query*>(args->context);
-    const Spheres& s = group_of<Spheres>(args->geometryUserPtr);
-    glm::vec4 c = s.spheres[args->primID];
-    for (unsigned i = 0; i < args->N; ++i) {
-      if (args->valid[i] == 0) continue;
-      float v = sphere_penumbra(q->p, q->l, q->t_min, q->D, q->R, glm::vec3(c), c.w);
-      q->visible = std::min(q->visible, v);
-      if (q->visible <= 0.0f) stop(args, i);
-    }
+        auto* q = reinterpret_cast<Query*>(args->context);
+        const Spheres& s = group_of<Spheres>(args->geometryUserPtr);
+        glm::vec4 c = s.spheres[args->primID];
+        for (unsigned i = 0; i < args->N; ++i) {
+          if (args->valid[i] == 0) continue;
+          float v = sphere_penumbra(q->p, q->l, q->t_min, q->D, q->R, glm::vec3(c), c.w);
+          q->visible = std::min(q->visible, v);
+          if (q->visible <= 0.0f) stop(args, i);
+        }
       });
   spheres_.push_back(std::move(group));
 }
@@ -196,24 +196,24 @@ void PenumbraScene::add_triangles(const std::vector<glm::vec3>& vertices, const 
         *args->bounds_o = {lo.x, lo.y, lo.z, 0.0f, hi.x, hi.y, hi.z, 0.0f};
       },
       [](const RTCOccludedFunctionNArguments* args) {
-    auto* q = reinterpret_cast<Query*>(args->context);
-    const Triangles& m = group_of<Triangles>(args->geometryUserPtr);
-    const uint32_t f = args->primID;
-    const glm::uvec3& t = m.triangles[f];
-    // An edge is on the silhouette when the faces beside it face opposite ways along the ray.
-    const bool facing = glm::dot(m.normals[f], q->l) > 0.0f;
-    std::array<bool, 3> silhouette;
-    for (int k = 0; k < 3; ++k) {
-      int32_t other = m.neighbours[f][size_t(k)];
-      silhouette[size_t(k)] = other < 0 || (glm::dot(m.normals[size_t(other)], q->l) > 0.0f) != facing;
-    }
-    for (unsigned i = 0; i < args->N; ++i) {
-      if (args->valid[i] == 0) continue;
-      float v = triangle_penumbra(q->p, q->l, q->t_min, q->D, q->R, {m.vertices[t.x], m.vertices[t.y], m.vertices[t.z]},
-                                  silhouette);
-      q->visible = std::min(q->visible, v);
-      if (q->visible <= 0.0f) stop(args, i);
-    }
+        auto* q = reinterpret_cast<Query*>(args->context);
+        const Triangles& m = group_of<Triangles>(args->geometryUserPtr);
+        const uint32_t f = args->primID;
+        const glm::uvec3& t = m.triangles[f];
+        // An edge is on the silhouette when the faces beside it face opposite ways along the ray.
+        const bool facing = glm::dot(m.normals[f], q->l) > 0.0f;
+        std::array<bool, 3> silhouette;
+        for (int k = 0; k < 3; ++k) {
+          int32_t other = m.neighbours[f][size_t(k)];
+          silhouette[size_t(k)] = other < 0 || (glm::dot(m.normals[size_t(other)], q->l) > 0.0f) != facing;
+        }
+        for (unsigned i = 0; i < args->N; ++i) {
+          if (args->valid[i] == 0) continue;
+          float v = triangle_penumbra(q->p, q->l, q->t_min, q->D, q->R, {m.vertices[t.x], m.vertices[t.y], m.vertices[t.z]},
+                                      silhouette);
+          q->visible = std::min(q->visible, v);
+          if (q->visible <= 0.0f) stop(args, i);
+        }
       });
   triangles_.push_back(std::move(group));
 }
