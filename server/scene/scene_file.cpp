@@ -444,6 +444,10 @@ class Loader {
       for (BezierPatch& p : patches) transform_patch(p, m);
     }
     int depth = r.find("subdivision_depth") ? int(r.at("subdivision_depth").integer_in(0, 8)) : 3;
+    // Every leaf costs a box and its sub-patch at load time: keep loading to seconds.
+    if (!r.has("tessellate") && (uint64_t(patches.size()) << (2 * depth)) > (uint64_t(1) << 22))
+      (r.has("subdivision_depth") ? r.at("subdivision_depth") : r)
+          .fail(fmt::format("{} patches x 4^{} leaves exceeds 4 million leaves: subdivide less", patches.size(), depth));
     uint32_t material = material_of(r);
     if (auto n = r.find("tessellate")) {
       if (r.has("subdivision_depth")) n->fail("a tessellated surface has no subdivision depth");

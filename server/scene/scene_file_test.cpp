@@ -164,6 +164,22 @@ INSTANTIATE_TEST_SUITE_P(
                 "/objects/0/weights", "one weight per control point"},
         BadCase{R"({"scale": 2})", "/scale", "unknown key"}));
 
+TEST(SceneFile, SplineSubdivisionIsBounded) {
+  // A bilinear sheet of 32 x 32 patches: 4^8 leaves each would be 67 million.
+  nlohmann::json sheet = {{"type", "nurbs"}, {"degree", {1, 1}}, {"material", "m"}, {"subdivision_depth", 8}};
+  std::vector<double> knots = {0};
+  for (int i = 0; i <= 32; ++i) knots.push_back(i);
+  knots.push_back(32);
+  sheet["knots_u"] = sheet["knots_v"] = knots;
+  for (int j = 0; j <= 32; ++j)
+    for (int i = 0; i <= 32; ++i) sheet["control_points"].push_back({i, j, 0});
+  std::string e = error_with(nlohmann::json({{"objects", {sheet}}}).dump());
+  EXPECT_NE(e.find("t.json: /objects/0/subdivision_depth: 1024 patches x 4^8 leaves exceeds 4 million"),
+            std::string::npos) << e;
+  sheet["subdivision_depth"] = 2;
+  EXPECT_EQ(error_with(nlohmann::json({{"objects", {sheet}}}).dump()), "(no error)");
+}
+
 TEST(SceneFile, HugeNumbersAreErrorsWithTheirPath) {
   std::string text = kMinimal;
   text.replace(text.find("\"radius\": 1"), 11, "\"radius\": 1e999");
