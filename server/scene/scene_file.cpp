@@ -443,7 +443,7 @@ class Loader {
       glm::mat4 m = read_transform(*t);
       for (BezierPatch& p : patches) transform_patch(p, m);
     }
-    int depth = r.find("subdivision_depth") ? int(r.at("subdivision_depth").integer_in(0, 8)) : 3;
+    int depth = r.find("subdivision_depth") ? int(r.at("subdivision_depth").integer_in(0, 8)) : 4;
     // Every leaf costs a box and its sub-patch at load time: keep loading to seconds.
     if (!r.has("tessellate") && (uint64_t(patches.size()) << (2 * depth)) > (uint64_t(1) << 22))
       (r.has("subdivision_depth") ? r.at("subdivision_depth") : r)
