@@ -25,10 +25,10 @@ struct BenchArguments {
 };
 
 void print_table(const nlohmann::json& j) {
-  fmt::print("scene {} ({} primitives), {} mode, {} shading, {} threads, {}x{}, {:.2f} s\n",
+  fmt::print("scene {} ({} primitives), {} mode, {} shading, {} shadows, {} threads, {}x{}, {:.2f} s\n",
              j["scene"].get<std::string>(), j["primitives"].get<uint64_t>(), j["mode"].get<std::string>(),
-             j["shading"].get<std::string>(), j["threads"].get<int>(), j["width"].get<int>(), j["height"].get<int>(),
-             j["seconds"].get<double>());
+             j["shading"].get<std::string>(), j["shadow_method"].get<std::string>(), j["threads"].get<int>(),
+             j["width"].get<int>(), j["height"].get<int>(), j["seconds"].get<double>());
   fmt::print("  pixels/s              {:12.0f}\n", j["pixels_per_s"].get<double>());
   fmt::print("  rays/s                {:12.0f}  (primary {:.0f}, shadow {:.0f}, secondary {:.0f})\n",
              j["rays_per_s"].get<double>(), j["rays_per_s_split"]["primary"].get<double>(),
