@@ -1,9 +1,8 @@
 #pragma once
 // The paper's Whitted-style ray tracer: Equation 1 for every light, with the material classes of
-// section 3.1 computing only their non-zero terms, hard shadows, mirror reflection and
-// refraction up to the scene's max_depth; shadows by the scene's method (render/shadows.h).
-// Stateless and const: any number of render threads
-// may share one.
+// section 3.1 computing only their non-zero terms, shadows by the scene's method
+// (render/shadows.h), mirror reflection and refraction up to the scene's max_depth.
+// Stateless and const: any number of render threads may share one.
 
 #include <cstdint>
 #include <glm/vec3.hpp>

@@ -56,7 +56,8 @@ uint32_t SceneBuilder::add_spheres(const std::vector<glm::vec4>& spheres, uint32
   uint32_t object = uint32_t(scene_.object_count_++);
   scene_.geometries_.push_back({.kind = Scene::GeometryRecord::Kind::spheres, .material = material, .object = object});
   scene_.primitive_count_ += spheres.size();
-  sphere_groups_.push_back(spheres);
+  if (scene_.shadows.method == ShadowMethod::approximate) sphere_groups_.push_back(spheres);
+  recorded_for_penumbra_ = recorded_for_penumbra_ && scene_.shadows.method == ShadowMethod::approximate;
   return object;
 }
 
@@ -87,7 +88,8 @@ uint32_t SceneBuilder::add_triangles(const std::vector<glm::vec3>& vertices, con
   }
   scene_.geometries_.push_back(std::move(record));
   scene_.primitive_count_ += triangles.size();
-  triangle_groups_.emplace_back(vertices, triangles);
+  if (scene_.shadows.method == ShadowMethod::approximate) triangle_groups_.emplace_back(vertices, triangles);
+  recorded_for_penumbra_ = recorded_for_penumbra_ && scene_.shadows.method == ShadowMethod::approximate;
   return object;
 }
 
@@ -159,6 +161,7 @@ Scene SceneBuilder::finish() {
   for (const Light& light : scene_.lights)
     scene_.beams_.push_back(make_beam(light, scene_.bounds_, scene_.shadows.beam_rays));
   if (scene_.shadows.method == ShadowMethod::approximate) {
+    FRAMELESS_CHECK(recorded_for_penumbra_);  // the method was set after objects were added
     float max_radius = 0.0f;
     for (const Light& light : scene_.lights) max_radius = std::max(max_radius, light.radius);
     scene_.penumbra_ = std::make_unique<PenumbraScene>(scene_.device_.get(), max_radius, scene_.ray_epsilon_);

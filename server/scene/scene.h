@@ -24,7 +24,7 @@ namespace frameless {
 
 struct Light {
   glm::vec3 position{0.0f};
-  float radius = 0.0f;  // 0: a point light; > 0: a spherical light (hard shadows use its centre)
+  float radius = 0.0f;  // 0: a point light; > 0: a spherical light (soft shadows by the scene's method)
   glm::vec3 color{1.0f};
 };
 
@@ -158,7 +158,8 @@ class Scene {
   float ray_epsilon_ = 1e-4f;
 };
 
-// Builds a Scene: the loader (or a test) adds objects, then finish() commits the BVH.
+// Builds a Scene: the loader (or a test) sets the shadow settings, adds objects, then finish()
+// commits the BVH.
 class SceneBuilder {
  public:
   SceneBuilder();
@@ -186,7 +187,9 @@ class SceneBuilder {
  private:
   Scene scene_;
   std::vector<embree::Geometry> hard_occluders_;  // spline geometries, for the penumbra BVH too
-  // Copies of the static occluders, for the approximate method's own BVH.
+  // Copies of the static occluders, for the approximate method's own BVH (kept only when the
+  // scene uses it, which is why shadows must be set before objects are added).
+  bool recorded_for_penumbra_ = true;
   std::vector<std::vector<glm::vec4>> sphere_groups_;
   std::vector<std::pair<std::vector<glm::vec3>, std::vector<glm::uvec3>>> triangle_groups_;
 };
