@@ -299,6 +299,7 @@ TEST(Frameless, StochasticSoftShadowsConvergeThroughBlending) {
     return sum / double(3 * w * h);
   };
   const double one_sample = error_after(1.0f, 3), blended = error_after(0.05f, 150);
+  std::cout << "[ stochastic ] mean error: one sample " << one_sample << ", blended " << blended << "\n";
   EXPECT_GT(one_sample, 0.001) << "a single sample per pixel should be visibly noisy in the penumbrae";
   EXPECT_LT(blended, 0.35 * one_sample) << "one sample " << one_sample << ", blended " << blended;
 }

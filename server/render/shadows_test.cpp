@@ -110,6 +110,7 @@ TEST(Penumbra, WidthGrowsLinearlyWithTheSpheresHeight) {
   for (size_t i = 0; i < heights.size(); ++i) table += fmt::format(" h={} w={:.4f}", heights[i], widths[i]);
   // delta = R t / D with t the height of the silhouette: 2 delta is the width, less the tails
   // where s is within 0.02 of 0 or 1.
+  std::cout << "[ penumbra ] sphere:" << table << "\n";
   EXPECT_GT(f.slope, 0.05) << table;
   EXPECT_LT(f.worst_residual, 0.02 * widths.back()) << "not linear:" << table;
   EXPECT_NEAR(f.intercept, 0.0, 0.02 * widths.back()) << "the width should vanish as the height does:" << table;
@@ -129,6 +130,7 @@ TEST(Penumbra, IsZeroWhereTheOccluderTouchesTheFloor) {
   LineFit f = fit(distances, widths);
   std::string table;
   for (size_t i = 0; i < widths.size(); ++i) table += fmt::format(" d={} w={:.4f}", distances[i], widths[i]);
+  std::cout << "[ penumbra ] wall:" << table << "\n";
   EXPECT_LT(widths[0], 0.02) << "at the wall's foot:" << table;
   EXPECT_NEAR(f.intercept, 0.0, 0.05 * widths.back()) << table;
   EXPECT_LT(f.worst_residual, 0.05 * widths.back()) << table;
