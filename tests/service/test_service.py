@@ -13,7 +13,7 @@ from PIL import Image
 from websockets.asyncio.client import connect
 from websockets.exceptions import ConnectionClosed
 
-from conftest import BUILD
+from conftest import BUILD, ROOT
 from frameless_client import protocol as p
 from service_fixtures import LiveServer
 
@@ -340,3 +340,27 @@ def test_11_sync_mode_streams_whole_frames_equal_to_the_still_image(tmp_path):
         assert np.array_equal(run(go()), still_image(tmp_path))
     finally:
         assert sync.stop() == 0
+
+
+@pytest.mark.parametrize("mode", ["frameless", "sync"])
+def test_12_moving_balls_keep_streaming_under_a_still_camera(mode):
+    """Dynamic objects move while the service renders: with the camera still, the picture a
+    client holds keeps changing, in both modes, and only where the balls are."""
+    bouncing = LiveServer(ROOT / "scenes" / "bouncing.json", "--mode", mode, width=W, height=H)
+    try:
+        async def go():
+            c = await Client.open(bouncing.ws, "zstd")
+            await c.pump(1.0)
+            first = c.fb.pixels.copy()
+            await c.pump(0.35)  # a fifth of the gold ball's bounce period or so
+            second = c.fb.pixels.copy()
+            await c.ws.close()
+            return first, second
+
+        first, second = run(go())
+        changed = np.abs(first.astype(int) - second.astype(int)).max(axis=2) > 8
+        assert 0.01 < changed.mean() < 0.6, f"{changed.mean():.2%} of the pixels changed"
+        # The top rows are sky above every ball's path: they stay.
+        assert not changed[:4].any(), "pixels changed where no ball ever is"
+    finally:
+        assert bouncing.stop() == 0
