@@ -7,17 +7,9 @@
 #include <glm/geometric.hpp>
 #include <numbers>
 
+#include "util/orthonormal_basis.h"
+
 namespace frameless {
-namespace {
-
-// Two unit vectors completing an orthonormal basis with unit `axis`.
-void basis_around(glm::vec3 axis, glm::vec3& u, glm::vec3& w) {
-  glm::vec3 helper = std::abs(axis.x) < 0.9f ? glm::vec3(1, 0, 0) : glm::vec3(0, 1, 0);
-  u = glm::normalize(glm::cross(helper, axis));
-  w = glm::cross(axis, u);
-}
-
-}  // namespace
 
 float ShadowTester::visibility(glm::vec3 point, glm::vec3 normal, size_t light_index, glm::vec3& to_light,
                                SampleContext& context) const {
@@ -44,8 +36,8 @@ float ShadowTester::visibility(glm::vec3 point, glm::vec3 normal, size_t light_i
 
 float ShadowTester::beam(glm::vec3 origin, const Light& light, const LightBeam& beam, glm::vec3 to_light,
                          SampleContext& context) const {
-  glm::vec3 u, w;
-  if (!beam.fixed) basis_around(to_light, u, w);
+  Basis disc{};
+  if (!beam.fixed) disc = orthonormal_basis(to_light);
   const int n = int(beam.disc.size());
   int visible = 0;
   for (int first = 0; first < n; first += 8) {
@@ -59,7 +51,7 @@ float ShadowTester::beam(glm::vec3 origin, const Light& light, const LightBeam& 
       if (i >= count) continue;
       glm::vec2 d = beam.disc[size_t(first + i)];
       glm::vec3 target = beam.fixed ? beam.points[size_t(first + i)]
-                                    : light.position + light.radius * (d.x * u + d.y * w);
+                                    : light.position + light.radius * (d.x * disc.u + d.y * disc.w);
       glm::vec3 offset = target - origin;
       length[i] = glm::length(offset);
       direction[i] = offset / length[i];
@@ -91,8 +83,7 @@ float ShadowTester::beam(glm::vec3 origin, const Light& light, const LightBeam& 
 float ShadowTester::stochastic(glm::vec3 origin, const Light& light, glm::vec3 to_light, float distance,
                                SampleContext& context) const {
   // A point uniform in area on the light's disc as seen from here.
-  glm::vec3 u, w;
-  basis_around(to_light, u, w);
+  const auto [u, w] = orthonormal_basis(to_light);
   float r = light.radius * std::sqrt(context.random.uniform());
   float a = 2.0f * std::numbers::pi_v<float> * context.random.uniform();
   glm::vec3 offset = to_light * distance + r * (std::cos(a) * u + std::sin(a) * w);

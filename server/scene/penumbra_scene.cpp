@@ -9,6 +9,7 @@
 #include <unordered_map>
 
 #include "util/check.h"
+#include "util/orthonormal_basis.h"
 
 namespace frameless {
 
@@ -55,8 +56,7 @@ float triangle_penumbra(glm::vec3 p, glm::vec3 l, float t_min, float D, float R,
   if (t <= t_min || t >= D) return 1.0f;  // the point's own surface, or past the light
 
   // The triangle seen along the ray: 2D coordinates around the ray, which is the origin.
-  glm::vec3 helper = std::abs(l.x) < 0.9f ? glm::vec3(1, 0, 0) : glm::vec3(0, 1, 0);
-  glm::vec3 bu = glm::normalize(glm::cross(helper, l)), bw = glm::cross(l, bu);
+  const auto [bu, bw] = orthonormal_basis(l);
   glm::vec2 q[3];
   for (int i = 0; i < 3; ++i) q[i] = {glm::dot(v[size_t(i)] - p, bu), glm::dot(v[size_t(i)] - p, bw)};
   float area = cross2(q[1].x - q[0].x, q[1].y - q[0].y, q[2].x - q[0].x, q[2].y - q[0].y);
@@ -124,10 +124,11 @@ PenumbraScene::PenumbraScene(RTCDevice device, float max_light_radius, float ray
 
 PenumbraScene::~PenumbraScene() = default;
 
-void PenumbraScene::add_spheres(const std::vector<glm::vec4>& spheres) {
-  auto group = std::make_unique<Spheres>(Spheres{spheres, grow_});
+void PenumbraScene::add_spheres(std::vector<glm::vec4> spheres) {
+  const size_t count = spheres.size();
+  auto group = std::make_unique<Spheres>(Spheres{std::move(spheres), grow_});
   attach(
-      group.get(), spheres.size(),
+      group.get(), count,
       [](const RTCBoundsFunctionArguments* args) {
         const Spheres& s = group_of<Spheres>(args->geometryUserPtr);
         glm::vec4 c = s.spheres[args->primID];
@@ -148,10 +149,12 @@ void PenumbraScene::add_spheres(const std::vector<glm::vec4>& spheres) {
   spheres_.push_back(std::move(group));
 }
 
-void PenumbraScene::add_triangles(const std::vector<glm::vec3>& vertices, const std::vector<glm::uvec3>& triangles) {
+void PenumbraScene::add_triangles(std::vector<glm::vec3> vertex_list, std::vector<glm::uvec3> triangle_list) {
   auto group = std::make_unique<Triangles>();
-  group->vertices = vertices;
-  group->triangles = triangles;
+  group->vertices = std::move(vertex_list);
+  group->triangles = std::move(triangle_list);
+  const std::vector<glm::vec3>& vertices = group->vertices;
+  const std::vector<glm::uvec3>& triangles = group->triangles;
   group->grow = grow_;
   // Edges are matched by vertex position, so meshes whose vertices are duplicated per face
   // still know their neighbours.

@@ -45,8 +45,9 @@ class PenumbraScene {
   PenumbraScene(const PenumbraScene&) = delete;
   PenumbraScene& operator=(const PenumbraScene&) = delete;
 
-  void add_spheres(const std::vector<glm::vec4>& spheres);
-  void add_triangles(const std::vector<glm::vec3>& vertices, const std::vector<glm::uvec3>& triangles);
+  // Each keeps the geometry it is given (its callbacks read it), so callers move it in.
+  void add_spheres(std::vector<glm::vec4> spheres);
+  void add_triangles(std::vector<glm::vec3> vertices, std::vector<glm::uvec3> triangles);
   // A geometry (spline surfaces) that keeps hard shadows: its own occlusion callback decides.
   void add_hard_occluder(RTCGeometry geometry);
   void commit();
@@ -54,10 +55,9 @@ class PenumbraScene {
   // Visible fraction in [0, 1] of a spherical light of radius R at distance D along unit l from p.
   float visibility(glm::vec3 p, glm::vec3 l, float D, float R) const;
 
-  struct Triangles;
-
  private:
   struct Spheres;
+  struct Triangles;
   // A user geometry over `count` primitives of `user`, answering occlusion queries only.
   void attach(void* user, size_t count, RTCBoundsFunction bounds, RTCOccludedFunctionN occluded);
 

@@ -8,6 +8,7 @@
 #include "scene/bezier_patch.h"
 #include "scene/spline_geometry.h"
 #include "util/check.h"
+#include "util/orthonormal_basis.h"
 
 namespace frameless {
 
@@ -138,8 +139,7 @@ LightBeam make_beam(const Light& light, const Bounds& bounds, int rays) {
   float distance = glm::length(axis);
   if (!(distance > 0.0f) || 0.5f * bounds.diagonal() > 0.09f * distance) return beam;
   axis /= distance;
-  glm::vec3 helper = std::abs(axis.x) < 0.9f ? glm::vec3(1, 0, 0) : glm::vec3(0, 1, 0);
-  glm::vec3 u = glm::normalize(glm::cross(helper, axis)), w = glm::cross(axis, u);
+  const auto [u, w] = orthonormal_basis(axis);
   beam.fixed = true;
   for (glm::vec2 d : beam.disc) beam.points.push_back(light.position + light.radius * (d.x * u + d.y * w));
   return beam;
@@ -165,8 +165,9 @@ Scene SceneBuilder::finish() {
     float max_radius = 0.0f;
     for (const Light& light : scene_.lights) max_radius = std::max(max_radius, light.radius);
     scene_.penumbra_ = std::make_unique<PenumbraScene>(scene_.device_.get(), max_radius, scene_.ray_epsilon_);
-    for (const auto& spheres : sphere_groups_) scene_.penumbra_->add_spheres(spheres);
-    for (const auto& [vertices, triangles] : triangle_groups_) scene_.penumbra_->add_triangles(vertices, triangles);
+    for (auto& spheres : sphere_groups_) scene_.penumbra_->add_spheres(std::move(spheres));
+    for (auto& [vertices, triangles] : triangle_groups_)
+      scene_.penumbra_->add_triangles(std::move(vertices), std::move(triangles));
     for (const embree::Geometry& g : hard_occluders_) scene_.penumbra_->add_hard_occluder(g.get());
     scene_.penumbra_->commit();
   }

@@ -14,6 +14,7 @@
 #include "image/image.h"
 #include "scene/sphere_set.h"
 #include "util/json_reader.h"
+#include "util/orthonormal_basis.h"
 
 namespace frameless {
 namespace {
@@ -242,14 +243,7 @@ class Loader {
     auto t = m.find("texture");
     if (!t) return -1;
     if (m.has("color")) m.at("color").fail("a material takes a color or a texture, not both");
-    std::string name = t->string();
-    auto it = texture_ids_.find(name);
-    if (it == texture_ids_.end()) {
-      std::string known;
-      for (const auto& [n, id] : texture_ids_) known += (known.empty() ? "" : ", ") + n;
-      t->fail(fmt::format("unknown texture \"{}\" (defined: {})", name, known.empty() ? "none" : known));
-    }
-    return it->second;
+    return id_of(*t, texture_ids_, "texture");
   }
 
   Material read_material(const JsonReader& r) {
@@ -284,14 +278,17 @@ class Loader {
     return m;
   }
 
-  uint32_t material_of(const JsonReader& object) {
-    JsonReader m = object.at("material");
-    std::string name = m.string();
-    auto it = material_ids_.find(name);
-    if (it == material_ids_.end()) {
+  uint32_t material_of(const JsonReader& object) { return id_of(object.at("material"), material_ids_, "material"); }
+
+  // The id a name refers to, or an error naming what is defined.
+  template <typename Id>
+  static Id id_of(const JsonReader& reference, const std::map<std::string, Id>& ids, const char* what) {
+    std::string name = reference.string();
+    auto it = ids.find(name);
+    if (it == ids.end()) {
       std::string known;
-      for (const auto& [n, id] : material_ids_) known += (known.empty() ? "" : ", ") + n;
-      m.fail(fmt::format("unknown material \"{}\" (defined: {})", name, known.empty() ? "none" : known));
+      for (const auto& [n, id] : ids) known += (known.empty() ? "" : ", ") + n;
+      reference.fail(fmt::format("unknown {} \"{}\" (defined: {})", what, name, known.empty() ? "none" : known));
     }
     return it->second;
   }
@@ -366,8 +363,7 @@ class Loader {
       glm::vec3 p = position(r.at("point"));
       glm::vec3 n = direction(r.at("normal"));
       float half = float(r.find("size") ? r.at("size").number_in(0, kMaxCoordinate, true, false) / 2 : 1000.0);
-      glm::vec3 helper = std::abs(n.x) < 0.9f ? glm::vec3(1, 0, 0) : glm::vec3(0, 1, 0);
-      glm::vec3 u = glm::normalize(glm::cross(helper, n)), v = glm::cross(n, u);
+      const auto [u, v] = orthonormal_basis(n);
       TriangleMesh q = quad_mesh(p - half * u - half * v, 2 * half * u, 2 * half * v, glm::vec2(2 * half));
       builder_.add_triangles(q.vertices, q.triangles, {}, material_of(r), q.uvs);
     } else if (type == "quad") {

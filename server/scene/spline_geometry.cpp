@@ -5,6 +5,7 @@
 #include <glm/geometric.hpp>
 
 #include "util/check.h"
+#include "util/orthonormal_basis.h"
 
 namespace frameless {
 namespace {
@@ -104,8 +105,7 @@ bool SplineSurfaces::intersect(size_t index, glm::vec3 o, glm::vec3 d, float t_m
   const Tree& tree = trees_[index];
   const glm::vec3 inverse = 1.0f / d;
   // The ray as two planes through it: F(u, v) = (n1 . (S - o), n2 . (S - o)) = 0.
-  glm::vec3 helper = std::abs(d.x) < 0.9f ? glm::vec3(1, 0, 0) : glm::vec3(0, 1, 0);
-  const glm::vec3 n1 = glm::normalize(glm::cross(helper, d)), n2 = glm::cross(d, n1);
+  const auto [n1, n2] = orthonormal_basis(d);
   const float tolerance = tolerance_[index];
   SplineStats& stats = thread_spline_stats();
   bool found = false;
