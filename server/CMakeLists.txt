@@ -47,6 +47,10 @@ add_library(frameless_core STATIC
   net/protocol.cpp
   net/metrics.cpp
   net/session.cpp
+  net/view_builder.cpp
+  net/static_files.cpp
+  net/access_policy.cpp
+  net/connection_slots.cpp
   image/image.cpp
 )
 target_include_directories(frameless_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
@@ -89,6 +93,10 @@ add_executable(frameless_tests
   scene/spline_test.cpp
   net/protocol_vectors_test.cpp
   net/delta_stream_test.cpp
+  net/session_test.cpp
+  net/access_policy_test.cpp
+  net/static_files_test.cpp
+  net/connection_limits_test.cpp
   ${PROJECT_SOURCE_DIR}/tests/regression/image_regression_test.cpp
 )
 target_link_libraries(frameless_tests PRIVATE frameless_core GTest::gtest_main frameless_warnings)

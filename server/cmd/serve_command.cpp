@@ -1,5 +1,6 @@
 #include <fmt/format.h>
 
+#include <cstdlib>
 #include <memory>
 #include <thread>
 
@@ -9,6 +10,7 @@
 #include "net/protocol.h"
 #include "net/server.h"
 #include "util/log.h"
+#include "util/user_error.h"
 
 namespace frameless::cmd {
 namespace {
@@ -23,9 +25,30 @@ struct ServeArguments {
   std::string mode = "frameless";
   std::string web_root = std::string(FRAMELESS_SOURCE_DIR) + "/client/web";
   std::string vendor_root = std::string(FRAMELESS_SOURCE_DIR) + "/node_modules";
+  std::vector<std::string> allow_origins;
+  std::string token;
+  bool insecure_no_token = false;
+  net::ServiceLimits limits;
+  size_t max_view_memory_mib = net::ServiceLimits{}.max_view_memory_bytes >> 20;
 };
 
-int run_serve(const ServeArguments& a) {
+int run_serve(ServeArguments& a) {
+  // The token and the exposure are checked before anything slow (the scene) happens.
+  if (a.token.empty())
+    if (const char* env = std::getenv("FRAMELESS_TOKEN")) a.token = env;
+  if (!a.token.empty())
+    if (std::string problem = net::token_problem(a.token); !problem.empty())
+      throw UserError("--token: " + problem);
+  const bool loopback = net::is_loopback_bind(a.bind);
+  if (!loopback && a.token.empty() && !a.insecure_no_token)
+    throw UserError(fmt::format(
+        "--bind {} serves beyond this machine: give a --token (or FRAMELESS_TOKEN), or --insecure-no-token to "
+        "serve anyone who can reach the port",
+        a.bind));
+  if (!loopback && a.token.empty())
+    log::warning("serving {} without a token (--insecure-no-token): anyone who can reach the port may connect",
+                 a.bind);
+
   std::shared_ptr<const Scene> scene = std::make_shared<Scene>(load_scene_argument(a.scene));
   const int threads = resolve_threads(a.threads);
   engine::Engine engine(threads);
@@ -37,11 +60,15 @@ int run_serve(const ServeArguments& a) {
   options.defaults.mode = a.mode == "sync" ? engine::Mode::sync : engine::Mode::frameless;
   options.defaults.width = a.width;
   options.defaults.height = a.height;
+  options.limits = a.limits;
+  options.limits.max_view_memory_bytes = a.max_view_memory_mib << 20;
+  options.access.allowed_origins = a.allow_origins;
+  options.access.token = a.token;
   net::Server server(engine, scene, options);
   uint16_t port = server.listen();
   std::string host = a.bind.find(':') != std::string::npos ? "[" + a.bind + "]" : a.bind;
-  fmt::print("frameless: serving \"{}\" ({} mode, {}x{}, {} render threads) at http://{}:{}/\n", scene->name, a.mode,
-             a.width, a.height, threads, host, port);
+  fmt::print("frameless: serving \"{}\" ({} mode, {}x{}, {} render threads) at http://{}:{}/{}\n", scene->name, a.mode,
+             a.width, a.height, threads, host, port, a.token.empty() ? "" : "?token=" + a.token);
   std::fflush(stdout);
   server.run();
   log::info("stopped");
@@ -55,13 +82,32 @@ Action add_serve_command(CLI::App& app) {
   CLI::App* c = app.add_subcommand("serve", "Serve the interactive renderer over HTTP and WebSocket");
   add_scene_argument(c, a->scene);
   c->add_option("--port", a->port, "TCP port (0: any free one; the URL line says which)")->check(CLI::Range(0, 65535));
-  c->add_option("--bind", a->bind, "Address to listen on (127.0.0.1, ::1, 0.0.0.0, ...)");
+  c->add_option("--bind", a->bind,
+                "Address to listen on (127.0.0.1, ::1; any other address needs --token or --insecure-no-token)");
   add_threads_option(c, a->threads);
   c->add_option("--width", a->width, "Default View width")->check(CLI::Range(net::kMinSize, net::kMaxWidth));
   c->add_option("--height", a->height, "Default View height")->check(CLI::Range(net::kMinSize, net::kMaxHeight));
   c->add_option("--mode", a->mode, "frameless or sync")->check(CLI::IsMember({"frameless", "sync"}));
   c->add_option("--web-root", a->web_root, "Folder of the browser client");
   c->add_option("--vendor-root", a->vendor_root, "Folder of the npm packages the browser client imports");
+  c->add_option("--allow-origin", a->allow_origins,
+                "An Origin whose pages may open the WebSocket (repeatable; * for any; default: the server's own)");
+  c->add_option("--token", a->token,
+                "Clients must present this token (16-256 of A-Za-z0-9._~-; also FRAMELESS_TOKEN)");
+  c->add_flag("--insecure-no-token", a->insecure_no_token, "Allow a non-loopback --bind without a token");
+  net::ServiceLimits& l = a->limits;
+  c->add_option("--max-connections", l.max_connections, "TCP connections at once")->check(CLI::Range(1, 1'000'000));
+  c->add_option("--max-connections-per-address", l.max_connections_per_address, "TCP connections from one address")
+      ->check(CLI::Range(1, 1'000'000));
+  c->add_option("--max-sessions", l.max_sessions, "Sessions (Views) at once")->check(CLI::Range(1, 100'000));
+  c->add_option("--max-view-memory", a->max_view_memory_mib, "MiB that all Views may take together")
+      ->check(CLI::Range(1, 1 << 24));
+  c->add_option("--max-messages-per-second", l.max_messages_per_second, "Messages one client may send a second")
+      ->check(CLI::Range(1.0, 1e6));
+  c->add_option("--max-message-burst", l.max_message_burst, "Messages one client may send at once")
+      ->check(CLI::Range(1.0, 1e7));
+  c->add_option("--hello-timeout", l.hello_timeout_seconds, "Seconds a new client has to send its hello")
+      ->check(CLI::Range(0.1, 3600.0));
   return [c, a] { return c->parsed() ? run_serve(*a) : -1; };
 }
 

@@ -80,6 +80,15 @@ View::View(std::shared_ptr<const Scene> scene, const ViewConfig& config, int thr
   }
 }
 
+size_t View::memory_bytes(const ViewConfig& config) {
+  const size_t n = size_t(config.width) * size_t(config.height);
+  // slot_, both display buffers and the curve order, for every mode; frameless threads add each
+  // pixel's index, display slot and state. Tile padding and chunk tables are within 5%.
+  size_t per_pixel = sizeof(uint32_t) * 4;
+  if (config.mode == Mode::frameless) per_pixel += sizeof(uint32_t) * 2 + sizeof(PixelState);
+  return n * per_pixel + n * per_pixel / 20 + 64 * 1024;
+}
+
 float View::scene_time() const {
   float pinned = pinned_time_.load(std::memory_order_relaxed);
   if (!std::isnan(pinned)) return pinned;

@@ -119,6 +119,9 @@ class View {
   // hold rows of two frames, and copies again.
   uint64_t frames_completed() const { return frames_completed_.load(std::memory_order_acquire); }
   ViewStats stats() const;
+  // The bytes a View of this configuration allocates, known before building one: the service
+  // admits sessions and resolutions against its memory budget with it.
+  static size_t memory_bytes(const ViewConfig& config);
 
   // --- rendering (the Engine's threads) ---
   // Renders one quantum as thread `thread`: frameless, up to max_pixels of its pixels (fewer

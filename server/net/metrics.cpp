@@ -4,13 +4,13 @@
 
 namespace frameless::net {
 
-std::string Metrics::prometheus_text(uint64_t render_pixels, uint64_t render_rays) const {
+std::string Metrics::prometheus_text(const Live& live) const {
   std::string out;
   auto metric = [&](const char* name, const char* type, const char* help, uint64_t value) {
     out += fmt::format("# HELP {} {}\n# TYPE {} {}\n{} {}\n", name, help, name, type, name, value);
   };
-  metric("frameless_pixels_updated_total", "counter", "Pixel updates by the render threads.", render_pixels);
-  metric("frameless_rays_traced_total", "counter", "Rays traced by the render threads.", render_rays);
+  metric("frameless_pixels_updated_total", "counter", "Pixel updates by the render threads.", live.render_pixels);
+  metric("frameless_rays_traced_total", "counter", "Rays traced by the render threads.", live.render_rays);
   metric("frameless_deltas_sent_total", "counter", "Deltas sent to clients.", deltas_sent);
   metric("frameless_delta_bytes_sent_total", "counter", "Bytes of deltas sent to clients.", delta_bytes_sent);
   metric("frameless_delta_pixels_sent_total", "counter", "Pixels carried by deltas.", pixels_sent);
@@ -20,7 +20,27 @@ std::string Metrics::prometheus_text(uint64_t render_pixels, uint64_t render_ray
   metric("frameless_connections_total", "counter", "WebSocket connections accepted.", connections_total);
   metric("frameless_protocol_errors_total", "counter", "Client messages refused.", protocol_errors);
   metric("frameless_clients_connected", "gauge", "Clients connected now.", clients_connected);
-  metric("frameless_sessions_active", "gauge", "Sessions (Views) now.", sessions_active);
+  metric("frameless_sessions_active", "gauge", "Sessions now.", sessions_active);
+  metric("frameless_views_active", "gauge", "Views the render threads hold now.", live.views);
+  metric("frameless_view_memory_bytes", "gauge", "View memory reserved by sessions (--max-view-memory).",
+         live.view_memory_bytes);
+  metric("frameless_connections_open", "gauge", "TCP connections open now (HTTP and WebSocket).",
+         live.connections_open);
+  metric("frameless_http_requests_total", "counter", "HTTP requests answered.", http_requests);
+  metric("frameless_handshakes_refused_total", "counter", "WebSocket upgrades refused (path, query, Origin, token).",
+         handshakes_refused);
+  metric("frameless_sessions_refused_total", "counter", "Hellos refused for --max-sessions or --max-view-memory.",
+         sessions_refused);
+  metric("frameless_resizes_refused_total", "counter", "Resolution changes refused for --max-view-memory.",
+         resizes_refused);
+  metric("frameless_clients_rate_limited_total", "counter", "Clients closed for --max-messages-per-second.",
+         clients_rate_limited);
+  metric("frameless_accept_errors_total", "counter", "Failed accepts (the listener backs off after each).",
+         accept_errors);
+  out += "# HELP frameless_connections_refused_total Connections refused at accept, by limit.\n";
+  out += "# TYPE frameless_connections_refused_total counter\n";
+  out += fmt::format("frameless_connections_refused_total{{limit=\"total\"}} {}\n", connections_refused_total_limit);
+  out += fmt::format("frameless_connections_refused_total{{limit=\"per_address\"}} {}\n", connections_refused_address_limit);
   out += "# HELP frameless_encoded_bytes_sent_total Delta bytes by encoding.\n";
   out += "# TYPE frameless_encoded_bytes_sent_total counter\n";
   for (Encoding e : kEncodings)

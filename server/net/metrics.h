@@ -21,9 +21,24 @@ struct Metrics {
   uint64_t clients_connected = 0;
   uint64_t protocol_errors = 0;
   uint64_t sessions_active = 0;
+  uint64_t http_requests = 0;
+  uint64_t connections_refused_total_limit = 0;      // --max-connections
+  uint64_t connections_refused_address_limit = 0;    // --max-connections-per-address
+  uint64_t handshakes_refused = 0;                   // bad path or query, Origin, token
+  uint64_t sessions_refused = 0;                     // --max-sessions, --max-view-memory
+  uint64_t resizes_refused = 0;                      // --max-view-memory
+  uint64_t clients_rate_limited = 0;                 // --max-messages-per-second
+  uint64_t accept_errors = 0;
 
-  // render_pixels: pixel updates of every View since the server started.
-  std::string prometheus_text(uint64_t render_pixels, uint64_t render_rays) const;
+  // Figures read when the page is made rather than counted here.
+  struct Live {
+    uint64_t render_pixels = 0;  // pixel updates of every View since the server started
+    uint64_t render_rays = 0;
+    uint64_t views = 0;          // Views the engine renders now
+    uint64_t view_memory_bytes = 0;  // reserved by sessions against --max-view-memory
+    uint64_t connections_open = 0;   // TCP connections, HTTP and WebSocket
+  };
+  std::string prometheus_text(const Live& live) const;
 };
 
 }  // namespace frameless::net

@@ -23,11 +23,12 @@ glm::vec3 coordinate(const JsonReader& r) {
 }
 
 HelloMessage parse_hello(const JsonReader& r) {
-  r.expect_keys({"type", "version", "client", "encoding"});
+  r.expect_keys({"type", "version", "client", "encoding", "token"});
   HelloMessage m;
   m.version = int(r.at("version").integer_in(0, 1'000'000));
   if (auto c = r.find("client")) m.client = c->string().substr(0, 128);
   if (auto e = r.find("encoding")) m.encoding = encoding_from_string(e->one_of({"raw", "zstd", "jpeg"}));
+  if (auto t = r.find("token")) m.token = t->string().substr(0, 512);
   return m;
 }
 

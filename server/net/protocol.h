@@ -24,6 +24,7 @@ struct HelloMessage {
   int version = 0;
   std::string client;
   std::optional<Encoding> encoding;
+  std::optional<std::string> token;  // when the server has one and the URL did not carry it
 };
 struct CameraMessage {
   uint32_t seq = 0;

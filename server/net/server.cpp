@@ -3,6 +3,7 @@
 #include <boost/asio/ip/tcp.hpp>
 #include <boost/asio/signal_set.hpp>
 #include <boost/asio/steady_timer.hpp>
+#include <boost/asio/write.hpp>
 #include <boost/beast/core.hpp>
 #include <boost/beast/http.hpp>
 #include <boost/beast/websocket.hpp>
@@ -10,14 +11,15 @@
 
 #include <chrono>
 #include <deque>
-#include <filesystem>
-#include <fstream>
 #include <set>
-#include <sstream>
 
+#include "net/connection_slots.h"
 #include "net/delta_stream.h"
 #include "net/metrics.h"
 #include "net/protocol.h"
+#include "net/rate_limiter.h"
+#include "net/static_files.h"
+#include "net/view_builder.h"
 #include "util/log.h"
 #include "util/user_error.h"
 
@@ -33,42 +35,73 @@ using namespace std::chrono_literals;
 
 // How often a connection looks for changed tiles when it may send, and the least time between
 // two deltas to one client: changes coalesce for at least this long, so a fast client gets at
-// most 125 deltas a second (twice a 60 Hz display) instead of a stream of tiny ones, each with its own header (and, for
-// JPEG, its own encoder setup), for at most this much added latency.
+// most 125 deltas a second (twice a 60 Hz display) instead of a stream of tiny ones, each with
+// its own header (and, for JPEG, its own encoder setup), for at most this much added latency.
 constexpr auto kPollInterval = 8ms;
 constexpr auto kMinDeltaInterval = 8ms;
-// Control messages waiting to go out to one client; a client that lets more pile up is dropped.
-constexpr size_t kMaxQueuedTexts = 256;
+// Replies waiting to go out to one client (each answers one of its own messages); a client that
+// lets more pile up is not reading, and is closed. Forwarded cameras, settings and stats never
+// pile up: each kind keeps only its newest unsent message.
+constexpr size_t kMaxQueuedReplies = 256;
+// A close handshake the peer does not complete in this time ends with the socket shut, so a
+// stalled client cannot hold its connection, session and View after it was closed.
+constexpr auto kCloseDeadline = 2s;
+constexpr auto kShutdownCloseDeadline = 500ms;
+// Shutdown waits at most this long for every connection to finish.
+constexpr auto kShutdownDeadline = 1s;
+// Listener back-off after an accept error (EMFILE and the like): doubling from the first to the
+// last, so a full descriptor table costs a few wake-ups a second, not a spin.
+constexpr auto kAcceptBackoffFirst = 10ms;
+constexpr auto kAcceptBackoffMax = 1000ms;
+constexpr auto kAcceptLogInterval = 10s;
+// HTTP: a request must arrive within this time; requests per connection are rate limited.
+constexpr auto kHttpRequestTimeout = 30s;
+constexpr double kHttpRequestsPerSecond = 50, kHttpRequestBurst = 100;
+
+template <class... Ts>
+struct overloaded : Ts... {
+  using Ts::operator()...;
+};
+template <class... Ts>
+overloaded(Ts...) -> overloaded<Ts...>;
 
 double unix_ms() {
   return std::chrono::duration<double, std::milli>(std::chrono::system_clock::now().time_since_epoch()).count();
-}
-
-const char* content_type(const std::filesystem::path& p) {
-  std::string ext = p.extension().string();
-  if (ext == ".html") return "text/html; charset=utf-8";
-  if (ext == ".js" || ext == ".mjs") return "text/javascript; charset=utf-8";
-  if (ext == ".css") return "text/css; charset=utf-8";
-  if (ext == ".json") return "application/json";
-  if (ext == ".png") return "image/png";
-  if (ext == ".svg") return "image/svg+xml";
-  return "application/octet-stream";
 }
 
 // Expected ends of a connection, not worth a log line.
 bool expected_end(const beast::error_code& ec) {
   return ec == asio::error::operation_aborted || ec == websocket::error::closed || ec == asio::error::eof ||
          ec == asio::error::connection_reset || ec == beast::error::timeout || ec == http::error::end_of_stream ||
-         ec == asio::error::broken_pipe;
+         ec == asio::error::broken_pipe || ec == asio::error::bad_descriptor || ec == asio::error::not_connected;
 }
+
+std::string_view sv(beast::string_view s) { return {s.data(), s.size()}; }
+
+std::string query_of(std::string_view target) {
+  auto q = target.find('?');
+  return q == std::string_view::npos ? "" : std::string(target.substr(q + 1));
+}
+
+std::string path_of(std::string_view target) { return std::string(target.substr(0, target.find('?'))); }
 
 }  // namespace
 
 struct Server::Impl {
   Impl(engine::Engine& e, std::shared_ptr<const Scene> s, ServerOptions o)
-      : engine(e), scene(std::move(s)), options(std::move(o)), sessions(engine, scene, options.defaults) {}
+      : engine(e),
+        scene(std::move(s)),
+        options(std::move(o)),
+        files(StaticFiles::load(options.web_root, options.vendor_root)),
+        slots(options.limits.max_connections, options.limits.max_connections_per_address),
+        builder(engine, [this](std::function<void()> f) { asio::post(io, std::move(f)); }),
+        budget(options.limits.max_view_memory_bytes),
+        sessions(SessionContext{engine, scene, builder, budget, options.defaults}, options.limits.max_sessions) {
+    for (const std::string& problem : files.problems()) log::warning("not serving {}", problem);
+  }
 
   class Connection;
+  class HttpConnection;
 
   engine::Engine& engine;
   std::shared_ptr<const Scene> scene;
@@ -76,24 +109,46 @@ struct Server::Impl {
   asio::io_context io{1};
   tcp::acceptor acceptor{io};
   asio::signal_set signals{io, SIGINT, SIGTERM};
+  asio::steady_timer accept_backoff{io};
+  std::chrono::milliseconds accept_delay{0};
+  std::chrono::steady_clock::time_point accept_logged{};
+  uint64_t accept_errors_since_log = 0;
+  StaticFiles files;
+  ConnectionSlots slots;
+  // Declared before the sessions (which retire their Views through it) and after io (which it
+  // posts built Views to).
+  ViewBuilder builder;
+  ViewMemoryBudget budget;
   SessionRegistry sessions;
   Metrics metrics;
   std::set<std::shared_ptr<Connection>> connections;
+  std::set<HttpConnection*> http_connections;  // owned by their handlers; listed to be aborted
   bool stopping = false;
   std::chrono::steady_clock::time_point stop_started;
 
   void accept();
+  void on_accept_error(const beast::error_code& ec);
+  void refuse_connection(tcp::socket& socket, const std::string& why);
   void shutdown();
   http::response<http::string_body> respond(const http::request<http::string_body>& req);
-  void serve_http(tcp::socket socket);
+  std::string metrics_text();
 };
 
 // One client's WebSocket: the read loop, one write in flight at a time, and the delta flow.
+// Transport only: what a message means is the Session's business.
 class Server::Impl::Connection : public std::enable_shared_from_this<Connection>, public SessionClient {
  public:
-  Connection(Impl& server, tcp::socket socket, std::string session_name)
-      : server_(server), ws_(std::move(socket)), session_name_(std::move(session_name)), poll_(server.io),
-        stats_timer_(server.io) {}
+  Connection(Impl& server, tcp::socket socket, ConnectionSlots::Slot slot, WebSocketQuery query)
+      : server_(server),
+        ws_(std::move(socket)),
+        slot_(std::move(slot)),
+        session_name_(std::move(query.session)),
+        authenticated_(server.options.access.token_matches(query.token.value_or(""))),
+        rate_(server.options.limits.max_messages_per_second, server.options.limits.max_message_burst),
+        poll_(server.io),
+        stats_timer_(server.io),
+        hello_timer_(server.io),
+        close_deadline_(server.io) {}
 
   void start(http::request<http::string_body> req) {
     beast::get_lowest_layer(ws_).expires_never();
@@ -107,31 +162,68 @@ class Server::Impl::Connection : public std::enable_shared_from_this<Connection>
       ++self->server_.metrics.connections_total;
       ++self->server_.metrics.clients_connected;
       self->counted_ = true;
+      self->hello_timer_.expires_after(std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+          std::chrono::duration<double>(self->server_.options.limits.hello_timeout_seconds)));
+      self->hello_timer_.async_wait([self](beast::error_code ec) {
+        if (!ec && !self->session_) self->close(websocket::close_code::policy_error, "no hello in time");
+      });
       self->read();
     });
   }
 
-  // Shutdown: a close frame, then the read loop ends.
+  // Sends a close frame; the connection finishes when the peer answers, or at the deadline.
   void close(websocket::close_code code, const std::string& reason) {
     if (closing_) return;
     closing_ = true;
+    close_reason_ = websocket::close_reason(code, reason.substr(0, 120));  // a close frame holds 123 bytes
     poll_.cancel();
     stats_timer_.cancel();
-    ws_.async_close(websocket::close_reason(code, reason), [self = shared_from_this()](beast::error_code) {});
+    hello_timer_.cancel();
+    close_deadline_.expires_after(server_.stopping ? kShutdownCloseDeadline : kCloseDeadline);
+    close_deadline_.async_wait([self = shared_from_this()](beast::error_code ec) {
+      if (ec) return;
+      beast::error_code ignored;
+      beast::get_lowest_layer(self->ws_).socket().close(ignored);
+      self->finish({});
+    });
+    if (!writing_) send_close();
   }
 
-  void send_json(const nlohmann::json& message) override {
+  // The server stopped serving: drop the connection now, without a close handshake.
+  void abort() {
+    beast::error_code ignored;
+    beast::get_lowest_layer(ws_).socket().close(ignored);
+    finish({});
+  }
+
+  // --- SessionClient ---
+  void view_ready() override {
     if (closing_) return;
-    if (texts_.size() >= kMaxQueuedTexts) return close(websocket::close_code::policy_error, "not reading messages");
-    texts_.push_back(message.dump());
-    write();
-  }
-
-  void view_replaced() override {
     stream_.reset(*session_->view());
     nlohmann::json hello = session_->hello_json();
     hello["encoding"] = to_string(encoding_);
-    send_json(hello);
+    send_reply(hello);
+    hello_sent_ = true;
+    if (!polling_) {
+      polling_ = true;
+      poll();
+      send_stats();
+    }
+  }
+
+  void peer_camera(const nlohmann::json& camera) override {
+    if (!hello_sent_) return;  // the hello it gets will carry the newest camera
+    latest_camera_ = camera.dump();
+    write();
+  }
+
+  void settings_changed(const nlohmann::json& settings) override {
+    if (!hello_sent_) return;
+    nlohmann::json mine = settings;
+    mine["encoding"] = to_string(encoding_);
+    mine["jpeg_quality"] = jpeg_quality_;
+    latest_settings_ = mine.dump();
+    write();
   }
 
  private:
@@ -141,13 +233,20 @@ class Server::Impl::Connection : public std::enable_shared_from_this<Connection>
 
   void on_read(beast::error_code ec) {
     if (ec) return finish(ec);  // Beast itself closes with 1009 (too big) or 1007 (bad UTF-8)
-    if (closing_) return read();
-    if (!ws_.got_text()) {
-      ++server_.metrics.protocol_errors;
-      return close(websocket::close_code::unknown_data, "clients send text frames only");
-    }
     std::string text = beast::buffers_to_string(buffer_.data());
     buffer_.consume(buffer_.size());
+    if (closing_) return read();  // until the peer's close frame
+    if (!rate_.allow(std::chrono::steady_clock::now())) {
+      ++server_.metrics.clients_rate_limited;
+      close(websocket::close_code::policy_error,
+            fmt::format("more than {:g} messages a second", server_.options.limits.max_messages_per_second));
+      return read();
+    }
+    if (!ws_.got_text()) {
+      ++server_.metrics.protocol_errors;
+      close(websocket::close_code::unknown_data, "clients send text frames only");
+      return read();
+    }
     handle(text);
     read();
   }
@@ -157,37 +256,41 @@ class Server::Impl::Connection : public std::enable_shared_from_this<Connection>
     if (auto* error = std::get_if<ProtocolError>(&parsed)) {
       ++server_.metrics.protocol_errors;
       if (error->kind == ProtocolError::Kind::invalid_json)
-        return close(websocket::close_code::bad_payload, error->message.substr(0, 120));
+        return close(websocket::close_code::bad_payload, error->message);
       if (!session_) return close(websocket::close_code::policy_error, "the first message must be a hello");
-      return send_json(error_message(to_string(error->kind), error->message, error->field, error->for_type));
+      return send_reply(error_message(to_string(error->kind), error->message, error->field, error->for_type));
     }
     ClientMessage& message = std::get<ClientMessage>(parsed);
-    if (auto* hello = std::get_if<HelloMessage>(&message)) return on_hello(*hello);
-    if (!session_) {
+    if (!session_ && !std::holds_alternative<HelloMessage>(message)) {
       ++server_.metrics.protocol_errors;
       return close(websocket::close_code::policy_error, "the first message must be a hello");
     }
-    if (auto* camera = std::get_if<CameraMessage>(&message)) {
-      ++server_.metrics.camera_updates;
-      uint32_t session_sequence = session_->set_camera(this, *camera);
-      stream_.camera_sent(session_sequence, camera->seq, camera->time);
-    } else if (auto* settings = std::get_if<SettingsMessage>(&message)) {
-      if (settings->encoding) encoding_ = *settings->encoding;
-      if (settings->jpeg_quality) jpeg_quality_ = *settings->jpeg_quality;
-      session_->apply_settings(*settings);
-      nlohmann::json reply = session_->settings_json();
-      reply["encoding"] = to_string(encoding_);
-      reply["jpeg_quality"] = jpeg_quality_;
-      for (SessionClient* c : session_->clients())
-        if (c != this) c->send_json(session_->settings_json());
-      send_json(reply);
-    } else if (auto* ack = std::get_if<AckMessage>(&message)) {
-      if (!stream_.ack(ack->seq)) {
-        ++server_.metrics.protocol_errors;
-        return send_json(error_message("bad_state", fmt::format("ack: delta {} was never sent", ack->seq), "seq", "ack"));
-      }
-      write();
-    }
+    // Every message type has its case here: a new one that is not handled does not compile.
+    std::visit(overloaded{
+                   [&](const HelloMessage& hello) { on_hello(hello); },
+                   [&](const CameraMessage& camera) {
+                     ++server_.metrics.camera_updates;
+                     uint32_t session_sequence = session_->set_camera(this, camera);
+                     stream_.camera_sent(session_sequence, camera.seq, camera.time);
+                   },
+                   [&](const SettingsMessage& settings) {
+                     if (settings.encoding) encoding_ = *settings.encoding;
+                     if (settings.jpeg_quality) jpeg_quality_ = *settings.jpeg_quality;
+                     if (auto refused = session_->apply_settings(settings)) {
+                       ++server_.metrics.resizes_refused;
+                       send_reply(error_message("limit", "settings: " + *refused, "width", "settings"));
+                     }
+                   },
+                   [&](const AckMessage& ack) {
+                     if (!stream_.ack(ack.seq)) {
+                       ++server_.metrics.protocol_errors;
+                       return send_reply(error_message(
+                           "bad_state", fmt::format("ack: delta {} was never sent", ack.seq), "seq", "ack"));
+                     }
+                     write();
+                   },
+               },
+               message);
   }
 
   void on_hello(const HelloMessage& hello) {
@@ -199,15 +302,21 @@ class Server::Impl::Connection : public std::enable_shared_from_this<Connection>
       ++server_.metrics.protocol_errors;
       return close(websocket::close_code::policy_error, fmt::format("unsupported version {}", hello.version));
     }
+    if (!authenticated_ && !(hello.token && server_.options.access.token_matches(*hello.token))) {
+      ++server_.metrics.handshakes_refused;
+      return close(websocket::close_code::policy_error, "a valid token is needed (URL token= or hello token)");
+    }
     if (hello.encoding) encoding_ = *hello.encoding;
-    session_ = server_.sessions.join(session_name_, this);
+    hello_timer_.cancel();
+    auto joined = server_.sessions.join(session_name_, this);
+    if (auto* refused = std::get_if<std::string>(&joined)) {
+      ++server_.metrics.sessions_refused;
+      // 1013, Try Again Later: the server is full, the client did nothing wrong.
+      return close(websocket::close_code::try_again_later, *refused);
+    }
+    session_ = std::get<std::shared_ptr<Session>>(joined);
     server_.metrics.sessions_active = server_.sessions.size();
-    stream_.reset(*session_->view());
-    nlohmann::json reply = session_->hello_json();
-    reply["encoding"] = to_string(encoding_);
-    send_json(reply);
-    poll();
-    send_stats();
+    if (session_->ready()) view_ready();  // otherwise the session calls it once its View is built
   }
 
   void poll() {
@@ -224,36 +333,60 @@ class Server::Impl::Connection : public std::enable_shared_from_this<Connection>
     stats_timer_.async_wait([self = shared_from_this()](beast::error_code ec) {
       if (ec || self->closing_) return;
       uint64_t pixels = self->session_->rendered_pixels();
-      self->send_json({{"type", "stats"},
-                       {"session_clients", self->session_->clients().size()},
-                       {"render_pixels_per_s", pixels - self->last_pixels_},
-                       {"deltas_sent", self->deltas_sent_},
-                       {"bytes_sent", self->bytes_sent_},
-                       {"camera_seq", self->session_->view()->camera().sequence}});
+      self->latest_stats_ = nlohmann::json{{"type", "stats"},
+                                           {"session_clients", self->session_->clients().size()},
+                                           {"render_pixels_per_s", pixels - self->last_pixels_},
+                                           {"deltas_sent", self->deltas_sent_},
+                                           {"bytes_sent", self->bytes_sent_},
+                                           {"camera_seq", self->session_->view()->camera().sequence}}
+                                .dump();
       self->last_pixels_ = pixels;
+      self->write();
       self->send_stats();
     });
   }
 
-  // Starts the next write if none is in flight: queued control messages first, then a delta
-  // when the client has room for one and something changed.
+  void send_reply(const nlohmann::json& message) {
+    if (closing_) return;
+    if (replies_.size() >= kMaxQueuedReplies)
+      return close(websocket::close_code::policy_error, "not reading its messages");
+    replies_.push_back(message.dump());
+    write();
+  }
+
+  // Starts the next write if none is in flight: replies first, then the newest forwarded
+  // camera, settings and stats, then a delta when the client has room for one and something
+  // changed.
   void write() {
     if (writing_ || closing_) return;
-    if (!texts_.empty()) {
+    std::optional<std::string>* latest[] = {&latest_camera_, &latest_settings_, &latest_stats_};
+    std::string* text = nullptr;
+    if (!replies_.empty()) {
+      outgoing_text_ = std::move(replies_.front());
+      replies_.pop_front();
+      text = &outgoing_text_;
+    } else {
+      for (auto* slot : latest)
+        if (*slot) {
+          outgoing_text_ = std::move(**slot);
+          slot->reset();
+          text = &outgoing_text_;
+          break;
+        }
+    }
+    if (text) {
       writing_ = true;
-      outgoing_text_ = std::move(texts_.front());
-      texts_.pop_front();
       ws_.text(true);
-      ws_.async_write(asio::buffer(outgoing_text_), [self = shared_from_this()](beast::error_code ec, size_t) {
+      ws_.async_write(asio::buffer(*text), [self = shared_from_this()](beast::error_code ec, size_t) {
         self->on_write(ec);
       });
       return;
     }
-    if (!session_) return;
+    if (!hello_sent_ || !session_->ready()) return;
     auto now = std::chrono::steady_clock::now();
     if (now - last_delta_time_ < kMinDeltaInterval) return;  // the poll timer comes back
-    DeltaStats stats;
     if (!stream_.can_send()) return;
+    DeltaStats stats;
     auto delta = stream_.next(*session_->view(), session_->snapshot(), encoding_, jpeg_quality_, unix_ms(), &stats,
                               &session_->tile_cache(), &session_->shared_deltas());
     if (!delta) return;
@@ -277,16 +410,26 @@ class Server::Impl::Connection : public std::enable_shared_from_this<Connection>
   void on_write(beast::error_code ec) {
     writing_ = false;
     if (ec) return finish(ec);
+    if (closing_) return send_close();
     write();
   }
 
-  // The connection is over (closed, failed, or the peer went away): leave the session once.
+  void send_close() {
+    if (close_sent_) return;
+    close_sent_ = true;
+    ws_.async_close(close_reason_, [self = shared_from_this()](beast::error_code ec) { self->finish(ec); });
+  }
+
+  // The connection is over (closed, failed, timed out, or the peer went away): leave the
+  // session and give back the connection's slot, once, whichever path got here.
   void finish(beast::error_code ec) {
     if (finished_) return;
     finished_ = true;
     closing_ = true;
     poll_.cancel();
     stats_timer_.cancel();
+    hello_timer_.cancel();
+    close_deadline_.cancel();
     if (ec && !expected_end(ec)) log::warning("client connection: {}", ec.message());
     if (session_) {
       server_.sessions.leave(session_, this);
@@ -294,80 +437,111 @@ class Server::Impl::Connection : public std::enable_shared_from_this<Connection>
       session_.reset();
     }
     if (counted_) --server_.metrics.clients_connected;
+    slot_ = {};
     server_.connections.erase(shared_from_this());
   }
 
   Impl& server_;
   websocket::stream<beast::tcp_stream> ws_;
+  ConnectionSlots::Slot slot_;
   std::string session_name_;
+  bool authenticated_;
+  RateLimiter rate_;
   beast::flat_buffer buffer_;
-  asio::steady_timer poll_, stats_timer_;
+  asio::steady_timer poll_, stats_timer_, hello_timer_, close_deadline_;
   std::shared_ptr<Session> session_;
   DeltaStream stream_;
   Encoding encoding_ = Encoding::raw;
   int jpeg_quality_ = 80;
-  std::deque<std::string> texts_;
+  std::deque<std::string> replies_;
+  std::optional<std::string> latest_camera_, latest_settings_, latest_stats_;
   std::string outgoing_text_;
   std::vector<uint8_t> outgoing_delta_;
-  bool writing_ = false, closing_ = false, finished_ = false, counted_ = false;
+  websocket::close_reason close_reason_;
+  bool writing_ = false, closing_ = false, close_sent_ = false, finished_ = false, counted_ = false;
+  bool hello_sent_ = false, polling_ = false;
   uint64_t deltas_sent_ = 0, bytes_sent_ = 0, last_pixels_ = 0;
   std::chrono::steady_clock::time_point last_delta_time_{};
 };
 
+std::string Server::Impl::metrics_text() {
+  Metrics::Live live;
+  live.render_pixels = sessions.rendered_pixels();
+  live.render_rays = sessions.rendered_rays();
+  live.views = engine.view_count();
+  live.view_memory_bytes = budget.used();
+  live.connections_open = slots.open();
+  return metrics.prometheus_text(live);
+}
+
 http::response<http::string_body> Server::Impl::respond(const http::request<http::string_body>& req) {
+  ++metrics.http_requests;
+  const bool head = req.method() == http::verb::head;
   auto reply = [&](http::status status, std::string body, const char* type) {
     http::response<http::string_body> res{status, req.version()};
     res.set(http::field::server, "frameless");
     res.set(http::field::content_type, type);
     res.set(http::field::cache_control, "no-cache");
+    res.set("X-Content-Type-Options", "nosniff");
     res.keep_alive(req.keep_alive());
-    res.body() = std::move(body);
-    res.prepare_payload();
+    res.content_length(body.size());
+    if (!head) res.body() = std::move(body);
     return res;
   };
-  if (req.method() != http::verb::get) {
-    auto res = reply(http::status::method_not_allowed, "GET only\n", "text/plain");
-    res.set(http::field::allow, "GET");
+  if (req.method() != http::verb::get && !head) {
+    auto res = reply(http::status::method_not_allowed, "GET and HEAD only\n", "text/plain");
+    res.set(http::field::allow, "GET, HEAD");
     return res;
   }
-  std::string target(req.target());
-  if (auto q = target.find('?'); q != std::string::npos) target.resize(q);
-  if (target == "/healthz") return reply(http::status::ok, "ok\n", "text/plain");
-  if (target == "/favicon.ico") return reply(http::status::no_content, "", "image/x-icon");
-  if (target == "/metrics")
-    return reply(http::status::ok, metrics.prometheus_text(sessions.rendered_pixels(), sessions.rendered_rays()),
-                 "text/plain; version=0.0.4");
-  if (target == "/ws") return reply(http::status::bad_request, "a WebSocket upgrade is needed\n", "text/plain");
-
-  // Static files: the browser client, and its third-party modules under /vendor/.
-  std::filesystem::path root = options.web_root, relative;
-  if (target.rfind("/vendor/", 0) == 0) {
-    root = options.vendor_root;
-    relative = target.substr(8);
-  } else {
-    relative = target == "/" ? "index.html" : target.substr(1);
+  const std::string path = path_of(sv(req.target()));
+  if (path == "/healthz") return reply(http::status::ok, "ok\n", "text/plain");
+  if (path == "/favicon.ico") return reply(http::status::no_content, "", "image/x-icon");
+  if (path == "/metrics") {
+    // With a token, the figures are the token holder's: Authorization: Bearer, or ?token=.
+    std::string given;
+    std::string_view auth = sv(req[http::field::authorization]);
+    if (auth.rfind("Bearer ", 0) == 0) given = std::string(auth.substr(7));
+    else if (auto q = parse_websocket_query(query_of(sv(req.target()))); auto* wq = std::get_if<WebSocketQuery>(&q))
+      given = wq->token.value_or("");
+    if (options.access.token_required() && !options.access.token_matches(given)) {
+      auto res = reply(http::status::unauthorized, "a token is needed\n", "text/plain");
+      res.set(http::field::www_authenticate, "Bearer");
+      return res;
+    }
+    return reply(http::status::ok, metrics_text(), "text/plain; version=0.0.4");
   }
-  for (const auto& part : relative)
-    if (part == ".." || part.string().find('\\') != std::string::npos)
-      return reply(http::status::bad_request, "bad path\n", "text/plain");
-  std::filesystem::path file = root / relative;
-  std::ifstream in(file, std::ios::binary);
-  if (root.empty() || !std::filesystem::is_regular_file(file) || !in)
-    return reply(http::status::not_found, "not found\n", "text/plain");
-  std::stringstream body;
-  body << in.rdbuf();
-  return reply(http::status::ok, body.str(), content_type(file));
+  if (path == "/ws") return reply(http::status::bad_request, "a WebSocket upgrade is needed\n", "text/plain");
+  // Everything else is one of the listed files or nothing: the path is looked up, never opened.
+  if (const StaticFile* file = files.find(path)) {
+    auto res = reply(http::status::ok, file->body, file->content_type.c_str());
+    if (path == "/" || path == "/index.html")
+      res.set("Content-Security-Policy",
+              "default-src 'self'; connect-src 'self' ws: wss:; script-src 'self' 'unsafe-inline'; img-src 'self' blob: data:");
+    return res;
+  }
+  return reply(http::status::not_found, "not found\n", "text/plain");
 }
 
 // A plain HTTP connection: requests until it closes or asks for a WebSocket.
-class HttpConnection : public std::enable_shared_from_this<HttpConnection> {
+class Server::Impl::HttpConnection : public std::enable_shared_from_this<HttpConnection> {
  public:
-  HttpConnection(Server::Impl& server, tcp::socket socket) : server_(server), stream_(std::move(socket)) {}
+  HttpConnection(Impl& server, tcp::socket socket, ConnectionSlots::Slot slot)
+      : server_(server), stream_(std::move(socket)), slot_(std::move(slot)),
+        rate_(kHttpRequestsPerSecond, kHttpRequestBurst) {
+    server_.http_connections.insert(this);
+  }
+  ~HttpConnection() { server_.http_connections.erase(this); }
+
+  void abort() {
+    beast::error_code ignored;
+    stream_.socket().close(ignored);
+  }
 
   void read() {
     parser_.emplace();
+    parser_->header_limit(16 * 1024);
     parser_->body_limit(16 * 1024);
-    stream_.expires_after(30s);
+    stream_.expires_after(kHttpRequestTimeout);
     http::async_read(stream_, buffer_, *parser_,
                      [self = shared_from_this()](beast::error_code ec, size_t) { self->on_read(ec); });
   }
@@ -380,7 +554,13 @@ class HttpConnection : public std::enable_shared_from_this<HttpConnection> {
     }
     http::request<http::string_body> req = parser_->release();
     if (websocket::is_upgrade(req)) return upgrade(std::move(req));
-    auto res = std::make_shared<http::response<http::string_body>>(server_.respond(req));
+    std::shared_ptr<http::response<http::string_body>> res;
+    if (server_.stopping || !rate_.allow(std::chrono::steady_clock::now())) {
+      res = refusal(req, server_.stopping ? http::status::service_unavailable : http::status::too_many_requests,
+                    server_.stopping ? "the server is shutting down\n" : "too many requests\n");
+    } else {
+      res = std::make_shared<http::response<http::string_body>>(server_.respond(req));
+    }
     http::async_write(stream_, *res, [self = shared_from_this(), res](beast::error_code ec, size_t) {
       if (!ec && res->keep_alive()) return self->read();
       beast::error_code ignored;
@@ -388,49 +568,111 @@ class HttpConnection : public std::enable_shared_from_this<HttpConnection> {
     });
   }
 
+  static std::shared_ptr<http::response<http::string_body>> refusal(const http::request<http::string_body>& req,
+                                                                    http::status status, std::string body) {
+    auto res = std::make_shared<http::response<http::string_body>>(status, req.version());
+    res->set(http::field::server, "frameless");
+    res->set(http::field::content_type, "text/plain");
+    if (status == http::status::unauthorized) res->set(http::field::www_authenticate, "Bearer");
+    res->body() = std::move(body);
+    res->prepare_payload();
+    res->keep_alive(false);
+    return res;
+  }
+
+  void refuse(const http::request<http::string_body>& req, http::status status, std::string body) {
+    ++server_.metrics.handshakes_refused;
+    auto res = refusal(req, status, std::move(body));
+    http::async_write(stream_, *res, [self = shared_from_this(), res](beast::error_code, size_t) {
+      beast::error_code ignored;
+      self->stream_.socket().shutdown(tcp::socket::shutdown_send, ignored);
+    });
+  }
+
+  // The WebSocket handshake's checks, in order: the path and query, the server's state, the
+  // Origin, a token given in the URL. A token may instead come in the hello.
   void upgrade(http::request<http::string_body> req) {
-    std::string target(req.target());
-    std::string path = target.substr(0, target.find('?'));
-    std::string session;
-    bool ok = path == "/ws" && !server_.stopping;
-    if (auto q = target.find('?'); ok && q != std::string::npos) {
-      std::string query = target.substr(q + 1);
-      ok = query.rfind("session=", 0) == 0 && valid_session_name(query.substr(8));
-      session = ok ? query.substr(8) : "";
-    }
-    if (!ok) {
-      auto res = std::make_shared<http::response<http::string_body>>(http::status::bad_request, req.version());
-      res->set(http::field::content_type, "text/plain");
-      res->body() = "WebSocket endpoint is /ws or /ws?session=NAME, NAME 1-64 of [A-Za-z0-9_.-]\n";
-      res->prepare_payload();
-      res->keep_alive(false);
-      http::async_write(stream_, *res, [self = shared_from_this(), res](beast::error_code, size_t) {});
-      return;
-    }
-    auto connection = std::make_shared<Server::Impl::Connection>(server_, stream_.release_socket(), session);
+    if (path_of(sv(req.target())) != "/ws")
+      return refuse(req, http::status::not_found, "the WebSocket endpoint is /ws\n");
+    auto query = parse_websocket_query(query_of(sv(req.target())));
+    if (auto* problem = std::get_if<std::string>(&query))
+      return refuse(req, http::status::bad_request, "/ws: " + *problem + "\n");
+    if (server_.stopping) return refuse(req, http::status::service_unavailable, "the server is shutting down\n");
+    if (!server_.options.access.origin_allowed(sv(req[http::field::origin]), sv(req[http::field::host])))
+      return refuse(req, http::status::forbidden, "this Origin may not connect (frameless serve --allow-origin)\n");
+    WebSocketQuery& q = std::get<WebSocketQuery>(query);
+    if (q.token && !server_.options.access.token_matches(*q.token))
+      return refuse(req, http::status::unauthorized, "wrong token\n");
+    auto connection = std::make_shared<Connection>(server_, stream_.release_socket(), std::move(slot_), std::move(q));
     server_.connections.insert(connection);
     connection->start(std::move(req));
   }
 
-  Server::Impl& server_;
+  Impl& server_;
   beast::tcp_stream stream_;
+  ConnectionSlots::Slot slot_;
+  RateLimiter rate_;
   beast::flat_buffer buffer_;
   std::optional<http::request_parser<http::string_body>> parser_;
 };
 
-void Server::Impl::serve_http(tcp::socket socket) {
-  std::make_shared<HttpConnection>(*this, std::move(socket))->read();
+void Server::Impl::refuse_connection(tcp::socket& socket, const std::string& why) {
+  // Best effort and never blocking: the refusal fits any socket buffer, and a peer that has sent
+  // nothing yet reads it before the close.
+  std::string body = why + "\n";
+  std::string response = fmt::format(
+      "HTTP/1.1 503 Service Unavailable\r\nServer: frameless\r\nContent-Type: text/plain\r\nContent-Length: {}\r\n"
+      "Retry-After: 5\r\nConnection: close\r\n\r\n{}",
+      body.size(), body);
+  beast::error_code ignored;
+  socket.non_blocking(true, ignored);
+  socket.write_some(asio::buffer(response), ignored);
+  socket.shutdown(tcp::socket::shutdown_both, ignored);
+  socket.close(ignored);
+}
+
+void Server::Impl::on_accept_error(const beast::error_code& ec) {
+  ++metrics.accept_errors;
+  ++accept_errors_since_log;
+  auto now = std::chrono::steady_clock::now();
+  accept_delay = std::min<std::chrono::milliseconds>(
+      kAcceptBackoffMax, accept_delay.count() == 0 ? kAcceptBackoffFirst : accept_delay * 2);
+  if (now - accept_logged >= kAcceptLogInterval) {
+    log::warning("accept: {} ({} failed accepts since the last line; retrying after {} ms)", ec.message(),
+                 accept_errors_since_log, accept_delay.count());
+    accept_logged = now;
+    accept_errors_since_log = 0;
+  }
+  accept_backoff.expires_after(accept_delay);
+  accept_backoff.async_wait([this](beast::error_code ec) {
+    if (!ec && acceptor.is_open()) accept();
+  });
 }
 
 void Server::Impl::accept() {
   acceptor.async_accept([this](beast::error_code ec, tcp::socket socket) {
+    if (!acceptor.is_open()) return;
     if (ec) {
-      if (ec != asio::error::operation_aborted) log::warning("accept: {}", ec.message());
-      if (!acceptor.is_open()) return;
-    } else {
-      serve_http(std::move(socket));
+      if (ec != asio::error::operation_aborted) on_accept_error(ec);
+      return;
     }
-    if (acceptor.is_open()) accept();
+    accept_delay = std::chrono::milliseconds(0);
+    beast::error_code peer_ec;
+    std::string address = socket.remote_endpoint(peer_ec).address().to_string();
+    ConnectionSlots::Refusal why = ConnectionSlots::Refusal::none;
+    ConnectionSlots::Slot slot = slots.take(peer_ec ? "?" : address, &why);
+    if (!slot) {
+      if (why == ConnectionSlots::Refusal::total) {
+        ++metrics.connections_refused_total_limit;
+        refuse_connection(socket, fmt::format("the server has {} connections, its limit", slots.max_total()));
+      } else {
+        ++metrics.connections_refused_address_limit;
+        refuse_connection(socket, fmt::format("{} connections from your address, the limit", slots.max_per_address()));
+      }
+    } else {
+      std::make_shared<HttpConnection>(*this, std::move(socket), std::move(slot))->read();
+    }
+    accept();
   });
 }
 
@@ -441,9 +683,16 @@ void Server::Impl::shutdown() {
   log::info("shutting down: closing {} client connections", connections.size());
   beast::error_code ignored;
   acceptor.close(ignored);
+  accept_backoff.cancel();
   signals.cancel(ignored);
   for (const auto& c : std::set<std::shared_ptr<Connection>>(connections))
     c->close(websocket::close_code::going_away, "server shutting down");
+}
+
+bool is_loopback_bind(const std::string& bind) {
+  beast::error_code ec;
+  auto address = asio::ip::make_address(bind, ec);
+  return !ec && address.is_loopback();
 }
 
 Server::Server(engine::Engine& engine, std::shared_ptr<const Scene> scene, ServerOptions options)
@@ -455,6 +704,7 @@ uint16_t Server::listen() {
   beast::error_code ec;
   auto address = asio::ip::make_address(impl_->options.bind, ec);
   if (ec) throw UserError(fmt::format("--bind {}: not an IP address", impl_->options.bind));
+  impl_->options.access.loopback_only = address.is_loopback();
   tcp::endpoint endpoint(address, impl_->options.port);
   tcp::acceptor& a = impl_->acceptor;
   a.open(endpoint.protocol(), ec);
@@ -470,20 +720,25 @@ void Server::run() {
     if (!ec) impl_->shutdown();
   });
   impl_->accept();
-  // Closing handshakes get a few seconds; then whatever is left is dropped.
+  // Closing handshakes get a moment; then whatever is left is dropped.
   asio::steady_timer deadline(impl_->io);
   std::function<void()> watch = [&] {
-    deadline.expires_after(100ms);
+    deadline.expires_after(50ms);
     deadline.async_wait([&](beast::error_code) {
       if (!impl_->stopping) return watch();
-      if (impl_->connections.empty() || std::chrono::steady_clock::now() - impl_->stop_started > 3s)
+      if (impl_->connections.empty() || std::chrono::steady_clock::now() - impl_->stop_started > kShutdownDeadline)
         return impl_->io.stop();
       watch();
     });
   };
   watch();
   impl_->io.run();
-  impl_->connections.clear();
+  // What is left is dropped: its sockets closed, its handlers run to the end, so every
+  // connection leaves its session and gives back its slot while all it refers to still exists.
+  for (const auto& c : std::set<std::shared_ptr<Impl::Connection>>(impl_->connections)) c->abort();
+  for (Impl::HttpConnection* h : std::set<Impl::HttpConnection*>(impl_->http_connections)) h->abort();
+  impl_->io.restart();
+  impl_->io.run_for(2s);
 }
 
 void Server::stop() {

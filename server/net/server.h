@@ -1,13 +1,16 @@
 #pragma once
 // The service: one port for HTTP (the browser client's files, /healthz, /metrics) and the
 // WebSocket /ws, on Boost.Beast with one network thread. Network code never renders; it reads
-// Views through their lock-free display words and chunk versions.
+// Views through their lock-free display words and chunk versions, and has Views built and
+// retired on a thread of their own (ViewBuilder).
 
 #include <cstdint>
 #include <memory>
 #include <string>
 
 #include "engine/engine.h"
+#include "net/access_policy.h"
+#include "net/service_limits.h"
 #include "net/session.h"
 
 namespace frameless::net {
@@ -18,6 +21,8 @@ struct ServerOptions {
   std::string web_root;  // the browser client's folder (client/web)
   std::string vendor_root;  // node_modules, for the client's third-party modules
   SessionDefaults defaults;
+  ServiceLimits limits;
+  AccessPolicy access;  // its loopback_only is set from `bind` by listen()
 };
 
 class Server {
@@ -37,5 +42,8 @@ class Server {
  private:
   std::unique_ptr<Impl> impl_;
 };
+
+// True when every address `bind` can stand for is loopback (127.0.0.0/8, ::1).
+bool is_loopback_bind(const std::string& bind);
 
 }  // namespace frameless::net

@@ -114,7 +114,7 @@ def test_01_healthz_metrics_and_the_page(server):
     import urllib.request
     with pytest.raises(urllib.error.HTTPError) as e:
         urllib.request.urlopen(urllib.request.Request(server.http + "/healthz", method="POST", data=b"x"), timeout=10)
-    assert e.value.code == 405 and e.value.headers["Allow"] == "GET"
+    assert e.value.code == 405 and e.value.headers["Allow"] == "GET, HEAD"
 
 
 @pytest.mark.parametrize("encoding", ["raw", "zstd", "jpeg"])

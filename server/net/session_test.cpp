@@ -1,0 +1,221 @@
+// Sessions on the SessionClient seam: joining and leaving, private names, Views built off the
+// calling thread and replaced on a resize (coalesced), cameras and settings told to the right
+// clients, and the session and memory limits.
+#include "net/session.h"
+
+#include <gtest/gtest.h>
+
+#include <condition_variable>
+#include <mutex>
+
+#include "scene/scene_file.h"
+
+namespace frameless::net {
+namespace {
+
+using namespace std::chrono_literals;
+
+std::shared_ptr<const Scene> scene() {
+  static std::shared_ptr<const Scene> s = std::make_shared<Scene>(load_builtin_scene());
+  return s;
+}
+
+// Stands in for the network thread: what the builder posts waits here until the test runs it.
+class OwnerThread {
+ public:
+  ViewBuilder::Post post() {
+    return [this](std::function<void()> f) {
+      std::lock_guard lock(mutex_);
+      posted_.push_back(std::move(f));
+      cv_.notify_all();
+    };
+  }
+  // Runs posted callbacks until `done` holds (or fails the test after 60 s).
+  void run_until(const std::function<bool()>& done) {
+    auto deadline = std::chrono::steady_clock::now() + 60s;
+    while (!done()) {
+      std::unique_lock lock(mutex_);
+      ASSERT_TRUE(cv_.wait_until(lock, deadline, [&] { return !posted_.empty(); })) << "nothing was posted in time";
+      auto f = std::move(posted_.front());
+      posted_.erase(posted_.begin());
+      lock.unlock();
+      f();
+    }
+  }
+
+ private:
+  std::mutex mutex_;
+  std::condition_variable cv_;
+  std::vector<std::function<void()>> posted_;
+};
+
+struct FakeClient : SessionClient {
+  std::vector<std::pair<int, int>> views;  // the size of each View announced
+  std::vector<nlohmann::json> cameras, settings;
+  std::shared_ptr<Session> session;
+  void view_ready() override { views.push_back({session->view()->width(), session->view()->height()}); }
+  void peer_camera(const nlohmann::json& c) override { cameras.push_back(c); }
+  void settings_changed(const nlohmann::json& s) override { settings.push_back(s); }
+};
+
+struct SessionTest : ::testing::Test {
+  engine::Engine engine{1};
+  OwnerThread owner;
+  ViewBuilder builder{engine, owner.post()};
+  ViewMemoryBudget budget{size_t(1) << 30};
+  SessionDefaults defaults{engine::Mode::frameless, 32, 24, {}};
+  std::unique_ptr<SessionRegistry> registry =
+      std::make_unique<SessionRegistry>(SessionContext{engine, scene(), builder, budget, defaults}, 4);
+
+  std::shared_ptr<Session> join(FakeClient& c, const std::string& name) {
+    auto joined = registry->join(name, &c);
+    EXPECT_TRUE(std::holds_alternative<std::shared_ptr<Session>>(joined))
+        << (std::holds_alternative<std::string>(joined) ? std::get<std::string>(joined) : "");
+    c.session = std::get<std::shared_ptr<Session>>(joined);
+    if (c.session->ready()) c.view_ready();
+    return c.session;
+  }
+  void wait_idle() {
+    owner.run_until([&] {
+      for (auto* s : live) if (s->building()) return false;
+      return true;
+    });
+  }
+  std::vector<Session*> live;
+};
+
+TEST_F(SessionTest, ClientsOfANameShareOneSessionAndItEndsWithTheLast) {
+  FakeClient a, b, c;
+  auto sa = join(a, "demo");
+  auto sb = join(b, "demo");
+  EXPECT_EQ(sa, sb);
+  EXPECT_EQ(registry->size(), 1u);
+  live = {sa.get()};
+  wait_idle();
+  // Both were told once, at the default size, when the View was built.
+  EXPECT_EQ(a.views, (std::vector<std::pair<int, int>>{{32, 24}}));
+  EXPECT_EQ(b.views, a.views);
+  // A client joining a ready session starts at once, and is not announced twice.
+  auto sc = join(c, "demo");
+  EXPECT_EQ(c.views.size(), 1u);
+  EXPECT_EQ(sa->clients().size(), 3u);
+  EXPECT_EQ(engine.view_count(), 1u);
+  registry->leave(sa, &a);
+  registry->leave(sa, &b);
+  EXPECT_EQ(registry->size(), 1u);
+  live.clear();
+  registry->leave(sa, &c);
+  EXPECT_EQ(registry->size(), 0u);
+  a.session.reset(), b.session.reset(), c.session.reset(), sa.reset(), sb.reset(), sc.reset();
+  EXPECT_EQ(budget.used(), 0u) << "the ended session gave its memory back";
+  // The View is retired on the builder's thread.
+  for (auto until = std::chrono::steady_clock::now() + 30s; engine.view_count() && std::chrono::steady_clock::now() < until;)
+    std::this_thread::yield();
+  EXPECT_EQ(engine.view_count(), 0u);
+}
+
+TEST_F(SessionTest, EmptyNamesArePrivateSessions) {
+  FakeClient a, b;
+  auto sa = join(a, "");
+  auto sb = join(b, "");
+  EXPECT_NE(sa, sb);
+  EXPECT_NE(sa->name(), sb->name());
+  EXPECT_EQ(sa->name().find('#'), 0u) << "a name no client can ask for: " << sa->name();
+  EXPECT_FALSE(valid_session_name(sa->name()));
+  live = {sa.get(), sb.get()};
+  wait_idle();
+}
+
+TEST_F(SessionTest, CamerasGoToTheOthersAndSettingsToEveryone) {
+  FakeClient a, b;
+  auto s = join(a, "x");
+  join(b, "x");
+  live = {s.get()};
+  wait_idle();
+  CameraMessage cam;
+  cam.seq = 7;
+  cam.spec = scene()->camera;
+  cam.spec.fov_degrees = 33;
+  EXPECT_EQ(s->set_camera(&a, cam), 1u);
+  EXPECT_EQ(s->set_camera(&a, cam), 2u);
+  EXPECT_TRUE(a.cameras.empty());
+  ASSERT_EQ(b.cameras.size(), 2u);
+  EXPECT_EQ(b.cameras[1]["seq"], 2) << "the session's sequence: " << b.cameras[1];
+  EXPECT_EQ(b.cameras[1]["from_other"], true);
+  EXPECT_FALSE(b.cameras[1].contains("time"));
+  EXPECT_EQ(s->view()->camera().spec.fov_degrees, 33.0f);
+  SettingsMessage m;
+  m.alpha = 0.5f;
+  m.jitter = true;
+  EXPECT_FALSE(s->apply_settings(m));
+  ASSERT_EQ(a.settings.size(), 1u);
+  ASSERT_EQ(b.settings.size(), 1u);
+  EXPECT_EQ(a.settings[0], b.settings[0]);
+  EXPECT_EQ(a.settings[0]["alpha"], 0.5);
+  EXPECT_EQ(s->view()->settings().jitter, true);
+}
+
+TEST_F(SessionTest, AResizeReplacesTheViewOnceAndKeepsCameraAndSettings) {
+  FakeClient a, b;
+  auto s = join(a, "r");
+  join(b, "r");
+  live = {s.get()};
+  wait_idle();
+  std::shared_ptr<engine::View> first = s->view();
+  CameraMessage cam;
+  cam.seq = 1;
+  cam.spec = scene()->camera;
+  cam.spec.eye.x += 1;
+  // Three sizes asked for in a row: the first is built, the middle one skipped, the last shown.
+  for (auto [w, h] : {std::pair{48, 32}, std::pair{40, 40}, std::pair{64, 16}}) {
+    SettingsMessage m;
+    m.width = w, m.height = h;
+    EXPECT_FALSE(s->apply_settings(m));
+  }
+  s->set_camera(&a, cam);  // while building: kept for the new View
+  EXPECT_EQ(s->view(), first) << "the old View streams on while the new one is built";
+  wait_idle();
+  EXPECT_EQ(a.views.back(), (std::pair{64, 16}));
+  EXPECT_EQ(b.views, a.views);
+  EXPECT_LE(a.views.size(), 3u) << "at most the first, one built meanwhile and the last";
+  EXPECT_EQ(s->view()->camera().spec.eye.x, cam.spec.eye.x);
+  EXPECT_EQ(s->settings_json()["width"], 64);
+  EXPECT_EQ(budget.used(), s->reserved_bytes());
+  EXPECT_EQ(budget.used(), Session::memory_bytes(engine::Mode::frameless, 64, 16));
+}
+
+TEST_F(SessionTest, SessionAndMemoryLimitsRefuseWithAReason) {
+  FakeClient c[5];
+  for (int i = 0; i < 4; ++i) live.push_back(join(c[i], "s" + std::to_string(i)).get());
+  auto refused = registry->join("s4", &c[4]);
+  ASSERT_TRUE(std::holds_alternative<std::string>(refused));
+  EXPECT_NE(std::get<std::string>(refused).find("--max-sessions"), std::string::npos) << std::get<std::string>(refused);
+  // An existing session may still be joined.
+  join(c[4], "s0");
+  wait_idle();
+  // A resize beyond the budget keeps the old size and says why.
+  SettingsMessage m;
+  m.width = 3840, m.height = 2160;
+  m.alpha = 0.25f;
+  ViewMemoryBudget small(Session::memory_bytes(engine::Mode::frameless, 32, 24) * 5);
+  SessionRegistry tight(SessionContext{engine, scene(), builder, small, defaults}, 10);
+  FakeClient t;
+  auto joined = tight.join("t", &t);
+  auto st = std::get<std::shared_ptr<Session>>(joined);
+  t.session = st;
+  live.push_back(st.get());
+  wait_idle();
+  auto why = st->apply_settings(m);
+  ASSERT_TRUE(why);
+  EXPECT_NE(why->find("--max-view-memory"), std::string::npos) << *why;
+  EXPECT_EQ(st->settings_json()["alpha"], 0.25) << "the rest of the message still applies";
+  wait_idle();
+  EXPECT_EQ(st->view()->width(), 32);
+  EXPECT_EQ(small.used(), Session::memory_bytes(engine::Mode::frameless, 32, 24));
+  tight.leave(st, &t);
+  st.reset(), t.session.reset(), joined = std::string();
+  EXPECT_EQ(small.used(), 0u);
+}
+
+}  // namespace
+}  // namespace frameless::net
