@@ -142,10 +142,12 @@ class Framebuffer:
 
 # --- client messages ---
 
-def hello(client: str = "frameless-python/1", encoding: str | None = None) -> str:
+def hello(client: str = "frameless-python/1", encoding: str | None = None, token: str | None = None) -> str:
     m = {"type": "hello", "version": VERSION, "client": client}
     if encoding:
         m["encoding"] = encoding
+    if token:
+        m["token"] = token
     return json.dumps(m)
 
 
