@@ -22,7 +22,7 @@ async def run_client(index, args, start, results):
     record = {"client": index, "session": session, "connected": False, "stats": StreamStats()}
     results.append(record)
     try:
-        async with Stream(args.url, session, args.encoding, client=f"frameless-load/1 #{index}") as stream:
+        async with Stream(args.url, session, args.encoding, client=f"frameless-load/1 #{index}", token=args.token) as stream:
             record["connected"] = True
             record["stats"] = stream.stats
             until = start + args.duration
@@ -148,6 +148,7 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="frameless-load", description="Load test of a Frameless server")
     parser.add_argument("url", help="the server's WebSocket URL, e.g. ws://127.0.0.1:8080/ws")
     parser.add_argument("--clients", type=int, default=4)
+    parser.add_argument("--token", help="the server's token (default: $FRAMELESS_TOKEN)")
     parser.add_argument("--duration", type=float, default=10.0, help="seconds; the run stops by itself")
     parser.add_argument("--session-mode", choices=["shared", "separate"], default="separate")
     parser.add_argument("--motion", choices=["static", "orbit"], default="static")

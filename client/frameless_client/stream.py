@@ -4,6 +4,7 @@ the hello, deltas decoded into a framebuffer and acknowledged, cameras sent, and
 from __future__ import annotations
 
 import asyncio
+import os
 import time
 from dataclasses import dataclass, field
 from urllib.parse import urlsplit
@@ -41,8 +42,10 @@ class Stream:
     to the framebuffer; 'drawn' waits until the owner calls mark_drawn() (a display did)."""
 
     def __init__(self, url: str, session: str | None = None, encoding: str = "zstd", ack_policy: str = "decoded",
-                 client: str = "frameless-python/1", clock=time.monotonic):
+                 client: str = "frameless-python/1", clock=time.monotonic, token: str | None = None):
         self.url, self.session, self.encoding = url, session, encoding
+        # Sent in the hello rather than the URL, so it stays out of proxies' access logs.
+        self.token = token or os.environ.get("FRAMELESS_TOKEN") or None
         self.ack_policy, self.client, self.clock = ack_policy, client, clock
         self.hello: dict | None = None
         self.framebuffer: protocol.Framebuffer | None = None
@@ -63,7 +66,7 @@ class Stream:
     async def __aenter__(self):
         self._ws = await connect(session_url(self.url, self.session), max_size=protocol.MAX_DELTA_BYTES,
                                  open_timeout=10, close_timeout=5)
-        await self._ws.send(protocol.hello(self.client, self.encoding))
+        await self._ws.send(protocol.hello(self.client, self.encoding, self.token))
         first = await asyncio.wait_for(self._ws.recv(), 10)
         if not isinstance(first, str):
             raise protocol.ProtocolError("the server sent a delta before its hello")

@@ -39,9 +39,9 @@ class Network(threading.Thread):
     """Owns the connection; reconnects (backing off) until stopped. Shares with the GL thread:
     `lock` over the framebuffer, `camera` (the newest to send), `drawn_seq`, and `status`."""
 
-    def __init__(self, url, session, encoding):
+    def __init__(self, url, session, encoding, token=None):
         super().__init__(daemon=True, name="frameless-network")
-        self.url, self.session, self.encoding = url, session, encoding
+        self.url, self.session, self.encoding, self.token = url, session, encoding, token
         self.lock = threading.Lock()
         self.stream: Stream | None = None
         self.camera = None
@@ -65,7 +65,8 @@ class Network(threading.Thread):
         backoff = 0.25
         while not self.stop_requested.is_set():
             try:
-                stream = Stream(self.url, self.session, self.encoding, ack_policy="drawn", client="frameless-view/1")
+                stream = Stream(self.url, self.session, self.encoding, ack_policy="drawn", client="frameless-view/1",
+                                token=self.token)
                 async with stream:
                     with self.lock:
                         self.stream = stream
@@ -305,6 +306,7 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="frameless-view", description="Desktop viewer of a Frameless server")
     parser.add_argument("url", nargs="?", default="ws://127.0.0.1:8080/ws", help="the server's WebSocket URL")
     parser.add_argument("--session", help="join the shared session NAME")
+    parser.add_argument("--token", help="the server's token (default: $FRAMELESS_TOKEN)")
     parser.add_argument("--encoding", default="zstd", choices=list(protocol.ENCODING_IDS))
     parser.add_argument("--headless", action="store_true",
                         help="render offscreen through EGL (the default when there is no DISPLAY)")
@@ -316,7 +318,7 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     if args.screenshot and not args.seconds:
         parser.error("--screenshot needs --seconds")
-    network = Network(args.url, args.session, args.encoding)
+    network = Network(args.url, args.session, args.encoding, args.token)
     network.start()
     try:
         if args.headless or not os.environ.get("DISPLAY"):

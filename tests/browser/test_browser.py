@@ -92,3 +92,20 @@ def test_02_the_page_reconnects_after_the_server_restarts(chromium, tmp_path):
     assert back, f"the page did not reconnect: {states}"
     deltas_at_back = back[0][1]
     assert states[-1][2] > deltas_at_back, "deltas flow again after the reconnect"
+
+
+def test_03_the_page_passes_the_servers_token_on(chromium):
+    token = "browser-token-0123456789"
+    server = LiveServer("--token", token, width=64, height=48)
+    try:
+        def open_page(url):
+            r = subprocess.run(["node", str(pathlib.Path(__file__).with_name("stream_once.mjs")), url],
+                               capture_output=True, text=True, timeout=120, cwd=ROOT)
+            assert r.returncode == 0, r.stderr
+            return json.loads(r.stdout.strip().splitlines()[-1])
+        with_token = open_page(f"{server.http}/?token={token}&session=t")
+        assert with_token["streaming"] and not with_token["problems"], with_token
+        assert "token" not in with_token["location"] and "session=t" in with_token["location"], with_token
+        assert not open_page(f"{server.http}/")["streaming"], "no token, no stream"
+    finally:
+        server.stop()

@@ -98,3 +98,18 @@ def test_04_server_going_away_is_a_message_not_a_traceback(tmp_path):
     assert viewer.returncode == 0, err
     assert "lost" in err and "reconnecting" in err, err
     assert "Traceback" not in err
+
+
+def test_05_the_token_comes_from_the_option_or_the_environment(tmp_path):
+    import os
+    token = "viewer-token-0123456789"
+    s = LiveServer("--token", token, width=W, height=H)
+    try:
+        for extra, env in ((["--token", token], None), ([], dict(os.environ, FRAMELESS_TOKEN=token))):
+            shot = tmp_path / "shot.png"
+            r = subprocess.run([str(VIEW), s.ws, "--headless", "--screenshot", str(shot), "--seconds", "3", *extra],
+                               capture_output=True, text=True, timeout=60, env=env)
+            assert r.returncode == 0, r.stderr
+            expect_matches(shot, still(tmp_path))
+    finally:
+        s.stop()

@@ -7,7 +7,17 @@ import { CameraControls } from './camera_controls.js';
 const $ = (id) => document.getElementById(id);
 const params = new URLSearchParams(location.search);
 const session = params.get('session');
-const wsUrl = `${location.protocol === 'https:' ? 'wss' : 'ws'}://${location.host}/ws${session ? `?session=${encodeURIComponent(session)}` : ''}`;
+// The server's token, when it has one, comes in the page's URL (the one `frameless serve`
+// prints) and goes on in the WebSocket's; it is then taken out of the address bar.
+const token = params.get('token');
+const wsQuery = new URLSearchParams();
+if (session) wsQuery.set('session', session);
+if (token) wsQuery.set('token', token);
+const wsUrl = `${location.protocol === 'https:' ? 'wss' : 'ws'}://${location.host}/ws${wsQuery.size ? `?${wsQuery}` : ''}`;
+if (token) {
+  params.delete('token');
+  history.replaceState(null, '', `${location.pathname}${params.size ? `?${params}` : ''}`);
+}
 
 const canvas = $('view');
 const display = new Display(canvas);
