@@ -106,6 +106,13 @@ def main():
                                "field": "fov", "for": "camera"}),
         ("server_stats.json", {"type": "stats", "session_clients": 2, "render_pixels_per_s": 24500000,
                                "deltas_sent": 812, "bytes_sent": 9000000, "camera_seq": 17}),
+        ("server_camera.json", {"type": "camera", "seq": 5, "eye": [1, 1.6, 6], "look_at": [0, 0.8, 0],
+                                "up": [0, 1, 0], "fov": 40, "from_other": True}),
+        ("server_settings.json", {"type": "settings", "alpha": 0.5, "jitter": True, "shadows": True, "width": 960,
+                                  "height": 540, "encoding": "jpeg", "jpeg_quality": 75}),
+        ("server_error_limit.json", {"type": "error", "code": "limit", "for": "settings", "field": "width",
+                                     "message": "settings: 3840x2160 needs 910 MiB and the server's Views have 120 "
+                                                "of 512 MiB in use (--max-view-memory)"}),
     ]
     for name, message in server_messages:
         (HERE / name).write_text(json.dumps(message, indent=1) + "\n")
@@ -122,9 +129,21 @@ def main():
                                  "up": [0, 1, 0], "fov": 200}, "bad_field", "fov"),
         ("client_bad_type.json", {"type": "warp"}, "unknown_type", "type"),
         ("client_bad_member.json", {"type": "ack", "seq": 1, "extra": True}, "bad_field", "extra"),
+        ("client_hello_token.json", {"type": "hello", "version": 1, "client": "test", "token": "0123456789abcdef"},
+         "ok", None),
+        ("client_camera_no_time.json", {"type": "camera", "seq": 3, "eye": [0, 1.6, 6.2], "look_at": [0, 0.8, 0],
+                                        "up": [0, 1, 0], "fov": 40}, "ok", None),
+        # Valid JSON text, but a number no double holds: refused as invalid JSON (close 1007).
+        ("client_huge_number.json", '{"type": "camera", "seq": 1, "eye": [0, 0, 5], "look_at": [0, 0, 0], '
+                                    '"up": [0, 1, 0], "fov": 1e999}', "invalid_json", None),
+        ("client_not_object.json", [1, 2, 3], "invalid_json", None),
     ]
     for name, message, outcome, field in client_messages:
-        (HERE / name).write_text(json.dumps(message) + "\n")
+        (HERE / name).write_text((message if isinstance(message, str) else json.dumps(message)) + "\n")
+        if isinstance(message, str):
+            message = {"type": json.loads(message.replace("1e999", "0"))["type"]}
+        elif not isinstance(message, dict):
+            message = {"type": None}
         vectors.append({"file": name, "kind": "client_message", "type": message["type"], "outcome": outcome,
                         "field": field})
 

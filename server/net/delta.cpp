@@ -52,20 +52,15 @@ int atlas_columns(size_t tiles) { return std::max(1, int(std::ceil(std::sqrt(dou
 
 }  // namespace
 
-const char* to_string(Encoding e) {
-  switch (e) {
-    case Encoding::raw: return "raw";
-    case Encoding::zstd: return "zstd";
-    case Encoding::jpeg: return "jpeg";
-  }
-  return "?";
-}
+const char* to_string(Encoding e) { return size_t(e) < kEncodingCount ? kEncodingNames[size_t(e)] : "?"; }
 
 std::optional<Encoding> encoding_from_string(const std::string& name) {
   for (Encoding e : kEncodings)
     if (name == to_string(e)) return e;
   return std::nullopt;
 }
+
+std::vector<std::string> encoding_names() { return {std::begin(kEncodingNames), std::end(kEncodingNames)}; }
 
 size_t raw_payload_bytes(const TileGrid& grid, const std::vector<uint32_t>& tiles) {
   size_t bytes = 0;
@@ -142,7 +137,7 @@ DecodeResult decode_delta(const uint8_t* data, size_t size) {
   if (std::memcmp(data, "FLD1", 4) != 0) return fail("bad magic");
   Delta d;
   uint8_t encoding = data[4];
-  if (encoding > 2) return fail(fmt::format("unknown encoding {}", encoding));
+  if (encoding >= kEncodingCount) return fail(fmt::format("unknown encoding {}", encoding));
   d.encoding = Encoding(encoding);
   d.tile_size = get<uint16_t>(data + 6);
   d.sequence = get<uint32_t>(data + 8);

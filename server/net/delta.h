@@ -3,6 +3,7 @@
 // tiles' indices, and their RGB8 pixels raw, in one zstd frame, or as one JPEG atlas.
 
 #include <cstdint>
+#include <iterator>
 #include <optional>
 #include <string>
 #include <vector>
@@ -11,10 +12,17 @@
 
 namespace frameless::net {
 
+// The one table of encodings: the wire byte is the index, the name is the protocol's. The
+// hello's list, message checks, the decoder's bounds, the metrics and the page's menu (filled
+// from the hello) all come from it.
 enum class Encoding : uint8_t { raw = 0, zstd = 1, jpeg = 2 };
+inline constexpr Encoding kEncodings[] = {Encoding::raw, Encoding::zstd, Encoding::jpeg};
+inline constexpr const char* kEncodingNames[] = {"raw", "zstd", "jpeg"};
+inline constexpr size_t kEncodingCount = std::size(kEncodings);
+static_assert(std::size(kEncodingNames) == kEncodingCount);
 const char* to_string(Encoding e);
 std::optional<Encoding> encoding_from_string(const std::string& name);
-inline constexpr Encoding kEncodings[] = {Encoding::raw, Encoding::zstd, Encoding::jpeg};
+std::vector<std::string> encoding_names();
 
 inline constexpr size_t kDeltaHeaderBytes = 44;
 

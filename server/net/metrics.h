@@ -13,7 +13,7 @@ namespace frameless::net {
 struct Metrics {
   uint64_t deltas_sent = 0;
   uint64_t delta_bytes_sent = 0;
-  std::array<uint64_t, 3> bytes_by_encoding{};  // indexed by Encoding
+  std::array<uint64_t, kEncodingCount> bytes_by_encoding{};  // indexed by Encoding
   uint64_t pixels_sent = 0;
   uint64_t coalesced_chunk_updates = 0;
   uint64_t camera_updates = 0;

@@ -27,7 +27,7 @@ HelloMessage parse_hello(const JsonReader& r) {
   HelloMessage m;
   m.version = int(r.at("version").integer_in(0, 1'000'000));
   if (auto c = r.find("client")) m.client = c->string().substr(0, 128);
-  if (auto e = r.find("encoding")) m.encoding = encoding_from_string(e->one_of({"raw", "zstd", "jpeg"}));
+  if (auto e = r.find("encoding")) m.encoding = encoding_from_string(e->one_of(encoding_names()));
   if (auto t = r.find("token")) m.token = t->string().substr(0, 512);
   return m;
 }
@@ -51,7 +51,7 @@ SettingsMessage parse_settings(const JsonReader& r) {
   if (auto v = r.find("alpha")) m.alpha = float(v->number_in(0, 1, true, false));
   if (auto v = r.find("jitter")) m.jitter = v->boolean();
   if (auto v = r.find("shadows")) m.shadows = v->boolean();
-  if (auto v = r.find("encoding")) m.encoding = encoding_from_string(v->one_of({"raw", "zstd", "jpeg"}));
+  if (auto v = r.find("encoding")) m.encoding = encoding_from_string(v->one_of(encoding_names()));
   if (auto v = r.find("jpeg_quality")) m.jpeg_quality = int(v->integer_in(1, 100));
   if (r.has("width") != r.has("height")) r.fail("width and height go together");
   if (auto v = r.find("width")) m.width = int(v->integer_in(kMinSize, kMaxWidth));
@@ -112,6 +112,13 @@ nlohmann::json camera_json(const CameraSpec& c, uint32_t seq) {
   return {{"type", "camera"}, {"seq", seq}, {"eye", {c.eye.x, c.eye.y, c.eye.z}},
           {"look_at", {c.look_at.x, c.look_at.y, c.look_at.z}}, {"up", {c.up.x, c.up.y, c.up.z}},
           {"fov", c.fov_degrees}};
+}
+
+nlohmann::json client_settings_json(const nlohmann::json& session_settings, Encoding encoding, int jpeg_quality) {
+  nlohmann::json m = session_settings;
+  m["encoding"] = to_string(encoding);
+  m["jpeg_quality"] = jpeg_quality;
+  return m;
 }
 
 bool valid_session_name(std::string_view name) {

@@ -5,6 +5,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <set>
 #include <sstream>
 
 #include "net/delta.h"
@@ -127,11 +128,43 @@ TEST(ProtocolVectors, ClientMessagesParseOrAreRefusedNamingTheField) {
       ASSERT_TRUE(std::holds_alternative<ProtocolError>(parsed));
       const ProtocolError& e = std::get<ProtocolError>(parsed);
       EXPECT_EQ(to_string(e.kind), v["outcome"].get<std::string>());
-      EXPECT_EQ(e.field, v["field"].get<std::string>()) << e.message;
+      EXPECT_EQ(e.field, v["field"].is_null() ? "" : v["field"].get<std::string>()) << e.message;
     }
     ++checked;
   }
-  EXPECT_EQ(checked, 7);
+  EXPECT_EQ(checked, 11);
+}
+
+// The server builds its messages with exactly the members the vectors (and PROTOCOL.md) give.
+std::set<std::string> keys(const nlohmann::json& j) {
+  std::set<std::string> k;
+  for (const auto& [key, value] : j.items()) k.insert(key);
+  return k;
+}
+
+nlohmann::json vector_message(const std::string& file) { return nlohmann::json::parse(read(kVectors / file)); }
+
+TEST(ProtocolVectors, ServerMessagesHaveTheMembersOfTheVectors) {
+  CameraSpec spec;
+  nlohmann::json forwarded = camera_json(spec, 5);
+  forwarded["from_other"] = true;  // as Session::set_camera forwards it
+  EXPECT_EQ(keys(forwarded), keys(vector_message("server_camera.json"))) << forwarded;
+  nlohmann::json session_settings = {{"type", "settings"}, {"alpha", 1.0}, {"jitter", false}, {"shadows", true},
+                                     {"width", 64}, {"height", 48}};
+  nlohmann::json settings = client_settings_json(session_settings, Encoding::jpeg, 75);
+  EXPECT_EQ(keys(settings), keys(vector_message("server_settings.json"))) << settings;
+  EXPECT_EQ(keys(error_message("limit", "m", "width", "settings")), keys(vector_message("server_error_limit.json")));
+  EXPECT_EQ(keys(error_message("bad_field", "m", "fov", "camera")), keys(vector_message("server_error.json")));
+}
+
+TEST(ProtocolVectors, HelloCarriesAToken) {
+  auto parsed = parse_client_message(read(kVectors / "client_hello_token.json"));
+  ASSERT_TRUE(std::holds_alternative<ClientMessage>(parsed));
+  const auto& hello = std::get<HelloMessage>(std::get<ClientMessage>(parsed));
+  EXPECT_EQ(hello.token.value_or(""), "0123456789abcdef");
+  auto camera = parse_client_message(read(kVectors / "client_camera_no_time.json"));
+  ASSERT_TRUE(std::holds_alternative<ClientMessage>(camera));
+  EXPECT_EQ(std::get<CameraMessage>(std::get<ClientMessage>(camera)).time, 0.0) << "time is optional, 0 by default";
 }
 
 TEST(Protocol, CameraFieldsAreChecked) {

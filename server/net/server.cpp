@@ -219,10 +219,7 @@ class Server::Impl::Connection : public std::enable_shared_from_this<Connection>
 
   void settings_changed(const nlohmann::json& settings) override {
     if (!hello_sent_) return;
-    nlohmann::json mine = settings;
-    mine["encoding"] = to_string(encoding_);
-    mine["jpeg_quality"] = jpeg_quality_;
-    latest_settings_ = mine.dump();
+    latest_settings_ = client_settings_json(settings, encoding_, jpeg_quality_).dump();
     write();
   }
 

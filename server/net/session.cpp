@@ -161,8 +161,7 @@ nlohmann::json Session::settings_json() const {
 nlohmann::json Session::hello_json() const {
   const Scene& scene = *context_.scene;
   TileGrid grid(view_->width(), view_->height());
-  nlohmann::json encodings = nlohmann::json::array();
-  for (Encoding e : kEncodings) encodings.push_back(to_string(e));
+  nlohmann::json encodings = encoding_names();
   nlohmann::json cam = camera_json(camera_.spec, camera_.sequence);
   cam.erase("type");
   return {{"type", "hello"},

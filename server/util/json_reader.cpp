@@ -261,11 +261,15 @@ std::string JsonReader::string() const {
 }
 
 std::string JsonReader::one_of(std::initializer_list<std::string_view> choices) const {
+  return one_of(std::vector<std::string>(choices.begin(), choices.end()));
+}
+
+std::string JsonReader::one_of(const std::vector<std::string>& choices) const {
   std::string s = string();
   std::string all;
-  for (std::string_view c : choices) {
+  for (const std::string& c : choices) {
     if (c == s) return s;
-    all += (all.empty() ? "" : ", ") + std::string(c);
+    all += (all.empty() ? "" : ", ") + c;
   }
   fail(fmt::format("unknown value \"{}\" (expected one of: {})", s, all));
 }

@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
+#include <vector>
 #include <string_view>
 
 #include "util/user_error.h"
@@ -54,6 +55,7 @@ class JsonReader {
   bool boolean() const;
   std::string string() const;
   std::string one_of(std::initializer_list<std::string_view> choices) const;
+  std::string one_of(const std::vector<std::string>& choices) const;
   glm::vec3 vec3() const;
   glm::vec3 color() const;  // three numbers, each >= 0
 

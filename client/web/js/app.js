@@ -39,6 +39,9 @@ client.onhello = (h) => {
   $('alpha-value').textContent = h.settings.alpha;
   $('jitter').checked = h.settings.jitter;
   $('shadows').checked = h.settings.shadows;
+  // The menu offers what this server encodes (the hello's list), with the one in use selected.
+  const menu = $('encoding');
+  menu.replaceChildren(...h.encodings.map((name) => new Option(name, name, false, name === h.encoding)));
   Object.assign(state, { session: h.session, width: h.width, height: h.height });
 };
 client.ondelta = (delta, rgb) => { display.apply(delta, rgb); state.deltas += 1; state.reflectedSeq = client.reflectedSeq; };
