@@ -13,6 +13,8 @@ add_custom_command(
 add_library(frameless_core STATIC
   util/log.cpp
   util/json_reader.cpp
+  util/input_file.cpp
+  util/stderr_capture.cpp
   embree/device.cpp
   scene/camera.cpp
   scene/scene.cpp
@@ -20,6 +22,7 @@ add_library(frameless_core STATIC
   scene/mesh_file.cpp
   scene/mesh_generators.cpp
   scene/sphere_set.cpp
+  scene/scene_budget.cpp
   scene/dynamic_objects.cpp
   scene/penumbra_scene.cpp
   scene/bezier_patch.cpp

@@ -8,6 +8,7 @@
 #include <filesystem>
 
 #include "util/check.h"
+#include "util/stderr_capture.h"
 #include "util/user_error.h"
 
 namespace frameless {
@@ -43,13 +44,36 @@ void write_image(const Image& image, const std::string& path) {
   if (!ok) throw UserError({path, ""}, fmt::format("cannot write: {}", out->geterror()));
 }
 
-Image read_image(const std::string& path) {
+namespace {
+
+// Library messages may span lines; ours are one.
+std::string one_line(std::string text) {
+  for (char& c : text)
+    if (c == '\n' || c == '\r') c = ' ';
+  while (!text.empty() && text.back() == ' ') text.pop_back();
+  return text;
+}
+
+}  // namespace
+
+Image read_image(const std::string& path, const std::function<void(int width, int height)>& before_decoding) {
+  StderrCapture library_chatter;  // libpng and friends print their own errors
   auto in = OIIO::ImageInput::open(path);
-  if (!in) throw UserError({path, ""}, fmt::format("cannot read image: {}", OIIO::geterror()));
+  if (!in) {
+    library_chatter.release();
+    throw UserError({path, ""}, fmt::format("cannot read image: {}", one_line(OIIO::geterror())));
+  }
   const OIIO::ImageSpec& spec = in->spec();
+  if (spec.width <= 0 || spec.height <= 0 || spec.width > kMaxImageSide || spec.height > kMaxImageSide ||
+      spec.nchannels <= 0 || spec.nchannels > 64)
+    throw UserError({path, ""}, fmt::format("cannot read image: {}x{} with {} channels is beyond {} a side", spec.width,
+                                            spec.height, spec.nchannels, kMaxImageSide));
+  if (before_decoding) before_decoding(spec.width, spec.height);
   std::vector<float> data(size_t(spec.width) * size_t(spec.height) * size_t(spec.nchannels));
-  if (!in->read_image(0, 0, 0, spec.nchannels, OIIO::TypeDesc::FLOAT, data.data()))
-    throw UserError({path, ""}, fmt::format("cannot read image: {}", in->geterror()));
+  if (!in->read_image(0, 0, 0, spec.nchannels, OIIO::TypeDesc::FLOAT, data.data())) {
+    library_chatter.release();
+    throw UserError({path, ""}, fmt::format("cannot read image: {}", one_line(in->geterror())));
+  }
   Image image(spec.width, spec.height);
   for (size_t i = 0; i < image.pixels.size(); ++i)
     for (int c = 0; c < 3; ++c)

@@ -3,6 +3,7 @@
 // extension (PNG, JPEG, EXR, TIFF, ...); 8-bit formats get the clamped, rounded values.
 
 #include <glm/vec3.hpp>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -22,7 +23,11 @@ struct Image {
 // Throws UserError naming the path when the extension is unknown or the file cannot be written.
 void write_image(const Image& image, const std::string& path);
 // Throws UserError naming the path when the file cannot be read.
-Image read_image(const std::string& path);
+// Reads any format OpenImageIO knows as linear RGB. before_decoding, when given, sees the size
+// from the header before any pixel is allocated (and may throw to refuse it); sizes beyond
+// kMaxImageSide on a side are refused in any case.
+inline constexpr int kMaxImageSide = 16384;
+Image read_image(const std::string& path, const std::function<void(int width, int height)>& before_decoding = {});
 
 // Per-channel differences on the 0..255 scale, for regression tests and their messages.
 struct ImageDifference {

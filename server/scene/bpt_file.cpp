@@ -8,6 +8,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "util/input_file.h"
 #include "util/user_error.h"
 
 namespace frameless {
@@ -15,8 +16,7 @@ namespace frameless {
 std::vector<BezierPatch> read_bpt_file(const std::string& path, const std::string& scene_file,
                                        const std::string& json_path) {
   const InputLocation where{scene_file, json_path};
-  std::ifstream in(path);
-  if (!in) throw UserError(where, fmt::format("cannot open patch file \"{}\": {}", path, std::strerror(errno)));
+  std::istringstream in(read_input_file(path, kMaxPatchFileBytes, where, "patch file"));
   int line_number = 0;
   std::string line;
   // The next non-empty line, split into numbers.

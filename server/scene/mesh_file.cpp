@@ -4,25 +4,90 @@
 #include <assimp/scene.h>
 #include <fmt/format.h>
 
+#include <assimp/IOSystem.hpp>
 #include <assimp/Importer.hpp>
+#include <assimp/MemoryIOWrapper.h>
 #include <cmath>
 #include <filesystem>
+#include <memory>
+#include <string_view>
 
+#include "util/input_file.h"
 #include "util/user_error.h"
 
 namespace frameless {
 
+namespace {
+
+// Assimp reads every file through this: only regular files, within the mesh's own folder, read
+// whole into memory (no parser waits on a FIFO or reads /dev/zero), and no more bytes in all
+// than one mesh file may have.
+class GuardedIOSystem : public Assimp::IOSystem {
+ public:
+  explicit GuardedIOSystem(std::filesystem::path folder) : folder_(std::move(folder)) {}
+
+  bool Exists(const char* file) const override {
+    std::error_code ec;
+    return inside_folder(file) && std::filesystem::is_regular_file(file, ec);
+  }
+  char getOsSeparator() const override { return '/'; }
+
+  Assimp::IOStream* Open(const char* file, const char* mode) override {
+    if (std::string_view(mode).find_first_of("wa+") != std::string_view::npos || !inside_folder(file)) return nullptr;
+    try {
+      auto bytes = std::make_unique<std::string>(read_input_file(file, kMaxMeshFileBytes - read_, {file, ""}, "mesh file"));
+      // Assimp's PLY reader loops forever on a header that never ends.
+      if (bytes->rfind("ply", 0) == 0 && bytes->find("end_header") == std::string::npos) {
+        problem_ = "a PLY header without end_header";
+        return nullptr;
+      }
+      read_ += bytes->size();
+      auto* stream = new Assimp::MemoryIOStream(reinterpret_cast<const uint8_t*>(bytes->data()), bytes->size());
+      buffers_.push_back(std::move(bytes));
+      return stream;
+    } catch (const UserError& e) {
+      problem_ = e.problem();
+      return nullptr;
+    }
+  }
+  void Close(Assimp::IOStream* stream) override { delete stream; }
+
+  const std::string& problem() const { return problem_; }
+
+ private:
+  bool inside_folder(const char* file) const {
+    std::error_code ec;
+    std::filesystem::path p = std::filesystem::weakly_canonical(file, ec);
+    if (ec) return false;
+    auto rel = p.lexically_relative(folder_);
+    return !rel.empty() && *rel.begin() != "..";
+  }
+
+  std::filesystem::path folder_;
+  std::vector<std::unique_ptr<std::string>> buffers_;
+  size_t read_ = 0;
+  std::string problem_;
+};
+
+}  // namespace
+
 TriangleMesh load_mesh_file(const std::string& path, const std::string& scene_file, const std::string& json_path) {
   InputLocation where{scene_file, json_path};
+  // The file itself, checked here so that its problem is the message (not Assimp's guess).
+  check_input_file(path, kMaxMeshFileBytes, where, "mesh file");
   std::error_code ec;
-  if (!std::filesystem::is_regular_file(path, ec))
-    throw UserError(where, fmt::format("mesh file \"{}\" does not exist or is not a file", path));
+  std::filesystem::path folder = std::filesystem::weakly_canonical(std::filesystem::path(path), ec).parent_path();
   Assimp::Importer importer;
-  const aiScene* ai = importer.ReadFile(path, aiProcess_Triangulate | aiProcess_JoinIdenticalVertices |
-                                                  aiProcess_GenSmoothNormals | aiProcess_PreTransformVertices |
-                                                  aiProcess_SortByPType);
+  auto* io = new GuardedIOSystem(folder);
+  importer.SetIOHandler(io);  // the importer owns it
+  // ValidateDataStructure runs first: out-of-range indices and the like are refused before
+  // any other step (or our code) follows them.
+  const aiScene* ai = importer.ReadFile(path, aiProcess_ValidateDataStructure | aiProcess_Triangulate |
+                                                  aiProcess_JoinIdenticalVertices | aiProcess_GenSmoothNormals |
+                                                  aiProcess_PreTransformVertices | aiProcess_SortByPType);
   if (!ai || (ai->mFlags & AI_SCENE_FLAGS_INCOMPLETE) || !ai->mRootNode)
-    throw UserError(where, fmt::format("cannot load mesh \"{}\": {}", path, importer.GetErrorString()));
+    throw UserError(where, fmt::format("cannot load mesh \"{}\": {}", path,
+                                       !io->problem().empty() ? io->problem() : importer.GetErrorString()));
 
   TriangleMesh mesh;
   bool all_have_normals = true;
@@ -40,6 +105,8 @@ TriangleMesh load_mesh_file(const std::string& path, const std::string& scene_fi
       if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z))
         throw UserError(where, fmt::format("mesh \"{}\" has a non-finite vertex ({} of mesh {})", path, v, m));
       mesh.vertices.emplace_back(p.x, p.y, p.z);
+      if (std::abs(p.x) > 1e7f || std::abs(p.y) > 1e7f || std::abs(p.z) > 1e7f)
+        throw UserError(where, fmt::format("mesh \"{}\": vertex {} of mesh {} lies beyond +-1e7", path, v, m));
       if (all_have_normals) {
         const aiVector3D& n = am->mNormals[v];
         mesh.normals.emplace_back(n.x, n.y, n.z);
@@ -49,6 +116,10 @@ TriangleMesh load_mesh_file(const std::string& path, const std::string& scene_fi
     for (unsigned f = 0; f < am->mNumFaces; ++f) {
       const aiFace& face = am->mFaces[f];
       if (face.mNumIndices != 3) continue;
+      for (unsigned k = 0; k < 3; ++k)
+        if (face.mIndices[k] >= am->mNumVertices)
+          throw UserError(where, fmt::format("mesh \"{}\": face {} of mesh {} names vertex {} of {}", path, f, m,
+                                             face.mIndices[k], am->mNumVertices));
       mesh.triangles.emplace_back(base + face.mIndices[0], base + face.mIndices[1], base + face.mIndices[2]);
     }
   }

@@ -13,6 +13,8 @@
 #include "scene/mesh_generators.h"
 #include "image/image.h"
 #include "scene/sphere_set.h"
+#include "scene/scene_budget.h"
+#include "util/input_file.h"
 #include "util/json_reader.h"
 #include "util/orthonormal_basis.h"
 
@@ -187,10 +189,13 @@ class Loader {
       r.expect_keys({"type", "file", "wrap", "scale", "offset"});
       JsonReader file = r.at("file");
       std::string path = (base_ / file.string()).string();
-      if (!std::filesystem::is_regular_file(path)) file.fail(fmt::format("image \"{}\" does not exist", path));
       Image image;
       try {
-        image = read_image(path);
+        check_input_file(path, kMaxImageFileBytes, file.location(), "image");
+        image = read_image(path, [&](int w, int h) {
+          budget_.charge(uint64_t(w) * uint64_t(h), SceneBudget::kBytesPerTexel, file.location(),
+                         fmt::format("a {}x{} image", w, h));
+        });
       } catch (const UserError& e) {
         file.fail(e.problem());
       }
@@ -387,8 +392,14 @@ class Loader {
       TriangleMesh mesh;
       if (auto file = r.find("file")) {
         mesh = load_mesh_file((base_ / file->string()).string(), name_, file->path());
+        budget_.charge(mesh.triangles.size(), SceneBudget::kBytesPerTriangle, file->location(),
+                       fmt::format("{} triangles", mesh.triangles.size()));
       } else {
-        mesh = make_torus_knot(read_knot(r.at("generate")));
+        TorusKnotRecipe knot = read_knot(r.at("generate"));
+        const uint64_t triangles = 2 * uint64_t(knot.segments) * uint64_t(knot.sides);
+        budget_.charge(triangles, SceneBudget::kBytesPerTriangle, r.at("generate").location(),
+                       fmt::format("{} triangles", triangles));
+        mesh = make_torus_knot(knot);
       }
       if (auto smooth = r.find("smooth"); smooth && !smooth->boolean()) mesh.normals.clear();
       add_transformed(std::move(mesh), r.find("transform"), material);
@@ -398,9 +409,12 @@ class Loader {
       std::vector<glm::vec4> spheres;
       if (r.has("file") == r.has("generate")) r.fail("a sphere_set needs exactly one of \"file\" and \"generate\"");
       if (auto file = r.find("file")) {
-        spheres = read_sphere_set((base_ / file->string()).string(), name_, file->path());
+        spheres = read_sphere_set((base_ / file->string()).string(), name_, file->path(), &budget_);
       } else {
-        spheres = generate_sphere_set(read_recipe(r.at("generate")));
+        SphereSetRecipe recipe = read_recipe(r.at("generate"));
+        budget_.charge(recipe.count, SceneBudget::kBytesPerSphere, r.at("generate").location(),
+                       fmt::format("{} spheres", recipe.count));
+        spheres = generate_sphere_set(recipe);
       }
       builder_.add_spheres(spheres, material);
     }
@@ -449,6 +463,9 @@ class Loader {
       if (r.has("subdivision_depth")) n->fail("a tessellated surface has no subdivision depth");
       int quads = int(n->integer_in(1, 1024));
       if (uint64_t(quads) * uint64_t(quads) * patches.size() > 50'000'000) n->fail("more than 50 million quads");
+      const uint64_t triangles = 2 * uint64_t(quads) * uint64_t(quads) * patches.size();
+      budget_.charge(triangles, SceneBudget::kBytesPerTriangle, n->location(),
+                     fmt::format("{} triangles of tessellation", triangles));
       TriangleMesh t = tessellate(patches, quads);
       builder_.add_triangles(t.vertices, t.triangles, t.normals, material, t.uvs);
     } else {
@@ -563,6 +580,7 @@ class Loader {
   std::string name_;
   std::filesystem::path base_;
   SceneBuilder builder_;
+  SceneBudget budget_;
   std::map<std::string, uint32_t> material_ids_;
   std::map<std::string, int> texture_ids_;
 };

@@ -138,7 +138,7 @@ INSTANTIATE_TEST_SUITE_P(
         BadCase{R"({"textures": {"m": {"type": "marble", "octaves": 0}}})", "/textures/m/octaves", "out of range"},
         BadCase{R"({"textures": {"m": {"type": "bricks"}}})", "/textures/m/type", "unknown value"},
         BadCase{R"({"objects": [{"type": "bezier_patches", "file": "missing.bpt", "material": "m"}]})",
-                "/objects/0/file", "cannot open patch file"},
+                "/objects/0/file", "does not exist"},
         BadCase{R"({"objects": [{"type": "nurbs", "generate": {"shape": "sphere", "radius": 1},
                                  "subdivision_depth": 9, "material": "m"}]})",
                 "/objects/0/subdivision_depth", "out of range"},
@@ -197,7 +197,7 @@ TEST(SceneFile, MissingFileIsAUserError) {
     load_scene_file("/nonexistent/dir/scene.json");
     FAIL() << "no error";
   } catch (const UserError& e) {
-    EXPECT_NE(std::string(e.what()).find("/nonexistent/dir/scene.json: cannot open"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("/nonexistent/dir/scene.json: does not exist"), std::string::npos) << e.what();
   }
 }
 

@@ -7,35 +7,38 @@
 #include <cstring>
 #include <fstream>
 
+#include "util/input_file.h"
 #include "util/splitmix64.h"
 #include "util/user_error.h"
 
 namespace frameless {
 
 std::vector<glm::vec4> read_sphere_set(const std::string& path, const std::string& scene_file,
-                                       const std::string& json_path) {
+                                       const std::string& json_path, SceneBudget* budget) {
   InputLocation where{scene_file, json_path};
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw UserError(where, fmt::format("cannot open sphere set \"{}\": {}", path, std::strerror(errno)));
+  InputFile in(path, kMaxSphereSetFileBytes, where, "sphere set");
   char magic[8] = {};
   uint64_t count = 0;
+  if (in.size() < 16) throw UserError(where, fmt::format("\"{}\" is not a sphere set (no FLSPHR01 header)", path));
   in.read(magic, 8);
-  in.read(reinterpret_cast<char*>(&count), 8);
-  if (!in || std::memcmp(magic, kSphereSetMagic, 8) != 0)
+  in.read(&count, 8);
+  if (std::memcmp(magic, kSphereSetMagic, 8) != 0)
     throw UserError(where, fmt::format("\"{}\" is not a sphere set (no FLSPHR01 header)", path));
-  in.seekg(0, std::ios::end);
-  uint64_t body = uint64_t(in.tellg()) - 16;
-  if (body != count * 16)
+  const uint64_t body = uint64_t(in.size()) - 16;
+  // Compared by division, so no count (2^60 + 1, say) can wrap the product.
+  if (body % 16 != 0 || body / 16 != count)
     throw UserError(where, fmt::format("sphere set \"{}\" says {} spheres but holds {} bytes of them", path, count, body));
   if (count == 0) throw UserError(where, fmt::format("sphere set \"{}\" is empty", path));
+  if (budget) budget->charge(count, SceneBudget::kBytesPerSphere, where, fmt::format("{} spheres", count));
   std::vector<glm::vec4> spheres(count);
-  in.seekg(16);
-  in.read(reinterpret_cast<char*>(spheres.data()), std::streamsize(count * 16));
-  if (!in) throw UserError(where, fmt::format("cannot read sphere set \"{}\"", path));
+  in.read(spheres.data(), size_t(count) * 16);
   for (uint64_t i = 0; i < count; ++i) {
     const glm::vec4& s = spheres[i];
     if (!std::isfinite(s.x) || !std::isfinite(s.y) || !std::isfinite(s.z) || !std::isfinite(s.w) || !(s.w > 0))
       throw UserError(where, fmt::format("sphere {} of \"{}\" is invalid (non-finite, or radius <= 0)", i, path));
+    if (std::abs(s.x) > kMaxSphereCoordinate || std::abs(s.y) > kMaxSphereCoordinate ||
+        std::abs(s.z) > kMaxSphereCoordinate || s.w > kMaxSphereCoordinate)
+      throw UserError(where, fmt::format("sphere {} of \"{}\" lies beyond +-{:g}", i, path, kMaxSphereCoordinate));
   }
   return spheres;
 }

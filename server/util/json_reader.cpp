@@ -1,5 +1,7 @@
 #include "util/json_reader.h"
 
+#include "util/input_file.h"
+
 #include <cerrno>
 #include <cmath>
 #include <cstring>
@@ -141,12 +143,7 @@ nlohmann::json parse_json_text(std::string_view text, const std::string& name) {
 }
 
 nlohmann::json parse_json_file(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw UserError({path, ""}, fmt::format("cannot open: {}", std::strerror(errno)));
-  std::stringstream buffer;
-  buffer << in.rdbuf();
-  if (in.bad()) throw UserError({path, ""}, "cannot read the file");
-  return parse_json_text(buffer.str(), path);
+  return parse_json_text(read_input_file(path, kMaxSceneFileBytes, {path, ""}, "JSON file"), path);
 }
 
 void JsonReader::fail(const std::string& problem) const { throw UserError(location(), problem); }

@@ -52,7 +52,7 @@ def test_03_bad_arguments_exit_2(run_frameless):
     assert run_frameless("bench", "--shading", "toon").returncode == 2
     assert run_frameless("bench", "--threads", 0).returncode == 2
     r = run_frameless("bench", "/no/such/scene.json", "--seconds", 0.1)
-    assert r.returncode == 2 and "cannot open" in r.stderr
+    assert r.returncode == 2 and "does not exist" in r.stderr
 
 
 def test_04_shadow_method_in_the_report(run_frameless):

@@ -144,7 +144,7 @@ def test_08_invalid_json_names_line_and_column(run_frameless, tmp_path):
 
 def test_09_missing_scene_file(run_frameless, tmp_path):
     r = run_frameless("render", tmp_path / "nope.json", "-o", tmp_path / "out.png")
-    expect_user_error(r, "nope.json", "cannot open")
+    expect_user_error(r, "nope.json", "does not exist")
 
 
 def test_10_mesh_that_fails_to_load(run_frameless, tmp_path):

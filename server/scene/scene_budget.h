@@ -1,0 +1,36 @@
+#pragma once
+// What one scene may take, counted before anything big is allocated: every source of
+// primitives (files, generators, tessellation, textures) charges its estimated bytes first, so
+// a scene file cannot make the loader allocate past the budget, whatever it asks for.
+
+#include <cstddef>
+#include <cstdint>
+#include <string>
+
+#include "util/user_error.h"
+
+namespace frameless {
+
+class SceneBudget {
+ public:
+  // Estimated bytes per primitive once built, Embree's BVH included (measured: a 35-million
+  // sphere set took 51 bytes a sphere; a 67-million triangle tessellation about 200 a triangle).
+  static constexpr size_t kBytesPerSphere = 64;
+  static constexpr size_t kBytesPerTriangle = 200;
+  static constexpr size_t kBytesPerTexel = 28;  // float RGB kept, float RGBA while decoding
+  static constexpr size_t kDefaultLimitBytes = size_t(12) << 30;
+
+  explicit SceneBudget(size_t limit_bytes = kDefaultLimitBytes) : limit_(limit_bytes) {}
+
+  // Charges `count` items of `bytes_each`; over the budget it throws a UserError at `where`
+  // naming `what`. Overflow-safe for any count.
+  void charge(uint64_t count, size_t bytes_each, const InputLocation& where, const std::string& what);
+  size_t used() const { return used_; }
+  size_t limit() const { return limit_; }
+
+ private:
+  size_t limit_;
+  size_t used_ = 0;
+};
+
+}  // namespace frameless
