@@ -4,7 +4,7 @@ JOBS ?= $(shell nproc)
 SCENE ?=
 PORT ?= 8080
 
-.PHONY: all deps build run test test-unit test-python test-tsan regen-references clean
+.PHONY: all deps build run test test-unit test-python test-tsan test-asan fuzz regen-references clean
 
 all: build
 
@@ -25,6 +25,8 @@ test: build
 	node --test client/web/tests/
 	.venv/bin/python -m pytest -q tests
 	$(MAKE) --no-print-directory test-tsan
+	$(MAKE) --no-print-directory test-asan
+	$(MAKE) --no-print-directory fuzz
 
 regen-references: build
 	tests/regression/regen-references.sh $(BUILD)/bin/frameless
@@ -41,3 +43,21 @@ $(TSAN_BUILD)/build.ninja: CMakeLists.txt
 test-tsan: deps $(TSAN_BUILD)/build.ninja
 	cmake --build $(TSAN_BUILD) -j $(JOBS) --target frameless_tests
 	TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1 suppressions=$(CURDIR)/tests/tsan.supp" $(TSAN_BUILD)/bin/frameless_tests --gtest_filter='Engine*:Frameless*:CameraMailbox*'
+
+# Every unit test again under AddressSanitizer, UndefinedBehaviorSanitizer and LeakSanitizer
+# (clang; make test runs this too), in the build that also holds the libFuzzer targets.
+ASAN_BUILD ?= build-asan
+FUZZ_SECONDS ?= 30
+$(ASAN_BUILD)/build.ninja: CMakeLists.txt
+	CC=clang CXX=clang++ cmake -S . -B $(ASAN_BUILD) -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DFRAMELESS_SANITIZE=ON -DFRAMELESS_FUZZ=ON
+
+test-asan: deps $(ASAN_BUILD)/build.ninja
+	cmake --build $(ASAN_BUILD) -j $(JOBS) --target frameless_tests fuzz_client_message fuzz_delta fuzz_scene
+	ASAN_OPTIONS="detect_leaks=1" UBSAN_OPTIONS="halt_on_error=1 print_stacktrace=1" \
+	  LSAN_OPTIONS="suppressions=$(CURDIR)/tests/lsan.supp print_suppressions=0" \
+	  $(ASAN_BUILD)/bin/frameless_tests --gtest_brief=1
+
+# Each libFuzzer target for FUZZ_SECONDS from its seed corpus (tests/fuzz/corpus/).
+fuzz: deps $(ASAN_BUILD)/build.ninja
+	cmake --build $(ASAN_BUILD) -j $(JOBS) --target fuzz_client_message fuzz_delta fuzz_scene
+	tests/fuzz/run.sh $(ASAN_BUILD)/bin $(FUZZ_SECONDS)

@@ -15,11 +15,13 @@ add_library(frameless_core STATIC
   util/json_reader.cpp
   util/input_file.cpp
   util/stderr_capture.cpp
+  util/isolated_call.cpp
   embree/device.cpp
   scene/camera.cpp
   scene/scene.cpp
   scene/scene_file.cpp
   scene/mesh_file.cpp
+  scene/ply_header.cpp
   scene/mesh_generators.cpp
   scene/sphere_set.cpp
   scene/scene_budget.cpp
@@ -78,9 +80,11 @@ target_compile_definitions(frameless PRIVATE FRAMELESS_SOURCE_DIR="${PROJECT_SOU
 
 add_executable(frameless_tests
   util/json_reader_test.cpp
+  util/isolated_call_test.cpp
   scene/camera_test.cpp
   scene/scene_test.cpp
   scene/scene_file_test.cpp
+  scene/ply_header_test.cpp
   shading/fresnel_test.cpp
   shading/ambient_test.cpp
   shading/texture_test.cpp
@@ -108,3 +112,12 @@ target_compile_definitions(frameless_tests PRIVATE
   FRAMELESS_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")
 include(GoogleTest)
 gtest_discover_tests(frameless_tests DISCOVERY_TIMEOUT 60)
+
+# libFuzzer targets (make fuzz): each links the core with the fuzzer's main.
+if(FRAMELESS_FUZZ)
+  foreach(target fuzz_client_message fuzz_delta fuzz_scene)
+    add_executable(${target} fuzz/${target}.cpp)
+    target_link_libraries(${target} PRIVATE frameless_core frameless_warnings)
+    target_link_options(${target} PRIVATE -fsanitize=fuzzer)
+  endforeach()
+endif()

@@ -149,6 +149,11 @@ DecodeResult decode_delta(const uint8_t* data, size_t size) {
   uint32_t n = get<uint32_t>(data + 40);
   if (d.tile_size == 0 || d.width == 0 || d.height == 0 || d.width > 65536 || d.height > 65536)
     return fail("bad image or tile size");
+  // Bounds before anything is sized from the header: the tile count must fit the grid's int,
+  // and no payload may decode to more than kMaxDecodedBytes (a zstd frame or a JPEG header can
+  // claim any size in a few bytes).
+  const uint64_t tiles_x = (d.width + d.tile_size - 1) / d.tile_size, tiles_y = (d.height + d.tile_size - 1) / d.tile_size;
+  if (tiles_x * tiles_y > (uint64_t(1) << 24)) return fail("too many tiles");
   const TileGrid grid(int(d.width), int(d.height), d.tile_size);
   if (n > uint32_t(grid.count()) || size < kDeltaHeaderBytes + 4 * size_t(n)) return fail("bad tile count");
   for (uint32_t i = 0; i < n; ++i) {
@@ -159,6 +164,7 @@ DecodeResult decode_delta(const uint8_t* data, size_t size) {
   const uint8_t* payload = data + kDeltaHeaderBytes + 4 * size_t(n);
   const size_t payload_size = size - (kDeltaHeaderBytes + 4 * size_t(n));
   const size_t raw = raw_payload_bytes(grid, d.tiles);
+  if (raw > kMaxDecodedBytes) return fail("the tiles' pixels exceed the decoder's limit");
   switch (d.encoding) {
     case Encoding::raw:
       if (payload_size != raw) return fail("raw payload size mismatch");
@@ -182,6 +188,7 @@ DecodeResult decode_delta(const uint8_t* data, size_t size) {
         return fail("not a JPEG");
       const int ts = d.tile_size, cols = atlas_columns(n);
       if (w != cols * ts || h != int((n + uint32_t(cols) - 1) / uint32_t(cols)) * ts) return fail("atlas size mismatch");
+      if (size_t(w) * size_t(h) * 3 > kMaxDecodedBytes) return fail("the atlas exceeds the decoder's limit");
       std::vector<uint8_t> atlas(size_t(w) * size_t(h) * 3);
       if (tjDecompress2(decompressor.handle, payload, (unsigned long)payload_size, atlas.data(), w, w * 3, h, TJPF_RGB,
                         0) != 0)

@@ -25,6 +25,8 @@ std::optional<Encoding> encoding_from_string(const std::string& name);
 std::vector<std::string> encoding_names();
 
 inline constexpr size_t kDeltaHeaderBytes = 44;
+// The most a delta's payload may decode to: a whole 3840x2160 image is 24 MiB.
+inline constexpr size_t kMaxDecodedBytes = size_t(256) << 20;
 
 struct Delta {
   Encoding encoding = Encoding::raw;

@@ -7,17 +7,25 @@
 #include <assimp/IOSystem.hpp>
 #include <assimp/Importer.hpp>
 #include <assimp/MemoryIOWrapper.h>
+#include <algorithm>
+#include <cctype>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <memory>
 #include <string_view>
 
+#include "scene/ply_header.h"
+#include "util/check.h"
 #include "util/input_file.h"
+#include "util/isolated_call.h"
 #include "util/user_error.h"
 
 namespace frameless {
 
 namespace {
+
+constexpr std::string_view kMeshExtensions[] = {".obj", ".ply", ".stl", ".off", ".gltf", ".glb"};
 
 // Assimp reads every file through this: only regular files, within the mesh's own folder, read
 // whole into memory (no parser waits on a FIFO or reads /dev/zero), and no more bytes in all
@@ -36,10 +44,12 @@ class GuardedIOSystem : public Assimp::IOSystem {
     if (std::string_view(mode).find_first_of("wa+") != std::string_view::npos || !inside_folder(file)) return nullptr;
     try {
       auto bytes = std::make_unique<std::string>(read_input_file(file, kMaxMeshFileBytes - read_, {file, ""}, "mesh file"));
-      // Assimp's PLY reader loops forever on a header that never ends.
-      if (bytes->rfind("ply", 0) == 0 && bytes->find("end_header") == std::string::npos) {
-        problem_ = "a PLY header without end_header";
-        return nullptr;
+      // Assimp's PLY reader loops forever on some malformed headers: only well-formed ones reach it.
+      if (bytes->rfind("ply", 0) == 0) {
+        if (std::string problem = find_ply_header_problem(*bytes); !problem.empty()) {
+          problem_ = problem;
+          return nullptr;
+        }
       }
       read_ += bytes->size();
       auto* stream = new Assimp::MemoryIOStream(reinterpret_cast<const uint8_t*>(bytes->data()), bytes->size());
@@ -71,10 +81,17 @@ class GuardedIOSystem : public Assimp::IOSystem {
 
 }  // namespace
 
-TriangleMesh load_mesh_file(const std::string& path, const std::string& scene_file, const std::string& json_path) {
+// In this process; load_mesh_file runs it in a child.
+TriangleMesh load_mesh_file_here(const std::string& path, const std::string& scene_file, const std::string& json_path) {
   InputLocation where{scene_file, json_path};
   // The file itself, checked here so that its problem is the message (not Assimp's guess).
   check_input_file(path, kMaxMeshFileBytes, where, "mesh file");
+  // Assimp reads some forty formats; each is code that sees hostile bytes. Meshes come in these.
+  std::string extension = std::filesystem::path(path).extension().string();
+  for (char& c : extension) c = char(std::tolower(static_cast<unsigned char>(c)));
+  if (std::find(std::begin(kMeshExtensions), std::end(kMeshExtensions), extension) == std::end(kMeshExtensions))
+    throw UserError(where, fmt::format("mesh file \"{}\": the mesh formats are .obj, .ply, .stl, .off, .gltf and .glb",
+                                       path));
   std::error_code ec;
   std::filesystem::path folder = std::filesystem::weakly_canonical(std::filesystem::path(path), ec).parent_path();
   Assimp::Importer importer;
@@ -124,6 +141,45 @@ TriangleMesh load_mesh_file(const std::string& path, const std::string& scene_fi
     }
   }
   if (mesh.triangles.empty()) throw UserError(where, fmt::format("mesh \"{}\" holds no triangles", path));
+  return mesh;
+}
+
+namespace {
+
+template <class T>
+void put(std::string& out, const std::vector<T>& v) {
+  uint64_t n = v.size();
+  out.append(reinterpret_cast<const char*>(&n), sizeof n);
+  if (n) out.append(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(T));
+}
+
+template <class T>
+void take(std::string_view& in, std::vector<T>& v) {
+  uint64_t n = 0;
+  FRAMELESS_CHECK(in.size() >= sizeof n);
+  std::memcpy(&n, in.data(), sizeof n);
+  in.remove_prefix(sizeof n);
+  FRAMELESS_CHECK(n <= in.size() / sizeof(T));
+  v.resize(n);
+  if (n) std::memcpy(v.data(), in.data(), n * sizeof(T));
+  in.remove_prefix(n * sizeof(T));
+}
+
+}  // namespace
+
+TriangleMesh load_mesh_file(const std::string& path, const std::string& scene_file, const std::string& json_path) {
+  InputLocation where{scene_file, json_path};
+  std::string bytes = call_isolated(
+      [&] {
+        TriangleMesh m = load_mesh_file_here(path, scene_file, json_path);
+        std::string out;
+        put(out, m.vertices), put(out, m.triangles), put(out, m.normals), put(out, m.uvs);
+        return out;
+      },
+      where, fmt::format("mesh \"{}\"", path));
+  TriangleMesh mesh;
+  std::string_view in = bytes;
+  take(in, mesh.vertices), take(in, mesh.triangles), take(in, mesh.normals), take(in, mesh.uvs);
   return mesh;
 }
 

@@ -18,9 +18,14 @@ class SceneBudget {
   static constexpr size_t kBytesPerSphere = 64;
   static constexpr size_t kBytesPerTriangle = 200;
   static constexpr size_t kBytesPerTexel = 28;  // float RGB kept, float RGBA while decoding
+  static constexpr size_t kBytesPerSplineLeaf = 320;  // a bicubic sub-patch and its box
   static constexpr size_t kDefaultLimitBytes = size_t(12) << 30;
 
-  explicit SceneBudget(size_t limit_bytes = kDefaultLimitBytes) : limit_(limit_bytes) {}
+  // The budget every scene load gets (default kDefaultLimitBytes); the fuzz targets lower it.
+  static void set_default_limit(size_t bytes);
+  static size_t default_limit();
+
+  explicit SceneBudget(size_t limit_bytes = default_limit()) : limit_(limit_bytes) {}
 
   // Charges `count` items of `bytes_each`; over the budget it throws a UserError at `where`
   // naming `what`. Overflow-safe for any count.

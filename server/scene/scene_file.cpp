@@ -458,6 +458,12 @@ class Loader {
     if (!r.has("tessellate") && (uint64_t(patches.size()) << (2 * depth)) > (uint64_t(1) << 22))
       (r.has("subdivision_depth") ? r.at("subdivision_depth") : r)
           .fail(fmt::format("{} patches x 4^{} leaves exceeds 4 million leaves: subdivide less", patches.size(), depth));
+    if (!r.has("tessellate")) {
+      const uint64_t leaves = uint64_t(patches.size()) << (2 * depth);
+      budget_.charge(leaves, SceneBudget::kBytesPerSplineLeaf,
+                     (r.has("subdivision_depth") ? r.at("subdivision_depth") : r).location(),
+                     fmt::format("{} spline leaves", leaves));
+    }
     uint32_t material = material_of(r);
     if (auto n = r.find("tessellate")) {
       if (r.has("subdivision_depth")) n->fail("a tessellated surface has no subdivision depth");

@@ -1,0 +1,25 @@
+// libFuzzer target: the delta decoder (clients and tests decode what a server sends; a hostile
+// server must not crash one). A delta that decodes must encode back to one that decodes alike.
+#include <cstddef>
+#include <cstdint>
+
+#include "net/delta.h"
+#include "util/check.h"
+
+using namespace frameless::net;
+
+extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
+  DecodeResult r = decode_delta(data, size);
+  if (!r.delta) {
+    FRAMELESS_CHECK(!r.error.empty());
+    return 0;
+  }
+  const Delta& d = *r.delta;
+  FRAMELESS_CHECK(d.rgb.size() == raw_payload_bytes(TileGrid(int(d.width), int(d.height), d.tile_size), d.tiles));
+  if (d.encoding != Encoding::jpeg) {
+    std::vector<uint8_t> again = encode_delta(d);
+    DecodeResult back = decode_delta(again.data(), again.size());
+    FRAMELESS_CHECK(back.delta && back.delta->rgb == d.rgb && back.delta->tiles == d.tiles);
+  }
+  return 0;
+}

@@ -1,0 +1,77 @@
+// libFuzzer target: the scene loader and every file it reads. The first byte picks what the
+// rest is: a scene document itself, or one of the files a fixed scene names (PLY, OBJ, sphere
+// set, Bezier patches, a NURBS surface file, a PNG texture), written to a private folder. A
+// load either builds a scene or throws a UserError; anything else (a crash, a hang, an
+// allocation past the lowered scene budget) is a bug.
+#include <unistd.h>
+
+#include <cstddef>
+#include <cstdint>
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include "scene/scene_budget.h"
+#include "scene/scene_file.h"
+#include "util/json_reader.h"
+#include "util/user_error.h"
+
+using namespace frameless;
+
+namespace {
+
+struct Kind {
+  const char* file;    // the name the input is written to ("" for the scene itself)
+  const char* object;  // the object of the fixed scene that reads it
+};
+
+const Kind kKinds[] = {
+    {"", ""},
+    {"in.ply", R"({"type": "mesh", "file": "in.ply", "material": "m"})"},
+    {"in.obj", R"({"type": "mesh", "file": "in.obj", "material": "m"})"},
+    {"in.bin", R"({"type": "sphere_set", "file": "in.bin", "material": "m"})"},
+    {"in.bpt", R"({"type": "bezier_patches", "file": "in.bpt", "subdivision_depth": 2, "material": "m"})"},
+    {"in.json", R"({"type": "nurbs_set", "file": "in.json", "subdivision_depth": 1, "material": "m"})"},
+    {"in.png", R"({"type": "sphere", "center": [0, 0, 0], "radius": 1, "material": "t"})"},
+};
+
+const std::filesystem::path& folder() {
+  static const std::filesystem::path f = [] {
+    auto p = std::filesystem::temp_directory_path() / ("frameless-fuzz-scene-" + std::to_string(::getpid()));
+    std::filesystem::create_directories(p);
+    return p;
+  }();
+  return f;
+}
+
+}  // namespace
+
+extern "C" int LLVMFuzzerInitialize(int*, char***) {
+  SceneBudget::set_default_limit(size_t(256) << 20);  // within libFuzzer's 2 GB RSS limit
+  return 0;
+}
+
+extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
+  if (size == 0) return 0;
+  const Kind& kind = kKinds[data[0] % std::size(kKinds)];
+  std::string rest(reinterpret_cast<const char*>(data) + 1, size - 1);
+  try {
+    nlohmann::json doc;
+    if (!*kind.file) {
+      doc = parse_json_text(rest, "fuzz.json");
+    } else {
+      std::ofstream(folder() / kind.file, std::ios::binary | std::ios::trunc) << rest;
+      doc = nlohmann::json::parse(R"({"camera": {"eye": [0, 0, 5], "look_at": [0, 0, 0]},
+        "materials": {"m": {"type": "diffuse"}}, "lights": [{"type": "point", "position": [2, 3, 4]}]})");
+      doc["objects"].push_back(nlohmann::json::parse(kind.object));
+      if (std::string_view(kind.file) == "in.png") {
+        doc["textures"]["image"] = {{"type", "image"}, {"file", "in.png"}};
+        doc["materials"]["t"] = {{"type", "diffuse"}, {"texture", "image"}};
+      }
+    }
+    Scene scene = load_scene_json(doc, "fuzz.json", folder());
+  } catch (const UserError&) {
+    // the expected refusal
+  }
+  return 0;
+}

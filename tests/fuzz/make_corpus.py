@@ -1,0 +1,77 @@
+#!/usr/bin/env python3
+"""Writes the fuzz targets' seed corpora (tests/fuzz/corpus/TARGET/): the protocol vectors, the
+shipped scenes, every hostile input the tests know (tests/hostile_inputs.py) and the bad client
+messages the service tests send. Deterministic; run it again after adding a reproducer and
+commit what changes:  .venv/bin/python tests/fuzz/make_corpus.py"""
+import json
+import pathlib
+import shutil
+import struct
+import sys
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(ROOT / "tests"))
+from hostile_inputs import IMAGE_FILES, MESH_FILES, SPHERE_SET_FILES  # noqa: E402
+
+CORPUS = ROOT / "tests" / "fuzz" / "corpus"
+# The first byte of a scene-target input picks the kind (server/fuzz/fuzz_scene.cpp).
+SCENE, PLY, OBJ, SPHERES, BPT, NURBS, PNG = range(7)
+
+
+def client_message_seeds():
+    seeds = {f.stem: f.read_bytes() for f in sorted((ROOT / "proto" / "vectors").glob("client_*.json"))}
+    seeds.update({
+        "invalid_json": b"{nope", "array": b"[1, 2, 3]", "nan": b'{"type": "camera", "fov": NaN}',
+        "huge_number": b'{"type": "settings", "width": 1e999}', "deep": b"[" * 5000 + b"]" * 5000,
+        "query": b"session=demo&token=0123456789abcdef", "query_twice": b"session=a&session=b",
+        "origin_host": b"http://127.0.0.1:8080\n127.0.0.1:8080", "rebinding": b"http://evil.example:8080\nevil.example:8080",
+        "v6_host": b"http://[::1]:8080\n[::1]:8080", "not_utf8": b'{"type": "hello", "client": "\xff\xfe"}',
+    })
+    return seeds
+
+
+def delta_seeds():
+    seeds = {f.stem: f.read_bytes() for f in sorted((ROOT / "proto" / "vectors").glob("*.bin"))}
+    header = lambda enc, w, h, tile, n: struct.pack("<4sBBHIIddIII", b"FLD1", enc, 0, tile, 1, 0, 0.0, 0.0, w, h, n)
+    # A zstd frame header claiming 4 GiB in a few bytes, and a grid of 2^32 one-pixel tiles.
+    seeds["zstd_claims_4gib"] = header(1, 65536, 65536, 1, 1) + struct.pack("<I", 0) + \
+        b"\x28\xb5\x2f\xfd\xa0\x00\x00\x00\x00\x01\x00\x00"
+    seeds["tiles_overflow"] = header(0, 65536, 65536, 1, 0)
+    return seeds
+
+
+def scene_seeds():
+    seeds = {}
+    for f in sorted((ROOT / "scenes").glob("*.json")):
+        seeds[f"scene_{f.stem}"] = bytes([SCENE]) + f.read_bytes()
+    for name, (file, data) in MESH_FILES.items():
+        seeds[name] = bytes([PLY if file.endswith(".ply") else OBJ]) + data
+    seeds["ply_good"] = bytes([PLY]) + MESH_FILES["ply_index_out_of_range"][1].replace(b"3 0 1 7", b"3 0 1 2")
+    seeds["obj_good"] = bytes([OBJ]) + b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n"
+    for name, data in SPHERE_SET_FILES.items():
+        seeds[name] = bytes([SPHERES]) + data
+    seeds["spheres_good"] = bytes([SPHERES]) + b"FLSPHR01" + struct.pack("<Q4f", 1, 0, 0, 0, 1)
+    seeds["bpt_good"] = bytes([BPT]) + ("1\n3 3\n" + "".join(f"{i % 4} {i // 4} {(i % 3) * 0.1}\n" for i in range(16))).encode()
+    seeds["bpt_huge_count"] = bytes([BPT]) + b"1000000\n3 3\n0 0 0\n"
+    nurbs = {"surfaces": [{"degree_u": 1, "degree_v": 1, "n_u": 2, "n_v": 2, "knots_u": [0, 0, 1, 1],
+                           "knots_v": [0, 0, 1, 1], "weights": [1, 1, 1, 1],
+                           "control_points": [[0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, 0]]}]}
+    seeds["nurbs_good"] = bytes([NURBS]) + json.dumps(nurbs).encode()
+    for name, data in IMAGE_FILES.items():
+        seeds[name] = bytes([PNG]) + data
+    return seeds
+
+
+def main():
+    for target, seeds in (("fuzz_client_message", client_message_seeds()), ("fuzz_delta", delta_seeds()),
+                          ("fuzz_scene", scene_seeds())):
+        folder = CORPUS / target
+        shutil.rmtree(folder, ignore_errors=True)
+        folder.mkdir(parents=True)
+        for name, data in seeds.items():
+            (folder / name).write_bytes(data)
+        print(f"{target}: {len(seeds)} seeds")
+
+
+if __name__ == "__main__":
+    main()
