@@ -1,12 +1,14 @@
 // Opens the browser client at URL and waits until deltas stream:
-//   node stream_once.mjs URL
+//   node stream_once.mjs URL [--ignore-https-errors]
 // prints {streaming, location, problems} as one JSON line (location: the address bar after load).
+// --ignore-https-errors: trust a self-signed certificate (the TLS proxy test).
 import { launchChromium } from './chromium.mjs';
 
-const [url] = process.argv.slice(2);
+const [url, ...flags] = process.argv.slice(2);
 const browser = await launchChromium();
 try {
-  const page = await browser.newPage({ viewport: { width: 400, height: 300 } });
+  const page = await browser.newPage({ viewport: { width: 400, height: 300 },
+                                       ignoreHTTPSErrors: flags.includes('--ignore-https-errors') });
   const problems = [];
   page.on('pageerror', (e) => problems.push(e.message));
   await page.goto(url);
