@@ -4,6 +4,7 @@
 #include <fmt/format.h>
 
 #include <cstdio>
+#include <new>
 #include <vector>
 
 #include "cmd/commands.h"
@@ -35,6 +36,10 @@ int main(int argc, char** argv) {
   } catch (const UserError& e) {
     std::fprintf(stderr, "frameless: %s\n", e.what());
     return kUserErrorExitCode;
+  } catch (const std::bad_alloc&) {
+    // Past the scene budget's estimates: the machine itself has no more memory to give.
+    std::fprintf(stderr, "frameless: out of memory\n");
+    return 1;
   } catch (const std::exception& e) {
     log::error("{}", e.what());
     return 1;

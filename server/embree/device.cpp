@@ -22,6 +22,9 @@ const char* error_name(RTCError code) {
 }
 
 void on_error(void*, RTCError code, const char* message) {
+  // Running out of memory is the user's scene being too big for the machine: the scene
+  // builder reports it as the one line of a UserError, so it is not logged twice.
+  if (code == RTC_ERROR_OUT_OF_MEMORY) return;
   log::error("embree: {}: {}", error_name(code), message ? message : "");
 }
 

@@ -42,8 +42,7 @@ namespace {
 
 // Embree returns NULL buffers (and leaves an error) when it cannot allocate: the scene is too big
 // for this machine, which the user can change, so it is a one-line user error, not a crash.
-[[noreturn]] void throw_embree_error(RTCDevice device, const std::string& what) {
-  RTCError e = rtcGetDeviceError(device);
+[[noreturn]] void throw_embree_error(RTCError e, const std::string& what) {
   throw UserError(fmt::format("Embree could not make {}: {}", what,
                               e == RTC_ERROR_OUT_OF_MEMORY ? "out of memory" : "error " + std::to_string(int(e))));
 }
@@ -61,7 +60,7 @@ uint32_t SceneBuilder::add_spheres(const std::vector<glm::vec4>& spheres, uint32
   embree::Geometry geometry(rtcNewGeometry(scene_.device_.get(), RTC_GEOMETRY_TYPE_SPHERE_POINT));
   auto* points = static_cast<glm::vec4*>(rtcSetNewGeometryBuffer(
       geometry.get(), RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT4, sizeof(glm::vec4), spheres.size()));
-  if (!points) throw_embree_error(scene_.device_.get(), fmt::format("{} spheres", spheres.size()));
+  if (!points) throw_embree_error(rtcGetDeviceError(scene_.device_.get()), fmt::format("{} spheres", spheres.size()));
   std::memcpy(points, spheres.data(), spheres.size() * sizeof(glm::vec4));
   for (const glm::vec4& s : spheres) {
     scene_.bounds_.extend(glm::vec3(s) - glm::vec3(s.w));
@@ -90,7 +89,7 @@ uint32_t SceneBuilder::add_triangles(const std::vector<glm::vec3>& vertices, con
                                                         3 * sizeof(float), vertices.size() + 1));
   auto* t = static_cast<glm::uvec3*>(rtcSetNewGeometryBuffer(geometry.get(), RTC_BUFFER_TYPE_INDEX, 0,
                                                              RTC_FORMAT_UINT3, sizeof(glm::uvec3), triangles.size()));
-  if (!v || !t) throw_embree_error(scene_.device_.get(), fmt::format("{} triangles", triangles.size()));
+  if (!v || !t) throw_embree_error(rtcGetDeviceError(scene_.device_.get()), fmt::format("{} triangles", triangles.size()));
   std::memcpy(v, vertices.data(), vertices.size() * sizeof(glm::vec3));
   std::memcpy(t, triangles.data(), triangles.size() * sizeof(glm::uvec3));
   for (const glm::vec3& p : vertices) scene_.bounds_.extend(p);
@@ -166,8 +165,7 @@ LightBeam make_beam(const Light& light, const Bounds& bounds, int rays) {
 
 Scene SceneBuilder::finish() {
   rtcCommitScene(scene_.rtc_scene_.get());
-  if (rtcGetDeviceError(scene_.device_.get()) != RTC_ERROR_NONE)
-    throw_embree_error(scene_.device_.get(), "the scene's BVH");
+  if (RTCError e = rtcGetDeviceError(scene_.device_.get()); e != RTC_ERROR_NONE) throw_embree_error(e, "the scene's BVH");
   for (Scene::GeometryRecord& g : scene_.geometries_)
     g.textured = std::visit([](const auto& m) { return m.texture >= 0; }, scene_.materials.at(g.material));
   float extent = scene_.bounds_.empty() ? 1.0f : scene_.bounds_.diagonal();

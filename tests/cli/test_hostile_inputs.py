@@ -109,3 +109,20 @@ def test_06_tessellation_and_generators_are_held_to_the_scene_budget(run_framele
     knot = {"type": "mesh", "generate": {"shape": "torus_knot", "segments": 100000, "sides": 500}, "material": "m"}
     expect_user_error(run_frameless, tmp_path, scene_with(tmp_path, knot), "/objects/0/generate", "scene budget")
     assert "MiB" in line
+
+
+def test_07_running_out_of_memory_is_one_line_not_a_crash(frameless_bin, tmp_path):
+    # Embree's NULL buffers and failed builds, and any allocation past what the budget foresaw,
+    # under an address-space limit far below what the scene needs.
+    import resource
+    import subprocess
+    scene = scene_with(tmp_path, {"type": "sphere_set", "generate": {"count": 20_000_000, "min": [-1, -1, -1],
+                                  "max": [1, 1, 1], "radius": [0.001, 0.002]}, "material": "m"})
+    for limit_mib in (700, 1000, 1400):
+        def limit():
+            resource.setrlimit(resource.RLIMIT_AS, (limit_mib << 20, limit_mib << 20))
+        r = subprocess.run([str(frameless_bin), "render", str(scene), "-o", str(tmp_path / "o.png"), "--width", "8",
+                            "--height", "8", "--threads", "1"], capture_output=True, text=True, timeout=300,
+                           preexec_fn=limit)
+        lines = r.stderr.strip().splitlines()
+        assert r.returncode in (1, 2) and len(lines) == 1 and "out of memory" in lines[0], (limit_mib, r)
