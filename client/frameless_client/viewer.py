@@ -35,6 +35,10 @@ out vec4 color;
 void main() { color = vec4(texture(image, uv).rgb, 1.0); }"""
 
 
+# Close codes that refuse what the client sent (PROTOCOL.md): reconnecting would repeat them.
+REFUSALS = (1003, 1007, 1008, 1009)
+
+
 class Network(threading.Thread):
     """Owns the connection; reconnects (backing off) until stopped. Shares with the GL thread:
     `lock` over the framebuffer, `camera` (the newest to send), `drawn_seq`, and `status`."""
@@ -51,6 +55,8 @@ class Network(threading.Thread):
         self.connected_once = False
         self.stop_requested = threading.Event()
         self.loop = None
+
+    refused = None  # why the server refused this client, when it did: no reconnecting then
 
     def say(self, status):
         if status != self.status:
@@ -80,6 +86,15 @@ class Network(threading.Thread):
                 return
             except Exception as e:  # every way a connection ends: refused, closed, protocol
                 code = getattr(getattr(e, "rcvd", None), "code", None)
+                status = getattr(getattr(e, "response", None), "status_code", None)
+                # The server refused what this client sends (a bad token, Origin, URL or message):
+                # trying again would only repeat it (PROTOCOL.md, close codes and HTTP refusals).
+                if code in REFUSALS or status in (400, 401, 403, 404):
+                    why = getattr(getattr(e, "rcvd", None), "reason", "") or \
+                        (getattr(e.response, "body", b"") or b"").decode(errors="replace").strip()
+                    self.refused = f"refused by {self.url} ({code or status}): {why}"
+                    self.say(self.refused)
+                    return
                 reason = f"closed by the server ({code})" if code else (str(e) or type(e).__name__)
                 self.say(f"cannot reach {self.url}: {reason}; retrying" if not self.connected_once
                          else f"connection to {self.url} lost: {reason}; reconnecting")
@@ -177,7 +192,7 @@ def run_headless(network: Network, args) -> int:
     renderer, hud = Renderer(ctx), Hud()
     fbo = None
     deadline = time.monotonic() + args.seconds if args.seconds else None
-    while deadline is None or time.monotonic() < deadline:
+    while (deadline is None or time.monotonic() < deadline) and not network.refused:
         renderer.upload(network)
         if renderer.texture is not None and (fbo is None or fbo.size != renderer.texture.size):
             fbo = ctx.simple_framebuffer(renderer.texture.size)
@@ -191,6 +206,8 @@ def run_headless(network: Network, args) -> int:
 
 def finish(network, target, args) -> int:
     network.stop()
+    if network.refused:
+        return 2
     if args.screenshot:
         if target is None:
             print(f"frameless-view: nothing to save: no image arrived from {args.url}", file=sys.stderr)
@@ -265,7 +282,7 @@ def run_window(network: Network, args) -> int:
     glfw.set_key_callback(window, on_key)
 
     start = last = time.monotonic()
-    while not glfw.window_should_close(window):
+    while not glfw.window_should_close(window) and not network.refused:
         now = time.monotonic()
         if args.seconds and now - start >= args.seconds:
             break

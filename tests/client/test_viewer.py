@@ -113,3 +113,17 @@ def test_05_the_token_comes_from_the_option_or_the_environment(tmp_path):
             expect_matches(shot, still(tmp_path))
     finally:
         s.stop()
+
+
+def test_06_a_refusal_is_one_line_and_no_retry():
+    s = LiveServer("--token", "viewer-token-0123456789", width=W, height=H)
+    try:
+        for extra in ([], ["--token", "wrong-token-0123456789"]):
+            r = subprocess.run([str(VIEW), s.ws, "--headless", "--seconds", "30", *extra], capture_output=True,
+                               text=True, timeout=60)
+            assert r.returncode == 2, r
+            lines = [line for line in r.stderr.splitlines() if line.startswith("frameless-view:")]
+            assert len(lines) == 1 and "refused by" in lines[0], r.stderr
+            assert "token" in lines[0], lines[0]
+    finally:
+        s.stop()
