@@ -266,6 +266,11 @@ def test_08_a_thousand_connections_come_and_go(server):
     before = (fds(), threads())
     run(go())
     server.wait_for_metrics(no_sessions_left)
+    # The server closes its side of the last HTTP connection a moment after the client's: wait
+    # for the figures to come back, and fail only if they never do.
+    deadline = time.monotonic() + 30
+    while (fds(), threads()) != before and time.monotonic() < deadline:
+        time.sleep(0.05)
     assert (fds(), threads()) == before, f"fds and threads before {before}, after {(fds(), threads())}"
 
 
