@@ -247,11 +247,16 @@ def test_07_every_kind_of_bad_client_leaves_no_session_or_view(server):
 
 
 def test_08_a_thousand_connections_come_and_go(server):
-    def fds():
-        return len(os.listdir(f"/proc/{server.process.pid}/fd"))
-
-    def threads():
-        return len(os.listdir(f"/proc/{server.process.pid}/task"))
+    def figures():
+        """(fds, threads) once they hold still: the server closes its side of the last HTTP
+        request (the metrics poll) a moment after the client, so one sample may catch it."""
+        seen, same, deadline = None, 0, time.monotonic() + 30
+        while same < 10 and time.monotonic() < deadline:
+            now = (len(os.listdir(f"/proc/{server.process.pid}/fd")), len(os.listdir(f"/proc/{server.process.pid}/task")))
+            same = same + 1 if now == seen else 0
+            seen = now
+            time.sleep(0.05)
+        return seen
 
     async def one():
         ws = await open_client(server.ws)
@@ -263,15 +268,11 @@ def test_08_a_thousand_connections_come_and_go(server):
             await asyncio.gather(*(one() for _ in range(8)))
     run(one())
     server.wait_for_metrics(no_sessions_left)
-    before = (fds(), threads())
+    before = figures()
     run(go())
     server.wait_for_metrics(no_sessions_left)
-    # The server closes its side of the last HTTP connection a moment after the client's: wait
-    # for the figures to come back, and fail only if they never do.
-    deadline = time.monotonic() + 30
-    while (fds(), threads()) != before and time.monotonic() < deadline:
-        time.sleep(0.05)
-    assert (fds(), threads()) == before, f"fds and threads before {before}, after {(fds(), threads())}"
+    after = figures()
+    assert after == before, f"fds and threads before {before}, after {after}"
 
 
 # --- limits --------------------------------------------------------------------------------
