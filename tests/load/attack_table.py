@@ -131,7 +131,10 @@ def binary_frame_leak(binary):
             pass
     try:
         before = s.rss_mib()
-        asyncio.run(asyncio.wait_for(asyncio.gather(*(one() for _ in range(10))), 120))
+
+        async def ten():
+            await asyncio.gather(*(one() for _ in range(10)))
+        asyncio.run(asyncio.wait_for(ten(), 120))
         time.sleep(3)  # a measurement: let whatever cleanup there is happen
         return {"rss_before_mib": before, "rss_after_mib": s.rss_mib(),
                 "sessions_active_after": s.metric("frameless_sessions_active"),
@@ -307,10 +310,13 @@ def sigterm_stalled(binary):
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("binary")
+    ap.add_argument("--only", nargs="*", help="probe names to run (default: all)")
     a = ap.parse_args()
     out = {}
     for probe in (file_read, origin, bind_without_token, binary_frame_leak, emfile, loaders, camera_flood,
                   resize_stall, sigterm_stalled):
+        if a.only and probe.__name__ not in a.only:
+            continue
         try:
             out[probe.__name__] = probe(a.binary)
         except Exception as e:
