@@ -46,6 +46,9 @@ bool write_all(int fd, const char* data, size_t size) {
   // show: the parent says what happened in one line.
   int null = ::open("/dev/null", O_WRONLY | O_CLOEXEC);
   if (null >= 0) ::dup2(null, STDERR_FILENO), ::dup2(null, STDOUT_FILENO);
+  // A crash ends the child by its signal, so the parent can name it, whatever handlers the
+  // parent had (a sanitizer's, which would turn it into an exit code).
+  for (int sig : {SIGSEGV, SIGBUS, SIGABRT, SIGFPE, SIGILL}) ::signal(sig, SIG_DFL);
   if (!kSanitized) {
     rlimit as{limits.address_space_bytes, limits.address_space_bytes};
     ::setrlimit(RLIMIT_AS, &as);
