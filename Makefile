@@ -34,15 +34,15 @@ regen-references: build
 clean:
 	rm -rf $(BUILD)
 
-# The engine tests again under ThreadSanitizer (make test runs this too): the render threads,
-# the camera mailbox and the display words must be free of data races.
+# The engine and session tests again under ThreadSanitizer (make test runs this too): the render threads,
+# the camera mailbox, the display words and the View builder must be free of data races.
 TSAN_BUILD ?= build-tsan
 $(TSAN_BUILD)/build.ninja: CMakeLists.txt
 	cmake -S . -B $(TSAN_BUILD) -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DFRAMELESS_TSAN=ON
 
 test-tsan: deps $(TSAN_BUILD)/build.ninja
 	cmake --build $(TSAN_BUILD) -j $(JOBS) --target frameless_tests
-	TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1 suppressions=$(CURDIR)/tests/tsan.supp" $(TSAN_BUILD)/bin/frameless_tests --gtest_filter='Engine*:Frameless*:CameraMailbox*'
+	TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1 suppressions=$(CURDIR)/tests/tsan.supp" $(TSAN_BUILD)/bin/frameless_tests --gtest_filter='Engine*:Frameless*:CameraMailbox*:SessionTest*'
 
 # Every unit test again under AddressSanitizer, UndefinedBehaviorSanitizer and LeakSanitizer
 # (clang; make test runs this too), in the build that also holds the libFuzzer targets.
