@@ -89,8 +89,10 @@ def main():
         settle(port)
         out["before"] = process_figures(proc.pid)
         t0 = time.monotonic()
+        async def four():
+            await asyncio.gather(*(one_client(url) for _ in range(4)))
         for i in range(0, a.reconnects, 4):
-            asyncio.run(asyncio.wait_for(asyncio.gather(*(one_client(url) for _ in range(4))), 120))
+            asyncio.run(asyncio.wait_for(four(), 120))
         out["reconnect_seconds"] = round(time.monotonic() - t0, 1)
         m = settle(port)
         out["after"] = process_figures(proc.pid)
