@@ -45,6 +45,13 @@ def tls_proxy(tmp_path):
                     "-addext", "subjectAltName=IP:127.0.0.1", "-keyout", str(key), "-out", str(cert)],
                    check=True, capture_output=True)
     server = LiveServer("--token", TOKEN, width=96, height=64)
+    try:
+        yield from proxy_in_front(tmp_path, cert, key, server)
+    finally:
+        server.stop()
+
+
+def proxy_in_front(tmp_path, cert, key, server):
     port = free_port()
     site = render_template((DEPLOY / "nginx" / "frameless.conf.template").read_text(), {
         "FRAMELESS_LISTEN": f"127.0.0.1:{port}", "FRAMELESS_UPSTREAM": f"127.0.0.1:{server.port}",
@@ -73,19 +80,21 @@ http {{
                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 30
     while True:
-        assert nginx.poll() is None, nginx.stderr.read()
+        if nginx.poll() is not None:
+            raise AssertionError(f"nginx exited: {nginx.stderr.read()}")
         try:
             socket.create_connection(("127.0.0.1", port), timeout=1).close()
             break
         except OSError:
-            assert time.monotonic() < deadline, "nginx did not listen"
+            if time.monotonic() > deadline:
+                nginx.kill()
+                raise AssertionError("nginx did not listen")
             time.sleep(0.05)
     try:
         yield f"https://127.0.0.1:{port}", cert, server
     finally:
         nginx.terminate()
         nginx.wait(timeout=30)
-        server.stop()
 
 
 def test_01_the_python_viewer_streams_over_wss_through_nginx(tls_proxy, tmp_path):

@@ -55,7 +55,8 @@ def settle(port, timeout=30):
 
 
 async def one_client(url):
-    async with connect(url, max_size=p.MAX_DELTA_BYTES) as ws:
+    # close_timeout: a close handshake can stall for the client's timeout (see the session note); not what this measures.
+    async with connect(url, max_size=p.MAX_DELTA_BYTES, close_timeout=1) as ws:
         await ws.send(p.hello())
         while not isinstance(await asyncio.wait_for(ws.recv(), 30), bytes):
             pass
