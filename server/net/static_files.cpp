@@ -1,47 +1,10 @@
 #include "net/static_files.h"
 
-#include <fcntl.h>
-#include <sys/stat.h>
-#include <unistd.h>
-
 #include <fmt/format.h>
 
-#include <cerrno>
-#include <cstring>
+#include "util/input_file.h"
 
 namespace frameless::net {
-namespace {
-
-// Reads a regular file that is not a link, at most `limit` bytes. O_NOFOLLOW refuses a link
-// as the last component; fstat on the opened descriptor decides "regular" for what was opened,
-// so a file swapped between a check and the open cannot slip through. O_NONBLOCK keeps a FIFO
-// from blocking the open.
-std::string read_regular_file(const std::string& path, size_t limit) {
-  int fd = ::open(path.c_str(), O_RDONLY | O_NOFOLLOW | O_NONBLOCK | O_CLOEXEC);
-  if (fd < 0) throw std::runtime_error(errno == ELOOP ? "a symbolic link" : std::strerror(errno));
-  struct stat st {};
-  if (::fstat(fd, &st) != 0 || !S_ISREG(st.st_mode)) {
-    ::close(fd);
-    throw std::runtime_error("not a regular file");
-  }
-  if (size_t(st.st_size) > limit) {
-    ::close(fd);
-    throw std::runtime_error(fmt::format("{} bytes, over the limit of {}", st.st_size, limit));
-  }
-  std::string body(size_t(st.st_size), '\0');
-  size_t done = 0;
-  while (done < body.size()) {
-    ssize_t n = ::read(fd, body.data() + done, body.size() - done);
-    if (n < 0 && errno == EINTR) continue;
-    if (n <= 0) break;
-    done += size_t(n);
-  }
-  ::close(fd);
-  body.resize(done);
-  return body;
-}
-
-}  // namespace
 
 const std::vector<StaticRoute> kStaticRoutes = {
     {"/", "web", "index.html"},
@@ -74,11 +37,12 @@ StaticFiles StaticFiles::load(const std::string& web_root, const std::string& ve
     const std::string& root = route.root == "vendor" ? vendor_root : web_root;
     std::string path = root + "/" + std::string(route.file);
     try {
-      if (root.empty()) throw std::runtime_error("no folder configured");
-      files.files_.emplace(std::string(route.url_path),
-                           StaticFile{content_type_for(route.file), read_regular_file(path, kMaxFileBytes)});
-    } catch (const std::exception& e) {
-      files.problems_.push_back(fmt::format("{} ({}): {}", route.url_path, path, e.what()));
+      if (root.empty()) throw UserError("no folder configured");
+      // Read once, now: links, FIFOs, devices and oversized files are refused here, not served.
+      std::string body = read_input_file(path, kMaxFileBytes, {path, ""}, "file", InputFile::Links::refuse);
+      files.files_.emplace(std::string(route.url_path), StaticFile{content_type_for(route.file), std::move(body)});
+    } catch (const UserError& e) {
+      files.problems_.push_back(fmt::format("{} ({}): {}", route.url_path, path, e.problem()));
     }
   }
   return files;

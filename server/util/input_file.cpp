@@ -13,7 +13,8 @@ namespace frameless {
 
 // Opens without blocking (a FIFO's open would wait for a writer) and checks what was opened,
 // not what the name pointed to a moment before.
-InputFile::InputFile(const std::string& path, size_t max_bytes, const InputLocation& where, std::string_view what)
+InputFile::InputFile(const std::string& path, size_t max_bytes, const InputLocation& where, std::string_view what,
+                     Links links)
     : path_(path), what_(what), where_(where) {
   // "mesh file "x.ply" is ...", or just "is ..." when the location already names the file.
   const bool named = where_.json_path.empty() && where_.file == path_;
@@ -22,8 +23,9 @@ InputFile::InputFile(const std::string& path, size_t max_bytes, const InputLocat
     if (fd_ >= 0) ::close(fd_);
     throw UserError(where_, subject + problem);
   };
-  fd_ = ::open(path.c_str(), O_RDONLY | O_NONBLOCK | O_CLOEXEC);
+  fd_ = ::open(path.c_str(), O_RDONLY | O_NONBLOCK | O_CLOEXEC | (links == Links::refuse ? O_NOFOLLOW : 0));
   if (fd_ < 0 && errno == ENOENT) refuse("does not exist");
+  if (fd_ < 0 && errno == ELOOP && links == Links::refuse) refuse("is a symbolic link");
   if (fd_ < 0) refuse(fmt::format("cannot be opened: {}", std::strerror(errno)));
   struct stat st {};
   if (::fstat(fd_, &st) != 0) refuse(fmt::format("cannot be read: {}", std::strerror(errno)));
@@ -55,8 +57,8 @@ std::string InputFile::read_rest() {
 }
 
 std::string read_input_file(const std::string& path, size_t max_bytes, const InputLocation& where,
-                            std::string_view what) {
-  return InputFile(path, max_bytes, where, what).read_rest();
+                            std::string_view what, InputFile::Links links) {
+  return InputFile(path, max_bytes, where, what, links).read_rest();
 }
 
 size_t check_input_file(const std::string& path, size_t max_bytes, const InputLocation& where, std::string_view what) {

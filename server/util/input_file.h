@@ -23,7 +23,11 @@ inline constexpr size_t kMaxImageFileBytes = size_t(512) << 20;     // texture i
 // ("mesh file", "sphere set").
 class InputFile {
  public:
-  InputFile(const std::string& path, size_t max_bytes, const InputLocation& where, std::string_view what);
+  // links: whether a symbolic link as the last component is followed (a user's scene may link
+  // its files; the service's own file list never does).
+  enum class Links { follow, refuse };
+  InputFile(const std::string& path, size_t max_bytes, const InputLocation& where, std::string_view what,
+            Links links = Links::follow);
   ~InputFile();
   InputFile(const InputFile&) = delete;
   InputFile& operator=(const InputFile&) = delete;
@@ -43,7 +47,7 @@ class InputFile {
 
 // The whole file.
 std::string read_input_file(const std::string& path, size_t max_bytes, const InputLocation& where,
-                            std::string_view what);
+                            std::string_view what, InputFile::Links links = InputFile::Links::follow);
 // Checks that the file is regular and within the cap, for a library that opens files by name;
 // returns its size.
 size_t check_input_file(const std::string& path, size_t max_bytes, const InputLocation& where, std::string_view what);
