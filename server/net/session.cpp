@@ -126,8 +126,10 @@ void Session::view_built(std::shared_ptr<engine::View> view, std::pair<int, int>
   reset_tile_cache();
   for (SessionClient* c : std::set<SessionClient*>(clients_)) c->view_ready();
   // The settings at the new size, after the ones that answered the request at the old size.
-  if (replacing)
-    for (SessionClient* c : clients_) c->settings_changed(settings_json());
+  if (replacing) {
+    const nlohmann::json settings = settings_json();
+    for (SessionClient* c : clients_) c->settings_changed(settings);
+  }
 }
 
 uint32_t Session::set_camera(SessionClient* from, const CameraMessage& camera) {
