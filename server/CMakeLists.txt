@@ -18,6 +18,7 @@ add_library(frameless_core STATIC
   util/isolated_call.cpp
   embree/device.cpp
   scene/camera.cpp
+  scene/camera_path.cpp
   scene/scene.cpp
   scene/scene_file.cpp
   scene/mesh_file.cpp

@@ -97,6 +97,7 @@ def main():
              "max_unacked": 2, "mode": "frameless",
              "scene": {"name": "default", "bounds": {"min": [-30, 0, -30], "max": [30, 2, 30]}},
              "camera": {"seq": 0, "eye": [0, 1.6, 6.2], "look_at": [0, 0.8, 0], "up": [0, 1, 0], "fov": 40},
+             "scene_time": 12.5,
              "settings": {"alpha": 1.0, "jitter": False, "shadows": True},
              "limits": {"max_message_bytes": 65536, "max_width": 3840, "max_height": 2160,
                         "min_width": 16, "min_height": 16}}

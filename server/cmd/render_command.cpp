@@ -1,6 +1,7 @@
 #include <OpenImageIO/imageio.h>
 #include <fmt/format.h>
 
+#include <cstdio>
 #include <filesystem>
 #include <memory>
 #include <thread>
@@ -8,6 +9,7 @@
 #include "cmd/commands.h"
 #include "cmd/scene_argument.h"
 #include "render/still.h"
+#include "scene/camera_path.h"
 #include "util/user_error.h"
 
 namespace frameless::cmd {
@@ -21,6 +23,7 @@ struct RenderOptions {
   int spp = 0;     // 0: the scene's
   int threads = 0; // 0: every core
   float time = 0.0f;
+  std::string camera_path;  // render every camera of this file into one raw file
   SceneOverrides overrides;
 };
 
@@ -40,8 +43,47 @@ void check_output_path(const std::string& path) {
   }
 }
 
+bool is_raw_output(const std::string& path) { return std::filesystem::path(path).extension() == ".rgb"; }
+
+// One frame after another, each width x height x 3 bytes, rows top to bottom, the bytes the
+// display holds: what a client that applied every delta of a still camera has.
+void write_raw_frame(std::FILE* out, const Image& image, const std::string& path) {
+  std::vector<uint8_t> bytes(image.pixels.size() * 3);
+  for (size_t i = 0; i < image.pixels.size(); ++i) {
+    uint32_t p = pack_rgba8(image.pixels[i]);
+    bytes[3 * i] = uint8_t(p), bytes[3 * i + 1] = uint8_t(p >> 8), bytes[3 * i + 2] = uint8_t(p >> 16);
+  }
+  if (std::fwrite(bytes.data(), 1, bytes.size(), out) != bytes.size())
+    throw UserError({path, ""}, "cannot write: the disk is full or the file went away");
+}
+
+int run_camera_path(const RenderOptions& o, const Scene& scene, StillSettings s) {
+  std::vector<CameraPathFrame> frames = read_camera_path(o.camera_path);
+  if (!is_raw_output(o.output))
+    throw UserError({o.output, ""}, "a camera path renders into one raw file: name it *.rgb");
+  std::filesystem::path dir = std::filesystem::path(o.output).parent_path();
+  std::error_code ec;
+  if (!dir.empty() && !std::filesystem::is_directory(dir, ec))
+    throw UserError({o.output, ""}, fmt::format("cannot write: directory \"{}\" does not exist", dir.string()));
+  std::unique_ptr<std::FILE, int (*)(std::FILE*)> out(std::fopen(o.output.c_str(), "wb"), &std::fclose);
+  if (!out) throw UserError({o.output, ""}, "cannot write: the file cannot be created");
+  double seconds = 0.0;
+  RayCounts rays;
+  for (const CameraPathFrame& f : frames) {
+    s.time = f.time;
+    StillResult r = render_still(scene, f.camera, s);
+    write_raw_frame(out.get(), r.image, o.output);
+    seconds += r.seconds;
+    rays += r.rays;
+  }
+  fmt::print("rendered {} frames of \"{}\" at {}x{}, {} spp, {} threads in {:.3f} s ({:.2f} Mrays/s) -> {}\n",
+             frames.size(), scene.name, s.width, s.height, s.samples_per_pixel, s.threads, seconds,
+             seconds > 0 ? double(rays.total()) / seconds * 1e-6 : 0.0, o.output);
+  return 0;
+}
+
 int run_render(const RenderOptions& o) {
-  check_output_path(o.output);
+  if (o.camera_path.empty()) check_output_path(o.output);
   Scene scene = load_scene_argument(o.scene, o.overrides);
   StillSettings s;
   s.width = o.width ? o.width : scene.settings.width;
@@ -49,6 +91,7 @@ int run_render(const RenderOptions& o) {
   s.samples_per_pixel = o.spp ? o.spp : scene.settings.samples_per_pixel;
   s.threads = resolve_threads(o.threads);
   s.time = o.time;
+  if (!o.camera_path.empty()) return run_camera_path(o, scene, s);
   StillResult r = render_still(scene, scene.camera, s);
   write_image(r.image, o.output);
   fmt::print("rendered \"{}\" at {}x{}, {} spp, {} threads in {:.3f} s ({:.2f} Mrays/s) -> {}\n", scene.name, s.width,
@@ -70,6 +113,10 @@ Action add_render_command(CLI::App& app) {
   add_threads_option(c, options->threads);
   add_shadow_options(c, options->overrides);
   c->add_option("--time", options->time, "Scene time in seconds: where moving objects are (default 0)");
+  c->add_option("--camera-path", options->camera_path,
+                 "JSON file of cameras ({\"cameras\": [{\"eye\", \"look_at\", \"up\", \"fov\", \"time\"}, ...]}): "
+                 "render each into one raw RGB8 file (-o NAME.rgb), frame after frame")
+      ->check(CLI::ExistingFile);
   return [c, options] { return c->parsed() ? run_render(*options) : -1; };
 }
 

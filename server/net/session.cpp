@@ -179,6 +179,7 @@ nlohmann::json Session::hello_json() const {
           {"mode", engine::to_string(mode_)},
           {"scene", {{"name", scene.name}, {"bounds", {{"min", vec(scene.bounds().lower)}, {"max", vec(scene.bounds().upper)}}}}},
           {"camera", cam},
+          {"scene_time", view_->scene_time()},
           {"settings", {{"alpha", settings_.blend_alpha}, {"jitter", settings_.jitter}, {"shadows", settings_.shadows}}},
           {"limits",
            {{"max_message_bytes", kMaxClientMessageBytes},
