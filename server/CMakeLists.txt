@@ -44,6 +44,12 @@ add_library(frameless_core STATIC
   engine/pixel_partition.cpp
   engine/job_queue.cpp
   engine/camera_mailbox.cpp
+  engine/framebuffer.cpp
+  engine/view_controls.cpp
+  engine/scheduler.cpp
+  engine/reprojection.cpp
+  engine/frameless_scheduler.cpp
+  engine/sync_scheduler.cpp
   engine/view.cpp
   engine/engine.cpp
   bench/bench.cpp
@@ -97,6 +103,7 @@ add_executable(frameless_tests
   engine/job_queue_test.cpp
   engine/engine_test.cpp
   engine/camera_mailbox_test.cpp
+  engine/reprojection_test.cpp
   scene/dynamic_objects_test.cpp
   scene/spline_test.cpp
   net/protocol_vectors_test.cpp

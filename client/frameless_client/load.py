@@ -65,6 +65,8 @@ def summarize(stats: StreamStats, seconds):
         "interval_ms": {"p50": percentile(stats.intervals_ms, 0.5), "p95": percentile(stats.intervals_ms, 0.95)},
         "latency_ms": {q: percentile(stats.latencies_ms, v) for q, v in (("p50", 0.5), ("p95", 0.95), ("p99", 0.99))},
         "latency_samples": len(stats.latencies_ms),
+        # the age of the oldest camera among each delta's pixels: how stale the stalest pixel is
+        "oldest_camera_age_ms": {q: percentile(stats.oldest_ages_ms, v) for q, v in (("p50", 0.5), ("p95", 0.95))},
     }
 
 
@@ -82,6 +84,7 @@ def report(results, args, seconds):
         merged.bytes += s.bytes
         merged.intervals_ms += s.intervals_ms
         merged.latencies_ms += s.latencies_ms
+        merged.oldest_ages_ms += s.oldest_ages_ms
     total = summarize(merged, seconds)
     total["clients"] = len(results)
     total["connection_failures"] = sum(1 for r in results if not r["connected"] or r["stats"].error)
@@ -100,14 +103,15 @@ def print_table(result):
     print(f"frameless-load: {c['clients']} clients, {c['session_mode']} sessions, {c['motion']}, {c['encoding']}, "
           f"{c['measured_s']:.1f} s against {c['url']}")
     print(f"{'client':>7} {'deltas/s':>9} {'Mpx/s':>7} {'MB/s':>7} {'int p50':>8} {'int p95':>8} "
-          f"{'lat p50':>8} {'lat p95':>8} {'lat p99':>8}  status")
+          f"{'lat p50':>8} {'lat p95':>8} {'lat p99':>8} {'old p50':>8} {'old p95':>8}  status")
     rows = result["clients"] + [{"client": "total", **result["total"], "error": None, "connected": True,
                                  "close_code": None}]
     for r in rows:
         status = "ok" if r["connected"] and not r["error"] else (r["error"] or "not connected")
         print(f"{r['client']:>7} {r['deltas_per_s']:9.1f} {r['pixels_per_s'] / 1e6:7.2f} {r['bytes_per_s'] / 1e6:7.2f} "
               f"{fmt(r['interval_ms']['p50']):>8} {fmt(r['interval_ms']['p95']):>8} {fmt(r['latency_ms']['p50']):>8} "
-              f"{fmt(r['latency_ms']['p95']):>8} {fmt(r['latency_ms']['p99']):>8}  {status}")
+              f"{fmt(r['latency_ms']['p95']):>8} {fmt(r['latency_ms']['p99']):>8} "
+              f"{fmt(r['oldest_camera_age_ms']['p50']):>8} {fmt(r['oldest_camera_age_ms']['p95']):>8}  {status}")
     t = result["total"]
     print(f"connection failures: {t['connection_failures']}, close codes: {t['close_codes'] or 'none'}")
 

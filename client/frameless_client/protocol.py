@@ -12,9 +12,9 @@ import numpy as np
 import zstandard
 from PIL import Image
 
-VERSION = 1
-MAGIC = b"FLD1"
-HEADER = struct.Struct("<4sBBHIIddIII")  # 44 bytes
+VERSION = 2
+MAGIC = b"FLD2"
+HEADER = struct.Struct("<4sBBHIIddIIdIII")  # 60 bytes
 ENCODINGS = {0: "raw", 1: "zstd", 2: "jpeg"}
 ENCODING_IDS = {name: i for i, name in ENCODINGS.items()}
 # Deltas of a full 4K frame, raw, plus headroom: what a client must let its socket receive.
@@ -37,6 +37,8 @@ class Delta:
     tile_size: int
     tiles: list[int]
     rgb: bytes  # each tile's pixels in turn, RGB8
+    oldest_camera_sequence: int = 0  # the oldest camera any of the tiles' pixels reflects
+    oldest_camera_client_time: float = 0.0
 
     def tile_rect(self, tile: int) -> tuple[int, int, int, int]:
         return tile_rect(self.width, self.height, self.tile_size, tile)
@@ -65,7 +67,8 @@ def decode_delta(data: bytes) -> Delta:
     """Parses a binary delta, decoding its payload back to raw RGB8 tiles."""
     if len(data) < HEADER.size:
         raise ProtocolError("delta shorter than its header")
-    magic, enc, _reserved, tile_size, seq, cam_seq, cam_time, server_time, width, height, n = HEADER.unpack_from(data)
+    (magic, enc, _reserved, tile_size, seq, cam_seq, cam_time, server_time, oldest_seq, _reserved2, oldest_time,
+     width, height, n) = HEADER.unpack_from(data)
     if magic != MAGIC:
         raise ProtocolError(f"bad delta magic {magic!r}")
     if enc not in ENCODINGS:
@@ -92,7 +95,8 @@ def decode_delta(data: bytes) -> Delta:
         rgb = _decode_jpeg_atlas(payload, width, height, tile_size, tiles)
     if len(rgb) != raw_size:
         raise ProtocolError(f"payload holds {len(rgb)} bytes of pixels, the tiles need {raw_size}")
-    return Delta(encoding, seq, cam_seq, cam_time, server_time, width, height, tile_size, tiles, rgb)
+    return Delta(encoding, seq, cam_seq, cam_time, server_time, width, height, tile_size, tiles, rgb, oldest_seq,
+                 oldest_time)
 
 
 def _decode_jpeg_atlas(payload: bytes, width: int, height: int, tile_size: int, tiles: list[int]) -> bytes:

@@ -23,6 +23,8 @@ class StreamStats:
     bytes: int = 0
     intervals_ms: list = field(default_factory=list)
     latencies_ms: list = field(default_factory=list)
+    # per delta, the age of the oldest camera its pixels reflect (when this client sent it)
+    oldest_ages_ms: list = field(default_factory=list)
     timeline: list = field(default_factory=list)  # (seconds since start, pixels in delta, latency or None)
     close_code: int | None = None
     error: str | None = None
@@ -159,14 +161,17 @@ class Stream:
             s.intervals_ms.append((now - self._last_delta_time) * 1000.0)
         self._last_delta_time = now
         latency = None
+        oldest = self._sent_cameras.get(delta.oldest_camera_sequence) if delta.oldest_camera_sequence else None
+        if oldest is not None:
+            s.oldest_ages_ms.append((now - oldest) * 1000.0)
+        for seq in [q for q in self._sent_cameras if q < delta.oldest_camera_sequence]:
+            del self._sent_cameras[seq]
         if delta.camera_sequence > self.reflected_seq:
             self.reflected_seq = delta.camera_sequence
-            sent = self._sent_cameras.pop(delta.camera_sequence, None)
+            sent = self._sent_cameras.get(delta.camera_sequence)
             if sent is not None:
                 latency = (now - sent) * 1000.0
                 s.latencies_ms.append(latency)
-            for seq in [q for q in self._sent_cameras if q < delta.camera_sequence]:
-                del self._sent_cameras[seq]
         s.timeline.append((now - s.started, written, latency))
         self.on_framebuffer()
 

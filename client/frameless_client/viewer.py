@@ -136,10 +136,11 @@ class Hud:
         s = stream.stats
         deltas, pixels, nbytes = s.deltas - self.last[0], s.pixels - self.last[1], s.bytes - self.last[2]
         latency = percentile(s.latencies_ms[-20:], 0.5)
+        oldest = percentile(s.oldest_ages_ms[-20:], 0.5)
+        ms = lambda v: "-" if v is None else f"{v:.0f} ms"
         self.text = (f"{self.frames / dt:.0f} fps | {deltas / dt:.0f} deltas/s | {pixels / dt / 1e6:.2f} Mpx/s | "
-                     f"{nbytes * 8 / dt / 1e6:.1f} Mbit/s | latency {latency:.0f} ms" if latency is not None else
-                     f"{self.frames / dt:.0f} fps | {deltas / dt:.0f} deltas/s | {pixels / dt / 1e6:.2f} Mpx/s | "
-                     f"{nbytes * 8 / dt / 1e6:.1f} Mbit/s | latency -")
+                     f"{nbytes * 8 / dt / 1e6:.1f} Mbit/s | latency {ms(latency)} | oldest {ms(oldest)}")
+        del s.oldest_ages_ms[:-1000]
         self.time, self.frames, self.last = now, 0, (s.deltas, s.pixels, s.bytes)
         return True
 

@@ -38,9 +38,11 @@ def raw_payload():
     return bytes(out)
 
 
-def header(encoding, seq, cam_seq, cam_time, server_time, tiles):
-    return (struct.pack("<4sBBHIIddIII", b"FLD1", encoding, 0, TILE, seq, cam_seq, cam_time, server_time, W, H,
-                        len(tiles)) + struct.pack(f"<{len(tiles)}I", *tiles))
+def header(encoding, seq, cam_seq, cam_time, server_time, tiles, oldest_seq=None, oldest_time=None):
+    oldest_seq = cam_seq if oldest_seq is None else oldest_seq
+    oldest_time = cam_time if oldest_time is None else oldest_time
+    return (struct.pack("<4sBBHIIddIIdIII", b"FLD2", encoding, 0, TILE, seq, cam_seq, cam_time, server_time,
+                        oldest_seq, 0, oldest_time, W, H, len(tiles)) + struct.pack(f"<{len(tiles)}I", *tiles))
 
 
 def jpeg_atlas(raw):
@@ -65,17 +67,21 @@ def main():
               "rgb_bytes": len(raw)}
     vectors = []
     files = {
-        "delta_raw.bin": (header(0, 7, 3, 1234.5, 1.7e12, TILES) + raw,
+        "delta_raw.bin": (header(0, 7, 3, 1234.5, 1.7e12, TILES, 2, 1200.0) + raw,
                           {"encoding": "raw", "sequence": 7, "camera_sequence": 3, "camera_client_time": 1234.5,
+                           "oldest_camera_sequence": 2, "oldest_camera_client_time": 1200.0,
                            "server_time_ms": 1.7e12, "exact": True}),
         "delta_zstd.bin": (header(1, 8, 3, 1234.5, 1.7e12 + 16, TILES) + zstandard.ZstdCompressor(level=3).compress(raw),
                            {"encoding": "zstd", "sequence": 8, "camera_sequence": 3, "camera_client_time": 1234.5,
+                            "oldest_camera_sequence": 3, "oldest_camera_client_time": 1234.5,
                             "server_time_ms": 1.7e12 + 16, "exact": True}),
         "delta_jpeg.bin": (header(2, 9, 4, 2000.25, 1.7e12 + 32, TILES) + jpeg_atlas(raw),
                            {"encoding": "jpeg", "sequence": 9, "camera_sequence": 4, "camera_client_time": 2000.25,
+                            "oldest_camera_sequence": 4, "oldest_camera_client_time": 2000.25,
                             "server_time_ms": 1.7e12 + 32, "exact": False, "max_mean_error": 6.0}),
         "delta_empty.bin": (header(0, 10, 0, 0.0, 1.7e12 + 48, []),
                             {"encoding": "raw", "sequence": 10, "camera_sequence": 0, "camera_client_time": 0.0,
+                             "oldest_camera_sequence": 0, "oldest_camera_client_time": 0.0,
                              "server_time_ms": 1.7e12 + 48, "exact": True, "tiles": [], "rgb_bytes": 0}),
     }
     for name, (data, description) in files.items():
@@ -92,7 +98,7 @@ def main():
         (HERE / name).write_bytes(data)
         vectors.append({"file": name, "kind": "bad_delta"})
 
-    hello = {"type": "hello", "version": 1, "session": "demo", "width": W, "height": H, "tile_size": TILE,
+    hello = {"type": "hello", "version": 2, "session": "demo", "width": W, "height": H, "tile_size": TILE,
              "tiles_x": 3, "tiles_y": 2, "encodings": ["raw", "zstd", "jpeg"], "encoding": "zstd",
              "max_unacked": 2, "mode": "frameless",
              "scene": {"name": "default", "bounds": {"min": [-30, 0, -30], "max": [30, 2, 30]}},
@@ -125,12 +131,12 @@ def main():
         ("client_settings.json", {"type": "settings", "alpha": 0.5, "jitter": True, "encoding": "jpeg",
                                   "jpeg_quality": 75, "width": 960, "height": 540}, "ok", None),
         ("client_ack.json", {"type": "ack", "seq": 41}, "ok", None),
-        ("client_hello.json", {"type": "hello", "version": 1, "client": "test", "encoding": "zstd"}, "ok", None),
+        ("client_hello.json", {"type": "hello", "version": 2, "client": "test", "encoding": "zstd"}, "ok", None),
         ("client_bad_fov.json", {"type": "camera", "seq": 1, "time": 0, "eye": [0, 0, 5], "look_at": [0, 0, 0],
                                  "up": [0, 1, 0], "fov": 200}, "bad_field", "fov"),
         ("client_bad_type.json", {"type": "warp"}, "unknown_type", "type"),
         ("client_bad_member.json", {"type": "ack", "seq": 1, "extra": True}, "bad_field", "extra"),
-        ("client_hello_token.json", {"type": "hello", "version": 1, "client": "test", "token": "0123456789abcdef"},
+        ("client_hello_token.json", {"type": "hello", "version": 2, "client": "test", "token": "0123456789abcdef"},
          "ok", None),
         ("client_camera_no_time.json", {"type": "camera", "seq": 3, "eye": [0, 1.6, 6.2], "look_at": [0, 0.8, 0],
                                         "up": [0, 1, 0], "fov": 40}, "ok", None),

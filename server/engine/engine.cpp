@@ -18,17 +18,20 @@ Engine::~Engine() {
     quit_.store(true);
   }
   wake_.notify_all();
+  work_.notify();
   for (std::thread& t : threads_) t.join();
 }
 
 std::shared_ptr<View> Engine::create_view(std::shared_ptr<const Scene> scene, const ViewConfig& config) {
   auto view = std::make_shared<View>(std::move(scene), config, threads());
+  view->set_signal(&work_);
   {
     std::lock_guard lock(mutex_);
     views_.push_back(view);
     generation_.fetch_add(1, std::memory_order_release);
   }
   wake_.notify_all();
+  work_.notify();
   return view;
 }
 
@@ -37,9 +40,11 @@ void Engine::remove_view(const std::shared_ptr<View>& view) {
   {
     std::lock_guard lock(mutex_);
     views_.erase(std::remove(views_.begin(), views_.end(), view), views_.end());
+    view->set_signal(nullptr);  // the View may outlive this Engine
     generation = generation_.fetch_add(1, std::memory_order_release) + 1;
   }
   wake_.notify_all();
+  work_.notify();
   // Each thread takes the new list at its next quantum, or is parked and holds none.
   std::unique_lock lock(mutex_);
   parked_changed_.wait(lock, [&] {
@@ -57,6 +62,7 @@ size_t Engine::view_count() const {
 void Engine::pause() {
   std::unique_lock lock(mutex_);
   pause_requested_.store(true);
+  work_.notify();  // resting threads park too
   parked_changed_.wait(lock, [&] { return parked_ == threads(); });
 }
 
@@ -66,6 +72,7 @@ void Engine::resume() {
     pause_requested_.store(false);
   }
   wake_.notify_all();
+  work_.notify();
 }
 
 void Engine::park(int index, std::unique_lock<std::mutex>& lock) {
@@ -93,10 +100,23 @@ void Engine::run(int index) {
       parked_changed_.notify_all();
       continue;
     }
+    const uint64_t epoch = work_.epoch();  // before looking, so no change made meanwhile is missed
     bool worked = false;
     for (const std::shared_ptr<View>& view : views) worked |= view->render_quantum(index, kQuantumPixels) > 0;
-    // Only sync Views waiting on another thread's last job: let that thread run.
-    if (!worked) std::this_thread::yield();
+    if (worked) continue;
+    bool resting = true;
+    for (const std::shared_ptr<View>& view : views) resting &= view->resting(index);
+    // A pause, quit or new View list announced before the epoch was read is seen here; one
+    // announced after it moves the epoch, so the wait returns at once.
+    if (pause_requested_.load() || quit_.load() || seen != generation_.load(std::memory_order_acquire)) continue;
+    if (resting) {
+      // Every View has converged: sleep until a camera, a setting or the View list changes.
+      resting_threads_.fetch_add(1, std::memory_order_acq_rel);
+      work_.wait(epoch);
+      resting_threads_.fetch_sub(1, std::memory_order_acq_rel);
+    } else {
+      std::this_thread::yield();  // a sync View waits on another thread's last job: let it run
+    }
   }
   std::lock_guard lock(mutex_);
   seen_generation_[size_t(index)].store(UINT64_MAX, std::memory_order_release);

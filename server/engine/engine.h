@@ -2,7 +2,8 @@
 // The pool of render threads. It renders every View it holds, quantum by quantum in turn, so
 // Views (the service's sessions) share the threads fairly; Views come and go while it runs.
 // Network and display code never run on these threads, and these threads take no lock that
-// a reader holds: the only lock is the View list's, taken when the list changes.
+// a reader holds: the only lock is the View list's, taken when the list changes. A thread with
+// nothing to render in any View (each has converged) sleeps until a View's controls change.
 
 #include <atomic>
 #include <condition_variable>
@@ -12,6 +13,7 @@
 #include <vector>
 
 #include "engine/view.h"
+#include "engine/work_signal.h"
 
 namespace frameless::engine {
 
@@ -23,6 +25,8 @@ class Engine {
   Engine& operator=(const Engine&) = delete;
 
   int threads() const { return int(threads_.size()); }
+  // Threads asleep because every View they render has converged (metrics, tests).
+  int resting_threads() const { return resting_threads_.load(std::memory_order_acquire); }
 
   // Makes a View for this engine's threads and starts rendering it.
   std::shared_ptr<View> create_view(std::shared_ptr<const Scene> scene, const ViewConfig& config);
@@ -42,6 +46,8 @@ class Engine {
   void run(int index);
   void park(int index, std::unique_lock<std::mutex>& lock);
 
+  WorkSignal work_;
+  std::atomic<int> resting_threads_{0};
   mutable std::mutex mutex_;
   std::condition_variable wake_;
   std::condition_variable parked_changed_;

@@ -19,6 +19,18 @@ std::shared_ptr<const Scene> default_scene() {
   return scene;
 }
 
+std::shared_ptr<const Scene> bouncing_scene() {
+  static std::shared_ptr<const Scene> scene = std::make_shared<Scene>(load_scene_json(nlohmann::json::parse(R"({
+    "camera": {"eye": [0, 1.5, 6], "look_at": [0, 1.5, 0], "fov": 45},
+    "lights": [{"type": "point", "position": [3, 8, 4]}],
+    "materials": {"floor": {"type": "diffuse"}, "ball": {"type": "diffuse", "color": [0.9, 0.2, 0.1]}},
+    "objects": [
+      {"type": "plane", "point": [0, 0, 0], "normal": [0, 1, 0], "size": 20, "material": "floor"},
+      {"type": "sphere", "center": [0, 2.5, 0], "radius": 0.5, "material": "ball",
+       "motion": {"type": "bounce", "floor": 0}}]})"), "bouncing", "."));
+  return scene;
+}
+
 ViewConfig config(Mode mode, int w, int h, ViewSettings settings = {}) {
   ViewConfig c;
   c.mode = mode;
@@ -27,6 +39,15 @@ ViewConfig config(Mode mode, int w, int h, ViewSettings settings = {}) {
   c.settings = settings;
   c.camera = {default_scene()->camera, 0};
   return c;
+}
+
+// Waits until every render thread of the engine sleeps (its Views have converged).
+bool wait_for_rest(const Engine& engine, std::chrono::seconds limit = 60s) {
+  auto deadline = std::chrono::steady_clock::now() + limit;
+  while (engine.resting_threads() != engine.threads())
+    if (std::chrono::steady_clock::now() > deadline) return false;
+    else std::this_thread::sleep_for(1ms);
+  return true;
 }
 
 // Waits until every chunk of the View has been updated at least `passes` times.
@@ -58,7 +79,8 @@ TEST(Engine, FramelessPassesOfAStillCameraEqualTheStillImage) {
   const int w = 97, h = 61;  // odd sizes: the generalized curve and partial chunks
   Engine engine(2);
   auto view = engine.create_view(default_scene(), config(Mode::frameless, w, h));
-  ASSERT_TRUE(wait_for_passes(*view, 2));
+  ASSERT_TRUE(wait_for_rest(engine));
+  EXPECT_EQ(view->stats().pixels, uint64_t(w * h)) << "one pass, then rest: nothing can change any more";
   engine.pause();
   std::vector<uint32_t> want = still_rgba(default_scene()->camera, w, h);
   EXPECT_EQ(count_differences(view->read_image(), want), 0u) << "pixels differing from the still image";
@@ -76,26 +98,10 @@ TEST(Engine, SyncFramesEqualTheStillImage) {
   const int w = 131, h = 67;  // partial tiles at the right and bottom
   Engine engine(2);
   auto view = engine.create_view(default_scene(), config(Mode::sync, w, h));
-  auto deadline = std::chrono::steady_clock::now() + 60s;
-  while (view->stats().frames < 2 && std::chrono::steady_clock::now() < deadline) std::this_thread::sleep_for(2ms);
-  ASSERT_GE(view->stats().frames, 2u);
+  ASSERT_TRUE(wait_for_rest(engine));
+  EXPECT_EQ(view->stats().frames, 1u) << "a second frame of the same camera would be the first again";
   EXPECT_EQ(count_differences(view->read_image(), still_rgba(default_scene()->camera, w, h)), 0u);
-  engine.pause();
-  ViewStats s = view->stats();
-  EXPECT_GE(s.pixels, s.frames * uint64_t(w * h));
-  engine.resume();
-}
-
-std::shared_ptr<const Scene> bouncing_scene() {
-  static std::shared_ptr<const Scene> scene = std::make_shared<Scene>(load_scene_json(nlohmann::json::parse(R"({
-    "camera": {"eye": [0, 1.5, 6], "look_at": [0, 1.5, 0], "fov": 45},
-    "lights": [{"type": "point", "position": [3, 8, 4]}],
-    "materials": {"floor": {"type": "diffuse"}, "ball": {"type": "diffuse", "color": [0.9, 0.2, 0.1]}},
-    "objects": [
-      {"type": "plane", "point": [0, 0, 0], "normal": [0, 1, 0], "size": 20, "material": "floor"},
-      {"type": "sphere", "center": [0, 2.5, 0], "radius": 0.5, "material": "ball",
-       "motion": {"type": "bounce", "floor": 0}}]})"), "bouncing", "."));
-  return scene;
+  EXPECT_EQ(view->stats().pixels, uint64_t(w * h));
 }
 
 TEST(Engine, DynamicObjectsMoveBetweenFramesWithoutTouchingTheStaticBvh) {
@@ -146,8 +152,11 @@ TEST(Engine, DynamicObjectsMoveBetweenFramesWithoutTouchingTheStaticBvh) {
 
 TEST(Engine, ViewsComeAndGoWhileRendering) {
   Engine engine(2);
-  auto a = engine.create_view(default_scene(), config(Mode::frameless, 64, 48));
-  auto b = engine.create_view(default_scene(), config(Mode::sync, 64, 48));
+  // A moving scene: Views never converge, so they render all along.
+  ViewConfig ca = config(Mode::frameless, 64, 48), cb = config(Mode::sync, 64, 48);
+  ca.camera = cb.camera = {bouncing_scene()->camera, 0};
+  auto a = engine.create_view(bouncing_scene(), ca);
+  auto b = engine.create_view(bouncing_scene(), cb);
   ASSERT_TRUE(wait_for_passes(*a, 1));
   ASSERT_TRUE(wait_for_passes(*b, 1));
   // Both Views progress: the pool shares its threads.
@@ -160,7 +169,7 @@ TEST(Engine, ViewsComeAndGoWhileRendering) {
   std::this_thread::sleep_for(50ms);
   EXPECT_EQ(a->stats().pixels, a1) << "a removed View is not rendered any more";
   // Camera and settings change while rendering.
-  CameraState moved{default_scene()->camera, 7};
+  CameraState moved{bouncing_scene()->camera, 7};
   moved.spec.eye.x += 0.5f;
   b->set_camera(moved);
   ViewSettings s = b->settings();
@@ -178,8 +187,10 @@ TEST(Engine, ViewsComeAndGoWhileRendering) {
 
 TEST(Engine, FairShareBetweenTwoFramelessViews) {
   Engine engine(2);
-  auto a = engine.create_view(default_scene(), config(Mode::frameless, 160, 120));
-  auto b = engine.create_view(default_scene(), config(Mode::frameless, 160, 120));
+  ViewConfig c = config(Mode::frameless, 160, 120);
+  c.camera = {bouncing_scene()->camera, 0};  // a moving scene: never converged, always rendering
+  auto a = engine.create_view(bouncing_scene(), c);
+  auto b = engine.create_view(bouncing_scene(), c);
   // Compare what each got over the same window, once both exist and render.
   std::this_thread::sleep_for(100ms);
   uint64_t a0 = a->stats().pixels, b0 = b->stats().pixels;
@@ -196,7 +207,11 @@ void render_passes(View& view, int threads, int passes) {
   for (int p = 0; p < passes; ++p)
     for (int t = 0; t < threads; ++t) {
       uint64_t left = view.thread_pixel_count(t);
-      while (left > 0) left -= view.render_quantum(t, uint32_t(left));
+      while (left > 0) {
+        uint64_t done = view.render_quantum(t, uint32_t(left));
+        if (done == 0) return;  // converged: this thread rests
+        left -= done;
+      }
     }
 }
 
@@ -208,15 +223,15 @@ TEST(Frameless, BlendingConvergesAtTheRateAlphaPredicts) {
   render_passes(view, threads, 1);
   std::vector<std::vector<PixelState>> before = {view.pixel_state(0), view.pixel_state(1)};
 
-  CameraSpec other = default_scene()->camera;
-  other.eye = {1.5f, 2.0f, 5.0f};
-  view.set_camera({other, 1});
+  // Another shading of the same surfaces: every pixel keeps its history and blends towards it.
   ViewSettings blend = replace;
   blend.blend_alpha = 0.3f;
+  blend.shading = Shading::eyelight;
   view.set_settings(blend);
   const int k = 5;
   render_passes(view, threads, k);
-  Image target = render_still(*default_scene(), other, {.width = w, .height = h, .threads = 1}).image;
+  StillSettings still{.width = w, .height = h, .threads = 1, .shading = Shading::eyelight};
+  Image target = render_still(*default_scene(), default_scene()->camera, still).image;
   const float keep = std::pow(1.0f - blend.blend_alpha, float(k));
   for (int t = 0; t < threads; ++t) {
     for (size_t i = 0; i < view.pixel_state(t).size(); ++i) {
@@ -227,6 +242,37 @@ TEST(Frameless, BlendingConvergesAtTheRateAlphaPredicts) {
       EXPECT_EQ(view.pixel_state(t)[i].visits, uint32_t(k + 1));
     }
   }
+}
+
+TEST(Frameless, HistoryStartsOverWhereThePixelShowsAnotherSurface) {
+  const int w = 40, h = 30, threads = 2;
+  ViewSettings settings;
+  settings.camera_pickup_fraction = 1.0f;
+  settings.blend_alpha = 0.25f;
+  settings.reproject = false;
+  View view(default_scene(), config(Mode::frameless, w, h, settings), threads);
+  render_passes(view, threads, 3);
+  CameraSpec other = default_scene()->camera;
+  other.eye = {1.5f, 2.0f, 5.0f};
+  view.set_camera({other, 1});
+  render_passes(view, threads, 1);
+  Image target = render_still(*default_scene(), other, {.width = w, .height = h, .threads = 1}).image;
+  size_t restarted = 0, total = 0;
+  for (int t = 0; t < threads; ++t)
+    for (size_t i = 0; i < view.pixel_state(t).size(); ++i, ++total) {
+      const PixelState& ps = view.pixel_state(t)[i];
+      if (ps.visits != 1) continue;
+      ++restarted;
+      // No trace of the old view: exactly the new sample, where blending would keep 75% of the old.
+      ASSERT_EQ(ps.mean, target.pixels[view.pixel_indices(t)[i]]) << "pixel " << view.pixel_indices(t)[i];
+    }
+  EXPECT_GT(restarted, total * 9 / 10) << "the camera moved: nearly every pixel shows another point";
+  // A still camera keeps history: two more passes add two visits to every pixel.
+  std::vector<std::vector<PixelState>> before = {view.pixel_state(0), view.pixel_state(1)};
+  render_passes(view, threads, 2);
+  for (int t = 0; t < threads; ++t)
+    for (size_t i = 0; i < view.pixel_state(t).size(); ++i)
+      ASSERT_EQ(view.pixel_state(t)[i].visits, before[size_t(t)][i].visits + 2) << "pixel " << view.pixel_indices(t)[i];
 }
 
 TEST(Frameless, JitterConvergesToTheSupersampledImage) {

@@ -73,7 +73,7 @@ std::vector<uint8_t> encode_delta(const Delta& d, int jpeg_quality) {
   FRAMELESS_CHECK(d.rgb.size() == raw_payload_bytes(grid, d.tiles));
   std::vector<uint8_t> out;
   out.reserve(kDeltaHeaderBytes + 4 * d.tiles.size() + (d.encoding == Encoding::raw ? d.rgb.size() : d.rgb.size() / 4));
-  for (char c : {'F', 'L', 'D', '1'}) out.push_back(uint8_t(c));
+  for (char c : {'F', 'L', 'D', '2'}) out.push_back(uint8_t(c));
   put<uint8_t>(out, uint8_t(d.encoding));
   put<uint8_t>(out, 0);
   put<uint16_t>(out, d.tile_size);
@@ -81,6 +81,9 @@ std::vector<uint8_t> encode_delta(const Delta& d, int jpeg_quality) {
   put<uint32_t>(out, d.camera_sequence);
   put<double>(out, d.camera_client_time);
   put<double>(out, d.server_time_ms);
+  put<uint32_t>(out, d.oldest_camera_sequence);
+  put<uint32_t>(out, 0);
+  put<double>(out, d.oldest_camera_client_time);
   put<uint32_t>(out, d.width);
   put<uint32_t>(out, d.height);
   put<uint32_t>(out, uint32_t(d.tiles.size()));
@@ -134,7 +137,7 @@ std::vector<uint8_t> encode_delta(const Delta& d, int jpeg_quality) {
 DecodeResult decode_delta(const uint8_t* data, size_t size) {
   auto fail = [](std::string why) { return DecodeResult{std::nullopt, std::move(why)}; };
   if (size < kDeltaHeaderBytes) return fail("shorter than the header");
-  if (std::memcmp(data, "FLD1", 4) != 0) return fail("bad magic");
+  if (std::memcmp(data, "FLD2", 4) != 0) return fail("bad magic");
   Delta d;
   uint8_t encoding = data[4];
   if (encoding >= kEncodingCount) return fail(fmt::format("unknown encoding {}", encoding));
@@ -144,9 +147,11 @@ DecodeResult decode_delta(const uint8_t* data, size_t size) {
   d.camera_sequence = get<uint32_t>(data + 12);
   d.camera_client_time = get<double>(data + 16);
   d.server_time_ms = get<double>(data + 24);
-  d.width = get<uint32_t>(data + 32);
-  d.height = get<uint32_t>(data + 36);
-  uint32_t n = get<uint32_t>(data + 40);
+  d.oldest_camera_sequence = get<uint32_t>(data + 32);
+  d.oldest_camera_client_time = get<double>(data + 40);
+  d.width = get<uint32_t>(data + 48);
+  d.height = get<uint32_t>(data + 52);
+  uint32_t n = get<uint32_t>(data + 56);
   if (d.tile_size == 0 || d.width == 0 || d.height == 0 || d.width > 65536 || d.height > 65536)
     return fail("bad image or tile size");
   // Bounds before anything is sized from the header: the tile count must fit the grid's int,

@@ -24,15 +24,17 @@ const char* to_string(Encoding e);
 std::optional<Encoding> encoding_from_string(const std::string& name);
 std::vector<std::string> encoding_names();
 
-inline constexpr size_t kDeltaHeaderBytes = 44;
+inline constexpr size_t kDeltaHeaderBytes = 60;
 // The most a delta's payload may decode to: a whole 3840x2160 image is 24 MiB.
 inline constexpr size_t kMaxDecodedBytes = size_t(256) << 20;
 
 struct Delta {
   Encoding encoding = Encoding::raw;
   uint32_t sequence = 0;
-  uint32_t camera_sequence = 0;
+  uint32_t camera_sequence = 0;  // the newest camera the tiles reflect (the client's own seq)
   double camera_client_time = 0.0;
+  uint32_t oldest_camera_sequence = 0;  // the oldest camera any pixel of the tiles reflects
+  double oldest_camera_client_time = 0.0;
   double server_time_ms = 0.0;
   uint32_t width = 0, height = 0;
   uint16_t tile_size = kTileSize;

@@ -32,9 +32,12 @@ void ChunkSnapshot::take(const engine::View& view, uint64_t new_id) {
   const size_t n = view.layout().chunks.size();
   versions.resize(n);
   cameras.resize(n);
+  oldest_cameras.resize(n);
+  const engine::Framebuffer& fb = view.framebuffer();
   for (uint32_t c = 0; c < n; ++c) {
-    versions[c] = view.chunk_version(c);  // acquire: the chunk's pixels are at least this new
-    cameras[c] = view.chunk_camera_sequence(c);
+    versions[c] = fb.chunk_version(c);  // acquire: the chunk's pixels are at least this new
+    cameras[c] = fb.chunk_newest_camera(c);
+    oldest_cameras[c] = fb.chunk_oldest_camera(c);
   }
   id = new_id;
 }
@@ -48,12 +51,14 @@ std::optional<std::vector<uint8_t>> DeltaStream::next(const engine::View& view, 
 namespace {
 
 // The members of a delta's header that differ between the clients sharing its payload.
-void set_client_fields(std::vector<uint8_t>& bytes, uint32_t sequence, uint32_t camera_sequence,
-                       double camera_client_time, double server_time_ms) {
+void set_client_fields(std::vector<uint8_t>& bytes, uint32_t sequence, std::pair<uint32_t, double> newest,
+                       std::pair<uint32_t, double> oldest, double server_time_ms) {
   std::memcpy(&bytes[8], &sequence, 4);
-  std::memcpy(&bytes[12], &camera_sequence, 4);
-  std::memcpy(&bytes[16], &camera_client_time, 8);
+  std::memcpy(&bytes[12], &newest.first, 4);
+  std::memcpy(&bytes[16], &newest.second, 8);
   std::memcpy(&bytes[24], &server_time_ms, 8);
+  std::memcpy(&bytes[32], &oldest.first, 4);
+  std::memcpy(&bytes[40], &oldest.second, 8);
 }
 
 }  // namespace
@@ -77,20 +82,19 @@ std::optional<std::vector<uint8_t>> DeltaStream::next(const engine::View& view, 
   sent_versions_ = snapshot.versions;
   if (entry->bytes.empty()) return std::nullopt;
 
-  // Echo this client's newest camera that the pixels reflect (others in the session steer too).
-  uint32_t camera_sequence = 0;
-  double camera_time = 0.0;
-  for (auto it = cameras_.rbegin(); it != cameras_.rend(); ++it) {
-    if (it->session_sequence <= entry->newest_camera) {
-      camera_sequence = it->client_sequence;
-      camera_time = it->client_time;
-      break;
-    }
-  }
+  // Echo this client's own cameras that the pixels reflect, newest and oldest (others in the
+  // session steer too).
   std::vector<uint8_t> bytes = entry->bytes;
-  set_client_fields(bytes, ++last_sent_, camera_sequence, camera_time, server_time_ms);
+  set_client_fields(bytes, ++last_sent_, own_camera_at(entry->newest_camera), own_camera_at(entry->oldest_camera),
+                    server_time_ms);
   if (stats) *stats = entry->stats;
   return bytes;
+}
+
+std::pair<uint32_t, double> DeltaStream::own_camera_at(uint32_t session_sequence) const {
+  for (auto it = cameras_.rbegin(); it != cameras_.rend(); ++it)
+    if (it->session_sequence <= session_sequence) return {it->client_sequence, it->client_time};
+  return {0, 0.0};
 }
 
 SharedDeltas::Entry DeltaStream::build(const engine::View& view, const ChunkSnapshot& snapshot, Encoding encoding,
@@ -98,12 +102,14 @@ SharedDeltas::Entry DeltaStream::build(const engine::View& view, const ChunkSnap
   SharedDeltas::Entry entry;
   uint64_t coalesced = 0;
   bool any = false;
+  entry.oldest_camera = UINT32_MAX;
   for (uint32_t c = 0; c < sent_versions_.size(); ++c) {
     uint64_t v = snapshot.versions[c];
     if (v == sent_versions_[c]) continue;
     any = true;
     coalesced += v > sent_versions_[c] ? v - sent_versions_[c] - 1 : 0;
     entry.newest_camera = std::max(entry.newest_camera, snapshot.cameras[c]);
+    entry.oldest_camera = std::min(entry.oldest_camera, snapshot.oldest_cameras[c]);
     for (uint32_t t : chunk_tiles_[c]) tile_changed_[t] = 1;
   }
   if (!any) return entry;
@@ -117,14 +123,14 @@ SharedDeltas::Entry DeltaStream::build(const engine::View& view, const ChunkSnap
     if (tile_changed_[t]) d.tiles.push_back(t), tile_changed_[t] = 0;
   d.rgb.resize(raw_payload_bytes(grid_, d.tiles));
   std::vector<uint32_t> tile(size_t(grid_.tile_size) * size_t(grid_.tile_size));
-  // In sync mode the displayed frame may be swapped while we copy: copy again (the versions
-  // just taken are then older than the pixels, so the next delta repeats them: nothing lost).
-  for (int attempt = 0; attempt < 3; ++attempt) {
-    const uint64_t frame = view.frames_completed();
+  const engine::Framebuffer& fb = view.framebuffer();
+  const bool tiled = fb.stored_in_tiles(grid_.tile_size);
+  const bool cached = cache && tiled && view.mode() == engine::Mode::frameless && tile_chunk_[0] >= 0 &&
+                      cache->sized_for(grid_.count());
+  // A sync frame may be swapped while we copy: the Framebuffer copies again (the versions just
+  // taken are then older than the pixels, so the next delta repeats them: nothing lost).
+  fb.read_consistent([&] {
     uint8_t* out = d.rgb.data();
-    const bool tiled = view.stored_in_tiles(grid_.tile_size);
-    const bool cached = cache && tiled && view.mode() == engine::Mode::frameless && tile_chunk_[0] >= 0 &&
-                        cache->sized_for(grid_.count());
     for (uint32_t t : d.tiles) {
       int x0 = grid_.x0(int(t)), y0 = grid_.y0(int(t)), w = grid_.tile_width(int(t)), h = grid_.tile_height(int(t));
       const size_t bytes = size_t(w) * size_t(h) * 3;
@@ -137,9 +143,9 @@ SharedDeltas::Entry DeltaStream::build(const engine::View& view, const ChunkSnap
         continue;
       }
       if (tiled) {
-        view.read_tile(int(t) % grid_.tiles_x, int(t) / grid_.tiles_x, w, h, tile.data());
+        fb.read_tile(int(t) % grid_.tiles_x, int(t) / grid_.tiles_x, w, h, tile.data());
       } else {
-        for (int y = 0; y < h; ++y) view.read_row(x0, y0 + y, w, tile.data() + size_t(y * w));
+        for (int y = 0; y < h; ++y) fb.read_row(x0, y0 + y, w, tile.data() + size_t(y * w));
       }
       uint8_t* first = out;
       for (int i = 0; i < w * h; ++i) {
@@ -153,9 +159,7 @@ SharedDeltas::Entry DeltaStream::build(const engine::View& view, const ChunkSnap
         cache->mark(t, version);
       }
     }
-    std::atomic_thread_fence(std::memory_order_acquire);  // the copy before the re-check
-    if (view.mode() == engine::Mode::frameless || view.frames_completed() == frame) break;
-  }
+  });
   entry.stats = {d.tiles.size(), d.rgb.size() / 3, coalesced};
   entry.bytes = encode_delta(d, jpeg_quality);
   return entry;

@@ -56,7 +56,8 @@ struct DeltaStats {
 struct ChunkSnapshot {
   uint64_t id = 0;  // 0: before any (every chunk at version 0)
   std::vector<uint64_t> versions;
-  std::vector<uint32_t> cameras;
+  std::vector<uint32_t> cameras;         // the newest camera (session sequence) of each chunk's pixels
+  std::vector<uint32_t> oldest_cameras;  // and the oldest
   void take(const engine::View& view, uint64_t new_id);
 };
 
@@ -66,7 +67,8 @@ class SharedDeltas {
  public:
   struct Entry {
     std::vector<uint8_t> bytes;  // empty: nothing changed
-    uint32_t newest_camera = 0;
+    uint32_t newest_camera = 0;  // session sequences
+    uint32_t oldest_camera = 0;
     DeltaStats stats;
   };
   struct Key {
@@ -121,6 +123,10 @@ class DeltaStream {
  private:
   SharedDeltas::Entry build(const engine::View& view, const ChunkSnapshot& snapshot, Encoding encoding,
                             int jpeg_quality, TileCache* cache);
+
+  // This client's newest camera at or before a session sequence: its own seq and time (0, 0:
+  // none of its cameras is that old).
+  std::pair<uint32_t, double> own_camera_at(uint32_t session_sequence) const;
 
   struct SentCamera {
     uint32_t session_sequence;

@@ -20,10 +20,11 @@ engine::ViewConfig config(int w, int h) {
   return c;
 }
 
-// One full pass of every thread's pixels on the calling thread.
+// One full pass of every thread's pixels on the calling thread (none once the View converged).
 void render_pass(engine::View& view, int threads) {
   for (int t = 0; t < threads; ++t)
-    for (uint64_t left = view.thread_pixel_count(t); left > 0;) left -= view.render_quantum(t, uint32_t(left));
+    for (uint64_t left = view.thread_pixel_count(t), done; left > 0; left -= done)
+      if ((done = view.render_quantum(t, uint32_t(left))) == 0) break;
 }
 
 TEST(DeltaStream, AStalledClientGetsNothingPastTheLimitAndEverythingAfterItsAck) {
@@ -34,8 +35,11 @@ TEST(DeltaStream, AStalledClientGetsNothingPastTheLimitAndEverythingAfterItsAck)
   render_pass(view, 2);
   auto first = stream.next(view, Encoding::raw, 80, 0.0);
   ASSERT_TRUE(first);
+  EXPECT_FALSE(stream.next(view, Encoding::raw, 80, 0.0)) << "converged: nothing changes";
+  view.set_camera({scene()->camera, 1});  // the same view again: rendered again
   render_pass(view, 2);
   ASSERT_TRUE(stream.next(view, Encoding::raw, 80, 0.0));
+  view.set_camera({scene()->camera, 2});
   render_pass(view, 2);
   EXPECT_FALSE(stream.next(view, Encoding::raw, 80, 0.0)) << "two unacknowledged: no third";
   EXPECT_EQ(stream.unacked(), 2u);

@@ -46,10 +46,11 @@ CameraMessage parse_camera(const JsonReader& r) {
 }
 
 SettingsMessage parse_settings(const JsonReader& r) {
-  r.expect_keys({"type", "alpha", "jitter", "shadows", "encoding", "jpeg_quality", "width", "height"});
+  r.expect_keys({"type", "alpha", "jitter", "shadows", "reproject", "encoding", "jpeg_quality", "width", "height"});
   SettingsMessage m;
   if (auto v = r.find("alpha")) m.alpha = float(v->number_in(0, 1, true, false));
   if (auto v = r.find("jitter")) m.jitter = v->boolean();
+  if (auto v = r.find("reproject")) m.reproject = v->boolean();
   if (auto v = r.find("shadows")) m.shadows = v->boolean();
   if (auto v = r.find("encoding")) m.encoding = encoding_from_string(v->one_of(encoding_names()));
   if (auto v = r.find("jpeg_quality")) m.jpeg_quality = int(v->integer_in(1, 100));

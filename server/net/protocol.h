@@ -15,7 +15,7 @@
 
 namespace frameless::net {
 
-inline constexpr int kProtocolVersion = 1;
+inline constexpr int kProtocolVersion = 2;
 inline constexpr size_t kMaxClientMessageBytes = 64 * 1024;
 inline constexpr uint32_t kMaxUnackedDeltas = 2;
 inline constexpr int kMinSize = 16, kMaxWidth = 3840, kMaxHeight = 2160;
@@ -33,7 +33,7 @@ struct CameraMessage {
 };
 struct SettingsMessage {
   std::optional<float> alpha;
-  std::optional<bool> jitter, shadows;
+  std::optional<bool> jitter, shadows, reproject;
   std::optional<Encoding> encoding;
   std::optional<int> jpeg_quality;
   std::optional<int> width, height;

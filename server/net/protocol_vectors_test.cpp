@@ -53,6 +53,8 @@ TEST(ProtocolVectors, DeltasDecodeToWhatTheyDescribe) {
     EXPECT_EQ(d.sequence, v["sequence"].get<uint32_t>());
     EXPECT_EQ(d.camera_sequence, v["camera_sequence"].get<uint32_t>());
     EXPECT_EQ(d.camera_client_time, v["camera_client_time"].get<double>());
+    EXPECT_EQ(d.oldest_camera_sequence, v["oldest_camera_sequence"].get<uint32_t>());
+    EXPECT_EQ(d.oldest_camera_client_time, v["oldest_camera_client_time"].get<double>());
     EXPECT_EQ(d.server_time_ms, v["server_time_ms"].get<double>());
     EXPECT_EQ(d.width, v["width"].get<uint32_t>());
     EXPECT_EQ(d.tiles, v["tiles"].get<std::vector<uint32_t>>());
@@ -78,6 +80,8 @@ TEST(ProtocolVectors, TheEncoderWritesTheRawVectorByteForByte) {
     d.sequence = v["sequence"];
     d.camera_sequence = v["camera_sequence"];
     d.camera_client_time = v["camera_client_time"];
+    d.oldest_camera_sequence = v["oldest_camera_sequence"];
+    d.oldest_camera_client_time = v["oldest_camera_client_time"];
     d.server_time_ms = v["server_time_ms"];
     d.width = v["width"];
     d.height = v["height"];

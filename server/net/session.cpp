@@ -145,8 +145,10 @@ uint32_t Session::set_camera(SessionClient* from, const CameraMessage& camera) {
 std::optional<std::string> Session::apply_settings(const SettingsMessage& m) {
   if (m.alpha) settings_.blend_alpha = *m.alpha;
   if (m.jitter) settings_.jitter = *m.jitter;
+  if (m.reproject) settings_.reproject = *m.reproject;
   if (m.shadows) settings_.shadows = *m.shadows;
-  if (view_) view_->set_settings(settings_);
+  // Only a change of what is rendered touches the View: it starts its convergence over.
+  if (view_ && (m.alpha || m.jitter || m.shadows || m.reproject)) view_->set_settings(settings_);
   std::optional<std::string> refused;
   if (m.width && m.height) refused = request_view(*m.width, *m.height);
   nlohmann::json settings = settings_json();
@@ -157,7 +159,7 @@ std::optional<std::string> Session::apply_settings(const SettingsMessage& m) {
 nlohmann::json Session::settings_json() const {
   std::pair<int, int> size = view_ ? std::pair{view_->width(), view_->height()} : building_.value_or(std::pair{0, 0});
   return {{"type", "settings"}, {"alpha", settings_.blend_alpha}, {"jitter", settings_.jitter},
-          {"shadows", settings_.shadows}, {"width", size.first}, {"height", size.second}};
+          {"shadows", settings_.shadows}, {"reproject", settings_.reproject}, {"width", size.first}, {"height", size.second}};
 }
 
 nlohmann::json Session::hello_json() const {
@@ -180,7 +182,11 @@ nlohmann::json Session::hello_json() const {
           {"scene", {{"name", scene.name}, {"bounds", {{"min", vec(scene.bounds().lower)}, {"max", vec(scene.bounds().upper)}}}}},
           {"camera", cam},
           {"scene_time", view_->scene_time()},
-          {"settings", {{"alpha", settings_.blend_alpha}, {"jitter", settings_.jitter}, {"shadows", settings_.shadows}}},
+          {"settings",
+           {{"alpha", settings_.blend_alpha},
+            {"jitter", settings_.jitter},
+            {"shadows", settings_.shadows},
+            {"reproject", settings_.reproject}}},
           {"limits",
            {{"max_message_bytes", kMaxClientMessageBytes},
             {"max_width", kMaxWidth},

@@ -52,4 +52,16 @@ Ray Camera::ray(float x, float y) const {
   return {spec_.eye, glm::normalize(top_left_ + x * right_ + y * down_)};
 }
 
+bool Camera::project(glm::vec3 p, float& x, float& y, float& forward_distance) const {
+  const glm::vec3 d = p - spec_.eye;
+  forward_distance = glm::dot(d, forward_);
+  if (!(forward_distance > 1e-6f)) return false;
+  // d / forward_distance = forward_ + (x - w/2) right_ + (y - h/2) down_, with right_ and down_
+  // orthogonal to forward_ and to each other.
+  const glm::vec3 q = d / forward_distance;
+  x = 0.5f * float(width_) + glm::dot(q, right_) / glm::dot(right_, right_);
+  y = 0.5f * float(height_) + glm::dot(q, down_) / glm::dot(down_, down_);
+  return true;
+}
+
 }  // namespace frameless

@@ -38,6 +38,10 @@ class Camera {
   // The ray through image position (x, y) in pixels: (0, 0) is the top-left corner of the
   // image, (width, height) the bottom-right one; pixel (i, j) has its centre at (i+.5, j+.5).
   Ray ray(float x, float y) const;
+  // Where world point p appears: its image position (x, y) and its distance along the view
+  // direction, or false when it is not in front of the eye. The inverse of ray().
+  bool project(glm::vec3 p, float& x, float& y, float& forward_distance) const;
+  const glm::vec3& forward() const { return forward_; }
 
   const CameraSpec& spec() const { return spec_; }
   int width() const { return width_; }

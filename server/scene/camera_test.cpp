@@ -51,5 +51,21 @@ TEST(Camera, ProblemsNameTheField) {
   EXPECT_EQ(find_camera_problem(nan_eye)->field, "eye");
 }
 
+TEST(Camera, ProjectInvertsRay) {
+  CameraSpec spec{{1.0f, 2.0f, 7.0f}, {0.2f, 0.5f, -1.0f}, {0.0f, 1.0f, 0.1f}, 50.0f};
+  Camera camera(spec, 320, 240);
+  for (float px : {0.0f, 17.25f, 160.0f, 319.5f})
+    for (float py : {0.0f, 99.75f, 239.0f}) {
+      Ray r = camera.ray(px, py);
+      float x, y, z;
+      ASSERT_TRUE(camera.project(r.origin + 3.7f * r.direction, x, y, z));
+      EXPECT_NEAR(x, px, 1e-3f) << "at " << px << ", " << py;
+      EXPECT_NEAR(y, py, 1e-3f) << "at " << px << ", " << py;
+      EXPECT_GT(z, 0.0f);
+    }
+  float x, y, z;
+  EXPECT_FALSE(camera.project(spec.eye - camera.forward(), x, y, z)) << "a point behind the eye";
+}
+
 }  // namespace
 }  // namespace frameless

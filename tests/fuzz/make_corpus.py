@@ -32,7 +32,7 @@ def client_message_seeds():
 
 def delta_seeds():
     seeds = {f.stem: f.read_bytes() for f in sorted((ROOT / "proto" / "vectors").glob("*.bin"))}
-    header = lambda enc, w, h, tile, n: struct.pack("<4sBBHIIddIII", b"FLD1", enc, 0, tile, 1, 0, 0.0, 0.0, w, h, n)
+    header = lambda enc, w, h, tile, n: struct.pack("<4sBBHIIddIIdIII", b"FLD2", enc, 0, tile, 1, 0, 0.0, 0.0, 0, 0, 0.0, w, h, n)
     # A zstd frame header claiming 4 GiB in a few bytes, and a grid of 2^32 one-pixel tiles.
     seeds["zstd_claims_4gib"] = header(1, 65536, 65536, 1, 1) + struct.pack("<I", 0) + \
         b"\x28\xb5\x2f\xfd\xa0\x00\x00\x00\x00\x01\x00\x00"

@@ -29,7 +29,8 @@ def expected_rgb(v):
 @pytest.mark.parametrize("v", of_kind("delta"), ids=lambda v: v["file"])
 def test_01_deltas_decode_to_what_they_describe(v):
     d = p.decode_delta((VECTORS / v["file"]).read_bytes())
-    for key in ("encoding", "sequence", "camera_sequence", "camera_client_time", "server_time_ms", "width",
+    for key in ("encoding", "sequence", "camera_sequence", "camera_client_time", "oldest_camera_sequence",
+                "oldest_camera_client_time", "server_time_ms", "width",
                 "height", "tile_size", "tiles"):
         assert getattr(d, key) == v[key], key
     want = expected_rgb(v)
@@ -68,4 +69,4 @@ def test_05_client_message_builders_match_the_vectors():
     assert built == camera
     assert json.loads(p.ack(41)) == json.loads((VECTORS / "client_ack.json").read_text())
     with pytest.raises(p.ProtocolError):
-        p.parse_server_message('{"type": "hello", "version": 2}')
+        p.parse_server_message('{"type": "hello", "version": 1}')

@@ -92,6 +92,9 @@ function updateHud(now) {
   $('hud-mbits').textContent = fmt(((s.bytes - hudStats.bytes) * 8) / dt / 1e6, 1);
   const recent = s.latencies.slice(-20).sort((a, b) => a - b);
   $('hud-latency').textContent = recent.length ? fmt(recent[Math.floor(recent.length / 2)], 0) : '–';
+  const oldest = s.oldestAges.slice(-20).sort((a, b) => a - b);
+  $('hud-oldest').textContent = oldest.length ? fmt(oldest[Math.floor(oldest.length / 2)], 0) : '–';
+  if (s.oldestAges.length > 1000) s.oldestAges.splice(0, s.oldestAges.length - 1000);
   $('hud-seq').textContent = String(client.cameraSeq);
   if (s.latencies.length > 1000) s.latencies.splice(0, s.latencies.length - 1000);
   Object.assign(state, { fps: frames / dt, latencies: [...s.latencies] });

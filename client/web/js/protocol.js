@@ -2,8 +2,8 @@
 // decoding. No DOM here, so node's test runner checks it against proto/vectors/.
 import { decompress as zstdDecompress } from 'fzstd';
 
-export const VERSION = 1;
-export const HEADER_BYTES = 44;
+export const VERSION = 2;
+export const HEADER_BYTES = 60;
 export const ENCODINGS = ['raw', 'zstd', 'jpeg'];
 
 export class ProtocolError extends Error {}
@@ -30,7 +30,7 @@ export function parseDelta(buffer) {
   if (bytes.length < HEADER_BYTES) throw new ProtocolError('delta shorter than its header');
   const view = new DataView(bytes.buffer, bytes.byteOffset, bytes.byteLength);
   const magic = String.fromCharCode(bytes[0], bytes[1], bytes[2], bytes[3]);
-  if (magic !== 'FLD1') throw new ProtocolError(`bad delta magic ${JSON.stringify(magic)}`);
+  if (magic !== 'FLD2') throw new ProtocolError(`bad delta magic ${JSON.stringify(magic)}`);
   const encoding = ENCODINGS[bytes[4]];
   if (!encoding) throw new ProtocolError(`unknown delta encoding ${bytes[4]}`);
   const d = {
@@ -40,10 +40,12 @@ export function parseDelta(buffer) {
     cameraSequence: view.getUint32(12, true),
     cameraClientTime: view.getFloat64(16, true),
     serverTimeMs: view.getFloat64(24, true),
-    width: view.getUint32(32, true),
-    height: view.getUint32(36, true),
+    oldestCameraSequence: view.getUint32(32, true),
+    oldestCameraClientTime: view.getFloat64(40, true),
+    width: view.getUint32(48, true),
+    height: view.getUint32(52, true),
   };
-  const n = view.getUint32(40, true);
+  const n = view.getUint32(56, true);
   if (!d.tileSize || !d.width || !d.height) throw new ProtocolError('zero image or tile size');
   const count = Math.ceil(d.width / d.tileSize) * Math.ceil(d.height / d.tileSize);
   if (n > count || bytes.length < HEADER_BYTES + 4 * n) throw new ProtocolError('bad tile count');

@@ -16,7 +16,7 @@ export class StreamClient {
     this.reflectedSeq = 0;
     this.decoding = Promise.resolve();
     this.drawnUnacked = [];
-    this.stats = { deltas: 0, bytes: 0, pixels: 0, latencies: [] };
+    this.stats = { deltas: 0, bytes: 0, pixels: 0, latencies: [], oldestAges: [] };
     this.onhello = () => {};
     this.ondelta = () => {};     // (delta, rgb): apply to the display
     this.oncamera = () => {};    // another client of the session steered
@@ -75,13 +75,17 @@ export class StreamClient {
     }
   }
 
-  // A delta reflects every camera up to its sequence: latency is measured to the first such.
+  // A delta's pixels reflect cameras from its oldest to its newest sequence. Latency is measured
+  // to the first delta whose newest is a camera; the oldest tells how stale the stalest pixel
+  // just received is (proto/PROTOCOL.md, "delta").
   noteLatency(delta) {
+    const oldest = this.sentCameras.get(delta.oldestCameraSequence);
+    if (oldest !== undefined && delta.oldestCameraSequence > 0) this.stats.oldestAges.push(this.now() - oldest);
+    for (const seq of this.sentCameras.keys()) if (seq < delta.oldestCameraSequence) this.sentCameras.delete(seq);
     if (delta.cameraSequence <= this.reflectedSeq) return;
     this.reflectedSeq = delta.cameraSequence;
     const sent = this.sentCameras.get(delta.cameraSequence);
     if (sent !== undefined) this.stats.latencies.push(this.now() - sent);
-    for (const seq of this.sentCameras.keys()) if (seq <= delta.cameraSequence) this.sentCameras.delete(seq);
   }
 
   // Called after the display drew: acknowledge what it showed.

@@ -27,6 +27,8 @@ for (const v of vectors.filter((x) => x.kind === 'delta' && x.encoding !== 'jpeg
     assert.equal(d.sequence, v.sequence);
     assert.equal(d.cameraSequence, v.camera_sequence);
     assert.equal(d.cameraClientTime, v.camera_client_time);
+    assert.equal(d.oldestCameraSequence, v.oldest_camera_sequence);
+    assert.equal(d.oldestCameraClientTime, v.oldest_camera_client_time);
     assert.equal(d.serverTimeMs, v.server_time_ms);
     assert.deepEqual([d.width, d.height, d.tileSize], [v.width, v.height, v.tile_size]);
     assert.deepEqual(d.tiles, v.tiles);
@@ -81,5 +83,5 @@ test('client message builders match the vectors', () => {
     { eye: camera.eye, lookAt: camera.look_at, up: camera.up, fov: camera.fov }));
   assert.deepEqual(built, camera);
   assert.deepEqual(JSON.parse(protocol.ack(41)), JSON.parse(readFileSync(vectorsDir + 'client_ack.json', 'utf8')));
-  assert.throws(() => protocol.parseServerMessage('{"type":"hello","version":2}'), protocol.ProtocolError);
+  assert.throws(() => protocol.parseServerMessage('{"type":"hello","version":1}'), protocol.ProtocolError);
 });

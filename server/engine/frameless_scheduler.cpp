@@ -1,0 +1,214 @@
+#include "engine/frameless_scheduler.h"
+
+#include <glm/geometric.hpp>
+#include <glm/trigonometric.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <mutex>
+
+#include "util/check.h"
+
+namespace frameless::engine {
+namespace {
+
+// PixelState::object_of for a jitter position not sampled since the history started over.
+constexpr uint32_t kNotSeen = UINT32_MAX - 1;
+
+float luminance(glm::vec3 c) { return 0.2126f * c.x + 0.7152f * c.y + 0.0722f * c.z; }
+
+}  // namespace
+
+uint32_t passes_to_converge(const ViewSettings& s) {
+  uint32_t passes = s.jitter ? 2 : 1;
+  if (s.blend_alpha < 1.0f) {
+    const double k = std::ceil(std::log(1.0 / 1024.0) / std::log(1.0 - double(s.blend_alpha)));
+    passes = std::max(passes, uint32_t(k) + (s.jitter ? 2u : 1u));
+  }
+  return passes;
+}
+
+size_t FramelessScheduler::bytes_per_pixel() {
+  return sizeof(uint32_t) * 2 + sizeof(PixelState) + PointCache::kBytesPerPixel + Reprojector::kBytesPerPixel;
+}
+
+FramelessScheduler::FramelessScheduler(const RenderTarget& target, int threads, uint64_t seed)
+    : Scheduler(threads),
+      target_(target),
+      workers_(size_t(threads)),
+      points_(size_t(target.layout.width) * size_t(target.layout.height)),
+      reprojector_(target.layout.width, target.layout.height) {
+  reprojected_version_.store(target.controls.camera_version(), std::memory_order_relaxed);
+  std::vector<ThreadChunks> parts = partition_chunks(target.layout, threads, seed);
+  for (size_t t = 0; t < parts.size(); ++t) {
+    Worker& w = workers_[t];
+    w.pixels.reserve(parts[t].pixel_count);
+    for (uint32_t c : parts[t].chunks) {
+      w.span_chunk.push_back(c);
+      w.span_begin.push_back(uint32_t(w.pixels.size()));
+      const Chunk& chunk = target.layout.chunks[c];
+      w.pixels.insert(w.pixels.end(), target.layout.order.begin() + chunk.begin,
+                      target.layout.order.begin() + chunk.begin + chunk.size);
+    }
+    w.span_begin.push_back(uint32_t(w.pixels.size()));
+    w.span_oldest.assign(w.span_chunk.size(), 0);
+    w.state.resize(w.pixels.size());
+    w.slots.reserve(w.pixels.size());
+    for (uint32_t p : w.pixels) w.slots.push_back(target.framebuffer.slot(p));
+  }
+}
+
+bool FramelessScheduler::resting(int thread) const {
+  const Worker& w = workers_[size_t(thread)];
+  return w.pixels.empty() ||
+         (w.resting.load(std::memory_order_relaxed) && w.camera_version == target_.controls.camera_version() &&
+          w.settings_version == target_.controls.settings_version());
+}
+
+void FramelessScheduler::reproject_if_first(uint64_t camera_version, int thread) {
+  if (reprojected_version_.load(std::memory_order_relaxed) == camera_version) return;
+  std::unique_lock lock(warp_mutex_, std::try_to_lock);
+  if (!lock.owns_lock()) return;
+  uint64_t seen = reprojected_version_.load(std::memory_order_relaxed);
+  if (seen == camera_version || !reprojected_version_.compare_exchange_strong(seen, camera_version)) return;
+  const Worker& w = workers_[size_t(thread)];
+  uint64_t written = reprojector_.warp(points_, target_.framebuffer, *w.camera, uint32_t(camera_version));
+  const uint32_t sequence = w.camera_state.sequence;
+  for (uint32_t c = 0; c < target_.framebuffer.chunk_count(); ++c) target_.framebuffer.publish_chunk(c, sequence, sequence);
+  counters(thread).reprojected.fetch_add(written, std::memory_order_relaxed);
+}
+
+uint64_t FramelessScheduler::render_quantum(int thread, uint32_t max_pixels) {
+  Worker& w = workers_[size_t(thread)];
+  if (w.pixels.empty()) return 0;
+  const ViewControls& controls = target_.controls;
+  // Pick up the newest camera and settings once per quantum (section 2.2).
+  const uint64_t settings_version = controls.settings_version();
+  bool camera_changed = false;
+  if (uint64_t v = controls.camera_version(); v != w.camera_version) {
+    w.camera_state = controls.camera();
+    w.camera.emplace(w.camera_state.spec, target_.layout.width, target_.layout.height);
+    w.camera_version = v;
+    camera_changed = true;
+  }
+  if (camera_changed || settings_version != w.settings_version || !target_.scene.dynamic.empty()) {
+    w.settings_version = settings_version;
+    w.unchanged_pixels = 0;
+    w.resting.store(false, std::memory_order_relaxed);
+  }
+  const ViewSettings s = controls.settings();
+  if (w.unchanged_pixels >= uint64_t(passes_to_converge(s)) * w.pixels.size()) {
+    w.resting.store(true, std::memory_order_relaxed);  // converged: the picture cannot change
+    return 0;
+  }
+  if (s.reproject && camera_changed) reproject_if_first(w.camera_version, thread);
+
+  const uint64_t to_converge = uint64_t(passes_to_converge(s)) * w.pixels.size() - w.unchanged_pixels;
+  const uint32_t budget = uint32_t(std::min<uint64_t>(
+      to_converge, std::min<uint32_t>(max_pixels, std::max<uint32_t>(64, uint32_t(std::ceil(
+                                                                        s.camera_pickup_fraction * float(w.pixels.size())))))));
+  const float alpha = s.blend_alpha;
+  const float now = controls.seconds();
+  const WhittedTracer tracer(target_.scene, s.shadows);
+  const PacketTracer packets(target_.scene, tracer);
+  const Camera& camera = *w.camera;
+  const glm::vec3 eye = camera.spec().eye;
+  const int W = target_.layout.width;
+  Framebuffer& fb = target_.framebuffer;
+  // A sample shows the same surface as the pixel's history when it hit the same object within
+  // about a pixel's footprint of the same point.
+  const float footprint = 2.0f * std::tan(glm::radians(camera.spec().fov_degrees) * 0.5f) / float(target_.layout.height);
+  const uint32_t sequence = w.camera_state.sequence;
+
+  SampleContext context;
+  context.time = controls.scene_time();
+  Ray ray[kPacketSize];
+  PrimarySample sample[kPacketSize];
+  uint32_t done = 0;
+  bool span_touched = false;
+  auto close_span = [&](bool whole) {
+    const uint32_t oldest = std::min(w.pass_oldest, whole ? w.pass_oldest : w.span_oldest[w.span]);
+    fb.publish_chunk(w.span_chunk[w.span], oldest, sequence);
+    if (whole) w.span_oldest[w.span] = w.pass_oldest;
+    span_touched = false;
+  };
+  if (w.cursor == w.span_begin[w.span]) w.pass_oldest = sequence;
+  w.pass_oldest = std::min(w.pass_oldest, sequence);
+
+  while (done < budget) {
+    const size_t span_end = w.span_begin[w.span + 1];
+    const size_t group = std::min<size_t>(s.jitter ? kPacketSize / 2 : kPacketSize, span_end - w.cursor);
+    int rays_in_packet = 0;
+    for (size_t k = 0; k < group; ++k) {
+      uint32_t p = w.pixels[w.cursor + k];
+      float x = float(p % uint32_t(W)), y = float(p / uint32_t(W));
+      if (s.jitter) {
+        int first = (w.state[w.cursor + k].visits & 1) ? 1 : 0;  // pairs {0, 3}, then {1, 2}
+        for (int j : {first, 3 - first})
+          ray[rays_in_packet++] = camera.ray(x + kJitterPositions[j][0], y + kJitterPositions[j][1]);
+      } else {
+        ray[rays_in_packet++] = camera.ray(x + 0.5f, y + 0.5f);
+      }
+    }
+    context.random.reseed(w.pixels[w.cursor], w.state[w.cursor].visits);
+    packets.trace(ray, rays_in_packet, s.shading, sample, context);
+    for (size_t k = 0; k < group; ++k) {
+      PixelState& ps = w.state[w.cursor + k];
+      const size_t r = s.jitter ? 2 * k : k;  // the ray whose hit stands for the pixel
+      const PrimarySample& hit = sample[r];
+      const int first = (ps.visits & 1) ? 1 : 0;  // the jitter pair traced: {0, 3}, or {1, 2}
+      const bool background = hit.object == UINT32_MAX;
+      const glm::vec3 point = background ? ray[r].direction : eye + hit.depth * ray[r].direction;
+      // Motion-aware history: start over where the pixel now shows another surface.
+      const float tolerance = background ? 2.0f * footprint : 1.5f * footprint * hit.depth;
+      const int pair = s.jitter ? first : 0;
+      if (ps.visits > 0 && ps.object_of[pair] != kNotSeen &&
+          (hit.object != ps.object_of[pair] || glm::length(point - ps.point[pair]) > tolerance))
+        ps.visits = 0;
+      if (ps.visits == 0) ps.object_of[1 - pair] = kNotSeen;  // the other position's history is gone too
+      ps.point[pair] = point;
+      ps.object_of[pair] = hit.object;
+      glm::vec3 value;
+      if (s.jitter) {
+        const PrimarySample& a = sample[2 * k];
+        const PrimarySample& b = sample[2 * k + 1];
+        ps.sub[first] = a.color;
+        ps.sub[3 - first] = b.color;
+        if (ps.visits == 0) ps.sub[1 - first] = a.color, ps.sub[2 + first] = b.color;  // no black half on a first visit
+        value = (ps.sub[0] + ps.sub[1] + ps.sub[2] + ps.sub[3]) * 0.25f;
+      } else {
+        value = hit.color;
+      }
+      ps.depth = hit.depth;
+      ps.object = hit.object;
+      if (ps.visits == 0 || alpha >= 1.0f) {
+        ps.variance = 0.0f;
+        ps.mean = value;
+      } else {
+        float d = luminance(value) - luminance(ps.mean);
+        ps.mean = alpha * value + (1.0f - alpha) * ps.mean;
+        ps.variance = (1.0f - alpha) * (ps.variance + alpha * d * d);
+      }
+      ps.last_update = now;
+      ++ps.visits;
+      const uint32_t rgba = pack_rgba8(ps.mean);
+      points_.store(w.pixels[w.cursor + k], point, background ? PointCache::kBackground : PointCache::kSurface, rgba,
+                    uint32_t(w.camera_version));
+      fb.store_release(w.slots[w.cursor + k], rgba);
+    }
+    w.cursor += group;
+    done += uint32_t(group);
+    span_touched = true;
+    if (w.cursor == span_end) {
+      close_span(true);
+      if (++w.span + 1 == w.span_begin.size()) w.span = 0, w.cursor = 0;  // a pass is complete
+      w.pass_oldest = sequence;
+    }
+  }
+  if (span_touched) close_span(false);
+  w.unchanged_pixels += done;
+  count(thread, context.counts, done);
+  return done;
+}
+
+}  // namespace frameless::engine

@@ -1,0 +1,68 @@
+#include "engine/view_controls.h"
+
+#include <fmt/format.h>
+
+#include "util/check.h"
+
+namespace frameless::engine {
+
+std::string ViewSettings::to_string() const {
+  return fmt::format("ViewSettings{{alpha={}, jitter={}, shadows={}, shading={}, pickup={}, reproject={}}}",
+                     blend_alpha, jitter, shadows, frameless::to_string(shading), camera_pickup_fraction, reproject);
+}
+
+ViewControls::ViewControls(const CameraState& camera, const ViewSettings& settings) : camera_(camera) {
+  set_settings(settings);
+}
+
+void ViewControls::changed() {
+  if (WorkSignal* signal = signal_.load(std::memory_order_acquire)) signal->notify();
+}
+
+void ViewControls::set_camera(const CameraState& camera) {
+  camera_.store(camera);
+  changed();
+}
+
+void ViewControls::set_settings(const ViewSettings& s) {
+  FRAMELESS_CHECK(s.blend_alpha > 0.0f && s.blend_alpha <= 1.0f);
+  FRAMELESS_CHECK(s.camera_pickup_fraction > 0.0f && s.camera_pickup_fraction <= 1.0f);
+  alpha_.store(s.blend_alpha, std::memory_order_relaxed);
+  jitter_.store(s.jitter, std::memory_order_relaxed);
+  shadows_.store(s.shadows, std::memory_order_relaxed);
+  shading_.store(s.shading, std::memory_order_relaxed);
+  pickup_fraction_.store(s.camera_pickup_fraction, std::memory_order_relaxed);
+  reproject_.store(s.reproject, std::memory_order_relaxed);
+  settings_version_.fetch_add(1, std::memory_order_release);
+  changed();
+}
+
+ViewSettings ViewControls::settings() const {
+  ViewSettings s;
+  s.blend_alpha = alpha_.load(std::memory_order_relaxed);
+  s.jitter = jitter_.load(std::memory_order_relaxed);
+  s.shadows = shadows_.load(std::memory_order_relaxed);
+  s.shading = shading_.load(std::memory_order_relaxed);
+  s.camera_pickup_fraction = pickup_fraction_.load(std::memory_order_relaxed);
+  s.reproject = reproject_.load(std::memory_order_relaxed);
+  return s;
+}
+
+void ViewControls::pin_scene_time(float seconds) {
+  pinned_time_.store(seconds, std::memory_order_relaxed);
+  settings_version_.fetch_add(1, std::memory_order_release);  // the picture is out of date
+  changed();
+}
+
+void ViewControls::unpin_scene_time() {
+  pinned_time_.store(NAN, std::memory_order_relaxed);
+  settings_version_.fetch_add(1, std::memory_order_release);
+  changed();
+}
+
+float ViewControls::scene_time() const {
+  float pinned = pinned_time_.load(std::memory_order_relaxed);
+  return std::isnan(pinned) ? seconds() : pinned;
+}
+
+}  // namespace frameless::engine

@@ -1,0 +1,69 @@
+#pragma once
+// What steers a View, written by any thread and read by the render threads without blocking
+// them: the camera (a mailbox), the render settings, the scene clock. Every change bumps a
+// version (so a scheduler knows its picture is out of date) and wakes resting render threads.
+
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <cstdint>
+#include <string>
+
+#include "engine/camera_mailbox.h"
+#include "engine/work_signal.h"
+#include "render/packet_tracer.h"
+
+namespace frameless::engine {
+
+struct ViewSettings {
+  float blend_alpha = 1.0f;  // (0, 1]: pixel = alpha sample + (1 - alpha) pixel; 1 replaces
+  bool jitter = false;       // frameless only: 4 sub-pixel positions, 2 traced per visit
+  bool shadows = true;
+  Shading shading = Shading::full;
+  float camera_pickup_fraction = 0.02f;  // (0, 1]: of a thread's pixels between camera pickups
+  // Frameless only: on a camera change, warp what is rendered into the new view at once (the
+  // render cache of Walter et al. 1999) while the threads trace the new view.
+  bool reproject = true;
+
+  std::string to_string() const;
+};
+
+class ViewControls {
+ public:
+  ViewControls(const CameraState& camera, const ViewSettings& settings);
+
+  // A View made by an Engine wakes the Engine's resting threads on every change.
+  void set_signal(WorkSignal* signal) { signal_.store(signal, std::memory_order_release); }
+
+  void set_camera(const CameraState& camera);
+  CameraState camera() const { return camera_.load(); }
+  uint64_t camera_version() const { return camera_.version(); }
+
+  void set_settings(const ViewSettings& settings);
+  ViewSettings settings() const;
+  uint64_t settings_version() const { return settings_version_.load(std::memory_order_acquire); }
+
+  // The scene's clock, which places dynamic objects: seconds since the View was made, unless
+  // pinned to one time (tests, a paused animation).
+  void pin_scene_time(float seconds);
+  void unpin_scene_time();
+  float scene_time() const;
+  // Seconds since the View was made, on the wall clock.
+  float seconds() const {
+    return std::chrono::duration<float>(std::chrono::steady_clock::now() - epoch_).count();
+  }
+
+ private:
+  void changed();
+
+  CameraMailbox camera_;
+  std::chrono::steady_clock::time_point epoch_ = std::chrono::steady_clock::now();
+  std::atomic<float> pinned_time_{NAN};
+  std::atomic<float> alpha_{1.0f}, pickup_fraction_{0.02f};
+  std::atomic<bool> jitter_{false}, shadows_{true}, reproject_{true};
+  std::atomic<Shading> shading_{Shading::full};
+  std::atomic<uint64_t> settings_version_{0};
+  std::atomic<WorkSignal*> signal_{nullptr};
+};
+
+}  // namespace frameless::engine
