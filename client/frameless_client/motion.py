@@ -232,6 +232,10 @@ async def _drive(server, path, variant, args, gold, scene_start, strip_ticks) ->
         while stream.reflected_seq < stream.camera_seq and time.monotonic() < deadline:
             await asyncio.sleep(0.01)
         await asyncio.sleep(args.warmup)
+        if path.name == "rest":  # measure once the picture converged and all of it arrived
+            while ((server.metric("frameless_render_threads_resting") < args.threads
+                    or not np.array_equal(stream.framebuffer.pixels, gold[0])) and time.monotonic() < deadline):
+                await asyncio.sleep(0.01)
         start = time.monotonic()
         if path.moving_scene:  # start when the scene clock reads scene_start, as the gold frames do
             start = hello_at + (scene_start - scene_time_at_hello)

@@ -86,6 +86,7 @@ nlohmann::json run_bench(std::shared_ptr<const Scene> scene, const BenchOptions&
 
   engine::Engine pool(o.threads);
   engine::ViewConfig config;
+  config.rest_when_converged = false;  // the threads' speed, not a still picture's cost
   config.mode = o.mode;
   config.width = o.width;
   config.height = o.height;

@@ -59,8 +59,6 @@ void write_raw_frame(std::FILE* out, const Image& image, const std::string& path
 
 int run_camera_path(const RenderOptions& o, const Scene& scene, StillSettings s) {
   std::vector<CameraPathFrame> frames = read_camera_path(o.camera_path);
-  if (!is_raw_output(o.output))
-    throw UserError({o.output, ""}, "a camera path renders into one raw file: name it *.rgb");
   std::filesystem::path dir = std::filesystem::path(o.output).parent_path();
   std::error_code ec;
   if (!dir.empty() && !std::filesystem::is_directory(dir, ec))
@@ -84,6 +82,8 @@ int run_camera_path(const RenderOptions& o, const Scene& scene, StillSettings s)
 
 int run_render(const RenderOptions& o) {
   if (o.camera_path.empty()) check_output_path(o.output);
+  else if (!is_raw_output(o.output))
+    throw UserError({o.output, ""}, "a camera path renders into one raw file: name it *.rgb");
   Scene scene = load_scene_argument(o.scene, o.overrides);
   StillSettings s;
   s.width = o.width ? o.width : scene.settings.width;

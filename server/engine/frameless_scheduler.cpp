@@ -32,9 +32,11 @@ size_t FramelessScheduler::bytes_per_pixel() {
   return sizeof(uint32_t) * 2 + sizeof(PixelState) + PointCache::kBytesPerPixel + Reprojector::kBytesPerPixel;
 }
 
-FramelessScheduler::FramelessScheduler(const RenderTarget& target, int threads, uint64_t seed)
+FramelessScheduler::FramelessScheduler(const RenderTarget& target, int threads, uint64_t seed,
+                                       bool rest_when_converged)
     : Scheduler(threads),
       target_(target),
+      rest_when_converged_(rest_when_converged),
       workers_(size_t(threads)),
       points_(size_t(target.layout.width) * size_t(target.layout.height)),
       reprojector_(target.layout.width, target.layout.height) {
@@ -91,7 +93,8 @@ uint64_t FramelessScheduler::render_quantum(int thread, uint32_t max_pixels) {
     w.camera_version = v;
     camera_changed = true;
   }
-  if (camera_changed || settings_version != w.settings_version || !target_.scene.dynamic.empty()) {
+  if (camera_changed || settings_version != w.settings_version || !target_.scene.dynamic.empty() ||
+      !rest_when_converged_) {
     w.settings_version = settings_version;
     w.unchanged_pixels = 0;
     w.resting.store(false, std::memory_order_relaxed);

@@ -44,7 +44,7 @@ uint32_t passes_to_converge(const ViewSettings& settings);
 
 class FramelessScheduler final : public Scheduler {
  public:
-  FramelessScheduler(const RenderTarget& target, int threads, uint64_t seed);
+  FramelessScheduler(const RenderTarget& target, int threads, uint64_t seed, bool rest_when_converged = true);
 
   uint64_t render_quantum(int thread, uint32_t max_pixels) override;
   bool resting(int thread) const override;
@@ -75,6 +75,7 @@ class FramelessScheduler final : public Scheduler {
   void reproject_if_first(uint64_t camera_version, int thread);
 
   RenderTarget target_;
+  bool rest_when_converged_;
   std::vector<Worker> workers_;
   PointCache points_;
   Reprojector reprojector_;

@@ -5,8 +5,8 @@
 namespace frameless::engine {
 
 SyncScheduler::SyncScheduler(const RenderTarget& target, int threads, const CameraState& camera,
-                             const ViewSettings& settings)
-    : Scheduler(threads), target_(target) {
+                             const ViewSettings& settings, bool rest_when_converged)
+    : Scheduler(threads), target_(target), rest_when_converged_(rest_when_converged) {
   tiles_x_ = uint32_t((target.layout.width + kTileWidth - 1) / kTileWidth);
   uint32_t tiles_y = uint32_t((target.layout.height + kTileHeight - 1) / kTileHeight);
   jobs_ = make_jobs(tiles_x_ * tiles_y, threads);
@@ -19,7 +19,7 @@ SyncScheduler::SyncScheduler(const RenderTarget& target, int threads, const Came
 }
 
 bool SyncScheduler::frame_is_current() const {
-  return target_.scene.dynamic.empty() && target_.controls.camera_version() == frame_camera_version_ &&
+  return rest_when_converged_ && target_.scene.dynamic.empty() && target_.controls.camera_version() == frame_camera_version_ &&
          target_.controls.settings_version() == frame_settings_version_;
 }
 

@@ -14,7 +14,8 @@ namespace frameless::engine {
 
 class SyncScheduler final : public Scheduler {
  public:
-  SyncScheduler(const RenderTarget& target, int threads, const CameraState& camera, const ViewSettings& settings);
+  SyncScheduler(const RenderTarget& target, int threads, const CameraState& camera, const ViewSettings& settings,
+                bool rest_when_converged = true);
 
   uint64_t render_quantum(int thread, uint32_t max_pixels) override;
   bool resting(int thread) const override;
@@ -25,6 +26,7 @@ class SyncScheduler final : public Scheduler {
   bool frame_is_current() const;
 
   RenderTarget target_;
+  bool rest_when_converged_;
   std::vector<Job> jobs_;
   uint32_t tiles_x_ = 0;
   std::atomic<uint64_t> work_{0};  // frame << 32 | next job

@@ -16,9 +16,10 @@ View::View(std::shared_ptr<const Scene> scene, const ViewConfig& config, int thr
   FRAMELESS_CHECK(!find_camera_problem(config.camera.spec));
   const RenderTarget target{*scene_, controls_, framebuffer_, layout_};
   if (mode_ == Mode::frameless)
-    scheduler_ = std::make_unique<FramelessScheduler>(target, threads, config.seed);
+    scheduler_ = std::make_unique<FramelessScheduler>(target, threads, config.seed, config.rest_when_converged);
   else
-    scheduler_ = std::make_unique<SyncScheduler>(target, threads, config.camera, config.settings);
+    scheduler_ = std::make_unique<SyncScheduler>(target, threads, config.camera, config.settings,
+                                                 config.rest_when_converged);
 }
 
 const FramelessScheduler& View::frameless() const {

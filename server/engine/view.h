@@ -31,6 +31,9 @@ struct ViewConfig {
   int height = 512;
   int chunk_size = 256;  // pixels per chunk along the Hilbert curve (a 16x16 square on 2^k images)
   uint64_t seed = 1;     // of the chunk permutations
+  // Stop rendering once the picture cannot change (until the controls do). Off for benchmarks,
+  // which measure how fast the threads render, not what a still picture costs.
+  bool rest_when_converged = true;
   ViewSettings settings;
   CameraState camera;
 };

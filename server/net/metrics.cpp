@@ -22,6 +22,9 @@ std::string Metrics::prometheus_text(const Live& live) const {
   metric("frameless_clients_connected", "gauge", "Clients connected now.", clients_connected);
   metric("frameless_sessions_active", "gauge", "Sessions now.", sessions_active);
   metric("frameless_views_active", "gauge", "Views the render threads hold now.", live.views);
+  metric("frameless_render_threads", "gauge", "Render threads.", live.render_threads);
+  metric("frameless_render_threads_resting", "gauge",
+         "Render threads asleep because every View they render has converged.", live.render_threads_resting);
   metric("frameless_view_memory_bytes", "gauge", "View memory reserved by sessions (--max-view-memory).",
          live.view_memory_bytes);
   metric("frameless_connections_open", "gauge", "TCP connections open now (HTTP and WebSocket).",

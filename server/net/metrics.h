@@ -35,6 +35,8 @@ struct Metrics {
     uint64_t render_pixels = 0;  // pixel updates of every View since the server started
     uint64_t render_rays = 0;
     uint64_t views = 0;          // Views the engine renders now
+    uint64_t render_threads = 0;
+    uint64_t render_threads_resting = 0;  // asleep: every View they render has converged
     uint64_t view_memory_bytes = 0;  // reserved by sessions against --max-view-memory
     uint64_t connections_open = 0;   // TCP connections, HTTP and WebSocket
   };

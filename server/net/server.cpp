@@ -466,6 +466,8 @@ std::string Server::Impl::metrics_text() {
   live.render_pixels = sessions.rendered_pixels();
   live.render_rays = sessions.rendered_rays();
   live.views = engine.view_count();
+  live.render_threads = uint64_t(engine.threads());
+  live.render_threads_resting = uint64_t(engine.resting_threads());
   live.view_memory_bytes = budget.used();
   live.connections_open = slots.open();
   return metrics.prometheus_text(live);

@@ -23,7 +23,7 @@ try {
     }
     return false;
   };
-  const streaming = await waitFor(() => window.frameless && window.frameless.deltas > 5, 30000);
+  const streaming = await waitFor(() => window.frameless && window.frameless.deltas > 0, 30000);  // a converged view sends no more
   // Converged: two canvas reads a second apart are identical.
   let previous = null, before = null;
   for (let i = 0; i < 30 && streaming; i++) {

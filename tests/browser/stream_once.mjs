@@ -14,7 +14,7 @@ try {
   await page.goto(url);
   let streaming = false;
   for (const deadline = Date.now() + 30000; Date.now() < deadline && !streaming;) {
-    streaming = await page.evaluate(() => !!window.frameless && window.frameless.deltas > 2);
+    streaming = await page.evaluate(() => !!window.frameless && window.frameless.deltas > 0);
     if (!streaming) await page.waitForTimeout(50);
   }
   const location = await page.evaluate(() => window.location.href);

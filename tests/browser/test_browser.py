@@ -90,8 +90,9 @@ def test_02_the_page_reconnects_after_the_server_restarts(chromium, tmp_path):
     assert down is not None, f"the page never noticed the server going away: {states}"
     back = [(t, d) for t, c, d in states if t > down and c == "streaming"]
     assert back, f"the page did not reconnect: {states}"
-    deltas_at_back = back[0][1]
-    assert states[-1][2] > deltas_at_back, "deltas flow again after the reconnect"
+    deltas_when_down = next(d for t, c, d in states if t == down)
+    # The restarted server's View renders (and, converged, rests): its deltas reach the page.
+    assert states[-1][2] > deltas_when_down, f"deltas flow again after the reconnect: {states}"
 
 
 def test_03_the_page_passes_the_servers_token_on(chromium):

@@ -353,8 +353,10 @@ def test_12_a_flooding_client_is_closed_and_its_neighbour_streams_on():
                 except ConnectionClosed:
                     break
             assert await close_code(flooder) == 1008
-            # The neighbour was not closed and still gets deltas after the flood.
-            for _ in range(3):
+            # The neighbour was not closed and still gets deltas after the flood (it steers, so
+            # the converged View renders again).
+            for k in range(3):
+                await neighbour.send(json.dumps({**CAMERA, "seq": 1000 + k, "eye": [0.01 * k, 1.6, 6.2]}))
                 d = await recv_until(neighbour, lambda m: isinstance(m, bytes))
                 await neighbour.send(p.ack(p.decode_delta(d).sequence))
             await neighbour.close()
@@ -424,6 +426,8 @@ def test_14_resizes_in_one_session_do_not_stall_another():
             got = 0
             deadline = time.monotonic() + 90
             while not reader.done() and time.monotonic() < deadline:
+                # It steers, so its View renders on instead of resting.
+                await other.send(json.dumps({**CAMERA, "seq": got + 1, "eye": [0.01 * (got % 2), 1.6, 6.2]}))
                 d = await recv_until(other, lambda m: isinstance(m, bytes))
                 await other.send(p.ack(p.decode_delta(d).sequence))
                 got += 1

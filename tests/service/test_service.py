@@ -42,6 +42,14 @@ class Client:
         self.ws, self.hello = ws, hello
         self.fb = p.Framebuffer(hello["width"], hello["height"])
         self.deltas, self.texts = [], []
+        self.camera_seq = 0
+
+    async def send_camera(self, nudge=0.0):
+        """The hello's camera, its eye moved nudge along x (the server renders it afresh)."""
+        c = self.hello["camera"]
+        self.camera_seq += 1
+        await self.ws.send(p.camera(self.camera_seq, time.monotonic() * 1000, [c["eye"][0] + nudge, *c["eye"][1:]],
+                                    c["look_at"], c["up"], c["fov"]))
 
     @classmethod
     async def open(cls, url, encoding="raw", session=None):
@@ -51,13 +59,20 @@ class Client:
         assert hello["type"] == "hello"
         return cls(ws, hello)
 
-    async def pump(self, seconds, ack=True):
-        """Receives for `seconds`, acknowledging each delta; returns the deltas received."""
+    async def pump(self, seconds, ack=True, steer=False):
+        """Receives for `seconds`, acknowledging each delta; returns the deltas received. A
+        converged View sends nothing more: steer moves the camera every 50 ms so it renders on."""
         got = []
         deadline = time.monotonic() + seconds
+        next_camera = time.monotonic()
         while (left := deadline - time.monotonic()) > 0:
-            m = await next_message(self, left)
+            if steer and time.monotonic() >= next_camera:
+                await self.send_camera(0.01 * (self.camera_seq % 2))
+                next_camera = time.monotonic() + 0.05
+            m = await next_message(self, min(left, 0.05) if steer else left)
             if m is None:
+                if steer:
+                    continue
                 break
             if isinstance(m, bytes):
                 d = p.decode_delta(m)
@@ -146,15 +161,17 @@ def test_03_stalled_client_gets_no_more_than_max_unacked_and_loses_nothing(serve
         # The stalled one never acks: after max_unacked deltas the server stops sending to it.
         first = await stalled.pump(1.0, ack=False)
         assert 1 <= len(first) <= stalled.hello["max_unacked"], len(first)
-        # Meanwhile the other client streams on as usual.
+        # Its View keeps changing (it steers) and the other client streams on as usual (steering
+        # too, so its View renders on).
         before = len(other.deltas)
-        await asyncio.gather(stalled.pump(1.0, ack=False), other.pump(1.0))
-        assert len(stalled.deltas) == len(first), "no deltas past max_unacked"
+        await asyncio.gather(stalled.pump(1.0, ack=False, steer=True), other.pump(1.0, steer=True))
+        assert len(stalled.deltas) == stalled.hello["max_unacked"], "no deltas past max_unacked"
         assert len(other.deltas) - before >= 5, "a stalled client does not slow the others"
         # Resuming: one ack, and what changed meanwhile arrives; the image is complete.
+        await stalled.send_camera(0.0)  # back to the scene's camera
         await stalled.ws.send(p.ack(stalled.deltas[-1].sequence))
         await stalled.pump(1.0)
-        assert len(stalled.deltas) > len(first)
+        assert len(stalled.deltas) > stalled.hello["max_unacked"]
         return stalled.fb.pixels
 
     assert np.array_equal(run(go()), want), "the resumed client's image equals the still image"
@@ -275,13 +292,13 @@ def test_07_bad_input_gets_an_error_or_the_right_close_while_others_stream(serve
 
     async def go():
         watcher = await Client.open(server.ws)
-        await watcher.pump(0.3)
+        await watcher.pump(0.3, steer=True)
         bad = await connect(server.ws, max_size=p.MAX_DELTA_BYTES)
         await bad.send(p.hello())
         await bad.recv()
         before = len(watcher.deltas)
-        await asyncio.gather(bad.send(message), watcher.pump(0.2))
-        await asyncio.gather(expect_outcome(bad, expected), watcher.pump(0.8))
+        await asyncio.gather(bad.send(message), watcher.pump(0.2, steer=True))
+        await asyncio.gather(expect_outcome(bad, expected), watcher.pump(0.8, steer=True))
         assert len(watcher.deltas) > before, "the other client kept receiving deltas"
         if expected[0] == "error":
             # The connection stays usable after an error reply.
