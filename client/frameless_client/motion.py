@@ -183,14 +183,18 @@ def render_gold(binary, path: CameraPath, cameras, width, height, threads, folde
     folder.mkdir(parents=True, exist_ok=True)
     camera_file = folder / f"{path.name}-cameras.json"
     gold_file = folder / f"{path.name}-{width}x{height}-gold.rgb"
-    camera_file.write_text(json.dumps({"cameras": cameras}))
+    # Ticks of one camera and scene time (a still camera, the hold after a path) render once.
+    keys = [json.dumps(c, sort_keys=True) for c in cameras]
+    unique = list(dict.fromkeys(keys))
+    camera_file.write_text(json.dumps({"cameras": [json.loads(k) for k in unique]}))
     args = [binary, "render", "--camera-path", str(camera_file), "-o", str(gold_file), "--width", str(width),
             "--height", str(height), "--spp", "1", "--threads", str(threads)]
     if path.scene:
         args.append(path.scene)
     subprocess.run(args, check=True, stdout=subprocess.DEVNULL)
-    frames = np.fromfile(gold_file, dtype=np.uint8)
-    return frames.reshape(len(cameras), height, width, 3)
+    frames = np.fromfile(gold_file, dtype=np.uint8).reshape(len(unique), height, width, 3)
+    index = {k: i for i, k in enumerate(unique)}
+    return frames[[index[k] for k in keys]]
 
 
 # --- one run ---

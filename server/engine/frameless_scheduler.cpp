@@ -4,6 +4,7 @@
 #include <glm/trigonometric.hpp>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <mutex>
 
@@ -68,13 +69,21 @@ bool FramelessScheduler::resting(int thread) const {
 }
 
 void FramelessScheduler::reproject_if_first(uint64_t camera_version, int thread) {
-  if (reprojected_version_.load(std::memory_order_relaxed) == camera_version) return;
+  // Camera versions only grow: a thread still on an older camera never warps back to it.
+  if (reprojected_version_.load(std::memory_order_relaxed) >= camera_version) return;
   std::unique_lock lock(warp_mutex_, std::try_to_lock);
   if (!lock.owns_lock()) return;
+  // Warps take at most a quarter of one thread's time: on a large image, where one warp costs
+  // tens of milliseconds and makes every tile of the next delta change, a camera moving at the
+  // display rate is warped to every few cameras, and the threads trace meanwhile.
+  const auto now = std::chrono::steady_clock::now();
+  if (now - last_warp_end_ < 3 * last_warp_duration_) return;
   uint64_t seen = reprojected_version_.load(std::memory_order_relaxed);
-  if (seen == camera_version || !reprojected_version_.compare_exchange_strong(seen, camera_version)) return;
+  if (seen >= camera_version || !reprojected_version_.compare_exchange_strong(seen, camera_version)) return;
   const Worker& w = workers_[size_t(thread)];
   uint64_t written = reprojector_.warp(points_, target_.framebuffer, *w.camera, uint32_t(camera_version));
+  last_warp_end_ = std::chrono::steady_clock::now();
+  last_warp_duration_ = last_warp_end_ - now;
   const uint32_t sequence = w.camera_state.sequence;
   for (uint32_t c = 0; c < target_.framebuffer.chunk_count(); ++c) target_.framebuffer.publish_chunk(c, sequence, sequence);
   counters(thread).reprojected.fetch_add(written, std::memory_order_relaxed);
@@ -104,7 +113,7 @@ uint64_t FramelessScheduler::render_quantum(int thread, uint32_t max_pixels) {
     w.resting.store(true, std::memory_order_relaxed);  // converged: the picture cannot change
     return 0;
   }
-  if (s.reproject && camera_changed) reproject_if_first(w.camera_version, thread);
+  if (s.reproject) reproject_if_first(w.camera_version, thread);
 
   const uint64_t to_converge = uint64_t(passes_to_converge(s)) * w.pixels.size() - w.unchanged_pixels;
   const uint32_t budget = uint32_t(std::min<uint64_t>(

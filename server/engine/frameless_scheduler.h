@@ -9,6 +9,7 @@
 // (reprojection.h). A thread whose pixels have all been traced with the current camera and
 // settings, enough times to have converged, rests until something changes.
 
+#include <chrono>
 #include <mutex>
 #include <optional>
 
@@ -83,6 +84,8 @@ class FramelessScheduler final : public Scheduler {
   // Serializes warps (the Reprojector's scratch is one): a thread that finds a warp running
   // goes on tracing, and a later quantum catches up to the newest camera.
   std::mutex warp_mutex_;
+  std::chrono::steady_clock::time_point last_warp_end_{};  // guarded by warp_mutex_
+  std::chrono::steady_clock::duration last_warp_duration_{};
 };
 
 }  // namespace frameless::engine
