@@ -140,12 +140,16 @@ class Server:
                 "--height", str(height), "--threads", str(threads)]
         if scene:
             args.append(scene)
-        self.process = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        # Its log goes to a file: a pipe nobody reads could fill and stall the server.
+        self.log = tempfile.TemporaryFile(mode="w+")
+        self.process = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=self.log, text=True)
         line = self.process.stdout.readline()
         match = re.search(r"http://127\.0\.0\.1:(\d+)/", line)
         if not match:
             self.process.kill()
-            raise RuntimeError(f"the server did not start: {line!r} {self.process.stderr.read()}")
+            self.process.wait()
+            self.log.seek(0)
+            raise RuntimeError(f"the server did not start: {line!r} {self.log.read()}")
         self.port = int(match.group(1))
         self.ws = f"ws://127.0.0.1:{self.port}/ws"
 
@@ -167,6 +171,7 @@ class Server:
             except subprocess.TimeoutExpired:
                 self.process.kill()
                 self.process.wait()
+        self.log.close()
 
 
 def tick_cameras(path: CameraPath, moving_ticks: int, hold_ticks: int, scene_start: float):

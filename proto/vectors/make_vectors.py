@@ -128,7 +128,7 @@ def main():
     client_messages = [
         ("client_camera.json", {"type": "camera", "seq": 17, "time": 123456.25, "eye": [0, 1.6, 6.2],
                                 "look_at": [0, 0.8, 0], "up": [0, 1, 0], "fov": 40}, "ok", None),
-        ("client_settings.json", {"type": "settings", "alpha": 0.5, "jitter": True, "encoding": "jpeg",
+        ("client_settings.json", {"type": "settings", "alpha": 0.5, "jitter": True, "reproject": False, "encoding": "jpeg",
                                   "jpeg_quality": 75, "width": 960, "height": 540}, "ok", None),
         ("client_ack.json", {"type": "ack", "seq": 41}, "ok", None),
         ("client_hello.json", {"type": "hello", "version": 2, "client": "test", "encoding": "zstd"}, "ok", None),

@@ -70,7 +70,8 @@ def test_02_a_client_killed_mid_stream_does_not_disturb_the_others(server, tmp_p
     victim = subprocess.Popen([sys.executable, "-c", VICTIM, server.ws], stdout=subprocess.PIPE, text=True,
                               env={**os.environ, "PYTHONPATH": str(ROOT / "client")})
     assert victim.stdout.readline().strip() == "delta", "the victim streams"
-    load = subprocess.Popen([str(LOAD), server.ws, "--clients", "4", "--duration", "5", "--json",
+    # Orbiting, so every client's View renders all along (a still one converges and goes quiet).
+    load = subprocess.Popen([str(LOAD), server.ws, "--clients", "4", "--duration", "5", "--motion", "orbit", "--json",
                              str(tmp_path / "load.json")], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     time.sleep(2)
     victim.send_signal(signal.SIGKILL)

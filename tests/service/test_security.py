@@ -374,9 +374,16 @@ def test_13_a_camera_flood_never_fills_a_neighbours_queue():
         async def go():
             steerer = await open_client(s.ws, session="both")
             await recv_until(steerer, is_hello)
-            watcher = await open_client(s.ws, session="both")
+            # The watcher's kernel buffers are kept small, so what the server cannot send waits in
+            # the server (where only the newest camera may wait), not in the kernel.
+            sock = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+            sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
+            sock.connect(("127.0.0.1", s.port))
+            watcher = await connect(s.ws + "?session=both", sock=sock, max_size=p.MAX_DELTA_BYTES, max_queue=4)
+            await watcher.send(p.hello())
             await recv_until(watcher, is_hello)
-            for i in range(5000):  # the watcher reads nothing meanwhile
+            flood = 20000
+            for i in range(flood):  # the watcher reads nothing meanwhile
                 await steerer.send(json.dumps({**CAMERA, "seq": i + 1, "fov": 30 + i % 20}))
             await steerer.send(p.ack(1_000_000))  # an error reply marks the end of the flood
             await recv_until(steerer, lambda m: isinstance(m, str) and json.loads(m)["type"] == "error")
@@ -392,7 +399,7 @@ def test_13_a_camera_flood_never_fills_a_neighbours_queue():
                     last = json.loads(m)
                 elif isinstance(m, bytes):
                     await watcher.send(p.ack(p.decode_delta(m).sequence))
-            assert 0 < cameras < 5000 and last["seq"] == 5000, (cameras, last)
+            assert 0 < cameras < flood and last["seq"] == flood, (cameras, last)
             await watcher.close()
             await steerer.close()
         run(go())

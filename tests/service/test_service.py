@@ -252,6 +252,7 @@ BAD_AFTER_HELLO = [
     ("up_parallel", json.dumps({**CAMERA_OK, "up": [0, -1, -5]}), ("error", "bad_field", "up")),
     ("negative_seq", json.dumps({**CAMERA_OK, "seq": -3}), ("error", "bad_field", "seq")),
     ("bad_alpha", json.dumps({"type": "settings", "alpha": 0}), ("error", "bad_field", "alpha")),
+    ("bad_reproject", json.dumps({"type": "settings", "reproject": "yes"}), ("error", "bad_field", "reproject")),
     ("huge_size", json.dumps({"type": "settings", "width": 100000, "height": 10}), ("error", "bad_field", "width")),
     ("unknown_member", json.dumps({**CAMERA_OK, "zoom": 2}), ("error", "bad_field", "zoom")),
     ("ack_unsent", json.dumps({"type": "ack", "seq": 999999}), ("error", "bad_state")),

@@ -38,6 +38,7 @@ client.onhello = (h) => {
   $('alpha').value = h.settings.alpha;
   $('alpha-value').textContent = h.settings.alpha;
   $('jitter').checked = h.settings.jitter;
+  $('reproject').checked = h.settings.reproject !== false;
   $('shadows').checked = h.settings.shadows;
   // The menu offers what this server encodes (the hello's list), with the one in use selected.
   const menu = $('encoding');
@@ -50,6 +51,7 @@ client.onsettings = (s) => {
   $('alpha').value = s.alpha;
   $('alpha-value').textContent = s.alpha;
   $('jitter').checked = s.jitter;
+  $('reproject').checked = s.reproject !== false;
   $('shadows').checked = s.shadows;
 };
 
@@ -58,6 +60,7 @@ $('alpha').addEventListener('input', (e) => {
   client.sendSettings({ alpha: Number(e.target.value) });
 });
 $('jitter').addEventListener('change', (e) => client.sendSettings({ jitter: e.target.checked }));
+$('reproject').addEventListener('change', (e) => client.sendSettings({ reproject: e.target.checked }));
 $('shadows').addEventListener('change', (e) => client.sendSettings({ shadows: e.target.checked }));
 $('encoding').addEventListener('change', (e) => client.sendSettings({ encoding: e.target.value }));
 
