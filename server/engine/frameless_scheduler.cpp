@@ -73,10 +73,12 @@ void FramelessScheduler::reproject_if_first(uint64_t camera_version, int thread)
   if (reprojected_version_.load(std::memory_order_relaxed) >= camera_version) return;
   std::unique_lock lock(warp_mutex_, std::try_to_lock);
   if (!lock.owns_lock()) return;
-  // Warps take at most a quarter of one thread's time: on a large image, where one warp costs
-  // tens of milliseconds and makes every tile of the next delta change, a camera moving at the
-  // display rate is warped to every few cameras, and the threads trace meanwhile.
+  // Warps take at most a quarter of one thread's time, and stop once even the fastest of three
+  // took longer than kSlowWarp: then a warp (and the whole-image delta it makes) cannot keep up
+  // with a camera moving at the display rate, and the motion benchmark measured it worse than
+  // tracing alone (1280x720: RMS 12.6-13.9 against 12.1-12.4 without).
   const auto now = std::chrono::steady_clock::now();
+  if (warps_ >= 3 && fastest_warp_ > kSlowWarp) return;
   if (now - last_warp_end_ < 3 * last_warp_duration_) return;
   uint64_t seen = reprojected_version_.load(std::memory_order_relaxed);
   if (seen >= camera_version || !reprojected_version_.compare_exchange_strong(seen, camera_version)) return;
@@ -84,6 +86,7 @@ void FramelessScheduler::reproject_if_first(uint64_t camera_version, int thread)
   uint64_t written = reprojector_.warp(points_, target_.framebuffer, *w.camera, uint32_t(camera_version));
   last_warp_end_ = std::chrono::steady_clock::now();
   last_warp_duration_ = last_warp_end_ - now;
+  fastest_warp_ = warps_++ == 0 ? last_warp_duration_ : std::min(fastest_warp_, last_warp_duration_);
   const uint32_t sequence = w.camera_state.sequence;
   for (uint32_t c = 0; c < target_.framebuffer.chunk_count(); ++c) target_.framebuffer.publish_chunk(c, sequence, sequence);
   counters(thread).reprojected.fetch_add(written, std::memory_order_relaxed);

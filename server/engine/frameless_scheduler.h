@@ -85,7 +85,9 @@ class FramelessScheduler final : public Scheduler {
   // goes on tracing, and a later quantum catches up to the newest camera.
   std::mutex warp_mutex_;
   std::chrono::steady_clock::time_point last_warp_end_{};  // guarded by warp_mutex_
-  std::chrono::steady_clock::duration last_warp_duration_{};
+  std::chrono::steady_clock::duration last_warp_duration_{}, fastest_warp_{};
+  uint32_t warps_ = 0;
+  static constexpr std::chrono::milliseconds kSlowWarp{12};
 };
 
 }  // namespace frameless::engine
