@@ -1,8 +1,9 @@
-// libFuzzer target: the scene loader and every file it reads. The first byte picks what the
-// rest is: a scene document itself, or one of the files a fixed scene names (PLY, OBJ, sphere
-// set, Bezier patches, a NURBS surface file, a PNG texture), written to a private folder. A
-// load either builds a scene or throws a UserError; anything else (a crash, a hang, an
-// allocation past the lowered scene budget) is a bug.
+// libFuzzer target: the scene loader and every file it reads, and the camera paths of
+// `render --camera-path`. The first byte picks what the rest is: a scene document itself, one
+// of the files a fixed scene names (PLY, OBJ, sphere set, Bezier patches, a NURBS surface file,
+// a PNG texture), written to a private folder, or a camera path file. A load either succeeds or
+// throws a UserError; anything else (a crash, a hang, an allocation past the lowered scene
+// budget) is a bug.
 #include <unistd.h>
 
 #include <cstddef>
@@ -11,6 +12,7 @@
 #include <fstream>
 #include <string>
 
+#include "scene/camera_path.h"
 #include "scene/scene_budget.h"
 #include "scene/scene_file.h"
 #include "util/json_reader.h"
@@ -33,6 +35,7 @@ const Kind kKinds[] = {
     {"in.bpt", R"({"type": "bezier_patches", "file": "in.bpt", "subdivision_depth": 2, "material": "m"})"},
     {"in.json", R"({"type": "nurbs_set", "file": "in.json", "subdivision_depth": 1, "material": "m"})"},
     {"in.png", R"({"type": "sphere", "center": [0, 0, 0], "radius": 1, "material": "t"})"},
+    {"cameras.json", ""},  // a camera path, read by itself
 };
 
 const std::filesystem::path& folder() {
@@ -57,6 +60,11 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   std::string rest(reinterpret_cast<const char*>(data) + 1, size - 1);
   try {
     nlohmann::json doc;
+    if (!*kind.object && *kind.file) {
+      std::ofstream(folder() / kind.file, std::ios::binary | std::ios::trunc) << rest;
+      (void)read_camera_path((folder() / kind.file).string());
+      return 0;
+    }
     if (!*kind.file) {
       doc = parse_json_text(rest, "fuzz.json");
     } else {

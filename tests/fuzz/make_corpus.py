@@ -15,7 +15,7 @@ from hostile_inputs import IMAGE_FILES, MESH_FILES, SPHERE_SET_FILES  # noqa: E4
 
 CORPUS = ROOT / "tests" / "fuzz" / "corpus"
 # The first byte of a scene-target input picks the kind (server/fuzz/fuzz_scene.cpp).
-SCENE, PLY, OBJ, SPHERES, BPT, NURBS, PNG = range(7)
+SCENE, PLY, OBJ, SPHERES, BPT, NURBS, PNG, CAMERA_PATH = range(8)
 
 
 def client_message_seeds():
@@ -59,6 +59,10 @@ def scene_seeds():
     seeds["nurbs_good"] = bytes([NURBS]) + json.dumps(nurbs).encode()
     for name, data in IMAGE_FILES.items():
         seeds[name] = bytes([PNG]) + data
+    camera = {"eye": [0, 1.6, 6.2], "look_at": [0, 0.8, 0], "up": [0, 1, 0], "fov": 40, "time": 0.5}
+    seeds["camera_path_good"] = bytes([CAMERA_PATH]) + json.dumps({"cameras": [camera, camera]}).encode()
+    seeds["camera_path_eye_is_look_at"] = bytes([CAMERA_PATH]) + json.dumps(
+        {"cameras": [{**camera, "look_at": camera["eye"]}]}).encode()
     return seeds
 
 
