@@ -130,9 +130,19 @@ TEST(Engine, DynamicObjectsMoveBetweenFramesWithoutTouchingTheStaticBvh) {
         while (view->frames_completed() < frames + 2 && std::chrono::steady_clock::now() < deadline)
           std::this_thread::sleep_for(1ms);
       } else {
-        uint64_t passes = view->chunk_version(0);
-        for (uint32_t ch = 1; ch < view->layout().chunks.size(); ++ch) passes = std::max(passes, view->chunk_version(ch));
-        ASSERT_TRUE(wait_for_passes(*view, passes + 2));
+        // Chunk versions count quanta that touched a chunk, not passes: wait until every thread
+        // finished the quantum in flight at the pin (at most kQuantumPixels) and then a whole
+        // pass of its pixels.
+        const std::vector<uint64_t> before = view->stats().thread_pixels;
+        auto done = [&] {
+          const std::vector<uint64_t> now = view->stats().thread_pixels;
+          for (int t = 0; t < engine.threads(); ++t)
+            if (now[size_t(t)] - before[size_t(t)] < view->thread_pixel_count(t) + Engine::kQuantumPixels) return false;
+          return true;
+        };
+        auto deadline = std::chrono::steady_clock::now() + 60s;
+        while (!done() && std::chrono::steady_clock::now() < deadline) std::this_thread::sleep_for(1ms);
+        ASSERT_TRUE(done());
       }
       engine.pause();
       seen[k] = view->read_image();
