@@ -10,7 +10,12 @@ Each run starts its own `frameless serve` on loopback, so runs do not share stat
 the configurations (modes x settings variants) are interleaved A B B A ... over the repeats so
 a noisy machine biases none. The report is JSON (per configuration: RMS mean/p50/p95 over the
 moving ticks, the gold-matched lag, the settle time after the camera stops, deltas/s, MB/s, the
-server's CPU) and a PNG strip of displayed over gold frames."""
+server's CPU) and a PNG strip of displayed over gold frames.
+
+A variant with `client_warp=true` is a client that warps what it shows to the camera it sends
+at each tick (warp.py; it asks the server for geometry): the deltas it received are replayed
+after the run and each tick's frame is warped to that tick's camera, as a GPU would at display
+time, so the warp's cost on this CPU does not slow the run itself."""
 from __future__ import annotations
 
 import argparse
@@ -30,6 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import protocol, warp
 from .stream import Stream
 
 TICK_HZ = 60.0
@@ -226,11 +232,37 @@ async def run_once(binary, path: CameraPath, mode, variant, args, gold, scene_st
         server.stop()
 
 
+def tick_camera(path: CameraPath, k: int, moving: int) -> dict:
+    """The camera the client sends (and, warping, shows) at tick k."""
+    return path.camera(min(k, moving) / moving) if path.kind != "still" else path.camera(0.0)
+
+
+def replay_warped(recorded: list, ticks: list, path: CameraPath, moving: int, width: int, height: int) -> list:
+    """What a warping client shows at each tick: the deltas received before it, warped to its
+    camera. ticks[k] is how many deltas had arrived at tick k."""
+    framebuffer = protocol.Framebuffer(width, height)
+    shown, applied = [], 0
+    for k, count in enumerate(ticks):
+        for data in recorded[applied:count]:
+            framebuffer.apply(protocol.decode_delta(data))
+        applied = count
+        shown.append(warp.warp(framebuffer.pixels, framebuffer.points, tick_camera(path, k, moving)))
+    return shown
+
+
 async def _drive(server, path, variant, args, gold, scene_start, strip_ticks) -> RunResult:
     moving = gold.shape[0] - 1 - args.hold_ticks
+    variant = dict(variant)
+    client_warp = bool(variant.pop("client_warp", False))
+    if client_warp:
+        variant["geometry"] = True
     async with Stream(server.ws, encoding="raw", client="frameless-motion/1") as stream:
         hello_at = time.monotonic()
         scene_time_at_hello = float(stream.hello.get("scene_time", 0.0))
+        if client_warp:
+            stream.recorded = []
+            # The points are rebuilt in the replay; a GPU client would not spend this CPU.
+            stream.keep_points = stream.framebuffer.keep_points = False
         receiver = asyncio.ensure_future(stream.receive())
         if variant:
             await stream.send_settings(**variant)
@@ -254,19 +286,22 @@ async def _drive(server, path, variant, args, gold, scene_start, strip_ticks) ->
             await asyncio.sleep(min(0.01, start - time.monotonic()))
         cpu0, pixels0 = server.cpu_seconds(), server.metric("frameless_pixels_updated_total")
         deltas0, bytes0 = stream.stats.deltas, stream.stats.bytes
-        displayed, late = [], 0
+        displayed, late, ticks = [], 0, []
         moving_end = None
         for k in range(gold.shape[0]):
             due = start + k / TICK_HZ
             while (now := time.monotonic()) < due:
                 await asyncio.sleep(due - now)
             late += (time.monotonic() - due) > 0.004
-            displayed.append(stream.framebuffer.pixels.copy())  # what the display shows at tick k
+            if client_warp:
+                ticks.append(len(stream.recorded))
+            else:
+                displayed.append(stream.framebuffer.pixels.copy())  # what the display shows at tick k
             if k == moving:
                 moving_end = (time.monotonic(), server.cpu_seconds(), server.metric("frameless_pixels_updated_total"),
                               stream.stats.deltas, stream.stats.bytes)
             if 0 < k <= moving and path.kind != "still":
-                c = path.camera(k / moving)
+                c = tick_camera(path, k, moving)
                 await stream.send_camera(c["eye"], c["look_at"], c["up"], c["fov"])
         t1, cpu1, pixels1, deltas1, bytes1 = moving_end
         seconds = t1 - start
@@ -280,6 +315,8 @@ async def _drive(server, path, variant, args, gold, scene_start, strip_ticks) ->
             await receiver
         except BaseException:
             pass
+    if client_warp:
+        displayed = replay_warped(stream.recorded, ticks, path, moving, args.width, args.height)
     errors = [rms(displayed[k], gold[k]) for k in range(1, moving + 1)]
     lags = [best_lag(displayed[k], gold, k) * 1000.0 / TICK_HZ for k in range(1, moving + 1)]
     after = [rms(displayed[k], gold[moving]) for k in range(moving, gold.shape[0])]

@@ -1,5 +1,6 @@
-"""The Frameless streaming protocol (proto/PROTOCOL.md), version 1: message builders, delta
-decoding and a framebuffer that deltas are applied to. Shared by every Python tool."""
+"""The Frameless streaming protocol (proto/PROTOCOL.md), version 2: message builders, delta
+decoding and a framebuffer that deltas are applied to (with each pixel's world point when the
+client asked for geometry). Shared by every Python tool."""
 from __future__ import annotations
 
 import io
@@ -18,7 +19,9 @@ HEADER = struct.Struct("<4sBBHIIddIIdIII")  # 60 bytes
 ENCODINGS = {0: "raw", 1: "zstd", 2: "jpeg"}
 ENCODING_IDS = {name: i for i, name in ENCODINGS.items()}
 # Deltas of a full 4K frame, raw, plus headroom: what a client must let its socket receive.
-MAX_DELTA_BYTES = 3840 * 2160 * 3 + 65536 * 4 + 4096
+MAX_DELTA_BYTES = 3840 * 2160 * (3 + 5) + 65536 * 4 + 256 * 48 + 4096
+HAS_GEOMETRY = 1  # header byte 5, the flags
+NO_CAMERA = 255
 
 
 class ProtocolError(ValueError):
@@ -39,9 +42,49 @@ class Delta:
     rgb: bytes  # each tile's pixels in turn, RGB8
     oldest_camera_sequence: int = 0  # the oldest camera any of the tiles' pixels reflects
     oldest_camera_client_time: float = 0.0
+    geometry: "Geometry | None" = None
 
     def tile_rect(self, tile: int) -> tuple[int, int, int, int]:
         return tile_rect(self.width, self.height, self.tile_size, tile)
+
+
+@dataclass
+class Geometry:
+    """Per pixel of a delta's tiles (in turn), the depth of its last traced sample along the ray
+    of the camera it was traced with, and that camera: an index into `cameras`, rows of eye,
+    the ray direction at image position (0, 0), one pixel's step right and one down."""
+    cameras: np.ndarray    # (m, 12) float32
+    depth: np.ndarray      # (pixels,) float32; +inf: the background
+    camera_of: np.ndarray  # (pixels,) uint8; NO_CAMERA: no geometry
+
+    def points(self, xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
+        """Homogeneous world points (pixels, 4) float32 for pixel columns xs and rows ys: (p, 1)
+        on a surface, (direction, 0) for the background, zeros where there is no geometry."""
+        out = np.zeros((len(self.depth), 4), dtype=np.float32)
+        for c in np.unique(self.camera_of):
+            if c == NO_CAMERA:
+                continue
+            mine = np.nonzero(self.camera_of == c)[0]
+            eye, top_left, right, down = (self.cameras[c, k:k + 3] for k in (0, 3, 6, 9))
+            direction = (top_left + (xs[mine, None] + np.float32(0.5)) * right +
+                         (ys[mine, None] + np.float32(0.5)) * down)
+            depth = self.depth[mine]
+            far = np.isinf(depth)
+            point = np.empty((len(mine), 4), dtype=np.float32)
+            point[:, 0:3] = eye + np.where(far, np.float32(0), depth)[:, None] * direction
+            point[far, 0:3] = direction[far]
+            point[:, 3] = ~far
+            out[mine] = point
+        return out
+        c = self.cameras[self.camera_of[has]]
+        eye, top_left, right, down = c[:, 0:3], c[:, 3:6], c[:, 6:9], c[:, 9:12]
+        direction = (top_left + (xs[has, None] + 0.5) * right + (ys[has, None] + 0.5) * down).astype(np.float32)
+        depth = self.depth[has]
+        far = np.isinf(depth)
+        surface = np.where(far[:, None], 0.0, eye + np.where(far, 0.0, depth)[:, None] * direction)
+        out[has, 0:3] = np.where(far[:, None], direction, surface)
+        out[has, 3] = np.where(far, 0.0, 1.0)
+        return out
 
 
 def tiles_x(width: int, tile_size: int) -> int:
@@ -67,7 +110,7 @@ def decode_delta(data: bytes) -> Delta:
     """Parses a binary delta, decoding its payload back to raw RGB8 tiles."""
     if len(data) < HEADER.size:
         raise ProtocolError("delta shorter than its header")
-    (magic, enc, _reserved, tile_size, seq, cam_seq, cam_time, server_time, oldest_seq, _reserved2, oldest_time,
+    (magic, enc, flags, tile_size, seq, cam_seq, cam_time, server_time, oldest_seq, geometry_bytes, oldest_time,
      width, height, n) = HEADER.unpack_from(data)
     if magic != MAGIC:
         raise ProtocolError(f"bad delta magic {magic!r}")
@@ -81,8 +124,16 @@ def decode_delta(data: bytes) -> Delta:
     tiles = list(struct.unpack_from(f"<{n}I", data, HEADER.size))
     if any(t >= count for t in tiles) or any(b <= a for a, b in zip(tiles, tiles[1:])):
         raise ProtocolError("tile indices not ascending within the image")
-    payload = data[HEADER.size + 4 * n:]
+    if flags & ~HAS_GEOMETRY:
+        raise ProtocolError(f"unknown delta flags {flags:#x}")
+    if not flags & HAS_GEOMETRY and geometry_bytes:
+        raise ProtocolError("a geometry length without the geometry flag")
     raw_size = raw_payload_bytes(width, height, tile_size, tiles)
+    start = HEADER.size + 4 * n
+    if geometry_bytes > len(data) - start:
+        raise ProtocolError("geometry longer than the delta")
+    geometry = _decode_geometry(data[start:start + geometry_bytes], raw_size // 3) if flags & HAS_GEOMETRY else None
+    payload = data[start + geometry_bytes:]
     encoding = ENCODINGS[enc]
     if encoding == "raw":
         rgb = bytes(payload)
@@ -96,7 +147,24 @@ def decode_delta(data: bytes) -> Delta:
     if len(rgb) != raw_size:
         raise ProtocolError(f"payload holds {len(rgb)} bytes of pixels, the tiles need {raw_size}")
     return Delta(encoding, seq, cam_seq, cam_time, server_time, width, height, tile_size, tiles, rgb, oldest_seq,
-                 oldest_time)
+                 oldest_time, geometry)
+
+
+def _decode_geometry(section: bytes, pixels: int) -> Geometry:
+    if len(section) < 4:
+        raise ProtocolError("geometry shorter than its camera count")
+    (m,) = struct.unpack_from("<I", section)
+    if m > 255:
+        raise ProtocolError(f"{m} geometry cameras, at most 255")
+    if len(section) != 4 + 48 * m + 5 * pixels:
+        raise ProtocolError(f"geometry of {len(section)} bytes, {m} cameras and {pixels} pixels need "
+                            f"{4 + 48 * m + 5 * pixels}")
+    cameras = np.frombuffer(section, dtype="<f4", count=12 * m, offset=4).reshape(m, 12)
+    depth = np.frombuffer(section, dtype="<f4", count=pixels, offset=4 + 48 * m)
+    camera_of = np.frombuffer(section, dtype=np.uint8, count=pixels, offset=4 + 48 * m + 4 * pixels)
+    if np.any((camera_of != NO_CAMERA) & (camera_of >= m)):
+        raise ProtocolError("a geometry camera index beyond the table")
+    return Geometry(cameras, depth, camera_of)
 
 
 def _decode_jpeg_atlas(payload: bytes, width: int, height: int, tile_size: int, tiles: list[int]) -> bytes:
@@ -121,27 +189,42 @@ def _decode_jpeg_atlas(payload: bytes, width: int, height: int, tile_size: int, 
 
 @dataclass
 class Framebuffer:
-    """The client's copy of the image, RGB8, top row first; deltas are written into it."""
+    """The client's copy of the image, RGB8, top row first; deltas are written into it. With
+    geometry, `points` holds each pixel's homogeneous world point (Geometry.points)."""
     width: int
     height: int
+    keep_points: bool = True  # False: geometry is ignored (a client that replays it later)
     pixels: np.ndarray = field(init=False)
+    points: np.ndarray = field(init=False)
 
     def __post_init__(self):
         self.pixels = np.zeros((self.height, self.width, 3), dtype=np.uint8)
+        self.points = np.zeros((self.height, self.width, 4), dtype=np.float32)
+        self._tile_pixels: dict[int, list[np.ndarray]] = {}  # per tile size: each tile's pixel indices
+
+    def pixel_indices(self, delta: Delta) -> np.ndarray:
+        """The row-major pixel index of each pixel of the delta's tiles, in payload order."""
+        per_tile = self._tile_pixels.get(delta.tile_size)
+        if per_tile is None:
+            per_tile = []
+            for t in range(tiles_x(self.width, delta.tile_size) * tiles_x(self.height, delta.tile_size)):
+                x0, y0, w, h = tile_rect(self.width, self.height, delta.tile_size, t)
+                per_tile.append((np.arange(y0, y0 + h)[:, None] * self.width + np.arange(x0, x0 + w)).ravel())
+            self._tile_pixels[delta.tile_size] = per_tile
+        if not delta.tiles:
+            return np.zeros(0, dtype=np.intp)
+        return np.concatenate([per_tile[t] for t in delta.tiles])
 
     def apply(self, delta: Delta) -> int:
         """Writes the delta's tiles; returns the number of pixels written."""
         if (delta.width, delta.height) != (self.width, self.height):
             raise ProtocolError(f"delta for {delta.width}x{delta.height}, framebuffer is {self.width}x{self.height}")
-        rgb = np.frombuffer(delta.rgb, dtype=np.uint8)
-        offset = written = 0
-        for t in delta.tiles:
-            x0, y0, w, h = delta.tile_rect(t)
-            n = w * h * 3
-            self.pixels[y0:y0 + h, x0:x0 + w] = rgb[offset:offset + n].reshape(h, w, 3)
-            offset += n
-            written += w * h
-        return written
+        index = self.pixel_indices(delta)
+        self.pixels.reshape(-1, 3)[index] = np.frombuffer(delta.rgb, dtype=np.uint8).reshape(-1, 3)
+        if delta.geometry is not None and self.keep_points:
+            xs, ys = (index % self.width).astype(np.float32), (index // self.width).astype(np.float32)
+            self.points.reshape(-1, 4)[index] = delta.geometry.points(xs, ys)
+        return len(index)
 
 
 # --- client messages ---

@@ -60,6 +60,8 @@ class Stream:
         self.acked_seq = 0
         self.on_text = lambda message: None
         self.on_framebuffer = lambda: None  # after a delta was applied (called on the network loop)
+        self.recorded: list | None = None  # when a list, every delta's bytes are kept in it
+        self.keep_points = True  # False: the framebuffer ignores geometry (the recording keeps it)
         self._sent_cameras: dict[int, float] = {}
         self._last_delta_time: float | None = None
         self._ws = None
@@ -85,7 +87,7 @@ class Stream:
         if message["type"] != "hello":
             raise protocol.ProtocolError(f"expected the server's hello, got {message['type']}")
         self.hello = message
-        self.framebuffer = protocol.Framebuffer(message["width"], message["height"])
+        self.framebuffer = protocol.Framebuffer(message["width"], message["height"], self.keep_points)
         self.framebuffer_version += 1
 
     async def send_camera(self, eye, look_at, up, fov):
@@ -145,6 +147,8 @@ class Stream:
 
     def _take_delta(self, data: bytes, lock):
         delta = protocol.decode_delta(data)
+        if self.recorded is not None:
+            self.recorded.append(data)
         now = self.clock()
         if lock:
             with lock:

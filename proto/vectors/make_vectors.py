@@ -38,11 +38,37 @@ def raw_payload():
     return bytes(out)
 
 
-def header(encoding, seq, cam_seq, cam_time, server_time, tiles, oldest_seq=None, oldest_time=None):
+def header(encoding, seq, cam_seq, cam_time, server_time, tiles, oldest_seq=None, oldest_time=None, flags=0,
+           geometry_bytes=0):
     oldest_seq = cam_seq if oldest_seq is None else oldest_seq
     oldest_time = cam_time if oldest_time is None else oldest_time
-    return (struct.pack("<4sBBHIIddIIdIII", b"FLD2", encoding, 0, TILE, seq, cam_seq, cam_time, server_time,
-                        oldest_seq, 0, oldest_time, W, H, len(tiles)) + struct.pack(f"<{len(tiles)}I", *tiles))
+    return (struct.pack("<4sBBHIIddIIdIII", b"FLD2", encoding, flags, TILE, seq, cam_seq, cam_time, server_time,
+                        oldest_seq, geometry_bytes, oldest_time, W, H, len(tiles)) +
+            struct.pack(f"<{len(tiles)}I", *tiles))
+
+
+# Geometry: two cameras; pixel (x, y) has camera (x + y) % 3 (2: none, written 255), depth
+# 1 + x/4 + y/2, except every pixel with x % 7 == 0 that has a camera: the background (+inf).
+GEOMETRY_CAMERAS = [[0.0, 1.5, 6.0, -0.5, 0.25, 1.0, 0.03125, 0.0, 0.0, 0.0, -0.03125, 0.0],
+                    [1.0, 1.5, 6.0, -0.625, 0.3125, 1.0, 0.0390625, 0.0, 0.0, 0.0, -0.0390625, 0.0]]
+
+
+def geometry_pixels():
+    depth, camera_of = [], []
+    for t in TILES:
+        x0, y0, w, h = rect(t)
+        for y in range(y0, y0 + h):
+            for x in range(x0, x0 + w):
+                c = (x + y) % 3
+                camera_of.append(255 if c == 2 else c)
+                depth.append(0.0 if c == 2 else math.inf if x % 7 == 0 else 1 + x / 4 + y / 2)
+    return depth, camera_of
+
+
+def geometry_section(cameras=GEOMETRY_CAMERAS):
+    depth, camera_of = geometry_pixels()
+    return (struct.pack("<I", len(cameras)) + b"".join(struct.pack("<12f", *c) for c in cameras) +
+            struct.pack(f"<{len(depth)}f", *depth) + bytes(camera_of))
 
 
 def jpeg_atlas(raw):
@@ -84,6 +110,17 @@ def main():
                              "oldest_camera_sequence": 0, "oldest_camera_client_time": 0.0,
                              "server_time_ms": 1.7e12 + 48, "exact": True, "tiles": [], "rgb_bytes": 0}),
     }
+    geometry = geometry_section()
+    depth, camera_of = geometry_pixels()
+    files["delta_geometry.bin"] = (
+        header(0, 11, 5, 3000.5, 1.7e12 + 64, TILES, 5, 3000.5, flags=1, geometry_bytes=len(geometry)) + geometry + raw,
+        {"encoding": "raw", "sequence": 11, "camera_sequence": 5, "camera_client_time": 3000.5,
+         "oldest_camera_sequence": 5, "oldest_camera_client_time": 3000.5, "server_time_ms": 1.7e12 + 64,
+         "exact": True,
+         "geometry": {"rule": "pixel (x, y): camera (x + y) % 3, 2 written as 255 (none, depth 0); depth "
+                              "1 + x/4 + y/2, or +inf (null here) where x % 7 == 0",
+                      "cameras": GEOMETRY_CAMERAS, "depth": [None if math.isinf(d) else d for d in depth],
+                      "camera_of": camera_of}})
     for name, (data, description) in files.items():
         (HERE / name).write_bytes(data)
         vectors.append({"file": name, "kind": "delta", **common, **description})
@@ -93,6 +130,13 @@ def main():
         "bad_truncated.bin": files["delta_raw.bin"][0][:30],
         "bad_tile_order.bin": header(0, 1, 0, 0.0, 0.0, [2, 0]) + raw[:0],
         "bad_payload_size.bin": files["delta_raw.bin"][0][:-5],
+        # the geometry section's length one short of 4 + 48 m + 5 N
+        "bad_geometry_length.bin": header(0, 1, 0, 0.0, 0.0, TILES, flags=1, geometry_bytes=len(geometry) - 1) +
+        geometry[:-1] + raw,
+        # a pixel names camera 1 of a table of one
+        "bad_geometry_camera.bin": header(0, 1, 0, 0.0, 0.0, TILES, flags=1, geometry_bytes=len(geometry) - 48) +
+        geometry_section(GEOMETRY_CAMERAS[:1]) + raw,
+        "bad_flags.bin": header(0, 1, 0, 0.0, 0.0, TILES, flags=2) + raw,
     }
     for name, data in bad.items():
         (HERE / name).write_bytes(data)
@@ -116,7 +160,7 @@ def main():
         ("server_camera.json", {"type": "camera", "seq": 5, "eye": [1, 1.6, 6], "look_at": [0, 0.8, 0],
                                 "up": [0, 1, 0], "fov": 40, "from_other": True}),
         ("server_settings.json", {"type": "settings", "alpha": 0.5, "jitter": True, "shadows": True, "width": 960,
-                                  "height": 540, "encoding": "jpeg", "jpeg_quality": 75}),
+                                  "height": 540, "encoding": "jpeg", "jpeg_quality": 75, "geometry": False}),
         ("server_error_limit.json", {"type": "error", "code": "limit", "for": "settings", "field": "width",
                                      "message": "settings: 3840x2160 needs 910 MiB and the server's Views have 120 "
                                                 "of 512 MiB in use (--max-view-memory)"}),
@@ -129,7 +173,8 @@ def main():
         ("client_camera.json", {"type": "camera", "seq": 17, "time": 123456.25, "eye": [0, 1.6, 6.2],
                                 "look_at": [0, 0.8, 0], "up": [0, 1, 0], "fov": 40}, "ok", None),
         ("client_settings.json", {"type": "settings", "alpha": 0.5, "jitter": True, "reproject": False, "encoding": "jpeg",
-                                  "jpeg_quality": 75, "width": 960, "height": 540}, "ok", None),
+                                  "jpeg_quality": 75, "geometry": True, "width": 960, "height": 540}, "ok", None),
+        ("client_bad_geometry.json", {"type": "settings", "geometry": 1}, "bad_field", "geometry"),
         ("client_ack.json", {"type": "ack", "seq": 41}, "ok", None),
         ("client_hello.json", {"type": "hello", "version": 2, "client": "test", "encoding": "zstd"}, "ok", None),
         ("client_bad_fov.json", {"type": "camera", "seq": 1, "time": 0, "eye": [0, 0, 5], "look_at": [0, 0, 0],

@@ -37,14 +37,17 @@ void CameraMailbox::store(const CameraState& state) {
   version_.store(v + 2, std::memory_order_release);
 }
 
-CameraState CameraMailbox::load() const {
+CameraState CameraMailbox::load(uint64_t* version) const {
   std::array<uint32_t, kWords> w{};
   for (;;) {
     uint64_t before = version_.load(std::memory_order_acquire);
     if (before & 1) continue;
     for (size_t i = 0; i < kWords; ++i) w[i] = words_[i].load(std::memory_order_relaxed);
     std::atomic_thread_fence(std::memory_order_acquire);
-    if (version_.load(std::memory_order_relaxed) == before) return from_words(w);
+    if (version_.load(std::memory_order_relaxed) == before) {
+      if (version) *version = before;
+      return from_words(w);
+    }
   }
 }
 

@@ -24,8 +24,9 @@ class CameraMailbox {
 
   // Any thread. Writers are serialized among themselves; readers never wait for them.
   void store(const CameraState& state);
-  // Any thread; lock-free (retries while a store is half done).
-  CameraState load() const;
+  // Any thread; lock-free (retries while a store is half done). `version`, when given, gets
+  // the version of exactly the camera returned (version() read beside load() may be newer).
+  CameraState load(uint64_t* version = nullptr) const;
   // Changes with every store: a cheap "is there a newer camera" check.
   uint64_t version() const { return version_.load(std::memory_order_acquire); }
 

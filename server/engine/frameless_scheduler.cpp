@@ -100,7 +100,8 @@ uint64_t FramelessScheduler::render_quantum(int thread, uint32_t max_pixels) {
   const uint64_t settings_version = controls.settings_version();
   bool camera_changed = false;
   if (uint64_t v = controls.camera_version(); v != w.camera_version) {
-    w.camera_state = controls.camera();
+    // The version of exactly this camera: the point cache records it beside each sample.
+    w.camera_state = controls.camera(&v);
     w.camera.emplace(w.camera_state.spec, target_.layout.width, target_.layout.height);
     w.camera_version = v;
     camera_changed = true;

@@ -49,6 +49,7 @@ class FramelessScheduler final : public Scheduler {
 
   uint64_t render_quantum(int thread, uint32_t max_pixels) override;
   bool resting(int thread) const override;
+  const PointCache* points() const override { return &points_; }
 
   // Only while no thread renders (tests, after Engine::pause()).
   const std::vector<PixelState>& pixel_state(int thread) const { return workers_[size_t(thread)].state; }

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "engine/framebuffer.h"
+#include "engine/reprojection.h"
 #include "engine/view_controls.h"
 #include "render/sample_context.h"
 #include "scene/scene.h"
@@ -43,6 +44,8 @@ class Scheduler {
   // True when `thread` has nothing to render until the controls change (the picture it owns has
   // converged): the Engine then lets it sleep instead of spinning.
   virtual bool resting(int thread) const = 0;
+  // Each pixel's last traced sample (frameless), or nothing (sync keeps none).
+  virtual const PointCache* points() const { return nullptr; }
   ViewStats stats() const;
 
  protected:

@@ -72,6 +72,10 @@ class View {
   std::vector<uint32_t> read_image() const { return framebuffer_.read_image(); }
   uint64_t frames_completed() const { return framebuffer_.frames_completed(); }
   ViewStats stats() const { return scheduler_->stats(); }
+  // Frameless: each pixel's last traced sample, its world point and camera version (see
+  // ViewControls::camera_at); sync: nothing.
+  const PointCache* points() const { return scheduler_->points(); }
+  std::optional<CameraSpec> camera_at(uint32_t version) const { return controls_.camera_at(version); }
   // The bytes a View of this configuration allocates, known before building one: the service
   // admits sessions and resolutions against its memory budget with it.
   static size_t memory_bytes(const ViewConfig& config);

@@ -12,6 +12,7 @@ std::string ViewSettings::to_string() const {
 }
 
 ViewControls::ViewControls(const CameraState& camera, const ViewSettings& settings) : camera_(camera) {
+  history_.push_back({camera_.version(), camera.spec});
   set_settings(settings);
 }
 
@@ -20,8 +21,26 @@ void ViewControls::changed() {
 }
 
 void ViewControls::set_camera(const CameraState& camera) {
-  camera_.store(camera);
+  {
+    // In the history before any render thread can trace with it: a store adds 2 to the version.
+    std::lock_guard lock(history_mutex_);
+    PastCamera past{camera_.version() + 2, camera.spec};
+    if (history_.size() < kCamerasKept) {
+      history_.push_back(past);
+    } else {
+      history_[history_next_] = past;
+      history_next_ = (history_next_ + 1) % kCamerasKept;
+    }
+    camera_.store(camera);
+  }
   changed();
+}
+
+std::optional<CameraSpec> ViewControls::camera_at(uint32_t version) const {
+  std::lock_guard lock(history_mutex_);
+  for (const PastCamera& past : history_)
+    if (uint32_t(past.version) == version) return past.spec;
+  return std::nullopt;
 }
 
 void ViewControls::set_settings(const ViewSettings& s) {

@@ -7,7 +7,10 @@
 #include <chrono>
 #include <cmath>
 #include <cstdint>
+#include <mutex>
+#include <optional>
 #include <string>
+#include <vector>
 
 #include "engine/camera_mailbox.h"
 #include "engine/work_signal.h"
@@ -36,8 +39,13 @@ class ViewControls {
   void set_signal(WorkSignal* signal) { signal_.store(signal, std::memory_order_release); }
 
   void set_camera(const CameraState& camera);
-  CameraState camera() const { return camera_.load(); }
+  CameraState camera(uint64_t* version = nullptr) const { return camera_.load(version); }
   uint64_t camera_version() const { return camera_.version(); }
+  // The camera of a recent camera version (its low 32 bits, as the point cache keeps them), or
+  // nothing when it is older than the last kCamerasKept cameras. Takes a mutex: for readers off
+  // the render threads (geometry in deltas).
+  std::optional<CameraSpec> camera_at(uint32_t version) const;
+  static constexpr size_t kCamerasKept = 64;
 
   void set_settings(const ViewSettings& settings);
   ViewSettings settings() const;
@@ -57,6 +65,15 @@ class ViewControls {
   void changed();
 
   CameraMailbox camera_;
+  // The last cameras and their versions, a ring; writers are serialized by the mutex, so the
+  // version a camera will get is known before it is stored.
+  mutable std::mutex history_mutex_;
+  struct PastCamera {
+    uint64_t version = 0;
+    CameraSpec spec;
+  };
+  std::vector<PastCamera> history_;
+  size_t history_next_ = 0;
   std::chrono::steady_clock::time_point epoch_ = std::chrono::steady_clock::now();
   std::atomic<float> pinned_time_{NAN};
   std::atomic<float> alpha_{1.0f}, pickup_fraction_{0.02f};

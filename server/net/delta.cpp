@@ -75,19 +75,33 @@ std::vector<uint8_t> encode_delta(const Delta& d, int jpeg_quality) {
   out.reserve(kDeltaHeaderBytes + 4 * d.tiles.size() + (d.encoding == Encoding::raw ? d.rgb.size() : d.rgb.size() / 4));
   for (char c : {'F', 'L', 'D', '2'}) out.push_back(uint8_t(c));
   put<uint8_t>(out, uint8_t(d.encoding));
-  put<uint8_t>(out, 0);
+  put<uint8_t>(out, d.geometry ? kDeltaHasGeometry : 0);
   put<uint16_t>(out, d.tile_size);
   put<uint32_t>(out, d.sequence);
   put<uint32_t>(out, d.camera_sequence);
   put<double>(out, d.camera_client_time);
   put<double>(out, d.server_time_ms);
   put<uint32_t>(out, d.oldest_camera_sequence);
-  put<uint32_t>(out, 0);
+  if (d.geometry) {
+    const DeltaGeometry& g = *d.geometry;
+    const size_t pixels = d.rgb.size() / 3;
+    FRAMELESS_CHECK(g.depth.size() == pixels && g.camera_of.size() == pixels && g.cameras.size() <= DeltaGeometry::kMaxCameras);
+  }
+  put<uint32_t>(out, d.geometry ? uint32_t(d.geometry->encoded_bytes()) : 0);
   put<double>(out, d.oldest_camera_client_time);
   put<uint32_t>(out, d.width);
   put<uint32_t>(out, d.height);
   put<uint32_t>(out, uint32_t(d.tiles.size()));
   for (uint32_t t : d.tiles) put<uint32_t>(out, t);
+  if (d.geometry) {
+    const DeltaGeometry& g = *d.geometry;
+    put<uint32_t>(out, uint32_t(g.cameras.size()));
+    for (const auto& c : g.cameras)
+      for (float f : c) put<float>(out, f);
+    const auto* depth = reinterpret_cast<const uint8_t*>(g.depth.data());
+    out.insert(out.end(), depth, depth + g.depth.size() * sizeof(float));
+    out.insert(out.end(), g.camera_of.begin(), g.camera_of.end());
+  }
 
   switch (d.encoding) {
     case Encoding::raw:
@@ -142,6 +156,10 @@ DecodeResult decode_delta(const uint8_t* data, size_t size) {
   uint8_t encoding = data[4];
   if (encoding >= kEncodingCount) return fail(fmt::format("unknown encoding {}", encoding));
   d.encoding = Encoding(encoding);
+  const uint8_t flags = data[5];
+  if (flags & ~kDeltaHasGeometry) return fail(fmt::format("unknown flags {:#x}", flags));
+  const uint32_t geometry_bytes = get<uint32_t>(data + 36);
+  if (!(flags & kDeltaHasGeometry) && geometry_bytes != 0) return fail("geometry length without the geometry flag");
   d.tile_size = get<uint16_t>(data + 6);
   d.sequence = get<uint32_t>(data + 8);
   d.camera_sequence = get<uint32_t>(data + 12);
@@ -166,10 +184,32 @@ DecodeResult decode_delta(const uint8_t* data, size_t size) {
     if (t >= uint32_t(grid.count()) || (i > 0 && t <= d.tiles.back())) return fail("tile indices not ascending in range");
     d.tiles.push_back(t);
   }
-  const uint8_t* payload = data + kDeltaHeaderBytes + 4 * size_t(n);
-  const size_t payload_size = size - (kDeltaHeaderBytes + 4 * size_t(n));
+  const uint8_t* section = data + kDeltaHeaderBytes + 4 * size_t(n);
+  const size_t after_tiles = size - (kDeltaHeaderBytes + 4 * size_t(n));
   const size_t raw = raw_payload_bytes(grid, d.tiles);
   if (raw > kMaxDecodedBytes) return fail("the tiles' pixels exceed the decoder's limit");
+  if (geometry_bytes > after_tiles) return fail("geometry longer than the message");
+  if (flags & kDeltaHasGeometry) {
+    const size_t pixels = raw / 3;
+    if (geometry_bytes < 4) return fail("geometry shorter than its camera count");
+    const uint32_t cameras = get<uint32_t>(section);
+    if (cameras > DeltaGeometry::kMaxCameras) return fail("more than 255 geometry cameras");
+    DeltaGeometry g;
+    g.cameras.resize(cameras);
+    if (size_t(geometry_bytes) != g.encoded_bytes() + 5 * pixels) return fail("geometry length mismatch");
+    const uint8_t* p = section + 4;
+    for (auto& c : g.cameras)
+      for (float& f : c) f = get<float>(p), p += 4;
+    g.depth.resize(pixels);
+    std::memcpy(g.depth.data(), p, pixels * sizeof(float));
+    p += pixels * sizeof(float);
+    g.camera_of.assign(p, p + pixels);
+    for (uint8_t c : g.camera_of)
+      if (c != DeltaGeometry::kNoCamera && c >= cameras) return fail("geometry camera index out of range");
+    d.geometry = std::move(g);
+  }
+  const uint8_t* payload = section + geometry_bytes;
+  const size_t payload_size = after_tiles - geometry_bytes;
   switch (d.encoding) {
     case Encoding::raw:
       if (payload_size != raw) return fail("raw payload size mismatch");

@@ -2,6 +2,7 @@
 // Deltas, the binary server-to-client message of proto/PROTOCOL.md: a header, the changed
 // tiles' indices, and their RGB8 pixels raw, in one zstd frame, or as one JPEG atlas.
 
+#include <array>
 #include <cstdint>
 #include <iterator>
 #include <optional>
@@ -25,8 +26,31 @@ std::optional<Encoding> encoding_from_string(const std::string& name);
 std::vector<std::string> encoding_names();
 
 inline constexpr size_t kDeltaHeaderBytes = 60;
+inline constexpr uint8_t kDeltaHasGeometry = 1;  // header byte 5, the flags
 // The most a delta's payload may decode to: a whole 3840x2160 image is 24 MiB.
 inline constexpr size_t kMaxDecodedBytes = size_t(256) << 20;
+
+// Geometry, which a client asks for to warp what it shows to its newest camera
+// (PROTOCOL.md, "geometry"): per pixel the depth of its last traced sample along the ray of
+// the camera it was traced with, and which camera of the delta's table that was.
+struct DeltaGeometry {
+  // eye, then the ray direction at image position (0, 0), then the steps of one pixel right
+  // and down: 12 floats, as Camera::top_left/right/down.
+  std::vector<std::array<float, 12>> cameras;
+  std::vector<float> depth;        // per pixel of the tiles in turn; +infinity: the background
+  std::vector<uint8_t> camera_of;  // per pixel: an index into cameras, or kNoCamera
+  static constexpr uint8_t kNoCamera = 255;
+  static constexpr size_t kMaxCameras = 255;
+  size_t encoded_bytes() const { return 4 + 48 * cameras.size() + 5 * depth.size(); }
+};
+
+// What one client is sent: its encoding, its JPEG quality, and whether it wants geometry.
+struct DeltaFormat {
+  Encoding encoding = Encoding::raw;
+  int jpeg_quality = 80;
+  bool geometry = false;
+  bool operator==(const DeltaFormat&) const = default;
+};
 
 struct Delta {
   Encoding encoding = Encoding::raw;
@@ -40,6 +64,7 @@ struct Delta {
   uint16_t tile_size = kTileSize;
   std::vector<uint32_t> tiles;  // ascending
   std::vector<uint8_t> rgb;     // the raw payload: each tile's pixels in turn, RGB8
+  std::optional<DeltaGeometry> geometry;
 };
 
 // Encodes the delta; jpeg_quality in [1, 100] for the jpeg encoding.

@@ -2,7 +2,10 @@
 
 #include <algorithm>
 #include <atomic>
+#include <cmath>
 #include <cstring>
+
+#include <glm/geometric.hpp>
 
 namespace frameless::net {
 
@@ -42,10 +45,10 @@ void ChunkSnapshot::take(const engine::View& view, uint64_t new_id) {
   id = new_id;
 }
 
-std::optional<std::vector<uint8_t>> DeltaStream::next(const engine::View& view, Encoding encoding, int jpeg_quality,
+std::optional<std::vector<uint8_t>> DeltaStream::next(const engine::View& view, const DeltaFormat& format,
                                                       double server_time_ms, DeltaStats* stats) {
   own_snapshot_.take(view, own_snapshot_.id + 1);
-  return next(view, own_snapshot_, encoding, jpeg_quality, server_time_ms, stats);
+  return next(view, own_snapshot_, format, server_time_ms, stats);
 }
 
 namespace {
@@ -64,17 +67,17 @@ void set_client_fields(std::vector<uint8_t>& bytes, uint32_t sequence, std::pair
 }  // namespace
 
 std::optional<std::vector<uint8_t>> DeltaStream::next(const engine::View& view, const ChunkSnapshot& snapshot,
-                                                      Encoding encoding, int jpeg_quality, double server_time_ms,
+                                                      const DeltaFormat& format, double server_time_ms,
                                                       DeltaStats* stats, TileCache* cache, SharedDeltas* shared) {
   if (!can_send() || sent_versions_.empty() || snapshot.id == baseline_ ||
       snapshot.versions.size() != sent_versions_.size())
     return std::nullopt;
-  const SharedDeltas::Key key{baseline_, snapshot.id, encoding, jpeg_quality};
+  const SharedDeltas::Key key{baseline_, snapshot.id, format};
   const SharedDeltas::Entry* entry = shared ? shared->find(key) : nullptr;
   if (entry) {
     ++shared->reused;
   } else {
-    SharedDeltas::Entry built = build(view, snapshot, encoding, jpeg_quality, cache);
+    SharedDeltas::Entry built = build(view, snapshot, format, cache);
     entry = shared ? &shared->put(key, std::move(built)) : &(scratch_ = std::move(built));
   }
   // Whether built now or by another client, this client has now been sent the snapshot.
@@ -97,8 +100,8 @@ std::pair<uint32_t, double> DeltaStream::own_camera_at(uint32_t session_sequence
   return {0, 0.0};
 }
 
-SharedDeltas::Entry DeltaStream::build(const engine::View& view, const ChunkSnapshot& snapshot, Encoding encoding,
-                                       int jpeg_quality, TileCache* cache) {
+SharedDeltas::Entry DeltaStream::build(const engine::View& view, const ChunkSnapshot& snapshot,
+                                       const DeltaFormat& format, TileCache* cache) {
   SharedDeltas::Entry entry;
   uint64_t coalesced = 0;
   bool any = false;
@@ -115,7 +118,7 @@ SharedDeltas::Entry DeltaStream::build(const engine::View& view, const ChunkSnap
   if (!any) return entry;
 
   Delta d;
-  d.encoding = encoding;
+  d.encoding = format.encoding;
   d.width = uint32_t(grid_.width);
   d.height = uint32_t(grid_.height);
   d.tile_size = uint16_t(grid_.tile_size);
@@ -160,9 +163,65 @@ SharedDeltas::Entry DeltaStream::build(const engine::View& view, const ChunkSnap
       }
     }
   });
+  if (format.geometry && view.points()) d.geometry = read_geometry(view, d.tiles, d.rgb);
   entry.stats = {d.tiles.size(), d.rgb.size() / 3, coalesced};
-  entry.bytes = encode_delta(d, jpeg_quality);
+  entry.bytes = encode_delta(d, format.jpeg_quality);
   return entry;
+}
+
+DeltaGeometry DeltaStream::read_geometry(const engine::View& view, const std::vector<uint32_t>& tiles,
+                                         std::vector<uint8_t>& rgb) const {
+  const engine::PointCache& points = *view.points();
+  DeltaGeometry g;
+  // The cameras met so far: version -> index (a delta meets a handful).
+  std::vector<std::pair<uint32_t, uint8_t>> known;
+  std::vector<Camera> cameras;
+  auto camera_index = [&](uint32_t version) -> uint8_t {
+    for (auto [v, i] : known)
+      if (v == version) return i;
+    uint8_t index = DeltaGeometry::kNoCamera;
+    if (g.cameras.size() < DeltaGeometry::kMaxCameras) {
+      if (std::optional<CameraSpec> spec = view.camera_at(version)) {
+        const Camera& c = cameras.emplace_back(*spec, view.width(), view.height());
+        std::array<float, 12> record{};
+        const glm::vec3 v[4] = {c.spec().eye, c.top_left(), c.right(), c.down()};
+        for (int k = 0; k < 4; ++k)
+          for (int a = 0; a < 3; ++a) record[size_t(3 * k + a)] = v[k][a];
+        index = uint8_t(g.cameras.size());
+        g.cameras.push_back(record);
+      }
+    }
+    known.emplace_back(version, index);
+    return index;
+  };
+  for (uint32_t t : tiles) {
+    const int x0 = grid_.x0(int(t)), y0 = grid_.y0(int(t)), w = grid_.tile_width(int(t)), h = grid_.tile_height(int(t));
+    for (int y = y0; y < y0 + h; ++y)
+      for (int x = x0; x < x0 + w; ++x) {
+        const uint32_t p = uint32_t(y) * uint32_t(grid_.width) + uint32_t(x);
+        glm::vec3 point;
+        uint32_t kind, rgba;
+        uint8_t index = DeltaGeometry::kNoCamera;
+        float depth = 0.0f;
+        if (points.load(p, point, kind, rgba)) {
+          // The sample's own colour, not the display's: read together, colour and point are of
+          // one sample (the display may meanwhile hold a newer one, or a reprojected colour).
+          const size_t o = (g.depth.size()) * 3;
+          rgb[o] = uint8_t(rgba), rgb[o + 1] = uint8_t(rgba >> 8), rgb[o + 2] = uint8_t(rgba >> 16);
+          index = camera_index(points.camera(p));
+          if (index != DeltaGeometry::kNoCamera) {
+            const Camera& c = cameras[index];
+            // The forward distance is the ray parameter of the pixel centre's direction: a
+            // client rebuilds the point as eye + depth (top_left + (x+.5) right + (y+.5) down).
+            depth = kind == engine::PointCache::kBackground ? HUGE_VALF : glm::dot(point - c.spec().eye, c.forward());
+            if (!(depth > 0.0f)) index = DeltaGeometry::kNoCamera, depth = 0.0f;
+          }
+        }
+        g.depth.push_back(depth);
+        g.camera_of.push_back(index);
+      }
+  }
+  return g;
 }
 
 bool DeltaStream::ack(uint32_t seq) {

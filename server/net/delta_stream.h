@@ -8,6 +8,7 @@
 // stops acknowledging simply gets no more deltas (at most kMaxUnackedDeltas in flight); what
 // changes meanwhile coalesces, so the delta after it resumes carries everything.
 
+#include <algorithm>
 #include <cstdint>
 #include <deque>
 #include <map>
@@ -73,11 +74,10 @@ class SharedDeltas {
   };
   struct Key {
     uint64_t baseline, snapshot;
-    Encoding encoding;
-    int jpeg_quality;
+    DeltaFormat format;
     bool operator<(const Key& o) const {
-      return std::tie(baseline, snapshot, encoding, jpeg_quality) <
-             std::tie(o.baseline, o.snapshot, o.encoding, o.jpeg_quality);
+      return std::tie(baseline, snapshot, format.encoding, format.jpeg_quality, format.geometry) <
+             std::tie(o.baseline, o.snapshot, o.format.encoding, o.format.jpeg_quality, o.format.geometry);
     }
   };
   const Entry* find(const Key& key) const {
@@ -99,6 +99,12 @@ class DeltaStream {
   // Starts over on (another) View: the next delta carries every tile rendered so far.
   void reset(const engine::View& view);
 
+  // The next delta carries every tile again (the client's format changed).
+  void resend_all() {
+    std::fill(sent_versions_.begin(), sent_versions_.end(), 0);
+    baseline_ = 0;
+  }
+
   // A camera this client sent, with the session-wide sequence the View knows it by.
   void camera_sent(uint32_t session_sequence, uint32_t client_sequence, double client_time);
 
@@ -110,19 +116,24 @@ class DeltaStream {
   // The delta from what this client was last sent to `snapshot`; cache and shared, when given,
   // are the session's (its clients' common tile pixels and deltas).
   std::optional<std::vector<uint8_t>> next(const engine::View& view, const ChunkSnapshot& snapshot,
-                                           Encoding encoding, int jpeg_quality, double server_time_ms,
+                                           const DeltaFormat& format, double server_time_ms,
                                            DeltaStats* stats = nullptr, TileCache* cache = nullptr,
                                            SharedDeltas* shared = nullptr);
   // Takes a snapshot of its own and builds against it (a client with a View to itself, tests).
-  std::optional<std::vector<uint8_t>> next(const engine::View& view, Encoding encoding, int jpeg_quality,
+  std::optional<std::vector<uint8_t>> next(const engine::View& view, const DeltaFormat& format,
                                            double server_time_ms, DeltaStats* stats = nullptr);
 
   // False when seq was never sent (the client is confused: an error reply).
   bool ack(uint32_t seq);
 
  private:
-  SharedDeltas::Entry build(const engine::View& view, const ChunkSnapshot& snapshot, Encoding encoding,
-                            int jpeg_quality, TileCache* cache);
+  SharedDeltas::Entry build(const engine::View& view, const ChunkSnapshot& snapshot, const DeltaFormat& format,
+                            TileCache* cache);
+
+  // Each pixel's depth and camera for the tiles, from the View's point cache, and its colour
+  // into rgb (the raw payload) where it has a sample: a warping client needs the two to match.
+  DeltaGeometry read_geometry(const engine::View& view, const std::vector<uint32_t>& tiles,
+                              std::vector<uint8_t>& rgb) const;
 
   // This client's newest camera at or before a session sequence: its own seq and time (0, 0:
   // none of its cameras is that old).

@@ -2,6 +2,10 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+
+#include <glm/geometric.hpp>
+
 #include "scene/scene_file.h"
 
 namespace frameless::net {
@@ -31,26 +35,117 @@ TEST(DeltaStream, AStalledClientGetsNothingPastTheLimitAndEverythingAfterItsAck)
   engine::View view(scene(), config(48, 32), 2);
   DeltaStream stream;
   stream.reset(view);
-  EXPECT_FALSE(stream.next(view, Encoding::raw, 80, 0.0)) << "nothing rendered yet";
+  EXPECT_FALSE(stream.next(view, DeltaFormat{Encoding::raw, 80}, 0.0)) << "nothing rendered yet";
   render_pass(view, 2);
-  auto first = stream.next(view, Encoding::raw, 80, 0.0);
+  auto first = stream.next(view, DeltaFormat{Encoding::raw, 80}, 0.0);
   ASSERT_TRUE(first);
-  EXPECT_FALSE(stream.next(view, Encoding::raw, 80, 0.0)) << "converged: nothing changes";
+  EXPECT_FALSE(stream.next(view, DeltaFormat{Encoding::raw, 80}, 0.0)) << "converged: nothing changes";
   view.set_camera({scene()->camera, 1});  // the same view again: rendered again
   render_pass(view, 2);
-  ASSERT_TRUE(stream.next(view, Encoding::raw, 80, 0.0));
+  ASSERT_TRUE(stream.next(view, DeltaFormat{Encoding::raw, 80}, 0.0));
   view.set_camera({scene()->camera, 2});
   render_pass(view, 2);
-  EXPECT_FALSE(stream.next(view, Encoding::raw, 80, 0.0)) << "two unacknowledged: no third";
+  EXPECT_FALSE(stream.next(view, DeltaFormat{Encoding::raw, 80}, 0.0)) << "two unacknowledged: no third";
   EXPECT_EQ(stream.unacked(), 2u);
   EXPECT_FALSE(stream.ack(3)) << "never sent";
   ASSERT_TRUE(stream.ack(2));
-  auto resumed = stream.next(view, Encoding::raw, 80, 0.0);
+  auto resumed = stream.next(view, DeltaFormat{Encoding::raw, 80}, 0.0);
   ASSERT_TRUE(resumed);
   DecodeResult d = decode_delta(resumed->data(), resumed->size());
   ASSERT_TRUE(d.delta) << d.error;
   EXPECT_EQ(d.delta->tiles.size(), size_t(TileGrid(48, 32).count())) << "every tile changed meanwhile";
   EXPECT_EQ(d.delta->sequence, 3u);
+}
+
+// Each pixel's point rebuilt from a geometry delta as PROTOCOL.md says: eye + depth dir, dir
+// through the pixel's centre of the camera it names.
+glm::vec3 rebuilt_point(const DeltaGeometry& g, size_t i, int x, int y) {
+  const auto& c = g.cameras[g.camera_of[i]];
+  const glm::vec3 eye{c[0], c[1], c[2]}, top_left{c[3], c[4], c[5]}, right{c[6], c[7], c[8]}, down{c[9], c[10], c[11]};
+  const glm::vec3 dir = top_left + (float(x) + 0.5f) * right + (float(y) + 0.5f) * down;
+  return std::isinf(g.depth[i]) ? dir : eye + g.depth[i] * dir;
+}
+
+TEST(DeltaStream, GeometryRebuildsEveryPixelsTracedPointWithTheCameraItWasTracedWith) {
+  const int w = 40, h = 24;
+  engine::View view(scene(), config(w, h), 1);
+  DeltaStream stream;
+  stream.reset(view);
+  render_pass(view, 1);
+  // Half of the pixels again with another camera: the delta's table then holds two.
+  CameraSpec moved = scene()->camera;
+  moved.eye += glm::vec3(0.3f, 0.1f, 0.0f);
+  view.set_camera({moved, 1});
+  view.render_quantum(0, view.thread_pixel_count(0) / 2);
+  auto bytes = stream.next(view, DeltaFormat{Encoding::zstd, 80, true}, 0.0);
+  ASSERT_TRUE(bytes);
+  DecodeResult r = decode_delta(bytes->data(), bytes->size());
+  ASSERT_TRUE(r.delta) << r.error;
+  ASSERT_TRUE(r.delta->geometry);
+  const DeltaGeometry& g = *r.delta->geometry;
+  EXPECT_EQ(g.cameras.size(), 2u);
+  TileGrid grid(w, h);
+  const engine::PointCache& points = *view.points();
+  size_t i = 0, background = 0, per_camera[2] = {0, 0};
+  for (uint32_t t : r.delta->tiles)
+    for (int y = grid.y0(int(t)); y < grid.y0(int(t)) + grid.tile_height(int(t)); ++y)
+      for (int x = grid.x0(int(t)); x < grid.x0(int(t)) + grid.tile_width(int(t)); ++x, ++i) {
+        SCOPED_TRACE(testing::Message() << "pixel " << x << "," << y);
+        const uint32_t p = uint32_t(y * w + x);
+        glm::vec3 traced;
+        uint32_t kind, rgba;
+        ASSERT_TRUE(points.load(p, traced, kind, rgba));
+        ASSERT_NE(g.camera_of[i], DeltaGeometry::kNoCamera);
+        ++per_camera[g.camera_of[i]];
+        // The camera named is the one the sample was traced with.
+        const CameraSpec spec = *view.camera_at(points.camera(p));
+        EXPECT_EQ(g.cameras[g.camera_of[i]][0], spec.eye.x);
+        const glm::vec3 rebuilt = rebuilt_point(g, i, x, y);
+        if (kind == engine::PointCache::kBackground) {
+          ++background;
+          EXPECT_TRUE(std::isinf(g.depth[i]));
+          EXPECT_LT(glm::length(glm::normalize(rebuilt) - traced), 1e-5f);
+        } else {
+          EXPECT_LT(glm::length(rebuilt - traced), 1e-4f * (1.0f + glm::length(traced)));
+        }
+      }
+  EXPECT_EQ(i, size_t(w * h));
+  EXPECT_GT(background, 0u) << "the built-in scene shows sky at the top";
+  EXPECT_GT(per_camera[0], 0u);
+  EXPECT_GT(per_camera[1], 0u);
+
+  // A client without geometry gets none; a sync View has none to give.
+  auto plain = DeltaStream();
+  plain.reset(view);
+  auto without = plain.next(view, DeltaFormat{Encoding::raw, 80, false}, 0.0);
+  ASSERT_TRUE(without);
+  EXPECT_EQ((*without)[5], 0) << "no flags";
+  EXPECT_FALSE(decode_delta(without->data(), without->size()).delta->geometry);
+  engine::ViewConfig sync_config = config(w, h);
+  sync_config.mode = engine::Mode::sync;
+  engine::View sync(scene(), sync_config, 1);
+  DeltaStream sync_stream;
+  sync_stream.reset(sync);
+  for (int k = 0; k < 1000 && sync.frames_completed() == 0; ++k) sync.render_quantum(0, 1 << 20);
+  auto frame = sync_stream.next(sync, DeltaFormat{Encoding::raw, 80, true}, 0.0);
+  ASSERT_TRUE(frame);
+  EXPECT_FALSE(decode_delta(frame->data(), frame->size()).delta->geometry);
+}
+
+TEST(DeltaStream, TurningGeometryOnResendsEveryTile) {
+  engine::View view(scene(), config(48, 32), 1);
+  DeltaStream stream;
+  stream.reset(view);
+  render_pass(view, 1);
+  ASSERT_TRUE(stream.next(view, DeltaFormat{Encoding::raw, 80, false}, 0.0));
+  ASSERT_TRUE(stream.ack(1));
+  EXPECT_FALSE(stream.next(view, DeltaFormat{Encoding::raw, 80, false}, 0.0)) << "converged";
+  stream.resend_all();
+  auto again = stream.next(view, DeltaFormat{Encoding::raw, 80, true}, 0.0);
+  ASSERT_TRUE(again);
+  DecodeResult r = decode_delta(again->data(), again->size());
+  ASSERT_TRUE(r.delta && r.delta->geometry);
+  EXPECT_EQ(r.delta->tiles.size(), size_t(TileGrid(48, 32).count()));
 }
 
 TEST(DeltaStream, ClientsOfOneSessionShareTheDeltaOfTheSameSnapshot) {
@@ -67,11 +162,11 @@ TEST(DeltaStream, ClientsOfOneSessionShareTheDeltaOfTheSameSnapshot) {
   render_pass(view, 1);
   ChunkSnapshot snapshot;
   snapshot.take(view, 1);
-  auto da = a.next(view, snapshot, Encoding::zstd, 80, 5.0, nullptr, &cache, &shared);
-  auto db = b.next(view, snapshot, Encoding::zstd, 80, 6.0, nullptr, &cache, &shared);
+  auto da = a.next(view, snapshot, DeltaFormat{Encoding::zstd, 80}, 5.0, nullptr, &cache, &shared);
+  auto db = b.next(view, snapshot, DeltaFormat{Encoding::zstd, 80}, 6.0, nullptr, &cache, &shared);
   ASSERT_TRUE(da && db);
   EXPECT_EQ(shared.reused, 1u) << "b's delta came from a's";
-  EXPECT_FALSE(a.next(view, snapshot, Encoding::zstd, 80, 5.0, nullptr, &cache, &shared)) << "already sent";
+  EXPECT_FALSE(a.next(view, snapshot, DeltaFormat{Encoding::zstd, 80}, 5.0, nullptr, &cache, &shared)) << "already sent";
   DecodeResult ra = decode_delta(da->data(), da->size()), rb = decode_delta(db->data(), db->size());
   ASSERT_TRUE(ra.delta && rb.delta);
   EXPECT_EQ(ra.delta->rgb, rb.delta->rgb);

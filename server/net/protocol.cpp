@@ -46,7 +46,8 @@ CameraMessage parse_camera(const JsonReader& r) {
 }
 
 SettingsMessage parse_settings(const JsonReader& r) {
-  r.expect_keys({"type", "alpha", "jitter", "shadows", "reproject", "encoding", "jpeg_quality", "width", "height"});
+  r.expect_keys({"type", "alpha", "jitter", "shadows", "reproject", "encoding", "jpeg_quality", "geometry",
+                 "width", "height"});
   SettingsMessage m;
   if (auto v = r.find("alpha")) m.alpha = float(v->number_in(0, 1, true, false));
   if (auto v = r.find("jitter")) m.jitter = v->boolean();
@@ -54,6 +55,7 @@ SettingsMessage parse_settings(const JsonReader& r) {
   if (auto v = r.find("shadows")) m.shadows = v->boolean();
   if (auto v = r.find("encoding")) m.encoding = encoding_from_string(v->one_of(encoding_names()));
   if (auto v = r.find("jpeg_quality")) m.jpeg_quality = int(v->integer_in(1, 100));
+  if (auto v = r.find("geometry")) m.geometry = v->boolean();
   if (r.has("width") != r.has("height")) r.fail("width and height go together");
   if (auto v = r.find("width")) m.width = int(v->integer_in(kMinSize, kMaxWidth));
   if (auto v = r.find("height")) m.height = int(v->integer_in(kMinSize, kMaxHeight));
@@ -115,10 +117,11 @@ nlohmann::json camera_json(const CameraSpec& c, uint32_t seq) {
           {"fov", c.fov_degrees}};
 }
 
-nlohmann::json client_settings_json(const nlohmann::json& session_settings, Encoding encoding, int jpeg_quality) {
+nlohmann::json client_settings_json(const nlohmann::json& session_settings, const DeltaFormat& format) {
   nlohmann::json m = session_settings;
-  m["encoding"] = to_string(encoding);
-  m["jpeg_quality"] = jpeg_quality;
+  m["encoding"] = to_string(format.encoding);
+  m["jpeg_quality"] = format.jpeg_quality;
+  m["geometry"] = format.geometry;
   return m;
 }
 

@@ -36,6 +36,7 @@ struct SettingsMessage {
   std::optional<bool> jitter, shadows, reproject;
   std::optional<Encoding> encoding;
   std::optional<int> jpeg_quality;
+  std::optional<bool> geometry;  // this client only
   std::optional<int> width, height;
 };
 struct AckMessage {
@@ -61,9 +62,9 @@ const char* to_string(ProtocolError::Kind kind);
 nlohmann::json error_message(const std::string& code, const std::string& message, const std::string& field = "",
                              const std::string& for_type = "");
 nlohmann::json camera_json(const CameraSpec& spec, uint32_t seq);
-// The settings message one client is sent: the session's settings and its own encoding and
-// JPEG quality.
-nlohmann::json client_settings_json(const nlohmann::json& session_settings, Encoding encoding, int jpeg_quality);
+// The settings message one client is sent: the session's settings and its own delta format
+// (encoding, JPEG quality, geometry).
+nlohmann::json client_settings_json(const nlohmann::json& session_settings, const DeltaFormat& format);
 
 // Session names: 1 to 64 of [A-Za-z0-9_.-].
 bool valid_session_name(std::string_view name);

@@ -3,6 +3,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <set>
@@ -40,6 +41,23 @@ std::vector<uint8_t> expected_rgb(const nlohmann::json& v) {
   return rgb;
 }
 
+void expect_geometry(const DeltaGeometry& g, const nlohmann::json& want) {
+  ASSERT_EQ(g.cameras.size(), want["cameras"].size());
+  for (size_t c = 0; c < g.cameras.size(); ++c)
+    for (size_t k = 0; k < 12; ++k) EXPECT_EQ(g.cameras[c][k], want["cameras"][c][k].get<float>()) << c << " " << k;
+  ASSERT_EQ(g.depth.size(), want["depth"].size());
+  ASSERT_EQ(g.camera_of.size(), want["camera_of"].size());
+  for (size_t i = 0; i < g.depth.size(); ++i) {
+    const nlohmann::json& d = want["depth"][i];
+    if (d.is_null()) {
+      EXPECT_TRUE(std::isinf(g.depth[i])) << "pixel " << i;
+    } else {
+      EXPECT_EQ(g.depth[i], d.get<float>()) << "pixel " << i;
+    }
+    EXPECT_EQ(int(g.camera_of[i]), want["camera_of"][i].get<int>()) << "pixel " << i;
+  }
+}
+
 TEST(ProtocolVectors, DeltasDecodeToWhatTheyDescribe) {
   int checked = 0;
   for (const auto& v : vectors()) {
@@ -67,9 +85,38 @@ TEST(ProtocolVectors, DeltasDecodeToWhatTheyDescribe) {
       for (size_t i = 0; i < want.size(); ++i) error += std::abs(int(d.rgb[i]) - int(want[i]));
       EXPECT_LE(error / double(want.size()), v["max_mean_error"].get<double>());
     }
+    EXPECT_EQ(d.geometry.has_value(), v.contains("geometry"));
+    if (d.geometry) expect_geometry(*d.geometry, v["geometry"]);
     ++checked;
   }
-  EXPECT_EQ(checked, 4);
+  EXPECT_EQ(checked, 5);
+}
+
+TEST(ProtocolVectors, TheEncoderWritesTheGeometryVectorByteForByte) {
+  for (const auto& v : vectors()) {
+    if (v["file"] != "delta_geometry.bin") continue;
+    Delta d;
+    d.sequence = v["sequence"];
+    d.camera_sequence = v["camera_sequence"];
+    d.camera_client_time = v["camera_client_time"];
+    d.oldest_camera_sequence = v["oldest_camera_sequence"];
+    d.oldest_camera_client_time = v["oldest_camera_client_time"];
+    d.server_time_ms = v["server_time_ms"];
+    d.width = v["width"];
+    d.height = v["height"];
+    d.tiles = v["tiles"].get<std::vector<uint32_t>>();
+    d.rgb = expected_rgb(v);
+    DeltaGeometry g;
+    for (const auto& c : v["geometry"]["cameras"]) g.cameras.push_back(c.get<std::array<float, 12>>());
+    for (const auto& depth : v["geometry"]["depth"]) g.depth.push_back(depth.is_null() ? HUGE_VALF : depth.get<float>());
+    g.camera_of = v["geometry"]["camera_of"].get<std::vector<uint8_t>>();
+    d.geometry = std::move(g);
+    std::vector<uint8_t> encoded = encode_delta(d);
+    std::string want = read(kVectors / "delta_geometry.bin");
+    EXPECT_EQ(std::string(encoded.begin(), encoded.end()), want);
+    return;
+  }
+  FAIL() << "delta_geometry.bin not described";
 }
 
 TEST(ProtocolVectors, TheEncoderWritesTheRawVectorByteForByte) {
@@ -117,7 +164,7 @@ TEST(ProtocolVectors, BadDeltasAreRefused) {
     EXPECT_FALSE(r.error.empty());
     ++checked;
   }
-  EXPECT_EQ(checked, 4);
+  EXPECT_EQ(checked, 7);
 }
 
 TEST(ProtocolVectors, ClientMessagesParseOrAreRefusedNamingTheField) {
@@ -136,7 +183,7 @@ TEST(ProtocolVectors, ClientMessagesParseOrAreRefusedNamingTheField) {
     }
     ++checked;
   }
-  EXPECT_EQ(checked, 11);
+  EXPECT_EQ(checked, 12);
 }
 
 // The server builds its messages with exactly the members the vectors (and PROTOCOL.md) give.
@@ -155,7 +202,7 @@ TEST(ProtocolVectors, ServerMessagesHaveTheMembersOfTheVectors) {
   EXPECT_EQ(keys(forwarded), keys(vector_message("server_camera.json"))) << forwarded;
   nlohmann::json session_settings = {{"type", "settings"}, {"alpha", 1.0}, {"jitter", false}, {"shadows", true},
                                      {"width", 64}, {"height", 48}};
-  nlohmann::json settings = client_settings_json(session_settings, Encoding::jpeg, 75);
+  nlohmann::json settings = client_settings_json(session_settings, DeltaFormat{Encoding::jpeg, 75, false});
   EXPECT_EQ(keys(settings), keys(vector_message("server_settings.json"))) << settings;
   EXPECT_EQ(keys(error_message("limit", "m", "width", "settings")), keys(vector_message("server_error_limit.json")));
   EXPECT_EQ(keys(error_message("bad_field", "m", "fov", "camera")), keys(vector_message("server_error.json")));

@@ -201,7 +201,7 @@ class Server::Impl::Connection : public std::enable_shared_from_this<Connection>
     if (closing_) return;
     stream_.reset(*session_->view());
     nlohmann::json hello = session_->hello_json();
-    hello["encoding"] = to_string(encoding_);
+    hello["encoding"] = to_string(format_.encoding);
     send_reply(hello);
     hello_sent_ = true;
     if (!polling_) {
@@ -219,7 +219,7 @@ class Server::Impl::Connection : public std::enable_shared_from_this<Connection>
 
   void settings_changed(const nlohmann::json& settings) override {
     if (!hello_sent_) return;
-    latest_settings_ = client_settings_json(settings, encoding_, jpeg_quality_).dump();
+    latest_settings_ = client_settings_json(settings, format_).dump();
     write();
   }
 
@@ -271,8 +271,13 @@ class Server::Impl::Connection : public std::enable_shared_from_this<Connection>
                      stream_.camera_sent(session_sequence, camera.seq, camera.time);
                    },
                    [&](const SettingsMessage& settings) {
-                     if (settings.encoding) encoding_ = *settings.encoding;
-                     if (settings.jpeg_quality) jpeg_quality_ = *settings.jpeg_quality;
+                     if (settings.encoding) format_.encoding = *settings.encoding;
+                     if (settings.jpeg_quality) format_.jpeg_quality = *settings.jpeg_quality;
+                     if (settings.geometry && *settings.geometry != format_.geometry) {
+                       format_.geometry = *settings.geometry;
+                       // What was sent without geometry is sent again with it.
+                       stream_.resend_all();
+                     }
                      if (auto refused = session_->apply_settings(settings)) {
                        ++server_.metrics.resizes_refused;
                        send_reply(error_message("limit", "settings: " + *refused, "width", "settings"));
@@ -303,7 +308,7 @@ class Server::Impl::Connection : public std::enable_shared_from_this<Connection>
       ++server_.metrics.handshakes_refused;
       return close(websocket::close_code::policy_error, "a valid token is needed (URL token= or hello token)");
     }
-    if (hello.encoding) encoding_ = *hello.encoding;
+    if (hello.encoding) format_.encoding = *hello.encoding;
     hello_timer_.cancel();
     auto joined = server_.sessions.join(session_name_, this);
     if (auto* refused = std::get_if<std::string>(&joined)) {
@@ -384,7 +389,7 @@ class Server::Impl::Connection : public std::enable_shared_from_this<Connection>
     if (now - last_delta_time_ < kMinDeltaInterval) return;  // the poll timer comes back
     if (!stream_.can_send()) return;
     DeltaStats stats;
-    auto delta = stream_.next(*session_->view(), session_->snapshot(), encoding_, jpeg_quality_, unix_ms(), &stats,
+    auto delta = stream_.next(*session_->view(), session_->snapshot(), format_, unix_ms(), &stats,
                               &session_->tile_cache(), &session_->shared_deltas());
     if (!delta) return;
     writing_ = true;
@@ -393,7 +398,7 @@ class Server::Impl::Connection : public std::enable_shared_from_this<Connection>
     Metrics& m = server_.metrics;
     ++m.deltas_sent;
     m.delta_bytes_sent += outgoing_delta_.size();
-    m.bytes_by_encoding[size_t(encoding_)] += outgoing_delta_.size();
+    m.bytes_by_encoding[size_t(format_.encoding)] += outgoing_delta_.size();
     m.pixels_sent += stats.pixels;
     m.coalesced_chunk_updates += stats.coalesced_updates;
     ++deltas_sent_;
@@ -448,8 +453,7 @@ class Server::Impl::Connection : public std::enable_shared_from_this<Connection>
   asio::steady_timer poll_, stats_timer_, hello_timer_, close_deadline_;
   std::shared_ptr<Session> session_;
   DeltaStream stream_;
-  Encoding encoding_ = Encoding::raw;
-  int jpeg_quality_ = 80;
+  DeltaFormat format_;  // this client's encoding, JPEG quality, geometry
   std::deque<std::string> replies_;
   std::optional<std::string> latest_camera_, latest_settings_, latest_stats_;
   std::string outgoing_text_;

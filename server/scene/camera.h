@@ -42,6 +42,12 @@ class Camera {
   // direction, or false when it is not in front of the eye. The inverse of ray().
   bool project(glm::vec3 p, float& x, float& y, float& forward_distance) const;
   const glm::vec3& forward() const { return forward_; }
+  // The ray directions before normalizing: top_left() + x right() + y down() at image
+  // position (x, y); right() and down() span one pixel each, and every such direction's
+  // component along forward() is 1, so a point's forward distance is its ray parameter.
+  const glm::vec3& top_left() const { return top_left_; }
+  const glm::vec3& right() const { return right_; }
+  const glm::vec3& down() const { return down_; }
 
   const CameraSpec& spec() const { return spec_; }
   int width() const { return width_; }

@@ -82,7 +82,10 @@ TEST(ImageTexture, SceneLoadsImagesWithVAtTheBottom) {
   ASSERT_TRUE(s.intersect({{-0.5f, 0.5f, 5}, {0, 0, -1}}, 0, HUGE_VALF, hit));
   EXPECT_NEAR(hit.uv.x, 0.25f, 1e-5f);
   EXPECT_NEAR(hit.uv.y, 0.75f, 1e-5f);
-  EXPECT_EQ(texture_color(s.textures[0], hit.point, hit.uv), glm::vec3(1, 0, 0));
+  // Near, not equal: the hit's uv carries the intersector's rounding, which differs between
+  // the instruction sets Embree picks on different CPUs.
+  const glm::vec3 seen = texture_color(s.textures[0], hit.point, hit.uv);
+  EXPECT_LT(glm::length(seen - glm::vec3(1, 0, 0)), 1e-5f) << seen.x << " " << seen.y << " " << seen.z;
 }
 
 TEST(PerlinNoise, DeterministicForASeedAndZeroOnTheLattice) {

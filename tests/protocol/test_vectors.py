@@ -1,6 +1,7 @@
 """The shared golden vectors of proto/vectors/, decoded by the Python protocol module (the C++
 server and the JavaScript client decode the same files in their own tests)."""
 import json
+import math
 
 import numpy as np
 import pytest
@@ -40,6 +41,25 @@ def test_01_deltas_decode_to_what_they_describe(v):
     else:
         error = np.abs(np.frombuffer(d.rgb, np.uint8).astype(int) - np.frombuffer(want, np.uint8).astype(int)).mean()
         assert error <= v["max_mean_error"], error
+    assert (d.geometry is not None) == ("geometry" in v)
+    if d.geometry is not None:
+        g = v["geometry"]
+        assert d.geometry.cameras.tolist() == g["cameras"]
+        assert d.geometry.depth.tolist() == [math.inf if x is None else x for x in g["depth"]]
+        assert d.geometry.camera_of.tolist() == g["camera_of"]
+
+
+def test_02b_geometry_becomes_homogeneous_world_points():
+    v = next(x for x in of_kind("delta") if x["file"] == "delta_geometry.bin")
+    fb = p.Framebuffer(v["width"], v["height"])
+    fb.apply(p.decode_delta((VECTORS / v["file"]).read_bytes()))
+    c = np.array(v["geometry"]["cameras"][1], dtype=np.float64)
+    direction = c[3:6] + 1.5 * c[6:9] + 0.5 * c[9:12]  # pixel (1, 0): camera 1, depth 1 + 1/4
+    assert np.allclose(fb.points[0, 1], [*(c[0:3] + 1.25 * direction), 1.0], atol=1e-5), fb.points[0, 1]
+    c0 = np.array(v["geometry"]["cameras"][0], dtype=np.float64)
+    assert np.allclose(fb.points[0, 0], [*(c0[3:6] + 0.5 * c0[6:9] + 0.5 * c0[9:12]), 0.0]), "(0, 0) is the sky"
+    assert not fb.points[0, 2].any(), "(2, 0) has no camera"
+    assert not fb.points[0, 16].any(), "tile 1 was not in the delta"
 
 
 def test_02_framebuffer_places_tiles(tmp_path):

@@ -1,10 +1,12 @@
-// The Frameless streaming protocol, version 1 (proto/PROTOCOL.md): message builders and delta
-// decoding. No DOM here, so node's test runner checks it against proto/vectors/.
+// The Frameless streaming protocol, version 2 (proto/PROTOCOL.md): message builders and delta
+// decoding, geometry included. No DOM here, so node's test runner checks it against proto/vectors/.
 import { decompress as zstdDecompress } from 'fzstd';
 
 export const VERSION = 2;
 export const HEADER_BYTES = 60;
 export const ENCODINGS = ['raw', 'zstd', 'jpeg'];
+export const HAS_GEOMETRY = 1;  // header byte 5, the flags
+export const NO_CAMERA = 255;
 
 export class ProtocolError extends Error {}
 
@@ -33,6 +35,10 @@ export function parseDelta(buffer) {
   if (magic !== 'FLD2') throw new ProtocolError(`bad delta magic ${JSON.stringify(magic)}`);
   const encoding = ENCODINGS[bytes[4]];
   if (!encoding) throw new ProtocolError(`unknown delta encoding ${bytes[4]}`);
+  const flags = bytes[5];
+  if (flags & ~HAS_GEOMETRY) throw new ProtocolError(`unknown delta flags ${flags}`);
+  const geometryBytes = view.getUint32(36, true);
+  if (!(flags & HAS_GEOMETRY) && geometryBytes) throw new ProtocolError('a geometry length without the geometry flag');
   const d = {
     encoding,
     tileSize: view.getUint16(6, true),
@@ -55,9 +61,60 @@ export function parseDelta(buffer) {
     if (t >= count || (i > 0 && t <= d.tiles[i - 1])) throw new ProtocolError('tile indices not ascending within the image');
     d.tiles[i] = t;
   }
-  d.payload = bytes.subarray(HEADER_BYTES + 4 * n);
   d.rawBytes = rawPayloadBytes(d.width, d.height, d.tileSize, d.tiles);
+  const start = HEADER_BYTES + 4 * n;
+  if (geometryBytes > bytes.length - start) throw new ProtocolError('geometry longer than the delta');
+  d.geometry = flags & HAS_GEOMETRY ? parseGeometry(bytes.subarray(start, start + geometryBytes), d.rawBytes / 3) : null;
+  d.payload = bytes.subarray(start + geometryBytes);
   return d;
+}
+
+// The geometry section: {cameras: [Float32Array(12)], depth: Float32Array, cameraOf: Uint8Array}.
+function parseGeometry(section, pixels) {
+  if (section.length < 4) throw new ProtocolError('geometry shorter than its camera count');
+  const view = new DataView(section.buffer, section.byteOffset, section.byteLength);
+  const m = view.getUint32(0, true);
+  if (m > 255) throw new ProtocolError(`${m} geometry cameras, at most 255`);
+  if (section.length !== 4 + 48 * m + 5 * pixels)
+    throw new ProtocolError(`geometry of ${section.length} bytes, ${m} cameras and ${pixels} pixels need ${4 + 48 * m + 5 * pixels}`);
+  const cameras = [];
+  for (let c = 0; c < m; c++) {
+    const record = new Float32Array(12);
+    for (let k = 0; k < 12; k++) record[k] = view.getFloat32(4 + 48 * c + 4 * k, true);
+    cameras.push(record);
+  }
+  const depth = new Float32Array(pixels);
+  const base = 4 + 48 * m;
+  for (let i = 0; i < pixels; i++) depth[i] = view.getFloat32(base + 4 * i, true);
+  const cameraOf = section.slice(base + 4 * pixels, base + 5 * pixels);
+  for (const c of cameraOf) if (c !== NO_CAMERA && c >= m) throw new ProtocolError('a geometry camera index beyond the table');
+  return { cameras, depth, cameraOf };
+}
+
+// Writes the delta's geometry as homogeneous world points into `points` (Float32Array of
+// width x height x 4): (p, 1) on a surface, (direction, 0) for the background, zeros where a
+// pixel has none (PROTOCOL.md, "Geometry"). Returns the rows touched.
+export function applyGeometry(d, points) {
+  const g = d.geometry;
+  let i = 0, top = d.height, bottom = 0;
+  for (const t of d.tiles) {
+    const r = tileRect(d.width, d.height, d.tileSize, t);
+    for (let y = r.y0; y < r.y0 + r.h; y++) {
+      for (let x = r.x0; x < r.x0 + r.w; x++, i++) {
+        const o = (y * d.width + x) * 4;
+        const index = g.cameraOf[i];
+        if (index === NO_CAMERA) { points[o] = points[o + 1] = points[o + 2] = points[o + 3] = 0; continue; }
+        const c = g.cameras[index], px = x + 0.5, py = y + 0.5;
+        const dx = c[3] + px * c[6] + py * c[9], dy = c[4] + px * c[7] + py * c[10], dz = c[5] + px * c[8] + py * c[11];
+        const depth = g.depth[i];
+        if (depth === Infinity) { points[o] = dx; points[o + 1] = dy; points[o + 2] = dz; points[o + 3] = 0; }
+        else { points[o] = c[0] + depth * dx; points[o + 1] = c[1] + depth * dy; points[o + 2] = c[2] + depth * dz; points[o + 3] = 1; }
+      }
+    }
+    top = Math.min(top, r.y0);
+    bottom = Math.max(bottom, r.y0 + r.h);
+  }
+  return { top, bottom };
 }
 
 // The raw RGB8 payload (each tile's pixels in turn). jpegDecoder(bytes) must resolve to

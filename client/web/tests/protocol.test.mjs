@@ -34,8 +34,33 @@ for (const v of vectors.filter((x) => x.kind === 'delta' && x.encoding !== 'jpeg
     assert.deepEqual(d.tiles, v.tiles);
     const rgb = await protocol.decodePayload(d);
     assert.deepEqual(Uint8Array.from(rgb), expectedRgb(v));
+    assert.equal(d.geometry !== null, 'geometry' in v);
+    if (d.geometry) {
+      assert.deepEqual(d.geometry.cameras.map((c) => Array.from(c)), v.geometry.cameras);
+      assert.deepEqual(Array.from(d.geometry.depth), v.geometry.depth.map((x) => (x === null ? Infinity : x)));
+      assert.deepEqual(Array.from(d.geometry.cameraOf), v.geometry.camera_of);
+    }
   });
 }
+
+test('geometry becomes homogeneous world points: eye + depth dir, the direction for the sky, zeros for none', () => {
+  const v = vectors.find((x) => x.file === 'delta_geometry.bin');
+  const d = protocol.parseDelta(read(v.file));
+  const points = new Float32Array(v.width * v.height * 4);
+  protocol.applyGeometry(d, points);
+  const at = (x, y) => Array.from(points.subarray((y * v.width + x) * 4, (y * v.width + x) * 4 + 4));
+  // (1, 0): camera 1, depth 1 + 1/4; (0, 0): camera 0, x % 7 == 0: the background; (2, 0): none.
+  const c = v.geometry.cameras[1], depth = 1.25;
+  const dir = [0, 1, 2].map((k) => c[3 + k] + 1.5 * c[6 + k] + 0.5 * c[9 + k]);
+  at(1, 0).slice(0, 3).forEach((value, k) => assert.ok(Math.abs(value - (c[k] + depth * dir[k])) < 1e-5, `${k}: ${value}`));
+  assert.equal(at(1, 0)[3], 1);
+  const c0 = v.geometry.cameras[0];
+  const sky = [0, 1, 2].map((k) => c0[3 + k] + 0.5 * c0[6 + k] + 0.5 * c0[9 + k]);
+  at(0, 0).slice(0, 3).forEach((value, k) => assert.ok(Math.abs(value - sky[k]) < 1e-6));
+  assert.equal(at(0, 0)[3], 0);
+  assert.deepEqual(at(2, 0), [0, 0, 0, 0]);
+  assert.deepEqual(at(16, 0), [0, 0, 0, 0], 'tile 1 was not in the delta');
+});
 
 test('the jpeg delta parses and hands its atlas to the injected decoder', async () => {
   const v = vectors.find((x) => x.file === 'delta_jpeg.bin');
