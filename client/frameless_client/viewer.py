@@ -3,7 +3,9 @@ with --headless, showing the stream and steering the camera at the display's own
 
 One thread owns the socket (an asyncio loop): it decodes deltas into the framebuffer and sends
 the newest camera. The GL thread (main) uploads what changed and draws; it never waits on the
-network, taking the framebuffer lock only to copy rows."""
+network, taking the framebuffer lock only to copy rows. Unless --no-warp, it asks the server
+for geometry and warps what it has to the camera it shows now at every frame (gl_warp.py), so
+the picture follows the mouse at the display's rate while the server's pixels catch up."""
 from __future__ import annotations
 
 import argparse
@@ -19,6 +21,7 @@ from PIL import Image
 
 from . import protocol
 from .camera_controls import CameraControls
+from .gl_warp import GLWarp
 from .stream import Stream, percentile
 
 VERTEX = """#version 330
@@ -30,9 +33,10 @@ void main() {
 }"""
 FRAGMENT = """#version 330
 uniform sampler2D image;
+uniform bool bottom_up;  // a render target's texture: row 0 is the image's bottom row
 in vec2 uv;
 out vec4 color;
-void main() { color = vec4(texture(image, uv).rgb, 1.0); }"""
+void main() { color = vec4(texture(image, bottom_up ? vec2(uv.x, 1.0 - uv.y) : uv).rgb, 1.0); }"""
 
 
 # Close codes that refuse what the client sent (PROTOCOL.md): reconnecting would repeat them.
@@ -43,9 +47,10 @@ class Network(threading.Thread):
     """Owns the connection; reconnects (backing off) until stopped. Shares with the GL thread:
     `lock` over the framebuffer, `camera` (the newest to send), `drawn_seq`, and `status`."""
 
-    def __init__(self, url, session, encoding, token=None):
+    def __init__(self, url, session, encoding, token=None, geometry=False):
         super().__init__(daemon=True, name="frameless-network")
         self.url, self.session, self.encoding, self.token = url, session, encoding, token
+        self.geometry = geometry
         self.lock = threading.Lock()
         self.stream: Stream | None = None
         self.camera = None
@@ -81,6 +86,10 @@ class Network(threading.Thread):
                     h = stream.hello
                     self.say(f"connected to {self.url}: session {h['session']}, {h['width']}x{h['height']}")
                     stream.on_text = self.on_text
+                    if self.geometry:
+                        # Warping here makes the server's own reprojection redundant: in a View of
+                        # its own this client turns it off (a shared session's is left to all).
+                        await stream.send_settings(geometry=True, **({} if self.session else {"reproject": False}))
                     await asyncio.gather(stream.receive(lock=self.lock), self.send_loop(stream))
             except asyncio.CancelledError:
                 return
@@ -146,15 +155,21 @@ class Hud:
 
 
 class Renderer:
-    """The GL side: a texture of the framebuffer drawn over the whole target."""
+    """The GL side: a texture of the framebuffer, or with `warp` the framebuffer warped to the
+    camera shown now, drawn over the whole target."""
 
-    def __init__(self, ctx):
-        self.ctx = ctx
+    def __init__(self, ctx, warp=False):
+        self.ctx, self.warp_enabled = ctx, warp
         self.program = ctx.program(vertex_shader=VERTEX, fragment_shader=FRAGMENT)
         quad = ctx.buffer(np.array([-1, -1, 1, -1, -1, 1, 1, 1], dtype="f4").tobytes())
         self.vao = ctx.vertex_array(self.program, [(quad, "2f", "corner")])
         self.texture = None
+        self.warp: GLWarp | None = None
         self.version = -1
+
+    @property
+    def size(self):
+        return None if self.texture is None else self.texture.size
 
     def upload(self, network: Network):
         stream = network.stream
@@ -168,17 +183,28 @@ class Renderer:
                 self.texture = self.ctx.texture((fb.width, fb.height), 3)
                 self.texture.filter = (moderngl.LINEAR, moderngl.LINEAR)
                 self.texture.repeat_x = self.texture.repeat_y = False
-            self.texture.write(fb.pixels.tobytes())
+                if self.warp is not None:
+                    self.warp.release()
+                self.warp = GLWarp(self.ctx, fb.width, fb.height) if self.warp_enabled else None
+            if self.warp is not None:
+                self.warp.write(fb.pixels, fb.points)
+            else:
+                self.texture.write(fb.pixels.tobytes())
             self.version = stream.framebuffer_version
             drawn = stream.last_applied_seq
         stream.mark_drawn(drawn)
         return True
 
-    def draw(self, target):
+    def draw(self, target, camera: dict | None = None):
+        """camera: the one shown now (eye, look_at, up, fov), which the warp warps to."""
+        if self.warp is not None and camera is not None:
+            self.warp.render(camera)
         target.use()
         target.clear(0.07, 0.07, 0.07)
         if self.texture is not None:
-            self.texture.use(0)
+            warped = self.warp is not None and camera is not None
+            (self.warp.output if warped else self.warp.colours if self.warp else self.texture).use(0)
+            self.program["bottom_up"] = warped
             self.vao.render(moderngl.TRIANGLE_STRIP)
 
 
@@ -188,9 +214,24 @@ def save_screenshot(target, path):
     Image.fromarray(np.flipud(pixels)).save(path)
 
 
+def shown_camera(network: Network) -> dict | None:
+    """Headless: the session's camera as last heard (the hello's, or another client's)."""
+    stream = network.stream
+    if network.remote_camera is not None:
+        eye, look_at, up, fov = network.remote_camera
+        return {"eye": eye, "look_at": look_at, "up": up, "fov": fov}
+    if stream is not None and stream.hello is not None:
+        return stream.hello["camera"]
+    return None
+
+
+def as_camera(eye, look_at, up, fov) -> dict:
+    return {"eye": list(eye), "look_at": list(look_at), "up": list(up), "fov": fov}
+
+
 def run_headless(network: Network, args) -> int:
     ctx = moderngl.create_context(standalone=True, backend="egl")
-    renderer, hud = Renderer(ctx), Hud()
+    renderer, hud = Renderer(ctx, warp=not args.no_warp), Hud()
     fbo = None
     deadline = time.monotonic() + args.seconds if args.seconds else None
     while (deadline is None or time.monotonic() < deadline) and not network.refused:
@@ -198,7 +239,7 @@ def run_headless(network: Network, args) -> int:
         if renderer.texture is not None and (fbo is None or fbo.size != renderer.texture.size):
             fbo = ctx.simple_framebuffer(renderer.texture.size)
         if fbo is not None:
-            renderer.draw(fbo)
+            renderer.draw(fbo, shown_camera(network))
         if hud.tick(network.stream) and args.verbose:
             print(f"frameless-view: {hud.text}", flush=True)
         time.sleep(1 / 60)
@@ -242,7 +283,7 @@ def run_window(network: Network, args) -> int:
     glfw.make_context_current(window)
     glfw.swap_interval(1)
     ctx = moderngl.create_context()
-    renderer, hud = Renderer(ctx), Hud()
+    renderer, hud = Renderer(ctx, warp=not args.no_warp), Hud()
     controls: CameraControls | None = None
     keys, drag = set(), {"last": None, "mode": None}
     sized_for = (width, height)
@@ -309,7 +350,7 @@ def run_window(network: Network, args) -> int:
         renderer.upload(network)
         fw, fh = glfw.get_framebuffer_size(window)
         ctx.viewport = (0, 0, fw, fh)
-        renderer.draw(ctx.screen)
+        renderer.draw(ctx.screen, as_camera(*controls.camera()) if controls is not None else None)
         if hud.tick(network.stream):
             glfw.set_window_title(window, f"frameless-view: {network.status} | {hud.text}")
         if args.screenshot and args.seconds and time.monotonic() - start >= args.seconds - 0.05:
@@ -333,10 +374,13 @@ def main(argv=None) -> int:
     parser.add_argument("--width", type=int, default=1280, help="window width before the first hello")
     parser.add_argument("--height", type=int, default=720, help="window height before the first hello")
     parser.add_argument("--verbose", action="store_true", help="print the HUD figures (headless)")
+    parser.add_argument("--no-warp", action="store_true",
+                        help="show the server's pixels as they are, without asking for geometry and warping "
+                             "them to the camera shown now")
     args = parser.parse_args(argv)
     if args.screenshot and not args.seconds:
         parser.error("--screenshot needs --seconds")
-    network = Network(args.url, args.session, args.encoding, args.token)
+    network = Network(args.url, args.session, args.encoding, args.token, geometry=not args.no_warp)
     network.start()
     try:
         if args.headless or not os.environ.get("DISPLAY"):

@@ -43,10 +43,13 @@ def server():
     s.stop()
 
 
-def test_01_headless_screenshot_matches_the_render(server, tmp_path):
+@pytest.mark.parametrize("warp", [True, False], ids=["warping", "no-warp"])
+def test_01_headless_screenshot_matches_the_render(server, tmp_path, warp):
+    """Warping (the default: geometry, warped to the camera shown) or not, a still camera shows
+    exactly the still image."""
     shot = tmp_path / "shot.png"
-    r = subprocess.run([str(VIEW), server.ws, "--headless", "--screenshot", str(shot), "--seconds", "3"],
-                       capture_output=True, text=True, timeout=60)
+    r = subprocess.run([str(VIEW), server.ws, "--headless", "--screenshot", str(shot), "--seconds", "3",
+                        *([] if warp else ["--no-warp"])], capture_output=True, text=True, timeout=60)
     assert r.returncode == 0, r.stderr
     expect_matches(shot, still(tmp_path))
 

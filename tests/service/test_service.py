@@ -15,6 +15,7 @@ from websockets.exceptions import ConnectionClosed
 
 from conftest import BUILD, ROOT
 from frameless_client import protocol as p
+from frameless_client import warp
 from service_fixtures import LiveServer
 
 W, H = 96, 64
@@ -248,6 +249,7 @@ BAD_AFTER_HELLO = [
     ("nan", json.dumps({**CAMERA_OK, "fov": float("nan")}), ("close", 1007)),
     ("infinite", json.dumps({**CAMERA_OK, "eye": [1e999, 0, 0]}).replace("Infinity", "1e999"), ("close", 1007)),
     ("absurd_fov", json.dumps({**CAMERA_OK, "fov": 400}), ("error", "bad_field", "fov")),
+    ("geometry_not_boolean", json.dumps({"type": "settings", "geometry": "yes"}), ("error", "bad_field", "geometry")),
     ("absurd_eye", json.dumps({**CAMERA_OK, "eye": [1e30, 0, 0]}), ("error", "bad_field", "eye")),
     ("up_parallel", json.dumps({**CAMERA_OK, "up": [0, -1, -5]}), ("error", "bad_field", "up")),
     ("negative_seq", json.dumps({**CAMERA_OK, "seq": -3}), ("error", "bad_field", "seq")),
@@ -382,3 +384,41 @@ def test_12_moving_balls_keep_streaming_under_a_still_camera(mode):
         assert not changed[:4].any(), "pixels changed where no ball ever is"
     finally:
         assert bouncing.stop() == 0
+
+
+def test_13_geometry_goes_to_the_client_that_asks_and_warps_back_to_the_still_image(server, tmp_path):
+    """A client asking for geometry gets every pixel's depth and camera, and its points, warped
+    to the camera they were traced with, give back the still image exactly; a neighbour in the
+    same session that did not ask gets plain deltas. For a camera moved since, the warped picture
+    is nearer that view than the unwarped one."""
+    want = still_image(tmp_path)
+
+    async def go():
+        a = await Client.open(server.ws, "zstd", session="geo")
+        b = await Client.open(server.ws, "zstd", session="geo")
+        await a.ws.send(p.settings(geometry=True))
+        await asyncio.gather(a.pump(1.5), b.pump(1.5))
+        assert any(t["type"] == "settings" and t.get("geometry") is True for t in a.texts), a.texts
+        assert any(t["type"] == "settings" and t.get("geometry") is False for t in b.texts), b.texts
+        with_geometry = [d for d in a.deltas if d.geometry is not None]
+        assert with_geometry, "geometry deltas after asking"
+        assert all(d.geometry is None for d in b.deltas), "the neighbour did not ask"
+        assert np.array_equal(a.fb.pixels, want) and np.array_equal(b.fb.pixels, want)
+        assert np.all(np.any(a.fb.points != 0, axis=2)), "every pixel has a point once converged"
+        camera = a.hello["camera"]
+        assert np.array_equal(warp.warp(a.fb.pixels, a.fb.points, camera), want)
+        # A camera the user just moved to, before any pixel of it arrived: what the client has,
+        # warped to it, is nearer the new still image than what it has unwarped.
+        moved = {**camera, "eye": [camera["eye"][0] + 0.4, *camera["eye"][1:]]}
+        await a.ws.close()
+        await b.ws.close()
+        return a.fb.pixels.copy(), a.fb.points.copy(), moved
+
+    pixels, points, moved = run(go())
+    cameras, out = tmp_path / "moved.json", tmp_path / "moved.rgb"
+    cameras.write_text(json.dumps({"cameras": [{k: moved[k] for k in ("eye", "look_at", "up", "fov")}]}))
+    subprocess.run([str(BUILD / "bin" / "frameless"), "render", "--camera-path", str(cameras), "-o", str(out),
+                    "--width", str(W), "--height", str(H)], check=True, capture_output=True)
+    target = np.fromfile(out, dtype=np.uint8).reshape(H, W, 3).astype(float)
+    rms = lambda image: float(np.sqrt(np.mean((image.astype(float) - target) ** 2)))
+    assert rms(warp.warp(pixels, points, moved)) < rms(pixels), (rms(warp.warp(pixels, points, moved)), rms(pixels))
