@@ -16,6 +16,7 @@ const std::vector<StaticRoute> kStaticRoutes = {
     {"/js/protocol.js", "web", "js/protocol.js"},
     {"/js/display.js", "web", "js/display.js"},
     {"/js/camera_controls.js", "web", "js/camera_controls.js"},
+    {"/js/warp.js", "web", "js/warp.js"},
     {"/vendor/fzstd/esm/index.mjs", "vendor", "fzstd/esm/index.mjs"},
 };
 

@@ -110,3 +110,40 @@ def test_03_the_page_passes_the_servers_token_on(chromium):
         assert not open_page(f"{server.http}/")["streaming"], "no token, no stream"
     finally:
         server.stop()
+
+
+def test_05_the_pages_webgl2_warp_equals_the_reference(chromium, tmp_path):
+    """js/warp.js in the page, on SwiftShader, gives what warp.py gives (PROTOCOL.md, "Warping"):
+    exactly at the camera the points were traced with; elsewhere but for float rounding at pixel
+    boundaries."""
+    import base64
+    import sys
+    sys.path.insert(0, str(ROOT / "tests" / "client"))
+    from test_gl_warp import CAMERA, orbited, scene_points
+    from frameless_client import warp
+
+    w, h = 96, 64
+    colour, points = scene_points(CAMERA, w, h)
+    cameras = [orbited(CAMERA, d) for d in (0, 3, -7, 15)]
+    page_cameras = [{"eye": c["eye"], "lookAt": c["look_at"], "up": c["up"], "fov": c["fov"]} for c in cameras]
+    (tmp_path / "in.json").write_text(json.dumps({
+        "width": w, "height": h, "colour": base64.b64encode(colour.tobytes()).decode(),
+        "points": base64.b64encode(points.astype("<f4").tobytes()).decode(), "cameras": page_cameras}))
+    server = LiveServer(width=W, height=H)
+    try:
+        r = subprocess.run(["node", str(pathlib.Path(__file__).with_name("warp_in_page.mjs")), server.http + "/",
+                            str(tmp_path / "in.json"), str(tmp_path / "out.json")],
+                           capture_output=True, text=True, timeout=120, cwd=ROOT)
+    finally:
+        server.stop()
+    assert r.returncode == 0, r.stderr
+    result = json.loads((tmp_path / "out.json").read_text())
+    assert not result["problems"], result["problems"]
+    for camera, encoded in zip(cameras, result["outputs"]):
+        got = np.frombuffer(base64.b64decode(encoded), dtype=np.uint8).reshape(h, w, 3)
+        want = warp.warp(colour, points, camera)
+        differs = np.any(got != want, axis=2)
+        assert differs.mean() <= 0.005, f"{camera['eye']}: {differs.sum()} of {w * h} pixels differ, " \
+                                        f"e.g. at {np.argwhere(differs)[:5].tolist()}"
+        if camera == cameras[0]:
+            assert not differs.any(), "at the traced camera the warp gives the image back exactly"

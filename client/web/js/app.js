@@ -40,6 +40,10 @@ client.onhello = (h) => {
   $('jitter').checked = h.settings.jitter;
   $('reproject').checked = h.settings.reproject !== false;
   $('shadows').checked = h.settings.shadows;
+  display.warping = $('warp').checked;
+  // Geometry lets the page warp to the camera it shows; in a View of its own the server's
+  // reprojection is then redundant (a shared session's is left to all).
+  if (display.warping) client.sendSettings(session ? { geometry: true } : { geometry: true, reproject: false });
   // The menu offers what this server encodes (the hello's list), with the one in use selected.
   const menu = $('encoding');
   menu.replaceChildren(...h.encodings.map((name) => new Option(name, name, false, name === h.encoding)));
@@ -63,6 +67,10 @@ $('jitter').addEventListener('change', (e) => client.sendSettings({ jitter: e.ta
 $('reproject').addEventListener('change', (e) => client.sendSettings({ reproject: e.target.checked }));
 $('shadows').addEventListener('change', (e) => client.sendSettings({ shadows: e.target.checked }));
 $('encoding').addEventListener('change', (e) => client.sendSettings({ encoding: e.target.value }));
+$('warp').addEventListener('change', (e) => {
+  display.warping = e.target.checked;
+  client.sendSettings({ geometry: e.target.checked });
+});
 
 // One loop at the display's rate: steer, send the camera while it moves, draw, acknowledge.
 let lastFrame = performance.now(), frames = 0;
@@ -78,7 +86,7 @@ function frame(now) {
       controls.changed = false;
     }
   }
-  display.draw();
+  display.draw(controls && controls.camera);
   client.acknowledgeDrawn();
   frames += 1;
   if (now - hudTime >= 500) updateHud(now);

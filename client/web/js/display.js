@@ -1,7 +1,10 @@
 // The display: an RGB8 framebuffer that deltas are written into, uploaded to a WebGL2 texture
 // (only the rows that changed) and drawn once per animation frame. Decoding never piles up:
-// deltas queue and are applied in order, each at most once, before the next draw.
-import { applyTiles } from './protocol.js';
+// deltas queue and are applied in order, each at most once, before the next draw. With
+// geometry, each pixel's world point is kept too, and every draw warps what the framebuffer
+// holds to the camera shown now (warp.js).
+import { applyGeometry, applyTiles } from './protocol.js';
+import { Warp } from './warp.js';
 
 const VERTEX = `#version 300 es
 in vec2 corner;
@@ -14,9 +17,10 @@ void main() {
 const FRAGMENT = `#version 300 es
 precision highp float;
 uniform sampler2D image;
+uniform bool bottomUp;  // a render target's texture: row 0 is the image's bottom row
 in vec2 uv;
 out vec4 color;
-void main() { color = vec4(texture(image, uv).rgb, 1.0); }`;
+void main() { color = vec4(texture(image, bottomUp ? vec2(uv.x, 1.0 - uv.y) : uv).rgb, 1.0); }`;
 
 function compile(gl, type, source) {
   const shader = gl.createShader(type);
@@ -53,6 +57,11 @@ export class Display {
     this.width = 0;
     this.height = 0;
     this.dirty = null;
+    this.dirtyPoints = null;
+    this.warp = null;
+    this.warping = true;  // warp when the stream has geometry
+    this.hasGeometry = false;
+    this.vao = vao;
   }
 
   resize(width, height) {
@@ -70,17 +79,27 @@ export class Display {
     gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_WRAP_S, gl.CLAMP_TO_EDGE);
     gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_WRAP_T, gl.CLAMP_TO_EDGE);
     this.dirty = { top: 0, bottom: height };
+    this.points = new Float32Array(width * height * 4);
+    this.dirtyPoints = null;
+    this.hasGeometry = false;
+    this.warp = new Warp(gl, this.texture, width, height);
   }
 
   // Writes a decoded delta into the framebuffer; the texture catches up at the next draw.
   apply(delta, rgb) {
     if (delta.width !== this.width || delta.height !== this.height) return false;
     const rows = applyTiles(delta, rgb, this.framebuffer);
-    this.dirty = this.dirty ? { top: Math.min(this.dirty.top, rows.top), bottom: Math.max(this.dirty.bottom, rows.bottom) } : rows;
+    const merge = (a, b) => (a ? { top: Math.min(a.top, b.top), bottom: Math.max(a.bottom, b.bottom) } : b);
+    this.dirty = merge(this.dirty, rows);
+    if (delta.geometry) {
+      this.dirtyPoints = merge(this.dirtyPoints, applyGeometry(delta, this.points));
+      this.hasGeometry = true;
+    }
     return true;
   }
 
-  draw() {
+  // camera: the one shown now ({eye, lookAt, up, fov}), which the warp warps to.
+  draw(camera) {
     const gl = this.gl;
     if (!this.width) return;
     gl.bindTexture(gl.TEXTURE_2D, this.texture);
@@ -91,8 +110,17 @@ export class Display {
                        this.framebuffer.subarray(top * this.width * 3, bottom * this.width * 3));
     }
     this.dirty = null;
+    if (this.dirtyPoints && this.dirtyPoints.bottom > this.dirtyPoints.top)
+      this.warp.uploadPoints(this.points, this.dirtyPoints.top, this.dirtyPoints.bottom);
+    this.dirtyPoints = null;
+    const warped = this.warping && this.hasGeometry && camera;
+    if (warped) this.warp.render(camera);
     gl.viewport(0, 0, this.canvas.width, this.canvas.height);
     gl.useProgram(this.program);
+    gl.bindVertexArray(this.vao);
+    gl.activeTexture(gl.TEXTURE0);
+    gl.bindTexture(gl.TEXTURE_2D, warped ? this.warp.output : this.texture);
+    gl.uniform1i(gl.getUniformLocation(this.program, 'bottomUp'), warped ? 1 : 0);
     gl.drawArrays(gl.TRIANGLE_STRIP, 0, 4);
   }
 }
