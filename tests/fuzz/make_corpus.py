@@ -37,6 +37,11 @@ def delta_seeds():
     seeds["zstd_claims_4gib"] = header(1, 65536, 65536, 1, 1) + struct.pack("<I", 0) + \
         b"\x28\xb5\x2f\xfd\xa0\x00\x00\x00\x00\x01\x00\x00"
     seeds["tiles_overflow"] = header(0, 65536, 65536, 1, 0)
+    # Geometry: a length past the message, and 255 cameras for one tile of one pixel.
+    geometry = lambda length: struct.pack("<4sBBHIIddIIdIII", b"FLD2", 0, 1, 16, 1, 0, 0.0, 0.0, 0, length, 0.0, 1, 1, 1)
+    seeds["geometry_longer_than_the_message"] = geometry(0xFFFFFFFF) + struct.pack("<I", 0) + b"\x00" * 8
+    seeds["geometry_255_cameras"] = geometry(4 + 48 * 255 + 5) + struct.pack("<I", 0) + struct.pack("<I", 255) + \
+        b"\x00" * (48 * 255) + struct.pack("<f", 1.0) + b"\xfe" + b"\x01\x02\x03"
     return seeds
 
 
