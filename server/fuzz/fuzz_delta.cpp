@@ -27,7 +27,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
       const DeltaGeometry &a = *d.geometry, &b = *back.delta->geometry;
       FRAMELESS_CHECK(a.cameras.size() == b.cameras.size() && a.camera_of == b.camera_of &&
                       a.depth.size() == b.depth.size());
-      FRAMELESS_CHECK(std::memcmp(a.depth.data(), b.depth.data(), a.depth.size() * sizeof(float)) == 0);
+      FRAMELESS_CHECK(a.depth.empty() ||
+                      std::memcmp(a.depth.data(), b.depth.data(), a.depth.size() * sizeof(float)) == 0);
       FRAMELESS_CHECK(a.cameras.empty() ||
                       std::memcmp(a.cameras.data(), b.cameras.data(), a.cameras.size() * sizeof(a.cameras[0])) == 0);
     }

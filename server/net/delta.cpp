@@ -201,7 +201,7 @@ DecodeResult decode_delta(const uint8_t* data, size_t size) {
     for (auto& c : g.cameras)
       for (float& f : c) f = get<float>(p), p += 4;
     g.depth.resize(pixels);
-    std::memcpy(g.depth.data(), p, pixels * sizeof(float));
+    if (pixels > 0) std::memcpy(g.depth.data(), p, pixels * sizeof(float));  // data() may be null when empty
     p += pixels * sizeof(float);
     g.camera_of.assign(p, p + pixels);
     for (uint8_t c : g.camera_of)

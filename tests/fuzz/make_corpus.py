@@ -40,6 +40,9 @@ def delta_seeds():
     # Geometry: a length past the message, and 255 cameras for one tile of one pixel.
     geometry = lambda length: struct.pack("<4sBBHIIddIIdIII", b"FLD2", 0, 1, 16, 1, 0, 0.0, 0.0, 0, length, 0.0, 1, 1, 1)
     seeds["geometry_longer_than_the_message"] = geometry(0xFFFFFFFF) + struct.pack("<I", 0) + b"\x00" * 8
+    # Found by fuzz_delta: a geometry section for zero pixels (an empty depth array).
+    seeds["geometry_of_no_pixels"] = struct.pack("<4sBBHIIddIIdIII", b"FLD2", 0, 1, 16, 1, 0, 0.0, 0.0, 0, 4, 0.0, 1, 1,
+                                                 0) + struct.pack("<I", 0)
     seeds["geometry_255_cameras"] = geometry(4 + 48 * 255 + 5) + struct.pack("<I", 0) + struct.pack("<I", 255) + \
         b"\x00" * (48 * 255) + struct.pack("<f", 1.0) + b"\xfe" + b"\x01\x02\x03"
     return seeds
