@@ -42,7 +42,7 @@ $(TSAN_BUILD)/build.ninja: CMakeLists.txt
 
 test-tsan: deps $(TSAN_BUILD)/build.ninja
 	cmake --build $(TSAN_BUILD) -j $(JOBS) --target frameless_tests
-	TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1 suppressions=$(CURDIR)/tests/tsan.supp" $(TSAN_BUILD)/bin/frameless_tests --gtest_filter='Engine*:Frameless*:Reprojection*:CameraMailbox*:SessionTest*'
+	TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1 suppressions=$(CURDIR)/tests/tsan.supp" $(TSAN_BUILD)/bin/frameless_tests --gtest_filter='Engine*:Frameless*:Reprojection*:CameraMailbox*:SessionTest*:DeltaStream.Geometry*'
 
 # Every unit test again under AddressSanitizer, UndefinedBehaviorSanitizer and LeakSanitizer
 # (clang; make test runs this too), in the build that also holds the libFuzzer targets.

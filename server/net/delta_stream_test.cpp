@@ -6,6 +6,11 @@
 
 #include <glm/geometric.hpp>
 
+#include <atomic>
+#include <chrono>
+#include <thread>
+
+#include "engine/engine.h"
 #include "scene/scene_file.h"
 
 namespace frameless::net {
@@ -130,6 +135,39 @@ TEST(DeltaStream, GeometryRebuildsEveryPixelsTracedPointWithTheCameraItWasTraced
   auto frame = sync_stream.next(sync, DeltaFormat{Encoding::raw, 80, true}, 0.0);
   ASSERT_TRUE(frame);
   EXPECT_FALSE(decode_delta(frame->data(), frame->size()).delta->geometry);
+}
+
+// The network thread reads the point cache and the camera history while render threads write
+// them and cameras arrive (run under ThreadSanitizer by make test-tsan).
+TEST(DeltaStream, GeometryIsReadWhileTheCameraMovesWithoutRaces) {
+  engine::Engine engine(2);
+  auto view = engine.create_view(scene(), config(64, 48));
+  DeltaStream stream;
+  stream.reset(*view);
+  std::atomic<bool> done{false};
+  std::thread steering([&] {
+    for (uint32_t k = 1; k <= 200 && !done.load(); ++k) {
+      CameraSpec c = scene()->camera;
+      c.eye.x += 0.01f * float(k % 20);
+      view->set_camera({c, k});
+      std::this_thread::sleep_for(std::chrono::microseconds(300));
+    }
+  });
+  size_t deltas = 0, with_cameras = 0;
+  for (int i = 0; i < 400 && deltas < 60; ++i) {
+    if (auto bytes = stream.next(*view, DeltaFormat{Encoding::raw, 80, true}, 0.0)) {
+      DecodeResult r = decode_delta(bytes->data(), bytes->size());
+      ASSERT_TRUE(r.delta && r.delta->geometry) << r.error;
+      with_cameras += !r.delta->geometry->cameras.empty();
+      ASSERT_TRUE(stream.ack(r.delta->sequence));
+      ++deltas;
+    }
+    std::this_thread::sleep_for(std::chrono::microseconds(500));
+  }
+  done = true;
+  steering.join();
+  EXPECT_GT(deltas, 0u);
+  EXPECT_GT(with_cameras, 0u);
 }
 
 TEST(DeltaStream, TurningGeometryOnResendsEveryTile) {
