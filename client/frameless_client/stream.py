@@ -79,9 +79,16 @@ class Stream:
         return self
 
     async def __aexit__(self, *exc):
-        if self._pending is not None:
-            self._pending.cancel()
+        # Close first, then collect the receive in flight: cancelling a receive while frames are
+        # queued trips an assertion inside websockets ("cannot reset() while queue isn't empty").
         await self._ws.close()
+        if self._pending is not None:
+            pending, self._pending = self._pending, None
+            await asyncio.wait({pending}, timeout=5)
+            if not pending.done():
+                pending.cancel()
+            elif not pending.cancelled():
+                pending.exception()  # retrieved: the connection closed under it, as it should
 
     def _take_hello(self, message):
         if message["type"] != "hello":
