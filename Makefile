@@ -17,7 +17,9 @@ $(BUILD)/build.ninja: CMakeLists.txt
 build: deps $(BUILD)/build.ninja
 	cmake --build $(BUILD) -j $(JOBS)
 
-run: build
+# Builds only the server it runs (the unit tests are most of a full build).
+run: deps $(BUILD)/build.ninja
+	cmake --build $(BUILD) -j $(JOBS) --target frameless
 	$(BUILD)/bin/frameless serve $(SCENE) --port $(PORT)
 
 test: build

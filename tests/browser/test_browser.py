@@ -59,9 +59,37 @@ def test_01_viewer_converges_to_the_still_image_and_the_mouse_steers(chromium, t
     assert after["latencies"], "camera-to-pixel latency was measured"
 
 
+class PageStates:
+    """The page's connection states as reconnect_viewer.mjs prints them, read as they come."""
+
+    def __init__(self, process):
+        import queue
+        import threading
+        self.process, self.lines, self.seen = process, queue.Queue(), []
+        threading.Thread(target=lambda: [self.lines.put(line) for line in process.stdout], daemon=True).start()
+
+    def wait_for(self, what, condition, timeout=60):
+        """The first state from now on for which condition holds (fails after timeout seconds)."""
+        import queue
+        import time
+        deadline = time.monotonic() + timeout
+        while (left := deadline - time.monotonic()) > 0:
+            try:
+                line = self.lines.get(timeout=left)
+            except queue.Empty:
+                break
+            if line.startswith("{"):
+                state = json.loads(line)
+                self.seen.append((state["t"], state.get("connection"), state.get("deltas", 0)))
+                if condition(state):
+                    return state
+        pytest.fail(f"the page never {what} within {timeout} s: {self.seen[-40:]}")
+
+
 def test_02_the_page_reconnects_after_the_server_restarts(chromium, tmp_path):
+    """Each step waits for the page to get there (streaming, noticing the loss, streaming again),
+    never a fixed time."""
     import socket
-    import time
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
@@ -69,30 +97,27 @@ def test_02_the_page_reconnects_after_the_server_restarts(chromium, tmp_path):
              "--threads", "2"]
     server = subprocess.Popen(serve, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     viewer = subprocess.Popen(["node", str(pathlib.Path(__file__).with_name("reconnect_viewer.mjs")),
-                               f"http://127.0.0.1:{port}/", "14"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                              text=True, cwd=ROOT)
+                               f"http://127.0.0.1:{port}/", "150"], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                              stderr=subprocess.PIPE, text=True, cwd=ROOT)
+    states = PageStates(viewer)
     try:
-        time.sleep(5)
+        states.wait_for("streamed", lambda s: s.get("connection") == "streaming" and s.get("deltas", 0) > 0)
         server.terminate()
         server.wait(timeout=15)
-        time.sleep(2)
+        down = states.wait_for("noticed the server going away", lambda s: s.get("connection") == "connecting")
         server = subprocess.Popen(serve, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-        out, err = viewer.communicate(timeout=120)
+        # The restarted server's View renders (and, converged, rests): its deltas reach the page.
+        states.wait_for("streamed again", lambda s: s.get("connection") == "streaming" and
+                        s.get("deltas", 0) > down.get("deltas", 0))
+        viewer.stdin.write("stop\n")
+        viewer.stdin.flush()
+        viewer.wait(timeout=60)
     finally:
+        if viewer.poll() is None:
+            viewer.kill()
         server.terminate()
         server.wait(timeout=15)
-    assert viewer.returncode == 0, err
-    samples = [json.loads(line) for line in out.splitlines() if line.startswith("{")]
-    states = [(s["t"], s.get("connection"), s.get("deltas", 0)) for s in samples]
-    first_up = next((t for t, c, _ in states if c == "streaming"), None)
-    assert first_up is not None and first_up < 5, f"the page never streamed: {states}"
-    down = next((t for t, c, _ in states if t > first_up and c == "connecting"), None)
-    assert down is not None, f"the page never noticed the server going away: {states}"
-    back = [(t, d) for t, c, d in states if t > down and c == "streaming"]
-    assert back, f"the page did not reconnect: {states}"
-    deltas_when_down = next(d for t, c, d in states if t == down)
-    # The restarted server's View renders (and, converged, rests): its deltas reach the page.
-    assert states[-1][2] > deltas_when_down, f"deltas flow again after the reconnect: {states}"
+    assert viewer.returncode == 0, viewer.stderr.read()
 
 
 def test_03_the_page_passes_the_servers_token_on(chromium):
