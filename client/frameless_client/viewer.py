@@ -301,7 +301,7 @@ def run_window(network: Network, args) -> int:
         dx, dy = x - drag["last"][0], y - drag["last"][1]
         drag["last"] = (x, y)
         if drag["mode"] == "orbit":
-            controls.orbit(dx * 0.008, dy * 0.008)
+            controls.orbit(dx, dy, glfw.get_window_size(win)[1])
         else:
             controls.pan(dx, dy, glfw.get_window_size(win)[1])
 
@@ -311,6 +311,9 @@ def run_window(network: Network, args) -> int:
 
     def on_key(win, key, scancode, action, mods):
         name = glfw.get_key_name(key, scancode)
+        if action == glfw.PRESS and controls is not None and (key == glfw.KEY_HOME or (name or "").lower() in ("h", "f")):
+            controls.fit() if (name or "").lower() == "f" else controls.reset()
+            return
         if not name:
             return
         if action == glfw.PRESS:
@@ -333,7 +336,8 @@ def run_window(network: Network, args) -> int:
         if stream is not None and stream.hello is not None:
             c = stream.hello["camera"]
             if controls is None:
-                controls = CameraControls(c["eye"], c["look_at"], c["up"], c["fov"])
+                controls = CameraControls(c["eye"], c["look_at"], c["up"], c["fov"],
+                                          bounds=stream.hello["scene"].get("bounds"))
             size = (stream.hello["width"], stream.hello["height"])
             if size != sized_for:
                 glfw.set_window_size(window, *size)  # one window pixel per image pixel

@@ -172,3 +172,28 @@ def test_05_the_pages_webgl2_warp_equals_the_reference(chromium, tmp_path):
                                         f"e.g. at {np.argwhere(differs)[:5].tolist()}"
         if camera == cameras[0]:
             assert not differs.any(), "at the traced camera the warp gives the image back exactly"
+
+
+def test_06_the_mouse_orbits_as_orbit_controls_do_and_home_and_f_work(chromium):
+    """Dragging down lifts the eye; a huge drag stops above the scene's floor; H returns to the
+    hello's camera; F looks at the scene's centre (camera_controls.js, tested in detail, and
+    against the desktop's, by tests/client/test_camera_controls.py)."""
+    import math
+    server = LiveServer(width=96, height=64)
+    try:
+        r = subprocess.run(["node", str(pathlib.Path(__file__).with_name("steer_viewer.mjs")), server.http + "/"],
+                           capture_output=True, text=True, timeout=120, cwd=ROOT)
+    finally:
+        server.stop()
+    assert r.returncode == 0, r.stderr
+    result = json.loads(r.stdout.strip().splitlines()[-1])
+    assert not result["problems"], result["problems"]
+    steps, hello = result["steps"], result["hello"]
+    assert steps["dragDown"]["eye"][1] > steps["start"]["eye"][1] + 0.05, steps
+    bounds = hello["bounds"]
+    size = math.dist(bounds["min"], bounds["max"])
+    assert steps["dragUpFar"]["eye"][1] >= bounds["min"][1] + 0.01 * size - 1e-6, "the eye stays above the floor"
+    assert steps["home"]["eye"] == pytest.approx(hello["camera"]["eye"])
+    assert steps["home"]["lookAt"] == pytest.approx(hello["camera"]["look_at"])
+    centre = [(a + b) / 2 for a, b in zip(bounds["min"], bounds["max"])]
+    assert steps["fit"]["lookAt"] == pytest.approx(centre)

@@ -33,8 +33,8 @@ client.onerror = (e) => { state.errors.push(String(e.message || e)); console.war
 client.onhello = (h) => {
   display.resize(h.width, h.height);
   const camera = { eye: h.camera.eye, lookAt: h.camera.look_at, up: h.camera.up, fov: h.camera.fov };
-  if (!controls) controls = new CameraControls(canvas, camera);
-  else controls.set(camera);
+  if (!controls) controls = new CameraControls(canvas, camera, { bounds: h.scene.bounds });
+  else controls.set(camera, { home: true, bounds: h.scene.bounds });
   $('alpha').value = h.settings.alpha;
   $('alpha-value').textContent = h.settings.alpha;
   $('jitter').checked = h.settings.jitter;
@@ -47,7 +47,8 @@ client.onhello = (h) => {
   // The menu offers what this server encodes (the hello's list), with the one in use selected.
   const menu = $('encoding');
   menu.replaceChildren(...h.encodings.map((name) => new Option(name, name, false, name === h.encoding)));
-  Object.assign(state, { session: h.session, width: h.width, height: h.height });
+  Object.assign(state, { session: h.session, width: h.width, height: h.height,
+                         hello: { camera: h.camera, bounds: h.scene.bounds } });
 };
 client.ondelta = (delta, rgb) => { display.apply(delta, rgb); state.deltas += 1; state.reflectedSeq = client.reflectedSeq; };
 client.oncamera = (camera) => controls && controls.set(camera);
@@ -80,6 +81,7 @@ function frame(now) {
   lastFrame = now;
   if (controls) {
     controls.tick(seconds);
+    state.camera = controls.camera;
     if (controls.changed) {
       client.sendCamera(controls.camera);
       state.cameraSeq = client.cameraSeq;

@@ -1,0 +1,41 @@
+// Steers the browser client with the mouse and keys and reports its camera after each step:
+//   node steer_viewer.mjs URL
+// Steps: a small drag down, a huge drag up (towards the floor), H (home), F (fit the scene).
+// Prints {hello, steps: {name: camera}, problems} as one JSON line.
+import { launchChromium } from './chromium.mjs';
+
+const [url] = process.argv.slice(2);
+const browser = await launchChromium();
+try {
+  const page = await browser.newPage({ viewport: { width: 900, height: 700 } });
+  const problems = [];
+  page.on('pageerror', (e) => problems.push(e.message));
+  await page.goto(url);
+  await page.waitForFunction(() => window.frameless && window.frameless.deltas > 0 && window.frameless.camera,
+                             null, { timeout: 30000 });
+  const camera = () => page.evaluate(() => JSON.parse(JSON.stringify(window.frameless.camera)));
+  const box = await page.locator('#view').boundingBox();
+  const cx = box.x + box.width / 2, cy = box.y + box.height / 2;
+  const drag = async (dx, dy) => {
+    await page.mouse.move(cx, cy);
+    await page.mouse.down();
+    await page.mouse.move(cx + dx, cy + dy, { steps: 10 });
+    await page.mouse.up();
+  };
+  // Each step waits until the page's camera changed (it changes within a frame of the input).
+  const step = async (action) => {
+    const before = JSON.stringify(await camera());
+    await action();
+    await page.waitForFunction((b) => JSON.stringify(window.frameless.camera) !== b, before, { timeout: 10000 });
+    return camera();
+  };
+  const steps = { start: await camera() };
+  steps.dragDown = await step(() => drag(0, 60));
+  steps.dragUpFar = await step(() => drag(0, -box.height * 3));
+  steps.home = await step(() => page.keyboard.press('h'));
+  steps.fit = await step(() => page.keyboard.press('f'));
+  const hello = await page.evaluate(() => window.frameless.hello);
+  console.log(JSON.stringify({ hello, steps, problems }));
+} finally {
+  await browser.close();
+}
