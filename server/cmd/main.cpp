@@ -3,18 +3,86 @@
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <new>
+#include <string>
 #include <vector>
 
 #include "cmd/commands.h"
 #include "util/log.h"
 #include "util/user_error.h"
 
+namespace {
+
+// Edit distance, for "did you mean".
+size_t distance(const std::string& a, const std::string& b) {
+  std::vector<size_t> row(b.size() + 1);
+  for (size_t j = 0; j <= b.size(); ++j) row[j] = j;
+  for (size_t i = 1; i <= a.size(); ++i) {
+    size_t diagonal = row[0];
+    row[0] = i;
+    for (size_t j = 1; j <= b.size(); ++j) {
+      const size_t up = row[j];
+      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diagonal + (a[i - 1] == b[j - 1] ? 0 : 1)});
+      diagonal = up;
+    }
+  }
+  return row[b.size()];
+}
+
+// The candidate nearest to `word`, if it is near enough to be a typo of it ("" otherwise).
+std::string nearest(const std::string& word, const std::vector<std::string>& candidates) {
+  std::string best;
+  size_t best_distance = std::max<size_t>(2, word.size() / 3) + 1;
+  for (const std::string& c : candidates)
+    if (size_t d = distance(word, c); d < best_distance) best = c, best_distance = d;
+  return best;
+}
+
+std::string did_you_mean(const std::string& word, const std::vector<std::string>& candidates) {
+  std::string n = nearest(word, candidates);
+  return n.empty() ? "" : " (did you mean " + n + "?)";
+}
+
+// Parse errors as one line in our voice, with a suggestion for a mistyped command or option.
+int parse_failure(const CLI::App& app, const CLI::ParseError& e, int argc, char** argv) {
+  std::vector<std::string> commands;
+  for (const CLI::App* sub : app.get_subcommands({})) commands.push_back(sub->get_name());
+  const CLI::App* chosen = nullptr;
+  for (const CLI::App* sub : app.get_subcommands({}))
+    if (sub->parsed()) chosen = sub;
+  std::string message = e.what();
+  if (!chosen && argc > 1 && argv[1][0] != '-') {
+    std::string list;
+    for (const std::string& c : commands) list += (list.empty() ? "" : ", ") + c;
+    message = "no command '" + std::string(argv[1]) + "'" + did_you_mean(argv[1], commands) + "; the commands are " + list;
+  } else if (dynamic_cast<const CLI::ExtrasError*>(&e) && chosen) {
+    std::vector<std::string> options;
+    for (const CLI::Option* o : chosen->get_options())
+      for (const std::string& name : o->get_lnames()) options.push_back("--" + name);
+    message.clear();
+    for (int i = 1; i < argc; ++i) {
+      std::string arg = argv[i];
+      if (arg.rfind("--", 0) != 0) continue;
+      std::string name = arg.substr(0, arg.find('='));
+      if (std::find(options.begin(), options.end(), name) != options.end()) continue;
+      message += (message.empty() ? "" : "; ") + ("unknown option " + name) + did_you_mean(name, options);
+    }
+    if (message.empty()) message = e.what();
+  }
+  std::fprintf(stderr, "frameless: %s\nRun 'frameless%s --help' for the options.\n", message.c_str(),
+               chosen ? (" " + chosen->get_name()).c_str() : "");
+  return frameless::kUserErrorExitCode;
+}
+
+}  // namespace
+
 int main(int argc, char** argv) {
   using namespace frameless;
   CLI::App app{"frameless: an interactive ray tracer after Parker et al., \"Interactive Ray Tracing\" (1999)"};
   app.require_subcommand(1);
+  app.option_defaults()->always_capture_default();  // --help shows every default
   std::vector<cmd::Action> actions = {cmd::add_render_command(app), cmd::add_bench_command(app),
                                        cmd::add_serve_command(app)};
   try {
@@ -24,8 +92,7 @@ int main(int argc, char** argv) {
   } catch (const CLI::CallForAllHelp& e) {
     return app.exit(e);
   } catch (const CLI::ParseError& e) {
-    app.exit(e);
-    return kUserErrorExitCode;
+    return parse_failure(app, e, argc, argv);
   }
   try {
     for (const cmd::Action& action : actions) {

@@ -107,9 +107,15 @@ Action add_render_command(CLI::App& app) {
   add_scene_argument(c, options->scene);
   c->add_option("-o,--output", options->output, "Output image; the format follows the extension (.png, .jpg, .exr)")
       ->required();
-  c->add_option("--width", options->width, "Image width in pixels (default: the scene's)")->check(CLI::Range(1, 16384));
-  c->add_option("--height", options->height, "Image height in pixels (default: the scene's)")->check(CLI::Range(1, 16384));
-  c->add_option("--spp", options->spp, "Samples per pixel (default: the scene's)")->check(CLI::Range(1, 4096));
+  c->add_option("--width", options->width, "Image width in pixels (default: the scene's)")
+      ->check(CLI::Range(1, 16384))
+      ->default_str("");
+  c->add_option("--height", options->height, "Image height in pixels (default: the scene's)")
+      ->check(CLI::Range(1, 16384))
+      ->default_str("");
+  c->add_option("--spp", options->spp, "Samples per pixel (default: the scene's)")
+      ->check(CLI::Range(1, 4096))
+      ->default_str("");
   add_threads_option(c, options->threads);
   add_shadow_options(c, options->overrides);
   c->add_option("--time", options->time, "Scene time in seconds: where moving objects are (default 0)");

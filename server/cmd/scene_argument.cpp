@@ -35,7 +35,9 @@ void add_scene_argument(CLI::App* command, std::string& scene) {
 }
 
 void add_threads_option(CLI::App* command, int& threads) {
-  command->add_option("--threads", threads, "Render threads (default: one per core)")->check(CLI::Range(1, 1024));
+  command->add_option("--threads", threads, "Render threads (default: one per core)")
+      ->check(CLI::Range(1, 1024))
+      ->default_str("");
 }
 
 int resolve_threads(int threads) { return threads ? threads : int(std::max(1u, std::thread::hardware_concurrency())); }

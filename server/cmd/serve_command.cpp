@@ -20,8 +20,8 @@ struct ServeArguments {
   std::string bind = "127.0.0.1";
   int port = 8080;
   int threads = 0;
-  int width = 1280;
-  int height = 720;
+  int width = 0;   // 0: the scene's render size
+  int height = 0;
   std::string mode = "frameless";
   std::string web_root = std::string(FRAMELESS_SOURCE_DIR) + "/client/web";
   std::string vendor_root = std::string(FRAMELESS_SOURCE_DIR) + "/node_modules";
@@ -50,6 +50,9 @@ int run_serve(ServeArguments& a) {
                  a.bind);
 
   std::shared_ptr<const Scene> scene = std::make_shared<Scene>(load_scene_argument(a.scene));
+  // The scene's own render size unless told otherwise, within what a View may be.
+  if (!a.width) a.width = std::clamp(scene->settings.width, net::kMinSize, net::kMaxWidth);
+  if (!a.height) a.height = std::clamp(scene->settings.height, net::kMinSize, net::kMaxHeight);
   const int threads = resolve_threads(a.threads);
   engine::Engine engine(threads);
   net::ServerOptions options;
@@ -85,8 +88,12 @@ Action add_serve_command(CLI::App& app) {
   c->add_option("--bind", a->bind,
                 "Address to listen on (127.0.0.1, ::1; any other address needs --token or --insecure-no-token)");
   add_threads_option(c, a->threads);
-  c->add_option("--width", a->width, "Default View width")->check(CLI::Range(net::kMinSize, net::kMaxWidth));
-  c->add_option("--height", a->height, "Default View height")->check(CLI::Range(net::kMinSize, net::kMaxHeight));
+  c->add_option("--width", a->width, "Default View width (default: the scene's render width)")
+      ->check(CLI::Range(net::kMinSize, net::kMaxWidth))
+      ->default_str("");
+  c->add_option("--height", a->height, "Default View height (default: the scene's render height)")
+      ->check(CLI::Range(net::kMinSize, net::kMaxHeight))
+      ->default_str("");
   c->add_option("--mode", a->mode, "frameless or sync")->check(CLI::IsMember({"frameless", "sync"}));
   c->add_option("--web-root", a->web_root, "Folder of the browser client");
   c->add_option("--vendor-root", a->vendor_root, "Folder of the npm packages the browser client imports");

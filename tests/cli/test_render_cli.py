@@ -260,3 +260,37 @@ def test_17_nurbs_impeller_from_a_surfaces_file(run_frameless, tmp_path, shared_
     scene["objects"][0]["file"] = str(bad)
     r = run_frameless("render", write_scene(tmp_path, scene, "bad.json"), "-o", tmp_path / "b.png")
     assert r.returncode == 2 and f"{bad}: /surfaces/5/weights/0" in r.stderr, r.stderr
+
+
+def test_20_help_shows_the_defaults(run_frameless):
+    serve = run_frameless("serve", "--help").stdout
+    assert "=8080" in serve and "=127.0.0.1" in serve and "=frameless" in serve, serve
+    assert "the scene's render width" in serve
+    assert "=5" in run_frameless("bench", "--help").stdout, "bench --seconds shows its default"
+
+
+@pytest.mark.parametrize("args,says", [
+    (["rendr"], "frameless: no command 'rendr' (did you mean render?); the commands are render, bench, serve"),
+    (["render", "--widht", "100", "-o", "x.png"], "frameless: unknown option --widht (did you mean --width?)"),
+    (["serve", "--prot", "1"], "frameless: unknown option --prot (did you mean --port?)"),
+    (["bench", "--zzzzzz"], "frameless: unknown option --zzzzzz"),
+])
+def test_21_cli_mistakes_are_one_line_with_a_suggestion(run_frameless, args, says):
+    r = run_frameless(*args)
+    assert r.returncode == 2
+    first = r.stderr.splitlines()[0]
+    assert first == says, r.stderr
+
+
+def test_22_serve_renders_at_the_scenes_size_unless_told(frameless_bin):
+    import re
+    import subprocess
+    for extra, size in (([], "600x400"), (["--width", "320", "--height", "200"], "320x200")):
+        p = subprocess.Popen([str(frameless_bin), "serve", str(ROOT / "scenes" / "bouncing.json"), "--port", "0",
+                              *extra], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        try:
+            line = p.stdout.readline()
+        finally:
+            p.terminate()
+            p.wait(timeout=15)
+        assert re.search(rf"\b{size}\b", line), line
