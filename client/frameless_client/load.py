@@ -14,7 +14,7 @@ import sys
 import time
 
 from . import protocol
-from .stream import Stream, StreamStats, is_loopback, percentile
+from .stream import Stream, StreamStats, is_loopback, percentile, websocket_url
 
 
 async def run_client(index, args, start, results):
@@ -150,7 +150,8 @@ async def run(args):
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="frameless-load", description="Load test of a Frameless server")
-    parser.add_argument("url", help="the server's WebSocket URL, e.g. ws://127.0.0.1:8080/ws")
+    parser.add_argument("url", help="the server's WebSocket URL, e.g. ws://127.0.0.1:8080/ws, or the page's "
+                                    "http:// URL that `frameless serve` prints")
     parser.add_argument("--clients", type=int, default=4)
     parser.add_argument("--token", help="the server's token (default: $FRAMELESS_TOKEN)")
     parser.add_argument("--duration", type=float, default=10.0, help="seconds; the run stops by itself")
@@ -162,6 +163,8 @@ def main(argv=None) -> int:
     parser.add_argument("--plot", metavar="OUT.png", help="plot update rate and latency over time")
     parser.add_argument("--allow-remote", action="store_true", help="allow a server that is not on loopback")
     args = parser.parse_args(argv)
+    args.url, _, url_token = websocket_url(args.url)
+    args.token = args.token or url_token
     if not 1 <= args.clients <= 1000:
         parser.error("--clients must be in [1, 1000]")
     if not 0.1 <= args.duration <= 3600:

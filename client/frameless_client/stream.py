@@ -7,7 +7,7 @@ import asyncio
 import os
 import time
 from dataclasses import dataclass, field
-from urllib.parse import urlsplit
+from urllib.parse import parse_qs, urlsplit, urlunsplit
 
 from websockets.asyncio.client import connect
 from websockets.exceptions import ConnectionClosed
@@ -33,6 +33,18 @@ class StreamStats:
 def is_loopback(url: str) -> bool:
     host = urlsplit(url).hostname or ""
     return host in ("localhost", "::1") or host.startswith("127.")
+
+
+def websocket_url(url: str) -> tuple[str, str | None, str | None]:
+    """The WebSocket URL, session and token of what a user gives: the ws:// URL itself, or the
+    page's http:// URL that `frameless serve` prints (its ?session= and ?token= carried over)."""
+    parts = urlsplit(url)
+    if parts.scheme not in ("http", "https"):
+        return url, None, None
+    query = parse_qs(parts.query)
+    first = lambda key: query[key][0] if query.get(key) else None
+    scheme = "wss" if parts.scheme == "https" else "ws"
+    return urlunsplit((scheme, parts.netloc, "/ws", "", "")), first("session"), first("token")
 
 
 def session_url(url: str, session: str | None) -> str:

@@ -22,7 +22,7 @@ from PIL import Image
 from . import protocol
 from .camera_controls import CameraControls
 from .gl_warp import GLWarp
-from .stream import Stream, percentile
+from .stream import Stream, percentile, websocket_url
 
 VERTEX = """#version 330
 in vec2 corner;
@@ -367,7 +367,8 @@ def run_window(network: Network, args) -> int:
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="frameless-view", description="Desktop viewer of a Frameless server")
-    parser.add_argument("url", nargs="?", default="ws://127.0.0.1:8080/ws", help="the server's WebSocket URL")
+    parser.add_argument("url", nargs="?", default="ws://127.0.0.1:8080/ws",
+                        help="the server's WebSocket URL, or the page's http:// URL that `frameless serve` prints")
     parser.add_argument("--session", help="join the shared session NAME")
     parser.add_argument("--token", help="the server's token (default: $FRAMELESS_TOKEN)")
     parser.add_argument("--encoding", default="zstd", choices=list(protocol.ENCODING_IDS))
@@ -384,7 +385,9 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     if args.screenshot and not args.seconds:
         parser.error("--screenshot needs --seconds")
-    network = Network(args.url, args.session, args.encoding, args.token, geometry=not args.no_warp)
+    args.url, session, token = websocket_url(args.url)
+    network = Network(args.url, args.session or session, args.encoding, args.token or token,
+                      geometry=not args.no_warp)
     network.start()
     try:
         if args.headless or not os.environ.get("DISPLAY"):

@@ -5,6 +5,14 @@
 namespace frameless::net {
 namespace {
 
+// The float as the shortest decimal that reads back as it (0.1f is 0.1, not 0.10000000149011612):
+// what a client shows is what was asked for.
+double as_json_number(float value) { return std::stod(fmt::format("{}", value)); }
+
+}  // namespace
+
+namespace {
+
 nlohmann::json vec(glm::vec3 v) { return {v.x, v.y, v.z}; }
 
 double mib(size_t bytes) { return double(bytes) / double(1 << 20); }
@@ -158,7 +166,7 @@ std::optional<std::string> Session::apply_settings(const SettingsMessage& m) {
 
 nlohmann::json Session::settings_json() const {
   std::pair<int, int> size = view_ ? std::pair{view_->width(), view_->height()} : building_.value_or(std::pair{0, 0});
-  return {{"type", "settings"}, {"alpha", settings_.blend_alpha}, {"jitter", settings_.jitter},
+  return {{"type", "settings"}, {"alpha", as_json_number(settings_.blend_alpha)}, {"jitter", settings_.jitter},
           {"shadows", settings_.shadows}, {"reproject", settings_.reproject}, {"width", size.first}, {"height", size.second}};
 }
 
@@ -183,7 +191,7 @@ nlohmann::json Session::hello_json() const {
           {"camera", cam},
           {"scene_time", view_->scene_time()},
           {"settings",
-           {{"alpha", settings_.blend_alpha},
+           {{"alpha", as_json_number(settings_.blend_alpha)},
             {"jitter", settings_.jitter},
             {"shadows", settings_.shadows},
             {"reproject", settings_.reproject}}},

@@ -153,6 +153,10 @@ TEST_F(SessionTest, CamerasGoToTheOthersAndSettingsToEveryone) {
   EXPECT_EQ(a.settings[0], b.settings[0]);
   EXPECT_EQ(a.settings[0]["alpha"], 0.5);
   EXPECT_EQ(s->view()->settings().jitter, true);
+  // A float alpha goes out as the decimal that was asked for, not its float's long expansion.
+  m.alpha = 0.1f;
+  EXPECT_FALSE(s->apply_settings(m));
+  EXPECT_EQ(a.settings.back()["alpha"].dump(), "0.1");
 }
 
 TEST_F(SessionTest, AResizeReplacesTheViewOnceAndKeepsCameraAndSettings) {

@@ -197,3 +197,23 @@ def test_06_the_mouse_orbits_as_orbit_controls_do_and_home_and_f_work(chromium):
     assert steps["home"]["lookAt"] == pytest.approx(hello["camera"]["look_at"])
     centre = [(a + b) / 2 for a, b in zip(bounds["min"], bounds["max"])]
     assert steps["fit"]["lookAt"] == pytest.approx(centre)
+
+
+def test_07_hud_and_panel_never_overlap_and_fit_the_window(chromium):
+    server = LiveServer(width=64, height=48)
+    try:
+        r = subprocess.run(["node", str(pathlib.Path(__file__).with_name("layout.mjs")), server.http + "/"],
+                           capture_output=True, text=True, timeout=120, cwd=ROOT)
+    finally:
+        server.stop()
+    assert r.returncode == 0, r.stderr
+    result = json.loads(r.stdout.strip().splitlines()[-1])
+    assert not result["problems"], result["problems"]
+    for s in result["sizes"]:
+        hud, panel = s["hud"], s["panel"]
+        apart = (hud["x"] + hud["width"] <= panel["x"] or panel["x"] + panel["width"] <= hud["x"] or
+                 hud["y"] + hud["height"] <= panel["y"] or panel["y"] + panel["height"] <= hud["y"])
+        assert apart, f"at {s['width']}x{s['height']} the HUD {hud} and the panel {panel} overlap"
+        for name, b in (("HUD", hud), ("panel", panel)):
+            assert b["x"] >= 0 and b["y"] >= 0 and b["x"] + b["width"] <= s["width"] and \
+                b["y"] + b["height"] <= s["height"], f"the {name} leaves the {s['width']}x{s['height']} window: {b}"

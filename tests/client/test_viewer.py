@@ -130,3 +130,18 @@ def test_06_a_refusal_is_one_line_and_no_retry():
             assert "token" in lines[0], lines[0]
     finally:
         s.stop()
+
+
+def test_07_the_http_url_make_run_prints_works_too(server, tmp_path):
+    """The page's URL (http://HOST:PORT/, with ?token= when the server has one) is taken as the
+    WebSocket URL it leads to, by both Python tools."""
+    from frameless_client.stream import websocket_url
+    assert websocket_url("http://127.0.0.1:8080/") == ("ws://127.0.0.1:8080/ws", None, None)
+    assert websocket_url("https://example.org/?session=demo&token=abcdefghijklmnop") == \
+        ("wss://example.org/ws", "demo", "abcdefghijklmnop")
+    assert websocket_url("ws://127.0.0.1:8080/ws") == ("ws://127.0.0.1:8080/ws", None, None)
+    shot = tmp_path / "shot.png"
+    r = subprocess.run([str(VIEW), server.http + "/", "--headless", "--screenshot", str(shot), "--seconds", "3"],
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0, r.stderr
+    expect_matches(shot, still(tmp_path))
