@@ -1,6 +1,7 @@
 // Opens the browser client and reports its connection state as it changes, so a test can
 // restart the server underneath it:  node reconnect_viewer.mjs URL MAX_SECONDS
-// Prints one JSON line per 100 ms poll: {t, connection, deltas, session}; stops at a line on
+// Prints one JSON line per 100 ms poll: {t, connection, deltas, session, offline (the overlay's
+// text, null when hidden), dimmed}; stops at a line on
 // stdin (or its end) or after MAX_SECONDS, whichever comes first.
 import { launchChromium } from './chromium.mjs';
 
@@ -15,7 +16,9 @@ try {
   const start = Date.now();
   while (!stop && Date.now() - start < Number(seconds) * 1000) {
     const s = await page.evaluate(() => window.frameless && { connection: window.frameless.connection,
-      deltas: window.frameless.deltas, session: window.frameless.session });
+      deltas: window.frameless.deltas, session: window.frameless.session,
+      offline: document.getElementById('offline').hidden ? null : document.getElementById('offline').textContent,
+      dimmed: document.getElementById('view').classList.contains('stale') });
     console.log(JSON.stringify({ t: (Date.now() - start) / 1000, ...s }));
     await page.waitForTimeout(100);  // the polling interval, not a wait for anything
   }

@@ -105,10 +105,15 @@ def test_02_the_page_reconnects_after_the_server_restarts(chromium, tmp_path):
         server.terminate()
         server.wait(timeout=15)
         down = states.wait_for("noticed the server going away", lambda s: s.get("connection") == "connecting")
+        # It says so over the dimmed, stale picture, with the close code and a retry countdown.
+        counting = states.wait_for("showed the retry countdown", lambda s: "retrying in" in (s.get("offline") or ""))
+        assert counting["dimmed"] and counting["offline"].startswith("disconnected"), counting
+        print("overlay:", counting["offline"])
         server = subprocess.Popen(serve, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
         # The restarted server's View renders (and, converged, rests): its deltas reach the page.
-        states.wait_for("streamed again", lambda s: s.get("connection") == "streaming" and
-                        s.get("deltas", 0) > down.get("deltas", 0))
+        back = states.wait_for("streamed again", lambda s: s.get("connection") == "streaming" and
+                               s.get("deltas", 0) > down.get("deltas", 0))
+        assert back["offline"] is None and not back["dimmed"], back
         viewer.stdin.write("stop\n")
         viewer.stdin.flush()
         viewer.wait(timeout=60)

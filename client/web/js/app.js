@@ -28,7 +28,27 @@ let controls = null;
 const state = { cameraSeq: 0, reflectedSeq: 0, deltas: 0, session: null, width: 0, height: 0, errors: [] };
 window.frameless = state;
 
-client.onstate = (s, detail) => { $('status').textContent = detail ? `${s}: ${detail}` : s; state.connection = s; };
+// Connection feedback: once the stream was up, losing it dims the stale picture and says why and
+// when the next try comes (the close code and reason, a countdown).
+let streamedOnce = false, retryAt = 0, lastClose = '';
+function showOffline() {
+  const overlay = $('offline');
+  const down = streamedOnce && state.connection !== 'streaming';
+  overlay.hidden = !down;
+  canvas.classList.toggle('stale', down);
+  if (!down) return;
+  const seconds = Math.max(0, (retryAt - performance.now()) / 1000);
+  overlay.textContent = `disconnected${lastClose ? ` (${lastClose})` : ''}: ` +
+    (retryAt ? (seconds > 0 ? `retrying in ${seconds.toFixed(1)} s` : 'retrying…') : 'not retrying');
+}
+client.onstate = (s, detail) => {
+  $('status').textContent = detail ? `${s}: ${detail}` : s;
+  state.connection = s;
+  if (s === 'streaming') { streamedOnce = true; retryAt = 0; lastClose = ''; }
+  showOffline();
+};
+client.onclosed = (code, reason) => { lastClose = code ? `${code}${reason ? ` ${reason}` : ''}` : ''; retryAt = 0; };
+client.transport.onretry = (ms) => { retryAt = performance.now() + ms; };
 client.onerror = (e) => { state.errors.push(String(e.message || e)); console.warn(e); };
 client.onhello = (h) => {
   display.resize(h.width, h.height);
@@ -89,6 +109,7 @@ function frame(now) {
     }
   }
   display.draw(controls && controls.camera);
+  if (streamedOnce && state.connection !== 'streaming') showOffline();
   client.acknowledgeDrawn();
   frames += 1;
   if (now - hudTime >= 500) updateHud(now);

@@ -23,12 +23,14 @@ export class StreamClient {
     this.onsettings = () => {};
     this.onstate = () => {};
     this.onerror = () => {};
+    this.onclosed = () => {};  // (code, reason) of the socket's close, before reconnecting
     transport.onopen = () => {
       this.setState('awaiting_hello');
       transport.send(protocol.hello('frameless-web/1', this.encoding));
     };
     transport.onmessage = (data) => this.receive(data);
     transport.onclose = (code, reason) => {
+      this.onclosed(code, reason);
       this.setState('connecting', code ? `closed (${code}${reason ? ': ' + reason : ''}), reconnecting` : 'reconnecting');
       this.drawnUnacked = [];
     };

@@ -11,6 +11,7 @@ export class Transport {
     this.onopen = () => {};
     this.onmessage = () => {};
     this.onclose = () => {};
+    this.onretry = () => {};  // (delayMs): a reconnect is scheduled that far ahead
     this.socket = null;
     this.stopped = false;
   }
@@ -26,6 +27,7 @@ export class Transport {
       this.onclose(e.code, e.reason);
       // Refusals of what this client sent (1003, 1007, 1008, 1009) would only repeat.
       if (!this.stopped && ![1003, 1007, 1008, 1009].includes(e.code)) {
+        this.onretry(this.backoffMs);
         setTimeout(() => this.connect(), this.backoffMs);
         this.backoffMs = Math.min(this.maxBackoffMs, this.backoffMs * 2);
       }

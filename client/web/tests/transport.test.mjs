@@ -13,8 +13,9 @@ class FakeSocket {
 test('reconnects after a drop, not after a refusal', async () => {
   const made = [];
   const t = new Transport('ws://x/ws', { createSocket: (u) => new FakeSocket(u, made), maxBackoffMs: 10 });
-  const received = [];
+  const received = [], retries = [];
   t.onmessage = (d) => received.push(d);
+  t.onretry = (ms) => retries.push(ms);
   t.connect();
   made[0].readyState = 1;
   made[0].onopen();
@@ -25,7 +26,9 @@ test('reconnects after a drop, not after a refusal', async () => {
   made[0].onclose({ code: 1006, reason: '' });
   await new Promise((r) => setTimeout(r, 400));
   assert.equal(made.length, 2, 'reconnected after an abnormal close');
+  assert.deepEqual(retries, [250], 'the retry was announced with its delay (for the countdown)');
   made[1].onclose({ code: 1008, reason: 'policy' });
   await new Promise((r) => setTimeout(r, 100));
   assert.equal(made.length, 2, 'no reconnect after a policy close');
+  assert.deepEqual(retries, [250], 'and no retry announced');
 });
