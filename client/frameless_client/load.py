@@ -25,8 +25,9 @@ async def run_client(index, args, start, results):
         async with Stream(args.url, session, args.encoding, client=f"frameless-load/1 #{index}", token=args.token) as stream:
             record["connected"] = True
             record["stats"] = stream.stats
-            until = start + args.duration
-            tasks = [asyncio.create_task(stream.receive(until=until))]
+            until = start + args.warmup + args.duration
+            tasks = [asyncio.create_task(stream.receive(until=until)),
+                     asyncio.create_task(start_measuring(stream, record, start + args.warmup))]
             if args.motion == "orbit":
                 tasks.append(asyncio.create_task(orbit(stream, index, args, until)))
             done, pending = await asyncio.wait(tasks, return_when=asyncio.FIRST_EXCEPTION)
@@ -43,6 +44,17 @@ async def run_client(index, args, start, results):
             s.close_code = code
 
 
+async def start_measuring(stream, record, at):
+    """At the end of the warm-up, the figures start over: connecting and the first whole images
+    are not what a steady stream looks like."""
+    await asyncio.sleep(max(0.0, at - time.monotonic()))
+    s = stream.stats
+    record["base"] = (s.deltas, s.pixels, s.bytes)
+    s.intervals_ms.clear()
+    s.latencies_ms.clear()
+    s.oldest_ages_ms.clear()
+
+
 async def orbit(stream, index, args, until):
     c = stream.hello["camera"]
     eye, look_at = c["eye"], c["look_at"]
@@ -57,11 +69,12 @@ async def orbit(stream, index, args, until):
         await asyncio.sleep(frame)
 
 
-def summarize(stats: StreamStats, seconds):
+def summarize(stats: StreamStats, seconds, base=(0, 0, 0)):
+    """The figures of the measured window: counts since `base` (deltas, pixels, bytes at its start)."""
     return {
-        "deltas_per_s": stats.deltas / seconds,
-        "pixels_per_s": stats.pixels / seconds,
-        "bytes_per_s": stats.bytes / seconds,
+        "deltas_per_s": (stats.deltas - base[0]) / seconds,
+        "pixels_per_s": (stats.pixels - base[1]) / seconds,
+        "bytes_per_s": (stats.bytes - base[2]) / seconds,
         "interval_ms": {"p50": percentile(stats.intervals_ms, 0.5), "p95": percentile(stats.intervals_ms, 0.95)},
         "latency_ms": {q: percentile(stats.latencies_ms, v) for q, v in (("p50", 0.5), ("p95", 0.95), ("p99", 0.99))},
         "latency_samples": len(stats.latencies_ms),
@@ -75,13 +88,15 @@ def report(results, args, seconds):
     for r in results:
         s = r["stats"]
         clients.append({"client": r["client"], "session": r["session"], "connected": r["connected"],
-                        "close_code": s.close_code, "error": s.error, **summarize(s, seconds)})
+                        "close_code": s.close_code, "error": s.error,
+                        **summarize(s, seconds, r.get("base", (s.deltas, s.pixels, s.bytes)))})
     merged = StreamStats()
     for r in results:
         s = r["stats"]
-        merged.deltas += s.deltas
-        merged.pixels += s.pixels
-        merged.bytes += s.bytes
+        base = r.get("base", (s.deltas, s.pixels, s.bytes))  # none: it never got past the warm-up
+        merged.deltas += s.deltas - base[0]
+        merged.pixels += s.pixels - base[1]
+        merged.bytes += s.bytes - base[2]
         merged.intervals_ms += s.intervals_ms
         merged.latencies_ms += s.latencies_ms
         merged.oldest_ages_ms += s.oldest_ages_ms
@@ -89,8 +104,9 @@ def report(results, args, seconds):
     total["clients"] = len(results)
     total["connection_failures"] = sum(1 for r in results if not r["connected"] or r["stats"].error)
     total["close_codes"] = sorted({r["stats"].close_code for r in results if r["stats"].close_code})
-    config = {"url": args.url, "clients": args.clients, "duration_s": args.duration, "session_mode": args.session_mode,
-              "motion": args.motion, "encoding": args.encoding, "measured_s": seconds}
+    config = {"url": args.url, "clients": args.clients, "duration_s": args.duration, "warmup_s": args.warmup,
+              "session_mode": args.session_mode, "motion": args.motion, "encoding": args.encoding,
+              "measured_s": seconds}
     return {"config": config, "total": total, "clients": clients}
 
 
@@ -98,22 +114,55 @@ def fmt(v, digits=1):
     return "-" if v is None else f"{v:.{digits}f}"
 
 
+COLUMNS = [  # (header, width, value of a row)
+    ("client", 7, lambda r: str(r["client"])),
+    ("deltas/s", 9, lambda r: f"{r['deltas_per_s']:.1f}"),
+    ("Mpx/s", 7, lambda r: f"{r['pixels_per_s'] / 1e6:.2f}"),
+    ("MB/s", 7, lambda r: f"{r['bytes_per_s'] / 1e6:.2f}"),
+    ("Mbit/s", 7, lambda r: f"{r['bytes_per_s'] * 8 / 1e6:.1f}"),
+    ("int p50 ms", 10, lambda r: fmt(r["interval_ms"]["p50"])),
+    ("int p95 ms", 10, lambda r: fmt(r["interval_ms"]["p95"])),
+    ("lat p50 ms", 10, lambda r: fmt(r["latency_ms"]["p50"])),
+    ("lat p95 ms", 10, lambda r: fmt(r["latency_ms"]["p95"])),
+    ("lat p99 ms", 10, lambda r: fmt(r["latency_ms"]["p99"])),
+    ("old p50 ms", 10, lambda r: fmt(r["oldest_camera_age_ms"]["p50"])),
+    ("old p95 ms", 10, lambda r: fmt(r["oldest_camera_age_ms"]["p95"])),
+]
+
+
+def status(row, result):
+    if row["client"] == "total":
+        failed = result["total"]["connection_failures"]
+        return "ok" if not failed else f"failed ({failed} of {result['total']['clients']} clients)"
+    return "ok" if row["connected"] and not row["error"] else (row["error"] or "not connected")
+
+
+def rows(result):
+    return result["clients"] + [{"client": "total", **result["total"], "error": None, "connected": True,
+                                 "close_code": None}]
+
+
 def print_table(result):
     c = result["config"]
-    print(f"frameless-load: {c['clients']} clients, {c['session_mode']} sessions, {c['motion']}, {c['encoding']}, "
-          f"{c['measured_s']:.1f} s against {c['url']}")
-    print(f"{'client':>7} {'deltas/s':>9} {'Mpx/s':>7} {'MB/s':>7} {'int p50':>8} {'int p95':>8} "
-          f"{'lat p50':>8} {'lat p95':>8} {'lat p99':>8} {'old p50':>8} {'old p95':>8}  status")
-    rows = result["clients"] + [{"client": "total", **result["total"], "error": None, "connected": True,
-                                 "close_code": None}]
-    for r in rows:
-        status = "ok" if r["connected"] and not r["error"] else (r["error"] or "not connected")
-        print(f"{r['client']:>7} {r['deltas_per_s']:9.1f} {r['pixels_per_s'] / 1e6:7.2f} {r['bytes_per_s'] / 1e6:7.2f} "
-              f"{fmt(r['interval_ms']['p50']):>8} {fmt(r['interval_ms']['p95']):>8} {fmt(r['latency_ms']['p50']):>8} "
-              f"{fmt(r['latency_ms']['p95']):>8} {fmt(r['latency_ms']['p99']):>8} "
-              f"{fmt(r['oldest_camera_age_ms']['p50']):>8} {fmt(r['oldest_camera_age_ms']['p95']):>8}  {status}")
+    n = c["clients"]
+    print(f"frameless-load: {n} client{'s' if n != 1 else ''}, {c['session_mode']} sessions, {c['motion']}, "
+          f"{c['encoding']}, {c['measured_s']:.1f} s measured after {c['warmup_s']:g} s of warm-up, against {c['url']}")
+    print(" ".join(f"{h:>{w}}" for h, w, _ in COLUMNS) + "  status")
+    for r in rows(result):
+        print(" ".join(f"{v(r):>{w}}" for _, w, v in COLUMNS) + f"  {status(r, result)}")
     t = result["total"]
     print(f"connection failures: {t['connection_failures']}, close codes: {t['close_codes'] or 'none'}")
+    if c["motion"] == "static":
+        print("(a still camera sends no cameras: latency and oldest-camera columns need --motion orbit)")
+
+
+def write_csv(result, path):
+    import csv
+    with open(path, "w", newline="") as f:
+        out = csv.writer(f)
+        out.writerow([h for h, _, _ in COLUMNS] + ["status"])
+        for r in rows(result):
+            out.writerow([v(r) for _, _, v in COLUMNS] + [status(r, result)])
 
 
 def plot(results, path, seconds):
@@ -124,14 +173,20 @@ def plot(results, path, seconds):
     bins = max(1, int(seconds / 0.25))
     pixels = [0.0] * bins
     fig, (rate_ax, latency_ax) = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
+    centres = [(i + 0.5) * 0.25 for i in range(bins)]
     for r in results:
         lat = [(t, l) for t, _, l in r["stats"].timeline if l is not None]
+        mine = [0.0] * bins
         for t, n, _ in r["stats"].timeline:
             pixels[min(bins - 1, int(t / 0.25))] += n
+            mine[min(bins - 1, int(t / 0.25))] += n
+        if len(results) <= 16:
+            rate_ax.plot(centres, [p / 0.25 / 1e6 for p in mine], linewidth=0.8, label=f"client {r['client']}")
         if lat:
             latency_ax.plot([t for t, _ in lat], [l for _, l in lat], ".", markersize=3, label=f"client {r['client']}")
-    rate_ax.plot([(i + 0.5) * 0.25 for i in range(bins)], [p / 0.25 / 1e6 for p in pixels])
-    rate_ax.set_ylabel("pixel updates (M/s, all clients)")
+    rate_ax.plot(centres, [p / 0.25 / 1e6 for p in pixels], color="black", linewidth=1.6, label="all clients")
+    rate_ax.legend(fontsize=7, ncol=4)
+    rate_ax.set_ylabel("pixel updates (M/s)")
     rate_ax.set_title("frameless-load")
     latency_ax.set_ylabel("camera-to-pixel latency (ms)")
     latency_ax.set_xlabel("seconds")
@@ -145,7 +200,8 @@ async def run(args):
     results = []
     start = time.monotonic()
     await asyncio.gather(*(run_client(i, args, start, results) for i in range(args.clients)))
-    return sorted(results, key=lambda r: r["client"]), time.monotonic() - start
+    # The measured window: from the end of the warm-up to the end of the run.
+    return sorted(results, key=lambda r: r["client"]), max(1e-3, time.monotonic() - start - args.warmup)
 
 
 def main(argv=None) -> int:
@@ -156,10 +212,14 @@ def main(argv=None) -> int:
     parser.add_argument("--token", help="the server's token (default: $FRAMELESS_TOKEN)")
     parser.add_argument("--duration", type=float, default=10.0, help="seconds; the run stops by itself")
     parser.add_argument("--session-mode", choices=["shared", "separate"], default="separate")
-    parser.add_argument("--motion", choices=["static", "orbit"], default="static")
+    parser.add_argument("--motion", choices=["static", "orbit"], default="orbit",
+                        help="orbit: each client circles the scene at --rate; static: a still camera (no latency)")
     parser.add_argument("--encoding", choices=list(protocol.ENCODING_IDS), default="zstd")
     parser.add_argument("--rate", type=float, default=60.0, help="camera updates per second per client (orbit)")
+    parser.add_argument("--warmup", type=float, default=1.0,
+                        help="seconds streamed before the figures start (connecting, the first whole images)")
     parser.add_argument("--json", metavar="OUT", help="write the figures as JSON")
+    parser.add_argument("--csv", metavar="OUT", help="write the table as CSV")
     parser.add_argument("--plot", metavar="OUT.png", help="plot update rate and latency over time")
     parser.add_argument("--allow-remote", action="store_true", help="allow a server that is not on loopback")
     args = parser.parse_args(argv)
@@ -169,6 +229,8 @@ def main(argv=None) -> int:
         parser.error("--clients must be in [1, 1000]")
     if not 0.1 <= args.duration <= 3600:
         parser.error("--duration must be in [0.1, 3600] seconds")
+    if not 0 <= args.warmup <= 600:
+        parser.error("--warmup must be in [0, 600] seconds")
     if not 0.1 <= args.rate <= 1000:
         parser.error("--rate must be in [0.1, 1000]")
     if not args.allow_remote and not is_loopback(args.url):
@@ -179,10 +241,16 @@ def main(argv=None) -> int:
     if args.json:
         with open(args.json, "w") as f:
             json.dump(result, f, indent=1)
+    if args.csv:
+        write_csv(result, args.csv)
     if args.plot:
-        plot(results, args.plot, seconds)
+        plot(results, args.plot, seconds + args.warmup)
     if not any(r["connected"] for r in results):
         print(f"frameless-load: no client could connect to {args.url}", file=sys.stderr)
+        return 1
+    if result["total"]["connection_failures"]:
+        print(f"frameless-load: {result['total']['connection_failures']} of {len(results)} clients failed",
+              file=sys.stderr)
         return 1
     return 0
 

@@ -90,3 +90,20 @@ def test_03_refuses_non_loopback_targets(tmp_path):
     r = subprocess.run([str(LOAD), "ws://192.0.2.1:8080/ws", "--duration", "1"], capture_output=True, text=True,
                        timeout=30)
     assert r.returncode == 2 and "not a loopback address" in r.stderr
+
+
+def test_04_a_failed_client_fails_the_run_and_the_table_says_so(tmp_path):
+    """Against a port nobody serves: exit status 1, the total row 'failed', units in the headers,
+    the CSV beside the JSON."""
+    import socket
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    r = subprocess.run([str(LOAD), f"http://127.0.0.1:{port}/", "--clients", "1", "--duration", "0.5", "--warmup",
+                        "0", "--csv", str(tmp_path / "load.csv")], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 1, r.stdout + r.stderr
+    assert "1 client," in r.stdout and "lat p50 ms" in r.stdout and "Mbit/s" in r.stdout, r.stdout
+    total = next(line for line in r.stdout.splitlines() if line.strip().startswith("total"))
+    assert "failed (1 of 1 clients)" in total, total
+    rows = (tmp_path / "load.csv").read_text().splitlines()
+    assert rows[0].startswith("client,deltas/s,Mpx/s,MB/s,Mbit/s") and rows[-1].startswith("total,"), rows
