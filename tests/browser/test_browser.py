@@ -29,7 +29,7 @@ def chromium():
 def test_01_viewer_converges_to_the_still_image_and_the_mouse_steers(chromium, tmp_path):
     server = LiveServer(width=W, height=H)
     try:
-        r = subprocess.run(["node", str(pathlib.Path(__file__).with_name("drive_viewer.mjs")), server.http + "/",
+        r = subprocess.run(["node", str(pathlib.Path(__file__).with_name("drive_viewer.mjs")), server.http + "/?scale=server",
                             str(tmp_path)], capture_output=True, text=True, timeout=180, cwd=ROOT)
     finally:
         server.stop()
@@ -222,3 +222,19 @@ def test_07_hud_and_panel_never_overlap_and_fit_the_window(chromium):
         for name, b in (("HUD", hud), ("panel", panel)):
             assert b["x"] >= 0 and b["y"] >= 0 and b["x"] + b["width"] <= s["width"] and \
                 b["y"] + b["height"] <= s["height"], f"the {name} leaves the {s['width']}x{s['height']} window: {b}"
+
+
+def test_08_the_render_size_follows_the_window(chromium):
+    """At the default scale (half the window's pixels) a 600x400 window asks for 300x200, and
+    400x200 once it is 800 wide."""
+    server = LiveServer(width=64, height=48)
+    try:
+        r = subprocess.run(["node", str(pathlib.Path(__file__).with_name("follow_window.mjs")), server.http + "/"],
+                           capture_output=True, text=True, timeout=120, cwd=ROOT)
+    finally:
+        server.stop()
+    assert r.returncode == 0, r.stderr
+    result = json.loads(r.stdout.strip().splitlines()[-1])
+    assert not result["problems"], result["problems"]
+    assert result["first"] == [300, 200], result
+    assert result["resized"] == [400, 200], result

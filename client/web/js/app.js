@@ -69,10 +69,15 @@ client.onhello = (h) => {
   menu.replaceChildren(...h.encodings.map((name) => new Option(name, name, false, name === h.encoding)));
   Object.assign(state, { session: h.session, width: h.width, height: h.height,
                          hello: { camera: h.camera, bounds: h.scene.bounds } });
+  followWindow();
 };
 client.ondelta = (delta, rgb) => { display.apply(delta, rgb); state.deltas += 1; state.reflectedSeq = client.reflectedSeq; };
 client.oncamera = (camera) => controls && controls.set(camera);
 client.onsettings = (s) => {
+  if (s.jpeg_quality) {
+    $('jpeg-quality').value = s.jpeg_quality;
+    $('jpeg-quality-value').textContent = s.jpeg_quality;
+  }
   $('alpha').value = s.alpha;
   $('alpha-value').textContent = s.alpha;
   $('jitter').checked = s.jitter;
@@ -88,6 +93,30 @@ $('jitter').addEventListener('change', (e) => client.sendSettings({ jitter: e.ta
 $('reproject').addEventListener('change', (e) => client.sendSettings({ reproject: e.target.checked }));
 $('shadows').addEventListener('change', (e) => client.sendSettings({ shadows: e.target.checked }));
 $('encoding').addEventListener('change', (e) => client.sendSettings({ encoding: e.target.value }));
+$('jpeg-quality').addEventListener('input', (e) => {
+  $('jpeg-quality-value').textContent = e.target.value;
+  client.sendSettings({ jpeg_quality: Number(e.target.value) });
+});
+
+// The render size follows the window (its device pixels times the chosen scale, within the
+// server's limits) in a View of this page's own; a shared session keeps its size, as the size is
+// the session's. `?scale=server` (or the menu) keeps the server's size.
+if (params.get('scale')) $('scale').value = params.get('scale');
+let resizeTimer = null;
+function followWindow() {
+  const scale = Number($('scale').value);
+  if (!client.hello || session || !scale) return;
+  clearTimeout(resizeTimer);
+  resizeTimer = setTimeout(() => {  // once the window stops changing, not at every step of a drag
+    const l = client.hello.limits, dpr = window.devicePixelRatio || 1;
+    const clamp = (v, lo, hi) => Math.min(hi, Math.max(lo, Math.round(v)));
+    const width = clamp(window.innerWidth * dpr * scale, l.min_width, l.max_width);
+    const height = clamp(window.innerHeight * dpr * scale, l.min_height, l.max_height);
+    if (width !== state.width || height !== state.height) client.sendSettings({ width, height });
+  }, 250);
+}
+window.addEventListener('resize', followWindow);
+$('scale').addEventListener('change', followWindow);
 $('warp').addEventListener('change', (e) => {
   display.warping = e.target.checked;
   client.sendSettings({ geometry: e.target.checked });
