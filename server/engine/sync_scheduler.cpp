@@ -11,16 +11,17 @@ SyncScheduler::SyncScheduler(const RenderTarget& target, int threads, const Came
   uint32_t tiles_y = uint32_t((target.layout.height + kTileHeight - 1) / kTileHeight);
   jobs_ = make_jobs(tiles_x_ * tiles_y, threads);
   frame_camera_ = camera;
-  frame_camera_version_ = target.controls.camera_version();
-  frame_settings_version_ = target.controls.settings_version();
+  frame_camera_version_.store(target.controls.camera_version(), std::memory_order_relaxed);
+  frame_settings_version_.store(target.controls.settings_version(), std::memory_order_relaxed);
   frame_camera_object_.emplace(frame_camera_.spec, target.layout.width, target.layout.height);
   frame_settings_ = settings;
   frame_time_ = 0.0f;
 }
 
 bool SyncScheduler::frame_is_current() const {
-  return rest_when_converged_ && target_.scene.dynamic.empty() && target_.controls.camera_version() == frame_camera_version_ &&
-         target_.controls.settings_version() == frame_settings_version_;
+  return rest_when_converged_ && target_.scene.dynamic.empty() &&
+         target_.controls.camera_version() == frame_camera_version_.load(std::memory_order_relaxed) &&
+         target_.controls.settings_version() == frame_settings_version_.load(std::memory_order_relaxed);
 }
 
 bool SyncScheduler::resting(int) const { return resting_.load(std::memory_order_acquire) && frame_is_current(); }
@@ -97,8 +98,8 @@ void SyncScheduler::finish_frame(uint64_t frame) {
 void SyncScheduler::start_frame(uint64_t frame) {
   const ViewControls& controls = target_.controls;
   const uint64_t camera_version = controls.camera_version(), settings_version = controls.settings_version();
-  frame_camera_version_ = camera_version;
-  frame_settings_version_ = settings_version;
+  frame_camera_version_.store(camera_version, std::memory_order_relaxed);
+  frame_settings_version_.store(settings_version, std::memory_order_relaxed);
   frame_camera_ = controls.camera();
   frame_camera_object_.emplace(frame_camera_.spec, target_.layout.width, target_.layout.height);
   frame_settings_ = controls.settings();

@@ -37,7 +37,9 @@ class SyncScheduler final : public Scheduler {
   std::atomic<uint64_t> resting_frame_{0};
   // Written by the thread that starts a frame, before publishing it.
   CameraState frame_camera_;
-  uint64_t frame_camera_version_ = 0, frame_settings_version_ = 0;
+  // Atomic: a resting thread compares them (frame_is_current) while the thread that won the
+  // restart writes them in start_frame; its exchange then fails, but the read must not race.
+  std::atomic<uint64_t> frame_camera_version_{0}, frame_settings_version_{0};
   std::optional<Camera> frame_camera_object_;
   ViewSettings frame_settings_;
   float frame_time_ = 0.0f;
