@@ -238,3 +238,23 @@ def test_08_the_render_size_follows_the_window(chromium):
     assert not result["problems"], result["problems"]
     assert result["first"] == [300, 200], result
     assert result["resized"] == [400, 200], result
+
+
+def test_09_help_overlay_and_the_panel_by_keys(chromium):
+    server = LiveServer(width=64, height=48)
+    try:
+        r = subprocess.run(["node", str(pathlib.Path(__file__).with_name("help_panel.mjs")), server.http + "/"],
+                           capture_output=True, text=True, timeout=120, cwd=ROOT)
+    finally:
+        server.stop()
+    assert r.returncode == 0, r.stderr
+    result = json.loads(r.stdout.strip().splitlines()[-1])
+    assert not result["problems"], result["problems"]
+    s = result["steps"]
+    assert s["start"] == {"help": False, "panel": True}
+    assert s["question"] == {"help": True, "panel": True}, "? opens the help"
+    assert s["escape"] == {"help": False, "panel": True}, "Esc closes it"
+    assert s["p"] == {"help": False, "panel": False} and s["pAgain"] == {"help": False, "panel": True}, "P toggles the panel"
+    assert s["helpButton"]["help"], "the ? button opens the help"
+    for words in ("Home or H", "fit the scene", "orbit"):
+        assert words in result["helpText"], result["helpText"]

@@ -166,5 +166,20 @@ function updateHud(now) {
   frames = 0;
 }
 
+// Help, the panel and fullscreen: keys anywhere on the page (the canvas's own keys steer).
+const toggle = (id, show = $(id).hidden) => { $(id).hidden = !show; };
+window.addEventListener('keydown', (e) => {
+  if (e.target instanceof HTMLInputElement || e.target instanceof HTMLSelectElement) return;
+  if (e.key === '?') toggle('help');
+  else if (e.key === 'Escape') toggle('help', false);
+  else if (e.key.toLowerCase() === 'p') toggle('panel');
+});
+$('help-button').addEventListener('click', () => toggle('help'));
+$('hide-panel').addEventListener('click', () => toggle('panel', false));
+$('fullscreen').addEventListener('click', () => {
+  if (document.fullscreenElement) document.exitFullscreen();
+  else document.documentElement.requestFullscreen().catch((e) => state.errors.push(String(e)));
+});
+
 client.start();
 requestAnimationFrame(frame);
