@@ -24,8 +24,25 @@ struct RenderOptions {
   int threads = 0; // 0: every core
   float time = 0.0f;
   std::string camera_path;  // render every camera of this file into one raw file
+  std::string camera;       // a camera's JSON (text or file), instead of the scene's
+  std::vector<float> eye, look_at, up;  // each 3 numbers, over the camera's
+  float fov = 0.0f;                     // 0: the camera's
   SceneOverrides overrides;
 };
+
+// The scene's camera, or the one --camera gives, with --eye, --look-at, --up and --fov over it.
+CameraSpec chosen_camera(const RenderOptions& o, const Scene& scene) {
+  CameraSpec c = o.camera.empty() ? scene.camera : read_camera_json(o.camera);
+  auto vec = [](const std::vector<float>& v) { return glm::vec3(v[0], v[1], v[2]); };
+  if (!o.eye.empty()) c.eye = vec(o.eye);
+  if (!o.look_at.empty()) c.look_at = vec(o.look_at);
+  if (!o.up.empty()) c.up = vec(o.up);
+  if (o.fov > 0.0f) c.fov_degrees = o.fov;
+  if (auto problem = find_camera_problem(c))
+    throw UserError(fmt::format("the camera: {} {}", problem->field == "look_at" ? "--look-at" : "--" + problem->field,
+                                problem->problem));
+  return c;
+}
 
 // Fails before the render, not after it, when the image could never be written.
 void check_output_path(const std::string& path) {
@@ -92,7 +109,7 @@ int run_render(const RenderOptions& o) {
   s.threads = resolve_threads(o.threads);
   s.time = o.time;
   if (!o.camera_path.empty()) return run_camera_path(o, scene, s);
-  StillResult r = render_still(scene, scene.camera, s);
+  StillResult r = render_still(scene, chosen_camera(o, scene), s);
   write_image(r.image, o.output);
   fmt::print("rendered \"{}\" at {}x{}, {} spp, {} threads in {:.3f} s ({:.2f} Mrays/s) -> {}\n", scene.name, s.width,
              s.height, s.samples_per_pixel, s.threads, r.seconds, double(r.rays.total()) / r.seconds * 1e-6, o.output);
@@ -119,6 +136,12 @@ Action add_render_command(CLI::App& app) {
   add_threads_option(c, options->threads);
   add_shadow_options(c, options->overrides);
   c->add_option("--time", options->time, "Scene time in seconds: where moving objects are (default 0)");
+  c->add_option("--camera", options->camera,
+                 "A camera as JSON, {\"eye\", \"look_at\", \"up\", \"fov\"} (what the page copies), or a file of it");
+  c->add_option("--eye", options->eye, "Eye position X Y Z (over the camera's)")->expected(3);
+  c->add_option("--look-at", options->look_at, "Point looked at X Y Z")->expected(3);
+  c->add_option("--up", options->up, "Up direction X Y Z")->expected(3);
+  c->add_option("--fov", options->fov, "Vertical field of view in degrees")->check(CLI::Range(0.001f, 179.999f))->default_str("");
   c->add_option("--camera-path", options->camera_path,
                  "JSON file of cameras ({\"cameras\": [{\"eye\", \"look_at\", \"up\", \"fov\", \"time\"}, ...]}): "
                  "render each into one raw RGB8 file (-o NAME.rgb), frame after frame")

@@ -21,4 +21,8 @@ inline constexpr size_t kMaxCameraPathFrames = 100000;
 // Throws UserError naming the file, the JSON path and the problem.
 std::vector<CameraPathFrame> read_camera_path(const std::string& path);
 
+// One camera, {"eye", "look_at", "up", "fov"} (what the page copies), from a JSON text when
+// `text_or_path` starts with "{", else from that file. Throws UserError as above.
+CameraSpec read_camera_json(const std::string& text_or_path);
+
 }  // namespace frameless

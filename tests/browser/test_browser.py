@@ -258,3 +258,28 @@ def test_09_help_overlay_and_the_panel_by_keys(chromium):
     assert s["helpButton"]["help"], "the ? button opens the help"
     for words in ("Home or H", "fit the scene", "orbit"):
         assert words in result["helpText"], result["helpText"]
+
+
+def test_10_save_png_and_copy_camera(chromium, tmp_path):
+    """'save PNG' downloads what the canvas shows; 'copy camera' gives the JSON that
+    `frameless render --camera` takes, and that renders the view the page shows."""
+    server = LiveServer(width=96, height=64)
+    try:
+        r = subprocess.run(["node", str(pathlib.Path(__file__).with_name("stills.mjs")), server.http + "/?scale=server",
+                            str(tmp_path)], capture_output=True, text=True, timeout=120, cwd=ROOT)
+    finally:
+        server.stop()
+    assert r.returncode == 0, r.stderr
+    result = json.loads(r.stdout.strip().splitlines()[-1])
+    assert not result["problems"], result["problems"]
+    assert result["suggested"].endswith("-96x64.png"), result["suggested"]
+    saved = Image.open(tmp_path / "saved.png")
+    assert saved.size == tuple(result["canvas"]) == (96, 64)
+    camera = json.loads(result["copied"])
+    assert set(camera) == {"eye", "look_at", "up", "fov"}
+    out = tmp_path / "render.png"
+    subprocess.run([str(BUILD / "bin" / "frameless"), "render", "-o", str(out), "--width", "96", "--height", "64",
+                    "--camera", result["copied"]], check=True, capture_output=True)
+    got = np.asarray(saved.convert("RGB")).astype(int)
+    want = np.asarray(Image.open(out).convert("RGB")).astype(int)
+    assert np.abs(got - want).mean() <= MEAN_TOLERANCE, "the saved PNG is the view the copied camera renders"

@@ -294,3 +294,27 @@ def test_22_serve_renders_at_the_scenes_size_unless_told(frameless_bin):
             p.terminate()
             p.wait(timeout=15)
         assert re.search(rf"\b{size}\b", line), line
+
+
+def test_23_a_view_is_reproduced_by_its_camera_json_or_flags(run_frameless, tmp_path):
+    """The page's 'copy camera' JSON (the protocol's camera members) and --eye/--look-at/--up/--fov
+    render the same image as the camera they describe; mistakes are one line naming the place."""
+    from PIL import Image
+    camera = {"eye": [1.5, 1.2, 5.0], "look_at": [0, 0.8, 0], "up": [0, 1, 0], "fov": 35}
+    file = tmp_path / "camera.json"
+    file.write_text(json.dumps(camera))
+    shots = {}
+    for name, args in {"text": ["--camera", json.dumps(camera)], "file": ["--camera", file],
+                       "flags": ["--eye", 1.5, 1.2, 5.0, "--look-at", 0, 0.8, 0, "--up", 0, 1, 0, "--fov", 35],
+                       "scene": []}.items():
+        out = tmp_path / f"{name}.png"
+        r = run_frameless("render", "-o", out, "--width", 48, "--height", 36, *args)
+        assert r.returncode == 0, r.stderr
+        shots[name] = np.asarray(Image.open(out)).astype(int)
+    assert np.array_equal(shots["text"], shots["file"]) and np.array_equal(shots["text"], shots["flags"])
+    assert not np.array_equal(shots["text"], shots["scene"]), "it is not the scene's camera"
+    for args, says in ((["--camera", '{"eye": [0, 1], "look_at": [0, 0, 0], "fov": 40}'], "--camera: /eye:"),
+                       (["--eye", 0, 0.8, 0, "--look-at", 0, 0.8, 0], "--look-at must differ from eye"),
+                       (["--camera", tmp_path / "missing.json"], "missing.json: does not exist")):
+        r = run_frameless("render", "-o", tmp_path / "x.png", *args)
+        assert r.returncode == 2 and says in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr

@@ -181,5 +181,22 @@ $('fullscreen').addEventListener('click', () => {
   else document.documentElement.requestFullscreen().catch((e) => state.errors.push(String(e)));
 });
 
+// Stills: what is shown, as a PNG; the camera, as the JSON `frameless render --camera` takes.
+$('save-png').addEventListener('click', () => {
+  canvas.toBlob((blob) => {
+    const link = document.createElement('a');
+    link.href = URL.createObjectURL(blob);
+    link.download = `frameless-${state.session || 'view'}-${state.width}x${state.height}.png`;
+    link.click();
+    setTimeout(() => URL.revokeObjectURL(link.href), 10000);
+  }, 'image/png');
+});
+$('copy-camera').addEventListener('click', () => {
+  if (!controls) return;
+  const c = controls.camera;
+  state.copiedCamera = JSON.stringify({ eye: c.eye, look_at: c.lookAt, up: c.up, fov: c.fov });
+  if (navigator.clipboard) navigator.clipboard.writeText(state.copiedCamera).catch((e) => state.errors.push(String(e)));
+});
+
 client.start();
 requestAnimationFrame(frame);
