@@ -54,6 +54,7 @@ class Network(threading.Thread):
         self.lock = threading.Lock()
         self.stream: Stream | None = None
         self.camera = None
+        self.settings_to_send: dict = {}  # from the GL thread (keys), merged until sent
         self.remote_camera = None
         self.settings = None
         self.status = "connecting"
@@ -122,11 +123,54 @@ class Network(threading.Thread):
             camera, self.camera = self.camera, None
             if camera is not None:
                 await stream.send_camera(*camera)
+            settings, self.settings_to_send = self.settings_to_send, {}
+            if settings:
+                await stream.send_settings(**settings)
             await stream.flush_acks()
             await asyncio.sleep(0.004)
 
     def stop(self):
         self.stop_requested.set()
+
+
+# Keys for run-time settings (the page's panel), beside the camera's (camera_controls.py).
+SETTING_KEYS = {"j": "jitter", "k": "shadows", "r": "reproject", "v": "warp here", "[": "alpha down", "]": "alpha up",
+                "c": "next encoding"}
+ALPHAS = [0.05, 0.1, 0.25, 0.5, 0.75, 1.0]
+
+
+def key_action(name: str | None, key_is_escape: bool, settings: dict | None, encoding: str, warping: bool):
+    """What a key press does to the settings: ("settings", members), ("warp", on), ("quit",) or
+    None. `settings` is the session's last settings message (None before one)."""
+    if key_is_escape:
+        return ("quit",)
+    name = (name or "").lower()
+    if name not in SETTING_KEYS:
+        return None
+    if name == "v":
+        return ("warp", not warping)
+    if settings is None:
+        return None
+    if name in ("j", "k", "r"):
+        member = {"j": "jitter", "k": "shadows", "r": "reproject"}[name]
+        return ("settings", {member: not bool(settings.get(member, member != "jitter"))})
+    if name in ("[", "]"):
+        alpha = float(settings.get("alpha", 1.0))
+        lower = [a for a in ALPHAS if a < alpha - 1e-6]
+        higher = [a for a in ALPHAS if a > alpha + 1e-6]
+        target = (lower[-1] if lower else ALPHAS[0]) if name == "[" else (higher[0] if higher else ALPHAS[-1])
+        return ("settings", {"alpha": target})
+    names = list(protocol.ENCODING_IDS)
+    return ("settings", {"encoding": names[(names.index(encoding) + 1) % len(names)] if encoding in names else names[0]})
+
+
+def letterbox(image_size, target_size):
+    """The viewport (x, y, w, h) that shows an image of image_size whole, centred, aspect kept."""
+    iw, ih = image_size
+    tw, th = target_size
+    scale = min(tw / iw, th / ih)
+    w, h = max(1, round(iw * scale)), max(1, round(ih * scale))
+    return (tw - w) // 2, (th - h) // 2, w, h
 
 
 class Hud:
@@ -167,6 +211,16 @@ class Renderer:
         self.warp: GLWarp | None = None
         self.version = -1
 
+    def set_warp(self, on: bool):
+        """Warp or not from the next upload on (which then writes everything again)."""
+        self.warp_enabled = on
+        if not on and self.warp is not None:
+            self.warp.release()
+            self.warp = None
+        if on and self.warp is None and self.texture is not None:
+            self.warp = GLWarp(self.ctx, *self.texture.size)
+        self.version = -1
+
     @property
     def size(self):
         return None if self.texture is None else self.texture.size
@@ -195,17 +249,74 @@ class Renderer:
         stream.mark_drawn(drawn)
         return True
 
-    def draw(self, target, camera: dict | None = None):
-        """camera: the one shown now (eye, look_at, up, fov), which the warp warps to."""
+    def draw(self, target, camera: dict | None = None, viewport=None):
+        """camera: the one shown now (eye, look_at, up, fov), which the warp warps to; viewport:
+        where in the target (the whole target by default)."""
         if self.warp is not None and camera is not None:
             self.warp.render(camera)
         target.use()
-        target.clear(0.07, 0.07, 0.07)
+        target.clear(0.07, 0.07, 0.07)  # the whole target: the letterbox bars too
+        if viewport is not None:
+            self.ctx.viewport = viewport
         if self.texture is not None:
             warped = self.warp is not None and camera is not None
             (self.warp.output if warped else self.warp.colours if self.warp else self.texture).use(0)
             self.program["bottom_up"] = warped
             self.vao.render(moderngl.TRIANGLE_STRIP)
+
+
+OVERLAY_FRAGMENT = """#version 330
+uniform sampler2D image;
+in vec2 uv;
+out vec4 color;
+void main() { color = texture(image, uv); }"""
+
+
+class HudOverlay:
+    """The HUD drawn in the window (a window manager's title bar may not exist): text rendered
+    by Pillow into a texture, blended over the top-left corner."""
+
+    def __init__(self, ctx):
+        self.ctx = ctx
+        self.program = ctx.program(vertex_shader=VERTEX, fragment_shader=OVERLAY_FRAGMENT)
+        quad = ctx.buffer(np.array([-1, -1, 1, -1, -1, 1, 1, 1], dtype="f4").tobytes())
+        self.vao = ctx.vertex_array(self.program, [(quad, "2f", "corner")])
+        self.texture = None
+        self.text = None
+
+    def update(self, lines):
+        text = "\n".join(lines)
+        if text == self.text:
+            return
+        from PIL import ImageDraw
+        self.text = text
+        probe = ImageDraw.Draw(Image.new("RGBA", (1, 1)))
+        left, top, right, bottom = probe.multiline_textbbox((0, 0), text)
+        image = Image.new("RGBA", (right + 16, bottom + 12), (0, 0, 0, 150))
+        ImageDraw.Draw(image).multiline_text((8, 6), text, fill=(230, 230, 230, 255))
+        if self.texture is not None:
+            self.texture.release()
+        self.texture = self.ctx.texture(image.size, 4, image.tobytes())
+
+    def draw(self, target_size):
+        if self.texture is None:
+            return
+        w, h = self.texture.size
+        self.ctx.viewport = (8, max(0, target_size[1] - 8 - h), w, h)
+        self.ctx.enable(moderngl.BLEND)
+        self.ctx.blend_func = moderngl.SRC_ALPHA, moderngl.ONE_MINUS_SRC_ALPHA
+        self.texture.use(0)
+        self.vao.render(moderngl.TRIANGLE_STRIP)
+        self.ctx.disable(moderngl.BLEND)
+
+
+def settings_line(settings: dict | None, warping: bool) -> str:
+    if not settings:
+        return "settings: waiting for the server"
+    on = lambda v: "on" if v else "off"
+    return (f"alpha {settings.get('alpha', 1):g} [ ]  jitter {on(settings.get('jitter'))} J  shadows "
+            f"{on(settings.get('shadows'))} K  reproject {on(settings.get('reproject'))} R  warp here {on(warping)} V  "
+            f"{settings.get('encoding', '?')} C  |  Esc quits")
 
 
 def save_screenshot(target, path):
@@ -275,6 +386,8 @@ def run_window(network: Network, args) -> int:
         time.sleep(0.02)
     width, height = (network.stream.hello["width"], network.stream.hello["height"]) if network.stream \
         else (args.width, args.height)
+    if args.size:
+        width, height = args.size
     window = glfw.create_window(width, height, "frameless-view", None, None)
     if not window:
         glfw.terminate()
@@ -284,9 +397,25 @@ def run_window(network: Network, args) -> int:
     glfw.swap_interval(1)
     ctx = moderngl.create_context()
     renderer, hud = Renderer(ctx, warp=not args.no_warp), Hud()
+    overlay = None if args.no_hud else HudOverlay(ctx)
     controls: CameraControls | None = None
     keys, drag = set(), {"last": None, "mode": None}
     sized_for = (width, height)
+
+    def apply_key(name, escape):
+        action = key_action(name, escape, network.settings, network.encoding, renderer.warp_enabled)
+        if action is None:
+            return False
+        if action[0] == "quit":
+            glfw.set_window_should_close(window, True)
+        elif action[0] == "settings":
+            network.settings_to_send.update(action[1])
+            if "encoding" in action[1]:
+                network.encoding = action[1]["encoding"]
+        else:  # the warp here, on or off: geometry with it
+            renderer.set_warp(action[1])
+            network.settings_to_send["geometry"] = action[1]
+        return True
 
     def on_button(win, button, action, mods):
         if action == glfw.PRESS:
@@ -311,8 +440,11 @@ def run_window(network: Network, args) -> int:
 
     def on_key(win, key, scancode, action, mods):
         name = glfw.get_key_name(key, scancode)
-        if action == glfw.PRESS and controls is not None and (key == glfw.KEY_HOME or (name or "").lower() in ("h", "f")):
-            controls.fit() if (name or "").lower() == "f" else controls.reset()
+        lowered = (name or "").lower()
+        if action == glfw.PRESS and controls is not None and (key == glfw.KEY_HOME or lowered in ("h", "f")):
+            controls.fit() if lowered == "f" else controls.reset()
+            return
+        if action == glfw.PRESS and apply_key(name, key == glfw.KEY_ESCAPE):
             return
         if not name:
             return
@@ -339,7 +471,7 @@ def run_window(network: Network, args) -> int:
                 controls = CameraControls(c["eye"], c["look_at"], c["up"], c["fov"],
                                           bounds=stream.hello["scene"].get("bounds"))
             size = (stream.hello["width"], stream.hello["height"])
-            if size != sized_for:
+            if size != sized_for and not args.size:
                 glfw.set_window_size(window, *size)  # one window pixel per image pixel
                 sized_for = size
         if controls is not None:
@@ -354,9 +486,13 @@ def run_window(network: Network, args) -> int:
         renderer.upload(network)
         fw, fh = glfw.get_framebuffer_size(window)
         ctx.viewport = (0, 0, fw, fh)
-        renderer.draw(ctx.screen, as_camera(*controls.camera()) if controls is not None else None)
+        viewport = letterbox(renderer.size, (fw, fh)) if renderer.size else None
+        renderer.draw(ctx.screen, as_camera(*controls.camera()) if controls is not None else None, viewport)
         if hud.tick(network.stream):
             glfw.set_window_title(window, f"frameless-view: {network.status} | {hud.text}")
+        if overlay is not None:
+            overlay.update([f"{network.status}", hud.text, settings_line(network.settings, renderer.warp_enabled)])
+            overlay.draw((fw, fh))
         if args.screenshot and args.seconds and time.monotonic() - start >= args.seconds - 0.05:
             break
         glfw.swap_buffers(window)
@@ -379,6 +515,9 @@ def main(argv=None) -> int:
     parser.add_argument("--width", type=int, default=1280, help="window width before the first hello")
     parser.add_argument("--height", type=int, default=720, help="window height before the first hello")
     parser.add_argument("--verbose", action="store_true", help="print the HUD figures (headless)")
+    parser.add_argument("--size", type=lambda s: tuple(int(v) for v in s.lower().split("x")), metavar="WxH",
+                        help="the window's size (default: the image's; the image is letterboxed into it)")
+    parser.add_argument("--no-hud", action="store_true", help="no HUD drawn in the window (the title keeps it)")
     parser.add_argument("--no-warp", action="store_true",
                         help="show the server's pixels as they are, without asking for geometry and warping "
                              "them to the camera shown now")

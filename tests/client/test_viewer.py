@@ -59,10 +59,57 @@ def test_02_window_under_xvfb_matches_the_render(server, tmp_path):
         pytest.fail("xvfb-run missing: run deploy/install-deps.sh")
     shot = tmp_path / "shot.png"
     r = subprocess.run(["xvfb-run", "-a", "-s", "-screen 0 1280x800x24", str(VIEW), server.ws, "--screenshot",
-                        str(shot), "--seconds", "4"], capture_output=True, text=True, timeout=90)
+                        str(shot), "--seconds", "4", "--no-hud"], capture_output=True, text=True, timeout=90)
     assert r.returncode == 0, r.stderr
     assert "connected to" in r.stderr
     expect_matches(shot, still(tmp_path))
+
+
+def test_02b_a_window_of_another_shape_letterboxes_and_draws_its_hud(server, tmp_path):
+    """A 320x120 window shows the 160x120 image whole in its middle between dark bars, and the
+    HUD over the image's top-left corner."""
+    if not shutil.which("xvfb-run"):
+        pytest.fail("xvfb-run missing: run deploy/install-deps.sh")
+    want = still(tmp_path)
+    shots = {}
+    for hud in (False, True):
+        shot = tmp_path / f"shot-{hud}.png"
+        r = subprocess.run(["xvfb-run", "-a", "-s", "-screen 0 1280x800x24", str(VIEW), server.ws, "--screenshot",
+                            str(shot), "--seconds", "4", "--size", "320x120", *([] if hud else ["--no-hud"])],
+                           capture_output=True, text=True, timeout=90)
+        assert r.returncode == 0, r.stderr
+        shots[hud] = np.asarray(Image.open(shot).convert("RGB")).astype(int)
+    plain = shots[False]
+    assert plain.shape == (120, 320, 3), plain.shape
+    bars = np.concatenate([plain[:, :80], plain[:, 240:]], axis=1)
+    assert np.abs(bars - round(0.07 * 255)).max() <= 2, "dark bars either side"
+    middle = tmp_path / "middle.png"
+    Image.fromarray(plain[:, 80:240].astype(np.uint8)).save(middle)
+    expect_matches(middle, want)
+    with_hud = shots[True]
+    corner = np.abs(with_hud[:20, 80:160] - plain[:20, 80:160]).mean()
+    assert corner > 10, f"the HUD covers the image's top-left corner (mean change {corner:.1f})"
+    assert np.array_equal(with_hud[-40:, 240:], plain[-40:, 240:]), "and nothing else"
+
+
+def test_02c_keys_map_to_settings_and_quit():
+    from frameless_client.viewer import key_action, letterbox
+    settings = {"alpha": 0.5, "jitter": False, "shadows": True, "reproject": True, "encoding": "zstd"}
+    assert key_action(None, True, settings, "zstd", True) == ("quit",)
+    assert key_action("j", False, settings, "zstd", True) == ("settings", {"jitter": True})
+    assert key_action("K", False, settings, "zstd", True) == ("settings", {"shadows": False})
+    assert key_action("r", False, settings, "zstd", True) == ("settings", {"reproject": False})
+    assert key_action("[", False, settings, "zstd", True) == ("settings", {"alpha": 0.25})
+    assert key_action("]", False, settings, "zstd", True) == ("settings", {"alpha": 0.75})
+    assert key_action("]", False, {**settings, "alpha": 1.0}, "zstd", True) == ("settings", {"alpha": 1.0})
+    assert key_action("c", False, settings, "zstd", True) == ("settings", {"encoding": "jpeg"})
+    assert key_action("c", False, settings, "jpeg", True) == ("settings", {"encoding": "raw"})
+    assert key_action("v", False, None, "zstd", True) == ("warp", False)
+    assert key_action("j", False, None, "zstd", True) is None, "no settings known yet"
+    assert key_action("w", False, settings, "zstd", True) is None, "W flies"
+    assert letterbox((160, 120), (320, 120)) == (80, 0, 160, 120)
+    assert letterbox((160, 120), (160, 240)) == (0, 60, 160, 120)
+    assert letterbox((160, 120), (640, 480)) == (0, 0, 640, 480)
 
 
 def free_port():
