@@ -13,6 +13,7 @@ add_custom_command(
 add_library(frameless_core STATIC
   util/log.cpp
   util/json_reader.cpp
+  util/spelling.cpp
   util/input_file.cpp
   util/stderr_capture.cpp
   util/isolated_call.cpp

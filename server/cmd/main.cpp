@@ -11,37 +11,13 @@
 
 #include "cmd/commands.h"
 #include "util/log.h"
+#include "util/spelling.h"
 #include "util/user_error.h"
 
 namespace {
 
-// Edit distance, for "did you mean".
-size_t distance(const std::string& a, const std::string& b) {
-  std::vector<size_t> row(b.size() + 1);
-  for (size_t j = 0; j <= b.size(); ++j) row[j] = j;
-  for (size_t i = 1; i <= a.size(); ++i) {
-    size_t diagonal = row[0];
-    row[0] = i;
-    for (size_t j = 1; j <= b.size(); ++j) {
-      const size_t up = row[j];
-      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diagonal + (a[i - 1] == b[j - 1] ? 0 : 1)});
-      diagonal = up;
-    }
-  }
-  return row[b.size()];
-}
-
-// The candidate nearest to `word`, if it is near enough to be a typo of it ("" otherwise).
-std::string nearest(const std::string& word, const std::vector<std::string>& candidates) {
-  std::string best;
-  size_t best_distance = std::max<size_t>(2, word.size() / 3) + 1;
-  for (const std::string& c : candidates)
-    if (size_t d = distance(word, c); d < best_distance) best = c, best_distance = d;
-  return best;
-}
-
 std::string did_you_mean(const std::string& word, const std::vector<std::string>& candidates) {
-  std::string n = nearest(word, candidates);
+  std::string n = frameless::nearest_word(word, candidates, std::max<size_t>(2, word.size() / 3));
   return n.empty() ? "" : " (did you mean " + n + "?)";
 }
 

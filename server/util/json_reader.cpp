@@ -1,6 +1,7 @@
 #include "util/json_reader.h"
 
 #include "util/input_file.h"
+#include "util/spelling.h"
 
 #include <cerrno>
 #include <cmath>
@@ -102,20 +103,6 @@ std::string line_column(std::string_view text, size_t byte) {
   return fmt::format("{}:{}", line, column);
 }
 
-size_t edit_distance(std::string_view a, std::string_view b) {
-  std::vector<size_t> row(b.size() + 1);
-  for (size_t j = 0; j <= b.size(); ++j) row[j] = j;
-  for (size_t i = 1; i <= a.size(); ++i) {
-    size_t diagonal = row[0];
-    row[0] = i;
-    for (size_t j = 1; j <= b.size(); ++j) {
-      size_t above = row[j];
-      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diagonal + (a[i - 1] == b[j - 1] ? 0 : 1)});
-      diagonal = above;
-    }
-  }
-  return row[b.size()];
-}
 
 }  // namespace
 

@@ -20,6 +20,17 @@ W, H = 160, 120
 MEAN_TOLERANCE, PIXEL_THRESHOLD, PIXEL_FRACTION = 1.0, 8, 0.005
 
 
+def run_page_script(script, url, *args, timeout=120):
+    """Runs tests/browser/SCRIPT against the page at url; returns its last JSON line, which must
+    report no page errors."""
+    r = subprocess.run(["node", str(pathlib.Path(__file__).with_name(script)), url, *map(str, args)],
+                       capture_output=True, text=True, timeout=timeout, cwd=ROOT)
+    assert r.returncode == 0, r.stderr
+    result = json.loads(r.stdout.strip().splitlines()[-1])
+    assert not result["problems"], result["problems"]
+    return result
+
+
 @pytest.fixture
 def chromium():
     if not shutil.which("chromium") or not (ROOT / "node_modules" / "playwright-core").is_dir():
@@ -186,13 +197,9 @@ def test_06_the_mouse_orbits_as_orbit_controls_do_and_home_and_f_work(chromium):
     import math
     server = LiveServer(width=96, height=64)
     try:
-        r = subprocess.run(["node", str(pathlib.Path(__file__).with_name("steer_viewer.mjs")), server.http + "/"],
-                           capture_output=True, text=True, timeout=120, cwd=ROOT)
+        result = run_page_script("steer_viewer.mjs", server.http + "/")
     finally:
         server.stop()
-    assert r.returncode == 0, r.stderr
-    result = json.loads(r.stdout.strip().splitlines()[-1])
-    assert not result["problems"], result["problems"]
     steps, hello = result["steps"], result["hello"]
     assert steps["dragDown"]["eye"][1] > steps["start"]["eye"][1] + 0.05, steps
     bounds = hello["bounds"]
@@ -207,13 +214,9 @@ def test_06_the_mouse_orbits_as_orbit_controls_do_and_home_and_f_work(chromium):
 def test_07_hud_and_panel_never_overlap_and_fit_the_window(chromium):
     server = LiveServer(width=64, height=48)
     try:
-        r = subprocess.run(["node", str(pathlib.Path(__file__).with_name("layout.mjs")), server.http + "/"],
-                           capture_output=True, text=True, timeout=120, cwd=ROOT)
+        result = run_page_script("layout.mjs", server.http + "/")
     finally:
         server.stop()
-    assert r.returncode == 0, r.stderr
-    result = json.loads(r.stdout.strip().splitlines()[-1])
-    assert not result["problems"], result["problems"]
     for s in result["sizes"]:
         hud, panel = s["hud"], s["panel"]
         apart = (hud["x"] + hud["width"] <= panel["x"] or panel["x"] + panel["width"] <= hud["x"] or
@@ -229,13 +232,9 @@ def test_08_the_render_size_follows_the_window(chromium):
     400x200 once it is 800 wide."""
     server = LiveServer(width=64, height=48)
     try:
-        r = subprocess.run(["node", str(pathlib.Path(__file__).with_name("follow_window.mjs")), server.http + "/"],
-                           capture_output=True, text=True, timeout=120, cwd=ROOT)
+        result = run_page_script("follow_window.mjs", server.http + "/")
     finally:
         server.stop()
-    assert r.returncode == 0, r.stderr
-    result = json.loads(r.stdout.strip().splitlines()[-1])
-    assert not result["problems"], result["problems"]
     assert result["first"] == [300, 200], result
     assert result["resized"] == [400, 200], result
 
@@ -243,13 +242,9 @@ def test_08_the_render_size_follows_the_window(chromium):
 def test_09_help_overlay_and_the_panel_by_keys(chromium):
     server = LiveServer(width=64, height=48)
     try:
-        r = subprocess.run(["node", str(pathlib.Path(__file__).with_name("help_panel.mjs")), server.http + "/"],
-                           capture_output=True, text=True, timeout=120, cwd=ROOT)
+        result = run_page_script("help_panel.mjs", server.http + "/")
     finally:
         server.stop()
-    assert r.returncode == 0, r.stderr
-    result = json.loads(r.stdout.strip().splitlines()[-1])
-    assert not result["problems"], result["problems"]
     s = result["steps"]
     assert s["start"] == {"help": False, "panel": True}
     assert s["question"] == {"help": True, "panel": True}, "? opens the help"
@@ -265,13 +260,9 @@ def test_10_save_png_and_copy_camera(chromium, tmp_path):
     `frameless render --camera` takes, and that renders the view the page shows."""
     server = LiveServer(width=96, height=64)
     try:
-        r = subprocess.run(["node", str(pathlib.Path(__file__).with_name("stills.mjs")), server.http + "/?scale=server",
-                            str(tmp_path)], capture_output=True, text=True, timeout=120, cwd=ROOT)
+        result = run_page_script("stills.mjs", server.http + "/?scale=server", tmp_path)
     finally:
         server.stop()
-    assert r.returncode == 0, r.stderr
-    result = json.loads(r.stdout.strip().splitlines()[-1])
-    assert not result["problems"], result["problems"]
     assert result["suggested"].endswith("-96x64.png"), result["suggested"]
     saved = Image.open(tmp_path / "saved.png")
     assert saved.size == tuple(result["canvas"]) == (96, 64)
