@@ -21,6 +21,7 @@ add_library(frameless_core STATIC
   scene/camera.cpp
   scene/camera_path.cpp
   scene/scene.cpp
+  scene/scene_catalog.cpp
   scene/scene_file.cpp
   scene/mesh_file.cpp
   scene/ply_header.cpp
@@ -61,6 +62,7 @@ add_library(frameless_core STATIC
   net/metrics.cpp
   net/session.cpp
   net/view_builder.cpp
+  net/still_renderer.cpp
   net/static_files.cpp
   net/access_policy.cpp
   net/connection_slots.cpp
@@ -110,6 +112,7 @@ add_executable(frameless_tests
   net/protocol_vectors_test.cpp
   net/delta_stream_test.cpp
   net/session_test.cpp
+  net/still_renderer_test.cpp
   net/access_policy_test.cpp
   net/static_files_test.cpp
   net/connection_limits_test.cpp

@@ -9,6 +9,7 @@ import json
 import math
 import pathlib
 import struct
+import zlib
 
 import zstandard
 from PIL import Image
@@ -86,6 +87,15 @@ def jpeg_atlas(raw):
     return buffer.getvalue()
 
 
+def tiny_png(row):
+    """A one-row 8-bit RGB PNG of these pixels (filter type 0)."""
+    def chunk(kind, data):
+        return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
+    raw = b"\x00" + bytes(c for p in row for c in p)
+    return (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", len(row), 1, 8, 2, 0, 0, 0))
+            + chunk(b"IDAT", zlib.compress(raw)) + chunk(b"IEND", b""))
+
+
 def main():
     raw = raw_payload()
     common = {"tile_size": TILE, "width": W, "height": H, "tiles": TILES,
@@ -145,7 +155,9 @@ def main():
     hello = {"type": "hello", "version": 2, "session": "demo", "width": W, "height": H, "tile_size": TILE,
              "tiles_x": 3, "tiles_y": 2, "encodings": ["raw", "zstd", "jpeg"], "encoding": "zstd",
              "max_unacked": 2, "mode": "frameless",
-             "scene": {"name": "default", "bounds": {"min": [-30, 0, -30], "max": [30, 2, 30]}},
+             "scene": {"name": "default", "title": "default", "bounds": {"min": [-30, 0, -30], "max": [30, 2, 30]},
+                       "camera": {"eye": [0, 1.6, 6.2], "look_at": [0, 0.8, 0], "up": [0, 1, 0], "fov": 40}},
+             "scenes": ["default", "bouncing", "knot"],
              "camera": {"seq": 0, "eye": [0, 1.6, 6.2], "look_at": [0, 0.8, 0], "up": [0, 1, 0], "fov": 40},
              "scene_time": 12.5,
              "settings": {"alpha": 1.0, "jitter": False, "shadows": True},
@@ -164,6 +176,10 @@ def main():
         ("server_error_limit.json", {"type": "error", "code": "limit", "for": "settings", "field": "width",
                                      "message": "settings: 3840x2160 needs 910 MiB and the server's Views have 120 "
                                                 "of 512 MiB in use (--max-view-memory)"}),
+        ("server_error_scene.json", {"type": "error", "code": "bad_field", "for": "scene", "field": "name",
+                                     "message": "scene: /name: no scene named \"knto\" is served here (the server "
+                                                "serves: default, bouncing, knot); did you mean \"knot\"?"}),
+        ("server_still_progress.json", {"type": "still_progress", "rows_done": 120, "rows": 480}),
     ]
     for name, message in server_messages:
         (HERE / name).write_text(json.dumps(message, indent=1) + "\n")
@@ -189,6 +205,10 @@ def main():
         ("client_huge_number.json", '{"type": "camera", "seq": 1, "eye": [0, 0, 5], "look_at": [0, 0, 0], '
                                     '"up": [0, 1, 0], "fov": 1e999}', "invalid_json", None),
         ("client_not_object.json", [1, 2, 3], "invalid_json", None),
+        ("client_scene.json", {"type": "scene", "name": "bouncing"}, "ok", None),
+        ("client_bad_scene_path.json", {"type": "scene", "name": "../scenes/knot.json"}, "bad_field", "name"),
+        ("client_still.json", {"type": "still", "samples": 16}, "ok", None),
+        ("client_bad_still.json", {"type": "still", "samples": 0}, "bad_field", "samples"),
     ]
     for name, message, outcome, field in client_messages:
         (HERE / name).write_text((message if isinstance(message, str) else json.dumps(message)) + "\n")
@@ -198,6 +218,16 @@ def main():
             message = {"type": None}
         vectors.append({"file": name, "kind": "client_message", "type": message["type"], "outcome": outcome,
                         "field": field})
+
+    # A still: its metadata, then a 2x1 PNG (red, blue) written here with the standard library.
+    still_metadata = {"type": "still", "scene": "default", "width": 2, "height": 1, "samples": 16,
+                      "camera": {"seq": 7, "eye": [0, 1.6, 6.2], "look_at": [0, 0.8, 0], "up": [0, 1, 0], "fov": 40},
+                      "scene_time": 12.5, "shadows": True, "seconds": 0.25, "rays": 96}
+    meta = json.dumps(still_metadata, separators=(",", ":")).encode()
+    png = tiny_png([(255, 0, 0), (0, 0, 255)])
+    (HERE / "still.bin").write_bytes(b"FLS2" + struct.pack("<I", len(meta)) + meta + png)
+    vectors.append({"file": "still.bin", "kind": "still", "metadata": still_metadata, "png_bytes": len(png),
+                    "pixels": [[255, 0, 0], [0, 0, 255]]})
 
     (HERE / "vectors.json").write_text(json.dumps({"version": 1, "vectors": vectors}, indent=1) + "\n")
 

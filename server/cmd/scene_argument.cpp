@@ -1,9 +1,15 @@
 #include "cmd/scene_argument.h"
 
+#include <algorithm>
+#include <chrono>
+#include <filesystem>
+#include <fmt/format.h>
 #include <thread>
 
 #include "scene/scene_file.h"
 #include "util/json_reader.h"
+#include "util/log.h"
+#include "util/user_error.h"
 
 namespace frameless::cmd {
 
@@ -21,6 +27,35 @@ Scene load_scene_argument(const std::string& path, const SceneOverrides& overrid
   else if (shadows["method"] != "beam") shadows.erase("rays");
   std::filesystem::path base = path.empty() ? std::filesystem::current_path() : std::filesystem::path(path).parent_path();
   return load_scene_json(document, name, base);
+}
+
+SceneCatalog load_scene_catalog(const std::vector<std::string>& paths) {
+  SceneCatalog catalog;
+  auto add = [&](const std::string& file) {
+    auto start = std::chrono::steady_clock::now();
+    auto scene = std::make_shared<const Scene>(load_scene_argument(file));
+    std::string name = file.empty() ? "default" : std::filesystem::path(file).stem().string();
+    catalog.add(name, file.empty() ? "<built-in scene>" : file, scene);
+    if (paths.size() != 1 || std::filesystem::is_directory(paths[0]))
+      log::info("scene \"{}\" from {} loaded in {:.2f} s", name, file.empty() ? "the built-in scene" : file,
+                std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+  };
+  if (paths.empty()) add("");
+  for (const std::string& path : paths) {
+    std::error_code ec;
+    if (!std::filesystem::is_directory(path, ec)) {
+      add(path);
+      continue;
+    }
+    std::vector<std::string> files;
+    for (const auto& entry : std::filesystem::directory_iterator(path, ec))
+      if (entry.path().extension() == ".json" && entry.is_regular_file(ec)) files.push_back(entry.path().string());
+    if (ec) throw UserError({path, ""}, fmt::format("cannot list the folder: {}", ec.message()));
+    if (files.empty()) throw UserError({path, ""}, "the folder has no scene files (*.json)");
+    std::sort(files.begin(), files.end());
+    for (const std::string& f : files) add(f);
+  }
+  return catalog;
 }
 
 void add_shadow_options(CLI::App* command, SceneOverrides& overrides) {

@@ -5,6 +5,7 @@
 #include <string>
 
 #include "scene/scene.h"
+#include "scene/scene_catalog.h"
 
 namespace frameless::cmd {
 
@@ -16,6 +17,11 @@ struct SceneOverrides {
 
 // An empty path means the built-in default scene.
 Scene load_scene_argument(const std::string& path, const SceneOverrides& overrides = {});
+
+// What `serve` serves: each argument a scene file or a folder of them (its *.json files, by name),
+// each scene named by its file's name less .json; the built-in scene as "default" when none.
+// Throws UserError for a scene that does not load, a folder without scenes, or a repeated name.
+SceneCatalog load_scene_catalog(const std::vector<std::string>& paths);
 
 // The options every subcommand shares: the optional SCENE and --threads (0: one per core).
 void add_scene_argument(CLI::App* command, std::string& scene);

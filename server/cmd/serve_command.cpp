@@ -16,7 +16,7 @@ namespace frameless::cmd {
 namespace {
 
 struct ServeArguments {
-  std::string scene;
+  std::vector<std::string> scenes;
   std::string bind = "127.0.0.1";
   int port = 8080;
   int threads = 0;
@@ -49,10 +49,13 @@ int run_serve(ServeArguments& a) {
     log::warning("serving {} without a token (--insecure-no-token): anyone who can reach the port may connect",
                  a.bind);
 
-  std::shared_ptr<const Scene> scene = std::make_shared<Scene>(load_scene_argument(a.scene));
-  // The scene's own render size unless told otherwise, within what a View may be.
+  SceneCatalog scenes = load_scene_catalog(a.scenes);
+  const SceneCatalog::Entry first = scenes.first();
+  const Scene* scene = first.scene.get();
+  // The first scene's own render size unless told otherwise, within what a View may be.
   if (!a.width) a.width = std::clamp(scene->settings.width, net::kMinSize, net::kMaxWidth);
   if (!a.height) a.height = std::clamp(scene->settings.height, net::kMinSize, net::kMaxHeight);
+  const size_t scene_count = scenes.size();
   const int threads = resolve_threads(a.threads);
   engine::Engine engine(threads);
   net::ServerOptions options;
@@ -67,11 +70,12 @@ int run_serve(ServeArguments& a) {
   options.limits.max_view_memory_bytes = a.max_view_memory_mib << 20;
   options.access.allowed_origins = a.allow_origins;
   options.access.token = a.token;
-  net::Server server(engine, scene, options);
+  net::Server server(engine, std::move(scenes), options);
   uint16_t port = server.listen();
   std::string host = a.bind.find(':') != std::string::npos ? "[" + a.bind + "]" : a.bind;
-  fmt::print("frameless: serving \"{}\" ({} mode, {}x{}, {} render threads) at http://{}:{}/{}\n", scene->name, a.mode,
-             a.width, a.height, threads, host, port, a.token.empty() ? "" : "?token=" + a.token);
+  fmt::print("frameless: serving \"{}\"{} ({} mode, {}x{}, {} render threads) at http://{}:{}/{}\n", first.name,
+             scene_count > 1 ? fmt::format(" and {} more scenes", scene_count - 1) : "", a.mode, a.width, a.height,
+             threads, host, port, a.token.empty() ? "" : "?token=" + a.token);
   std::fflush(stdout);
   server.run();
   log::info("stopped");
@@ -83,7 +87,9 @@ int run_serve(ServeArguments& a) {
 Action add_serve_command(CLI::App& app) {
   auto a = std::make_shared<ServeArguments>();
   CLI::App* c = app.add_subcommand("serve", "Serve the interactive renderer over HTTP and WebSocket");
-  add_scene_argument(c, a->scene);
+  c->add_option("scenes", a->scenes,
+                "Scene files (JSON) or folders of them; clients switch among them by name (the file's name "
+                "less .json). The built-in default scene when none");
   c->add_option("--port", a->port, "TCP port (0: any free one; the URL line says which)")->check(CLI::Range(0, 65535));
   c->add_option("--bind", a->bind,
                 "Address to listen on (127.0.0.1, ::1; any other address needs --token or --insecure-no-token)");

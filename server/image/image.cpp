@@ -1,5 +1,6 @@
 #include "image/image.h"
 
+#include <OpenImageIO/filesystem.h>
 #include <OpenImageIO/imageio.h>
 #include <fmt/format.h>
 
@@ -12,6 +13,34 @@
 #include "util/user_error.h"
 
 namespace frameless {
+namespace {
+
+// What 8-bit files hold: each channel clamped to [0, 1] and rounded to the nearest of 255 steps.
+std::vector<uint8_t> to_rgb8(const Image& image) {
+  std::vector<uint8_t> bytes(image.pixels.size() * 3);
+  for (size_t i = 0; i < image.pixels.size(); ++i)
+    for (int c = 0; c < 3; ++c)
+      bytes[3 * i + size_t(c)] = uint8_t(std::lround(std::clamp(image.pixels[i][c], 0.0f, 1.0f) * 255.0f));
+  return bytes;
+}
+
+}  // namespace
+
+std::vector<uint8_t> encode_png(const Image& image) {
+  FRAMELESS_CHECK(image.width > 0 && image.height > 0);
+  std::vector<unsigned char> file;
+  OIIO::Filesystem::IOVecOutput proxy(file);
+  auto out = OIIO::ImageOutput::create("still.png");
+  FRAMELESS_CHECK(out && out->supports("ioproxy"));
+  OIIO::ImageSpec spec(image.width, image.height, 3, OIIO::TypeDesc::UINT8);
+  OIIO::Filesystem::IOProxy* proxy_pointer = &proxy;
+  spec.attribute("oiio:ioproxy", OIIO::TypeDesc::PTR, &proxy_pointer);
+  std::vector<uint8_t> bytes = to_rgb8(image);
+  bool ok = out->open("still.png", spec) && out->write_image(OIIO::TypeDesc::UINT8, bytes.data());
+  ok = out->close() && ok;
+  FRAMELESS_CHECK(ok);  // into memory: nothing outside this process can make it fail
+  return {file.begin(), file.end()};
+}
 
 void write_image(const Image& image, const std::string& path) {
   FRAMELESS_CHECK(image.width > 0 && image.height > 0);
@@ -32,10 +61,7 @@ void write_image(const Image& image, const std::string& path) {
   }
   bool ok;
   if (eight_bit) {
-    std::vector<uint8_t> bytes(image.pixels.size() * 3);
-    for (size_t i = 0; i < image.pixels.size(); ++i)
-      for (int c = 0; c < 3; ++c)
-        bytes[3 * i + size_t(c)] = uint8_t(std::lround(std::clamp(image.pixels[i][c], 0.0f, 1.0f) * 255.0f));
+    std::vector<uint8_t> bytes = to_rgb8(image);
     ok = out->write_image(OIIO::TypeDesc::UINT8, bytes.data());
   } else {
     ok = out->write_image(OIIO::TypeDesc::FLOAT, image.pixels.data());

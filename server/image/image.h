@@ -3,6 +3,7 @@
 // extension (PNG, JPEG, EXR, TIFF, ...); 8-bit formats get the clamped, rounded values.
 
 #include <glm/vec3.hpp>
+#include <cstdint>
 #include <functional>
 #include <string>
 #include <vector>
@@ -22,6 +23,8 @@ struct Image {
 
 // Throws UserError naming the path when the extension is unknown or the file cannot be written.
 void write_image(const Image& image, const std::string& path);
+// The bytes of a PNG file of the image, 8 bits a channel as write_image makes them.
+std::vector<uint8_t> encode_png(const Image& image);
 // Throws UserError naming the path when the file cannot be read.
 // Reads any format OpenImageIO knows as linear RGB. before_decoding, when given, sees the size
 // from the header before any pixel is allocated (and may throw to refuse it); sizes beyond

@@ -40,6 +40,10 @@ std::string Metrics::prometheus_text(const Live& live) const {
          clients_rate_limited);
   metric("frameless_accept_errors_total", "counter", "Failed accepts (the listener backs off after each).",
          accept_errors);
+  metric("frameless_scene_switches_total", "counter", "Scene messages (switches asked for).", scene_switches);
+  metric("frameless_stills_rendered_total", "counter", "Stills rendered and sent.", stills_rendered);
+  metric("frameless_stills_refused_total", "counter", "Still requests refused (busy, queue full, too large).",
+         stills_refused);
   out += "# HELP frameless_connections_refused_total Connections refused at accept, by limit.\n";
   out += "# TYPE frameless_connections_refused_total counter\n";
   out += fmt::format("frameless_connections_refused_total{{limit=\"total\"}} {}\n", connections_refused_total_limit);

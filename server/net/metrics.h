@@ -29,6 +29,9 @@ struct Metrics {
   uint64_t resizes_refused = 0;                      // --max-view-memory
   uint64_t clients_rate_limited = 0;                 // --max-messages-per-second
   uint64_t accept_errors = 0;
+  uint64_t scene_switches = 0;   // scene messages, refused ones included
+  uint64_t stills_rendered = 0;
+  uint64_t stills_refused = 0;   // a still in progress already, the queue full, too many samples
 
   // Figures read when the page is made rather than counted here.
   struct Live {

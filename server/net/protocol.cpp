@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 
+#include "util/client_name.h"
 #include "util/json_reader.h"
 
 namespace frameless::net {
@@ -67,6 +68,18 @@ AckMessage parse_ack(const JsonReader& r) {
   return {uint32_t(r.at("seq").integer_in(1, UINT32_MAX))};
 }
 
+SceneMessage parse_scene(const JsonReader& r) {
+  r.expect_keys({"type", "name"});
+  SceneMessage m{r.at("name").string()};
+  if (!valid_client_name(m.name)) r.at("name").fail("a scene name is 1 to 64 of A-Za-z0-9_.-");
+  return m;
+}
+
+StillMessage parse_still(const JsonReader& r) {
+  r.expect_keys({"type", "samples"});
+  return {int(r.at("samples").integer_in(1, kMaxStillSamplesPerPixel))};
+}
+
 }  // namespace
 
 const char* to_string(ProtocolError::Kind kind) {
@@ -96,6 +109,8 @@ std::variant<ClientMessage, ProtocolError> parse_client_message(std::string_view
     if (type == "camera") return parse_camera(r);
     if (type == "settings") return parse_settings(r);
     if (type == "ack") return parse_ack(r);
+    if (type == "scene") return parse_scene(r);
+    if (type == "still") return parse_still(r);
   } catch (const UserError& e) {
     return bad_field(e, type);
   }
@@ -125,11 +140,16 @@ nlohmann::json client_settings_json(const nlohmann::json& session_settings, cons
   return m;
 }
 
-bool valid_session_name(std::string_view name) {
-  if (name.empty() || name.size() > 64) return false;
-  for (char c : name)
-    if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '.' || c == '-')) return false;
-  return true;
+std::vector<uint8_t> still_message(const std::string& metadata_json, const std::vector<uint8_t>& png) {
+  std::vector<uint8_t> m(8 + metadata_json.size() + png.size());
+  std::copy(kStillMagic, kStillMagic + 4, m.begin());
+  const uint32_t length = uint32_t(metadata_json.size());
+  for (size_t i = 0; i < 4; ++i) m[4 + i] = uint8_t(length >> (8 * i));
+  std::copy(metadata_json.begin(), metadata_json.end(), m.begin() + 8);
+  std::copy(png.begin(), png.end(), m.begin() + 8 + ptrdiff_t(metadata_json.size()));
+  return m;
 }
+
+bool valid_session_name(std::string_view name) { return valid_client_name(name); }
 
 }  // namespace frameless::net

@@ -8,6 +8,7 @@
 #include <string>
 #include <string_view>
 #include <variant>
+#include <vector>
 
 #include "engine/view.h"
 #include "net/delta.h"
@@ -19,6 +20,10 @@ inline constexpr int kProtocolVersion = 2;
 inline constexpr size_t kMaxClientMessageBytes = 64 * 1024;
 inline constexpr uint32_t kMaxUnackedDeltas = 2;
 inline constexpr int kMinSize = 16, kMaxWidth = 3840, kMaxHeight = 2160;
+// A still may take at most this many primary samples (pixels x samples per pixel): about ten
+// seconds of one core on the default scene.
+inline constexpr int kMaxStillSamplesPerPixel = 256;
+inline constexpr uint64_t kMaxStillSamples = uint64_t(1) << 25;
 
 struct HelloMessage {
   int version = 0;
@@ -42,7 +47,15 @@ struct SettingsMessage {
 struct AckMessage {
   uint32_t seq = 0;
 };
-using ClientMessage = std::variant<HelloMessage, CameraMessage, SettingsMessage, AckMessage>;
+// Switch the session's scene to one the server serves, by name (never a path).
+struct SceneMessage {
+  std::string name;
+};
+// Render the session's current view as a still at this many samples per pixel.
+struct StillMessage {
+  int samples = 1;
+};
+using ClientMessage = std::variant<HelloMessage, CameraMessage, SettingsMessage, AckMessage, SceneMessage, StillMessage>;
 
 // What is wrong with a client message, and what the server does about it.
 struct ProtocolError {
@@ -66,7 +79,12 @@ nlohmann::json camera_json(const CameraSpec& spec, uint32_t seq);
 // (encoding, JPEG quality, geometry).
 nlohmann::json client_settings_json(const nlohmann::json& session_settings, const DeltaFormat& format);
 
-// Session names: 1 to 64 of [A-Za-z0-9_.-].
+// The binary still message: magic "FLS2", the metadata's length (uint32 LE), the metadata (a
+// JSON object of type "still"), then the PNG file to the end.
+inline constexpr char kStillMagic[4] = {'F', 'L', 'S', '2'};
+std::vector<uint8_t> still_message(const std::string& metadata_json, const std::vector<uint8_t>& png);
+
+// Session and scene names: 1 to 64 of [A-Za-z0-9_.-].
 bool valid_session_name(std::string_view name);
 
 }  // namespace frameless::net

@@ -183,7 +183,48 @@ TEST(ProtocolVectors, ClientMessagesParseOrAreRefusedNamingTheField) {
     }
     ++checked;
   }
-  EXPECT_EQ(checked, 12);
+  EXPECT_EQ(checked, 16);
+}
+
+TEST(ProtocolVectors, SceneAndStillMessagesCarryTheirFields) {
+  auto scene = parse_client_message(read(kVectors / "client_scene.json"));
+  ASSERT_TRUE(std::holds_alternative<ClientMessage>(scene));
+  EXPECT_EQ(std::get<SceneMessage>(std::get<ClientMessage>(scene)).name, "bouncing");
+  auto still = parse_client_message(read(kVectors / "client_still.json"));
+  ASSERT_TRUE(std::holds_alternative<ClientMessage>(still));
+  EXPECT_EQ(std::get<StillMessage>(std::get<ClientMessage>(still)).samples, 16);
+  auto err = [](const std::string& text) {
+    auto r = parse_client_message(text);
+    return std::holds_alternative<ProtocolError>(r) ? std::get<ProtocolError>(r).field : "(parsed)";
+  };
+  // A scene is named, never given by path; samples are bounded.
+  for (const char* name : {"/etc/passwd", "a/b", "x y", "", "a\\b", "\\\\host"})
+    EXPECT_EQ(err(nlohmann::json{{"type", "scene"}, {"name", name}}.dump()), "name") << name;
+  EXPECT_EQ(err(nlohmann::json{{"type", "scene"}, {"name", std::string(65, 'a')}}.dump()), "name");
+  EXPECT_EQ(err(R"({"type":"scene","name":7})"), "name");
+  EXPECT_EQ(err(R"({"type":"scene"})"), "name");
+  EXPECT_EQ(err(R"({"type":"still","samples":257})"), "samples");
+  EXPECT_EQ(err(R"({"type":"still","samples":1.5})"), "samples");
+  EXPECT_EQ(err(R"({"type":"still","samples":4,"width":9})"), "width");
+}
+
+TEST(ProtocolVectors, TheStillMessageIsMagicLengthMetadataPng) {
+  nlohmann::json v;
+  for (const auto& each : vectors())
+    if (each["kind"] == "still") v = each;
+  ASSERT_FALSE(v.is_null());
+  std::string bytes = read(kVectors / "still.bin");
+  ASSERT_GT(bytes.size(), 8u);
+  EXPECT_EQ(bytes.substr(0, 4), std::string(kStillMagic, 4));
+  uint32_t length = uint32_t(uint8_t(bytes[4])) | uint32_t(uint8_t(bytes[5])) << 8 | uint32_t(uint8_t(bytes[6])) << 16 |
+                    uint32_t(uint8_t(bytes[7])) << 24;
+  std::string metadata = bytes.substr(8, length);
+  EXPECT_EQ(nlohmann::json::parse(metadata), v["metadata"]);
+  std::string png = bytes.substr(8 + length);
+  EXPECT_EQ(png.size(), v["png_bytes"].get<size_t>());
+  EXPECT_EQ(png.substr(0, 4), "\x89PNG");
+  std::vector<uint8_t> built = still_message(metadata, std::vector<uint8_t>(png.begin(), png.end()));
+  EXPECT_EQ(std::string(built.begin(), built.end()), bytes);
 }
 
 // The server builds its messages with exactly the members the vectors (and PROTOCOL.md) give.
@@ -206,6 +247,7 @@ TEST(ProtocolVectors, ServerMessagesHaveTheMembersOfTheVectors) {
   EXPECT_EQ(keys(settings), keys(vector_message("server_settings.json"))) << settings;
   EXPECT_EQ(keys(error_message("limit", "m", "width", "settings")), keys(vector_message("server_error_limit.json")));
   EXPECT_EQ(keys(error_message("bad_field", "m", "fov", "camera")), keys(vector_message("server_error.json")));
+  EXPECT_EQ(keys(error_message("bad_field", "m", "name", "scene")), keys(vector_message("server_error_scene.json")));
 }
 
 TEST(ProtocolVectors, HelloCarriesAToken) {

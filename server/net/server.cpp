@@ -19,6 +19,7 @@
 #include "net/protocol.h"
 #include "net/rate_limiter.h"
 #include "net/static_files.h"
+#include "net/still_renderer.h"
 #include "net/view_builder.h"
 #include "util/log.h"
 #include "util/user_error.h"
@@ -43,6 +44,8 @@ constexpr auto kMinDeltaInterval = 8ms;
 // lets more pile up is not reading, and is closed. Forwarded cameras, settings and stats never
 // pile up: each kind keeps only its newest unsent message.
 constexpr size_t kMaxQueuedReplies = 256;
+// Stills waiting behind the one rendering, server-wide (each client has at most one).
+constexpr size_t kMaxWaitingStills = 4;
 // A close handshake the peer does not complete in this time ends with the socket shut, so a
 // stalled client cannot hold its connection, session and View after it was closed.
 constexpr auto kCloseDeadline = 2s;
@@ -88,15 +91,16 @@ std::string path_of(std::string_view target) { return std::string(target.substr(
 }  // namespace
 
 struct Server::Impl {
-  Impl(engine::Engine& e, std::shared_ptr<const Scene> s, ServerOptions o)
+  Impl(engine::Engine& e, SceneCatalog s, ServerOptions o)
       : engine(e),
-        scene(std::move(s)),
+        scenes(std::move(s)),
         options(std::move(o)),
         files(StaticFiles::load(options.web_root, options.vendor_root)),
         slots(options.limits.max_connections, options.limits.max_connections_per_address),
         builder(engine, [this](std::function<void()> f) { asio::post(io, std::move(f)); }),
+        stills([this](std::function<void()> f) { asio::post(io, std::move(f)); }, kMaxWaitingStills),
         budget(options.limits.max_view_memory_bytes),
-        sessions(SessionContext{engine, scene, builder, budget, options.defaults}, options.limits.max_sessions) {
+        sessions(SessionContext{engine, scenes, builder, budget, options.defaults}, options.limits.max_sessions) {
     for (const std::string& problem : files.problems()) log::warning("not serving {}", problem);
   }
 
@@ -104,7 +108,7 @@ struct Server::Impl {
   class HttpConnection;
 
   engine::Engine& engine;
-  std::shared_ptr<const Scene> scene;
+  const SceneCatalog scenes;
   ServerOptions options;
   asio::io_context io{1};
   tcp::acceptor acceptor{io};
@@ -118,6 +122,7 @@ struct Server::Impl {
   // Declared before the sessions (which retire their Views through it) and after io (which it
   // posts built Views to).
   ViewBuilder builder;
+  StillRenderer stills;
   ViewMemoryBudget budget;
   SessionRegistry sessions;
   Metrics metrics;
@@ -148,6 +153,7 @@ class Server::Impl::Connection : public std::enable_shared_from_this<Connection>
         poll_(server.io),
         stats_timer_(server.io),
         hello_timer_(server.io),
+        still_timer_(server.io),
         close_deadline_(server.io) {}
 
   void start(http::request<http::string_body> req) {
@@ -283,6 +289,14 @@ class Server::Impl::Connection : public std::enable_shared_from_this<Connection>
                        send_reply(error_message("limit", "settings: " + *refused, "width", "settings"));
                      }
                    },
+                   [&](const SceneMessage& scene) {
+                     ++server_.metrics.scene_switches;
+                     if (auto refused = session_->switch_scene(scene.name)) {
+                       ++server_.metrics.protocol_errors;
+                       send_reply(error_message("bad_field", "scene: /name: " + *refused, "name", "scene"));
+                     }
+                   },
+                   [&](const StillMessage& still) { on_still(still); },
                    [&](const AckMessage& ack) {
                      if (!stream_.ack(ack.seq)) {
                        ++server_.metrics.protocol_errors;
@@ -293,6 +307,64 @@ class Server::Impl::Connection : public std::enable_shared_from_this<Connection>
                    },
                },
                message);
+  }
+
+  void on_still(const StillMessage& m) {
+    const engine::View& view = *session_->view();
+    auto refuse = [&](const char* code, const std::string& why) {
+      ++server_.metrics.stills_refused;
+      send_reply(error_message(code, "still: " + why, "samples", "still"));
+    };
+    if (still_) return refuse("bad_state", "this client's last still is still being rendered");
+    const uint64_t samples = uint64_t(view.width()) * uint64_t(view.height()) * uint64_t(m.samples);
+    if (samples > kMaxStillSamples)
+      return refuse("limit", fmt::format("{} samples per pixel at {}x{} are {} samples, over the {} a still may take; "
+                                         "at most {} at this size",
+                                         m.samples, view.width(), view.height(), samples, kMaxStillSamples,
+                                         kMaxStillSamples / (uint64_t(view.width()) * uint64_t(view.height()))));
+    StillRenderer::Request request;
+    request.scene = session_->scene().scene;
+    request.camera = view.camera().spec;
+    request.settings.width = view.width();
+    request.settings.height = view.height();
+    request.settings.samples_per_pixel = m.samples;
+    request.settings.shadows = session_->settings().shadows;
+    request.settings.time = view.scene_time();
+    // What the still shows, sent back with its pixels.
+    nlohmann::json about = camera_json(request.camera, view.camera().sequence);
+    about.erase("type");
+    nlohmann::json metadata = {{"type", "still"},           {"scene", session_->scene().name},
+                               {"width", view.width()},     {"height", view.height()},
+                               {"samples", m.samples},      {"camera", about},
+                               {"scene_time", view.scene_time()}, {"shadows", request.settings.shadows}};
+    still_ = server_.stills.submit(std::move(request), [weak = weak_from_this(), metadata](StillRenderer::Result r) mutable {
+      auto self = weak.lock();
+      if (!self || self->closing_) return;
+      self->still_.reset();
+      self->still_timer_.cancel();
+      metadata["seconds"] = r.still.seconds;
+      metadata["rays"] = r.still.rays.total();
+      self->outgoing_still_ = still_message(metadata.dump(), r.png);
+      ++self->server_.metrics.stills_rendered;
+      self->write();
+    });
+    if (!still_) return refuse("limit", fmt::format("the server has {} stills to render; ask again in a while",
+                                                    server_.stills.pending()));
+    still_rows_ = view.height();
+    report_still_progress();
+  }
+
+  // While a still renders, its progress every half second: what a progress bar needs.
+  void report_still_progress() {
+    still_timer_.expires_after(500ms);
+    still_timer_.async_wait([self = shared_from_this()](beast::error_code ec) {
+      if (ec || self->closing_ || !self->still_) return;
+      self->latest_still_progress_ =
+          nlohmann::json{{"type", "still_progress"}, {"rows_done", self->still_->rows_done.load()}, {"rows", self->still_rows_}}
+              .dump();
+      self->write();
+      self->report_still_progress();
+    });
   }
 
   void on_hello(const HelloMessage& hello) {
@@ -361,7 +433,8 @@ class Server::Impl::Connection : public std::enable_shared_from_this<Connection>
   // changed.
   void write() {
     if (writing_ || closing_) return;
-    std::optional<std::string>* latest[] = {&latest_camera_, &latest_settings_, &latest_stats_};
+    std::optional<std::string>* latest[] = {&latest_camera_, &latest_settings_, &latest_stats_,
+                                            &latest_still_progress_};
     std::string* text = nullptr;
     if (!replies_.empty()) {
       outgoing_text_ = std::move(replies_.front());
@@ -380,6 +453,16 @@ class Server::Impl::Connection : public std::enable_shared_from_this<Connection>
       writing_ = true;
       ws_.text(true);
       ws_.async_write(asio::buffer(*text), [self = shared_from_this()](beast::error_code ec, size_t) {
+        self->on_write(ec);
+      });
+      return;
+    }
+    if (outgoing_still_) {
+      writing_ = true;
+      outgoing_delta_ = std::move(*outgoing_still_);
+      outgoing_still_.reset();
+      ws_.binary(true);
+      ws_.async_write(asio::buffer(outgoing_delta_), [self = shared_from_this()](beast::error_code ec, size_t) {
         self->on_write(ec);
       });
       return;
@@ -431,7 +514,9 @@ class Server::Impl::Connection : public std::enable_shared_from_this<Connection>
     poll_.cancel();
     stats_timer_.cancel();
     hello_timer_.cancel();
+    still_timer_.cancel();
     close_deadline_.cancel();
+    if (still_) still_->cancel = true;  // nobody to send it to
     if (ec && !expected_end(ec)) log::warning("client connection: {}", ec.message());
     if (session_) {
       server_.sessions.leave(session_, this);
@@ -450,12 +535,15 @@ class Server::Impl::Connection : public std::enable_shared_from_this<Connection>
   bool authenticated_;
   RateLimiter rate_;
   beast::flat_buffer buffer_;
-  asio::steady_timer poll_, stats_timer_, hello_timer_, close_deadline_;
+  asio::steady_timer poll_, stats_timer_, hello_timer_, still_timer_, close_deadline_;
   std::shared_ptr<Session> session_;
   DeltaStream stream_;
   DeltaFormat format_;  // this client's encoding, JPEG quality, geometry
   std::deque<std::string> replies_;
-  std::optional<std::string> latest_camera_, latest_settings_, latest_stats_;
+  std::optional<std::string> latest_camera_, latest_settings_, latest_stats_, latest_still_progress_;
+  std::shared_ptr<StillProgress> still_;  // this client's still, while it renders
+  int still_rows_ = 0;
+  std::optional<std::vector<uint8_t>> outgoing_still_;  // a finished still, sent before any delta
   std::string outgoing_text_;
   std::vector<uint8_t> outgoing_delta_;
   websocket::close_reason close_reason_;
@@ -698,8 +786,8 @@ bool is_loopback_bind(const std::string& bind) {
   return !ec && address.is_loopback();
 }
 
-Server::Server(engine::Engine& engine, std::shared_ptr<const Scene> scene, ServerOptions options)
-    : impl_(std::make_unique<Impl>(engine, std::move(scene), std::move(options))) {}
+Server::Server(engine::Engine& engine, SceneCatalog scenes, ServerOptions options)
+    : impl_(std::make_unique<Impl>(engine, std::move(scenes), std::move(options))) {}
 
 Server::~Server() = default;
 

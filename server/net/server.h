@@ -27,7 +27,8 @@ struct ServerOptions {
 
 class Server {
  public:
-  Server(engine::Engine& engine, std::shared_ptr<const Scene> scene, ServerOptions options);
+  // New sessions start with the catalog's first scene; clients switch among its scenes by name.
+  Server(engine::Engine& engine, SceneCatalog scenes, ServerOptions options);
   ~Server();
 
   // Binds and listens; throws UserError when the address cannot be used. Returns the port.

@@ -33,7 +33,8 @@ Session::Session(std::string name, SessionContext& context)
     : name_(std::move(name)),
       context_(context),
       mode_(context.defaults.mode),
-      camera_{context.scene->camera, 0},
+      scene_(&context.scenes.first()),
+      camera_{scene_->scene->camera, 0},
       settings_(context.defaults.settings) {}
 
 Session::~Session() {
@@ -60,62 +61,63 @@ const ChunkSnapshot& Session::snapshot() {
 
 void Session::leave(SessionClient* client) { clients_.erase(client); }
 
-std::optional<std::string> Session::request_view(int width, int height) {
-  const std::pair<int, int> size{width, height};
-  if (!building_ && view_ && std::pair{view_->width(), view_->height()} == size) return std::nullopt;
-  if (building_ == size) {
+std::optional<std::string> Session::request_view(const ViewRequest& request) {
+  if (!building_ && view_ && ViewRequest{view_->width(), view_->height(), scene_of_view_} == request) return std::nullopt;
+  if (building_ == request) {
     if (wanted_) {
-      const size_t dropped = memory_bytes(mode_, wanted_->first, wanted_->second);
+      const size_t dropped = request_bytes(*wanted_);
       context_.budget.release(dropped);
       reserved_bytes_ -= dropped;
     }
     wanted_.reset();
     return std::nullopt;
   }
-  if (wanted_ == size) return std::nullopt;
-  const size_t bytes = memory_bytes(mode_, width, height);
-  const size_t replaced = wanted_ ? memory_bytes(mode_, wanted_->first, wanted_->second) : 0;
+  if (wanted_ == request) return std::nullopt;
+  const size_t bytes = request_bytes(request);
+  const size_t replaced = wanted_ ? request_bytes(*wanted_) : 0;
   context_.budget.release(replaced);
   if (!context_.budget.reserve(bytes)) {
     context_.budget.reserve(replaced);  // the replaced request stays as it was
     return fmt::format("{}x{} needs {:.0f} MiB and the server's Views have {:.0f} of {:.0f} MiB in use (--max-view-memory)",
-                       width, height, mib(bytes), mib(context_.budget.used()), mib(context_.budget.limit()));
+                       request.width, request.height, mib(bytes), mib(context_.budget.used()),
+                       mib(context_.budget.limit()));
   }
   reserved_bytes_ += bytes;
   reserved_bytes_ -= replaced;
   if (building_) {
-    wanted_ = size;  // built when the one in progress is done
+    wanted_ = request;  // built when the one in progress is done
     return std::nullopt;
   }
-  building_ = size;
+  building_ = request;
   engine::ViewConfig config;
   config.mode = mode_;
-  config.width = width;
-  config.height = height;
+  config.width = request.width;
+  config.height = request.height;
   config.settings = settings_;
   config.camera = camera_;
   ViewBuilder* builder = &context_.builder;
-  builder->build(context_.scene, config, [weak = weak_from_this(), builder, size](std::shared_ptr<engine::View> v) {
-    if (auto self = weak.lock()) return self->view_built(std::move(v), size);
-    builder->retire(std::move(v));  // the session ended meanwhile; it gave its memory back then
-  });
+  builder->build(request.scene->scene, config,
+                 [weak = weak_from_this(), builder, request](std::shared_ptr<engine::View> v) {
+                   if (auto self = weak.lock()) return self->view_built(std::move(v), request);
+                   builder->retire(std::move(v));  // the session ended meanwhile; it gave its memory back then
+                 });
   return std::nullopt;
 }
 
-void Session::view_built(std::shared_ptr<engine::View> view, std::pair<int, int> size) {
+void Session::view_built(std::shared_ptr<engine::View> view, const ViewRequest& request) {
   building_.reset();
   if (wanted_) {
-    // A newer size was asked for while this one was built: skip this one.
-    const size_t bytes = memory_bytes(mode_, size.first, size.second);
+    // A newer View was asked for while this one was built: skip this one.
+    const size_t bytes = request_bytes(request);
     context_.budget.release(bytes);
     reserved_bytes_ -= bytes;
     context_.builder.retire(std::move(view));
-    std::pair<int, int> next = *wanted_;
+    ViewRequest next = *wanted_;
     wanted_.reset();
-    const size_t next_bytes = memory_bytes(mode_, next.first, next.second);
+    const size_t next_bytes = request_bytes(next);
     context_.budget.release(next_bytes);  // request_view reserves it again, so it cannot fail
     reserved_bytes_ -= next_bytes;
-    request_view(next.first, next.second);
+    request_view(next);
     return;
   }
   const bool replacing = view_ != nullptr;
@@ -127,7 +129,9 @@ void Session::view_built(std::shared_ptr<engine::View> view, std::pair<int, int>
     context_.builder.retire(std::move(view_));
   }
   view_ = std::move(view);
-  view_bytes_ = memory_bytes(mode_, size.first, size.second);
+  scene_of_view_ = request.scene;
+  if (scene_of_view_ == scene_) switching_scene_ = false;
+  view_bytes_ = request_bytes(request);
   // Cameras and settings that came while it was built.
   view_->set_camera(camera_);
   view_->set_settings(settings_);
@@ -140,7 +144,27 @@ void Session::view_built(std::shared_ptr<engine::View> view, std::pair<int, int>
   }
 }
 
+std::optional<std::string> Session::switch_scene(const std::string& name) {
+  const SceneCatalog::Entry* entry = context_.scenes.find(name);
+  if (!entry) return context_.scenes.unknown_name_problem(name);
+  const std::pair<int, int> size = current_size();
+  if (auto refused = request_view({size.first, size.second, entry})) return refused;
+  scene_ = entry;
+  // The new scene from its own camera; a newer sequence, so clients take it over the old one.
+  camera_ = {entry->scene->camera, ++camera_sequence_};
+  switching_scene_ = view_ != nullptr && scene_of_view_ != scene_;
+  return std::nullopt;
+}
+
+std::pair<int, int> Session::current_size() const {
+  if (wanted_) return {wanted_->width, wanted_->height};
+  if (building_) return {building_->width, building_->height};
+  return {view_->width(), view_->height()};
+}
+
 uint32_t Session::set_camera(SessionClient* from, const CameraMessage& camera) {
+  // Until the new scene's hello, clients steer the old scene: their cameras are not the new one's.
+  if (switching_scene_) return camera_sequence_;
   camera_ = {camera.spec, ++camera_sequence_};
   if (view_) view_->set_camera(camera_);
   nlohmann::json forward = camera_json(camera.spec, camera_sequence_);
@@ -158,24 +182,28 @@ std::optional<std::string> Session::apply_settings(const SettingsMessage& m) {
   // Only a change of what is rendered touches the View: it starts its convergence over.
   if (view_ && (m.alpha || m.jitter || m.shadows || m.reproject)) view_->set_settings(settings_);
   std::optional<std::string> refused;
-  if (m.width && m.height) refused = request_view(*m.width, *m.height);
+  if (m.width && m.height) refused = request_view({*m.width, *m.height, scene_});
   nlohmann::json settings = settings_json();
   for (SessionClient* c : clients_) c->settings_changed(settings);
   return refused;
 }
 
 nlohmann::json Session::settings_json() const {
-  std::pair<int, int> size = view_ ? std::pair{view_->width(), view_->height()} : building_.value_or(std::pair{0, 0});
+  std::pair<int, int> size = view_ || building_ ? current_size() : std::pair{0, 0};
   return {{"type", "settings"}, {"alpha", as_json_number(settings_.blend_alpha)}, {"jitter", settings_.jitter},
           {"shadows", settings_.shadows}, {"reproject", settings_.reproject}, {"width", size.first}, {"height", size.second}};
 }
 
 nlohmann::json Session::hello_json() const {
-  const Scene& scene = *context_.scene;
+  const Scene& scene = *scene_of_view_->scene;
   TileGrid grid(view_->width(), view_->height());
   nlohmann::json encodings = encoding_names();
   nlohmann::json cam = camera_json(camera_.spec, camera_.sequence);
   cam.erase("type");
+  // The scene's own camera: where Home returns to.
+  nlohmann::json home = camera_json(scene.camera, 0);
+  home.erase("type");
+  home.erase("seq");
   return {{"type", "hello"},
           {"version", kProtocolVersion},
           {"session", name_},
@@ -187,7 +215,12 @@ nlohmann::json Session::hello_json() const {
           {"encodings", encodings},
           {"max_unacked", kMaxUnackedDeltas},
           {"mode", engine::to_string(mode_)},
-          {"scene", {{"name", scene.name}, {"bounds", {{"min", vec(scene.bounds().lower)}, {"max", vec(scene.bounds().upper)}}}}},
+          {"scene",
+           {{"name", scene_of_view_->name},
+            {"title", scene.name},
+            {"bounds", {{"min", vec(scene.bounds().lower)}, {"max", vec(scene.bounds().upper)}}},
+            {"camera", home}}},
+          {"scenes", context_.scenes.names()},
           {"camera", cam},
           {"scene_time", view_->scene_time()},
           {"settings",
@@ -218,7 +251,7 @@ std::variant<std::shared_ptr<Session>, std::string> SessionRegistry::join(const 
     if (sessions_.size() >= max_sessions_)
       return fmt::format("the server has {} sessions, its limit (--max-sessions)", sessions_.size());
     auto session = std::make_shared<Session>(name, context_);
-    if (auto refused = session->request_view(context_.defaults.width, context_.defaults.height))
+    if (auto refused = session->request_view({context_.defaults.width, context_.defaults.height, session->scene_}))
       return "a new session of " + *refused;
     it = sessions_.emplace(name, std::move(session)).first;
   }

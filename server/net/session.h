@@ -24,6 +24,7 @@
 #include "net/delta_stream.h"
 #include "net/protocol.h"
 #include "net/view_builder.h"
+#include "scene/scene_catalog.h"
 
 namespace frameless::net {
 
@@ -68,7 +69,7 @@ class ViewMemoryBudget {
 // What every session is made with.
 struct SessionContext {
   engine::Engine& engine;
-  std::shared_ptr<const Scene> scene;
+  const SceneCatalog& scenes;  // new sessions start with its first
   ViewBuilder& builder;
   ViewMemoryBudget& budget;
   SessionDefaults defaults;
@@ -109,6 +110,13 @@ class Session : public std::enable_shared_from_this<Session> {
   // it does not fit the memory budget it is refused (the rest still applies) and the reason
   // returned.
   std::optional<std::string> apply_settings(const SettingsMessage& settings);
+  // Switches to the catalog's scene of this name at the same size, from that scene's camera;
+  // every client gets a new hello once its View is built. Why not, when no scene has the name
+  // or the View does not fit the memory budget.
+  std::optional<std::string> switch_scene(const std::string& name);
+  // The scene of the View shown; only once ready().
+  const SceneCatalog::Entry& scene() const { return *scene_of_view_; }
+  const engine::ViewSettings& settings() const { return settings_; }
   nlohmann::json settings_json() const;
   nlohmann::json hello_json() const;  // the server hello, less the per-client members
   uint64_t rendered_pixels() const;   // by every View this session has had
@@ -119,20 +127,31 @@ class Session : public std::enable_shared_from_this<Session> {
 
  private:
   friend class SessionRegistry;
-  // Reserves memory for a View of this size and builds it (after the one being built, if any);
-  // the reason when it does not fit the budget.
-  std::optional<std::string> request_view(int width, int height);
-  void view_built(std::shared_ptr<engine::View> view, std::pair<int, int> size);
+  // What a View is built of: a size and a scene.
+  struct ViewRequest {
+    int width = 0, height = 0;
+    const SceneCatalog::Entry* scene = nullptr;
+    bool operator==(const ViewRequest&) const = default;
+  };
+  // Reserves memory for a View of this size and scene and builds it (after the one being built,
+  // if any); the reason when it does not fit the budget.
+  std::optional<std::string> request_view(const ViewRequest& request);
+  void view_built(std::shared_ptr<engine::View> view, const ViewRequest& request);
+  size_t request_bytes(const ViewRequest& r) const { return memory_bytes(mode_, r.width, r.height); }
+  std::pair<int, int> current_size() const;  // of the newest request
   void reset_tile_cache();
 
   std::string name_;
   SessionContext& context_;
   engine::Mode mode_;
+  const SceneCatalog::Entry* scene_;                    // of the newest request (shown, built or wanted)
+  const SceneCatalog::Entry* scene_of_view_ = nullptr;  // of the View shown
+  bool switching_scene_ = false;  // a new scene is being built: cameras for the old one are dropped
   engine::CameraState camera_;
   engine::ViewSettings settings_;
   std::shared_ptr<engine::View> view_;
-  // The size being built, and a newer one asked for meanwhile (built after it, never both).
-  std::optional<std::pair<int, int>> building_, wanted_;
+  // The View being built, and a newer one asked for meanwhile (built after it, never both).
+  std::optional<ViewRequest> building_, wanted_;
   size_t view_bytes_ = 0;      // of the View shown
   size_t reserved_bytes_ = 0;  // of every View this session holds or builds
   uint64_t pixels_of_replaced_views_ = 0, rays_of_replaced_views_ = 0;

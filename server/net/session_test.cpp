@@ -9,6 +9,7 @@
 #include <mutex>
 
 #include "scene/scene_file.h"
+#include "util/json_reader.h"
 
 namespace frameless::net {
 namespace {
@@ -18,6 +19,20 @@ using namespace std::chrono_literals;
 std::shared_ptr<const Scene> scene() {
   static std::shared_ptr<const Scene> s = std::make_shared<Scene>(load_builtin_scene());
   return s;
+}
+
+// The built-in scene as "default", and as "wide" seen from another camera.
+const SceneCatalog& catalog() {
+  static const SceneCatalog c = [] {
+    SceneCatalog c;
+    c.add("default", "<built-in scene>", scene());
+    nlohmann::json wide = parse_json_text(kBuiltinSceneJson, "wide.json");
+    wide["name"] = "the wide one";
+    wide["camera"]["fov"] = 70;
+    c.add("wide", "wide.json", std::make_shared<Scene>(load_scene_json(wide, "wide.json", ".")));
+    return c;
+  }();
+  return c;
 }
 
 // Stands in for the network thread: what the builder posts waits here until the test runs it.
@@ -65,7 +80,7 @@ struct SessionTest : ::testing::Test {
   ViewMemoryBudget budget{size_t(1) << 30};
   SessionDefaults defaults{engine::Mode::frameless, 32, 24, {}};
   std::unique_ptr<SessionRegistry> registry =
-      std::make_unique<SessionRegistry>(SessionContext{engine, scene(), builder, budget, defaults}, 4);
+      std::make_unique<SessionRegistry>(SessionContext{engine, catalog(), builder, budget, defaults}, 4);
 
   std::shared_ptr<Session> join(FakeClient& c, const std::string& name) {
     auto joined = registry->join(name, &c);
@@ -188,6 +203,56 @@ TEST_F(SessionTest, AResizeReplacesTheViewOnceAndKeepsCameraAndSettings) {
   EXPECT_EQ(budget.used(), Session::memory_bytes(engine::Mode::frameless, 64, 16));
 }
 
+TEST_F(SessionTest, ASceneSwitchRebuildsAtTheSameSizeFromTheNewScenesCamera) {
+  FakeClient a, b;
+  auto s = join(a, "sw");
+  join(b, "sw");
+  live = {s.get()};
+  wait_idle();
+  EXPECT_EQ(s->hello_json()["scene"]["name"], "default");
+  EXPECT_EQ(s->hello_json()["scenes"], (nlohmann::json{"default", "wide"}));
+  SettingsMessage m;
+  m.width = 40, m.height = 20;
+  EXPECT_FALSE(s->apply_settings(m));
+  EXPECT_FALSE(s->switch_scene("wide"));
+  // Until the new scene is shown, cameras meant for the old one are dropped.
+  CameraMessage cam;
+  cam.seq = 1;
+  cam.spec = scene()->camera;
+  cam.spec.fov_degrees = 12;
+  s->set_camera(&a, cam);
+  EXPECT_TRUE(b.cameras.empty());
+  wait_idle();
+  EXPECT_EQ(&s->view()->scene(), catalog().find("wide")->scene.get());
+  EXPECT_EQ(a.views.back(), (std::pair{40, 20})) << "the size asked for before the switch";
+  EXPECT_EQ(b.views.back(), a.views.back());
+  nlohmann::json hello = s->hello_json();
+  EXPECT_EQ(hello["scene"]["name"], "wide");
+  EXPECT_EQ(hello["scene"]["title"], "the wide one");
+  EXPECT_EQ(hello["camera"]["fov"], 70.0) << hello["camera"];
+  EXPECT_EQ(hello["scene"]["camera"]["fov"], 70.0);
+  EXPECT_EQ(s->view()->camera().spec.fov_degrees, 70.0f);
+  // Now cameras steer the new scene.
+  s->set_camera(&a, cam);
+  EXPECT_EQ(s->view()->camera().spec.fov_degrees, 12.0f);
+  EXPECT_EQ(b.cameras.size(), 1u);
+  EXPECT_EQ(budget.used(), Session::memory_bytes(engine::Mode::frameless, 40, 20));
+  // Unknown names (and anything path-like) are refused with what is served, the session unchanged.
+  for (std::string bad : {"wid", "../scenes/default.json", "/etc/passwd", ""}) {
+    auto why = s->switch_scene(bad);
+    ASSERT_TRUE(why) << bad;
+    EXPECT_NE(why->find("default, wide"), std::string::npos) << *why;
+  }
+  EXPECT_NE(s->switch_scene("wid")->find("did you mean \"wide\""), std::string::npos);
+  EXPECT_FALSE(s->building());
+  // Switching back and forth many times while building builds at most two Views at once.
+  for (int i = 0; i < 20; ++i) EXPECT_FALSE(s->switch_scene(i % 2 ? "wide" : "default"));
+  EXPECT_LE(budget.used(), 3 * Session::memory_bytes(engine::Mode::frameless, 40, 20));
+  wait_idle();
+  EXPECT_EQ(s->hello_json()["scene"]["name"], "wide");
+  EXPECT_EQ(budget.used(), Session::memory_bytes(engine::Mode::frameless, 40, 20));
+}
+
 TEST_F(SessionTest, SessionAndMemoryLimitsRefuseWithAReason) {
   FakeClient c[5];
   for (int i = 0; i < 4; ++i) live.push_back(join(c[i], "s" + std::to_string(i)).get());
@@ -202,7 +267,7 @@ TEST_F(SessionTest, SessionAndMemoryLimitsRefuseWithAReason) {
   m.width = 3840, m.height = 2160;
   m.alpha = 0.25f;
   ViewMemoryBudget small(Session::memory_bytes(engine::Mode::frameless, 32, 24) * 5);
-  SessionRegistry tight(SessionContext{engine, scene(), builder, small, defaults}, 10);
+  SessionRegistry tight(SessionContext{engine, catalog(), builder, small, defaults}, 10);
   FakeClient t;
   auto joined = tight.join("t", &t);
   auto st = std::get<std::shared_ptr<Session>>(joined);

@@ -34,7 +34,9 @@ StillResult render_still(const Scene& scene, const CameraSpec& camera_spec, cons
     local.time = settings.time;
     Ray rays[kPacketSize];
     PrimarySample samples[kPacketSize];
+    StillProgress* progress = settings.progress;
     for (int y; (y = next_row.fetch_add(1, std::memory_order_relaxed)) < settings.height;) {
+      if (progress && progress->cancel.load(std::memory_order_relaxed)) break;
       local.random.reseed(uint64_t(y));  // per row, so the image does not depend on the threads
       for (int x0 = 0; x0 < settings.width; x0 += kPacketSize) {
         const int count = std::min(kPacketSize, settings.width - x0);
@@ -47,6 +49,7 @@ StillResult render_still(const Scene& scene, const CameraSpec& camera_spec, cons
         }
         for (int k = 0; k < count; ++k) result.image.at(x0 + k, y) = n == 1 ? sum[k] : sum[k] / float(n);
       }
+      if (progress) progress->rows_done.fetch_add(1, std::memory_order_relaxed);
     }
     counts[size_t(thread)] = local.counts;
   };
@@ -58,6 +61,7 @@ StillResult render_still(const Scene& scene, const CameraSpec& camera_spec, cons
   for (std::thread& t : pool) t.join();
   result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   for (const RayCounts& c : counts) result.rays += c;
+  result.cancelled = settings.progress && settings.progress->cancel.load();
   return result;
 }
 

@@ -5,12 +5,21 @@
 
 #include <glm/vec2.hpp>
 
+#include <atomic>
+
 #include "image/image.h"
 #include "render/packet_tracer.h"
 #include "render/whitted.h"
 #include "scene/scene.h"
 
 namespace frameless {
+
+// Shared with whoever waits for a still: rows finished so far (for a progress bar), and a way to
+// stop it early (a client that went away).
+struct StillProgress {
+  std::atomic<int> rows_done{0};
+  std::atomic<bool> cancel{false};
+};
 
 struct StillSettings {
   int width = 512;
@@ -20,12 +29,14 @@ struct StillSettings {
   Shading shading = Shading::full;
   bool shadows = true;
   float time = 0.0f;  // scene seconds: where dynamic objects are
+  StillProgress* progress = nullptr;  // optional; when cancelled, the image is incomplete
 };
 
 struct StillResult {
   Image image;
   RayCounts rays;
   double seconds = 0.0;
+  bool cancelled = false;
 };
 
 StillResult render_still(const Scene& scene, const CameraSpec& camera, const StillSettings& settings);
