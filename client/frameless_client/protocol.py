@@ -15,6 +15,7 @@ from PIL import Image
 
 VERSION = 2
 MAGIC = b"FLD2"
+STILL_MAGIC = b"FLS2"  # a still (metadata and PNG), the answer to a still message
 HEADER = struct.Struct("<4sBBHIIddIIdIII")  # 60 bytes
 ENCODINGS = {0: "raw", 1: "zstd", 2: "jpeg"}
 ENCODING_IDS = {name: i for i, name in ENCODINGS.items()}
@@ -227,6 +228,35 @@ class Framebuffer:
         return len(index)
 
 
+@dataclass
+class Still:
+    """A still the server rendered on request: what it shows (the metadata) and its PNG file."""
+    metadata: dict
+    png: bytes
+
+
+def is_still(data: bytes) -> bool:
+    return data[:4] == STILL_MAGIC
+
+
+def decode_still(data: bytes) -> Still:
+    if len(data) < 8 or data[:4] != STILL_MAGIC:
+        raise ProtocolError("not a still message")
+    (length,) = struct.unpack_from("<I", data, 4)
+    if 8 + length > len(data):
+        raise ProtocolError(f"still metadata of {length} bytes in a message of {len(data)}")
+    try:
+        metadata = json.loads(data[8:8 + length].decode("utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError) as e:
+        raise ProtocolError(f"still metadata is not JSON: {e}") from e
+    if not isinstance(metadata, dict) or metadata.get("type") != "still":
+        raise ProtocolError("still metadata is not a still object")
+    png = data[8 + length:]
+    if png[:8] != b"\x89PNG\r\n\x1a\n":
+        raise ProtocolError("a still's image is not a PNG file")
+    return Still(metadata, png)
+
+
 # --- client messages ---
 
 def hello(client: str = "frameless-python/1", encoding: str | None = None, token: str | None = None) -> str:
@@ -251,6 +281,14 @@ def ack(seq: int) -> str:
     return json.dumps({"type": "ack", "seq": seq})
 
 
+def scene(name: str) -> str:
+    return json.dumps({"type": "scene", "name": name})
+
+
+def still(samples: int) -> str:
+    return json.dumps({"type": "still", "samples": int(samples)})
+
+
 def parse_server_message(text: str) -> dict:
     """A text message from the server, checked for the members its type must have."""
     try:
@@ -266,6 +304,7 @@ def parse_server_message(text: str) -> dict:
         "settings": ("alpha", "jitter", "shadows", "width", "height"),
         "stats": ("session_clients", "render_pixels_per_s", "deltas_sent", "bytes_sent"),
         "error": ("code", "message"),
+        "still_progress": ("rows_done", "rows"),
     }.get(message["type"])
     if required is None:
         raise ProtocolError(f"unknown server message type {message['type']!r}")

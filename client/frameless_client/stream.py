@@ -72,6 +72,7 @@ class Stream:
         self.acked_seq = 0
         self.on_text = lambda message: None
         self.on_framebuffer = lambda: None  # after a delta was applied (called on the network loop)
+        self.on_still = lambda still: None  # a still asked for with request_still() arrived
         self.recorded: list | None = None  # when a list, every delta's bytes are kept in it
         self.keep_points = True  # False: the framebuffer ignores geometry (the recording keeps it)
         self._sent_cameras: dict[int, float] = {}
@@ -120,6 +121,14 @@ class Stream:
     async def send_settings(self, **members):
         await self._ws.send(protocol.settings(**members))
 
+    async def switch_scene(self, name: str):
+        """The session's scene, by one of the hello's `scenes`; a new hello follows."""
+        await self._ws.send(protocol.scene(name))
+
+    async def request_still(self, samples: int):
+        """A still of the current view at `samples` per pixel; it comes to on_still()."""
+        await self._ws.send(protocol.still(samples))
+
     def mark_drawn(self, seq: int):
         self.drawn_seq = max(self.drawn_seq, seq)
 
@@ -137,7 +146,9 @@ class Stream:
                 message = await self.next_message(timeout)
                 if message is None:
                     break
-                if isinstance(message, bytes):
+                if isinstance(message, bytes) and protocol.is_still(message):
+                    self.on_still(protocol.decode_still(message))
+                elif isinstance(message, bytes):
                     self._take_delta(message, lock)
                     await self.flush_acks()
                 else:

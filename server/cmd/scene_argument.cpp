@@ -52,7 +52,11 @@ SceneCatalog load_scene_catalog(const std::vector<std::string>& paths) {
       if (entry.path().extension() == ".json" && entry.is_regular_file(ec)) files.push_back(entry.path().string());
     if (ec) throw UserError({path, ""}, fmt::format("cannot list the folder: {}", ec.message()));
     if (files.empty()) throw UserError({path, ""}, "the folder has no scene files (*.json)");
-    std::sort(files.begin(), files.end());
+    // In name order, but the folder's default.json first: the scene a new session starts with.
+    std::sort(files.begin(), files.end(), [](const std::string& a, const std::string& b) {
+      auto is_default = [](const std::string& f) { return std::filesystem::path(f).stem() == "default"; };
+      return is_default(a) != is_default(b) ? is_default(a) : a < b;
+    });
     for (const std::string& f : files) add(f);
   }
   return catalog;

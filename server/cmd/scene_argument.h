@@ -18,7 +18,8 @@ struct SceneOverrides {
 // An empty path means the built-in default scene.
 Scene load_scene_argument(const std::string& path, const SceneOverrides& overrides = {});
 
-// What `serve` serves: each argument a scene file or a folder of them (its *.json files, by name),
+// What `serve` serves: each argument a scene file or a folder of them (its *.json files in name
+// order, default.json first),
 // each scene named by its file's name less .json; the built-in scene as "default" when none.
 // Throws UserError for a scene that does not load, a folder without scenes, or a repeated name.
 SceneCatalog load_scene_catalog(const std::vector<std::string>& paths);

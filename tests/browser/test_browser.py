@@ -274,3 +274,28 @@ def test_10_save_png_and_copy_camera(chromium, tmp_path):
     got = np.asarray(saved.convert("RGB")).astype(int)
     want = np.asarray(Image.open(out).convert("RGB")).astype(int)
     assert np.abs(got - want).mean() <= MEAN_TOLERANCE, "the saved PNG is the view the copied camera renders"
+
+
+def test_11_the_scene_picker_switches_scenes_and_render_still_saves_the_servers_still(chromium, tmp_path):
+    """Served a folder, the page offers its scenes; picking one switches the session (Home then
+    returns to that scene's own camera); "render still" saves the server's still of the view at
+    the chosen samples per pixel, which is `frameless render` of that camera."""
+    server = LiveServer(str(ROOT / "scenes"), width=96, height=64)
+    try:
+        result = run_page_script("scenes_and_still.mjs", server.http + "/?scale=server", tmp_path)
+    finally:
+        server.stop()
+    assert not result["pickerHidden"] and result["scenes"][0] == "default" and "knot" in result["scenes"], result
+    assert result["after"] == {"scene": "knot", "selected": "knot"}, result
+    assert result["homeCamera"]["fov"] == result["sceneCamera"]["fov"], result
+    meta = result["still"]["metadata"]
+    assert (meta["scene"], meta["samples"], meta["width"], meta["height"]) == ("knot", 4, 96, 64), meta
+    assert result["suggested"] == "frameless-knot-96x64-4spp.png", result["suggested"]
+    assert "4 spp" in result["status"], result["status"]
+    camera = {k: meta["camera"][k] for k in ("eye", "look_at", "up", "fov")}
+    out = tmp_path / "render.png"
+    subprocess.run([str(BUILD / "bin" / "frameless"), "render", str(ROOT / "scenes" / "knot.json"), "-o", str(out),
+                    "--width", "96", "--height", "64", "--spp", "4", "--camera", json.dumps(camera)], check=True,
+                   capture_output=True)
+    assert np.array_equal(np.asarray(Image.open(tmp_path / "still.png").convert("RGB")),
+                          np.asarray(Image.open(out).convert("RGB"))), "the saved still is the render of its camera"

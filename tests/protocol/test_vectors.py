@@ -90,3 +90,26 @@ def test_05_client_message_builders_match_the_vectors():
     assert json.loads(p.ack(41)) == json.loads((VECTORS / "client_ack.json").read_text())
     with pytest.raises(p.ProtocolError):
         p.parse_server_message('{"type": "hello", "version": 1}')
+
+
+def test_06_the_still_vector_decodes_to_its_metadata_and_png():
+    v = of_kind("still")[0]
+    still = p.decode_still((VECTORS / v["file"]).read_bytes())
+    assert still.metadata == v["metadata"]
+    assert len(still.png) == v["png_bytes"]
+    from PIL import Image
+    import io
+    image = Image.open(io.BytesIO(still.png))
+    assert image.size == (v["metadata"]["width"], v["metadata"]["height"])
+    assert [list(px) for px in image.convert("RGB").getdata()] == v["pixels"]
+    data = (VECTORS / v["file"]).read_bytes()
+    assert p.is_still(data) and not p.is_still((VECTORS / "delta_raw.bin").read_bytes())
+    for bad in (data[:6], data[:4] + b"\xff\xff\xff\x7f" + data[8:], data[:8] + b"[]" + data[10:],
+                data[:-len(still.png)] + b"GIF89a"):
+        with pytest.raises(p.ProtocolError):
+            p.decode_still(bad)
+
+
+def test_07_scene_and_still_builders_match_the_vectors():
+    assert json.loads(p.scene("bouncing")) == json.loads((VECTORS / "client_scene.json").read_text())
+    assert json.loads(p.still(16)) == json.loads((VECTORS / "client_still.json").read_text())

@@ -2,6 +2,7 @@
 flow control with a stalled client, sessions, bad input with the right close codes while
 another client keeps streaming, metrics and clean shutdown. Every loop is bounded in time."""
 import asyncio
+import io
 import json
 import signal
 import subprocess
@@ -422,3 +423,139 @@ def test_13_geometry_goes_to_the_client_that_asks_and_warps_back_to_the_still_im
     target = np.fromfile(out, dtype=np.uint8).reshape(H, W, 3).astype(float)
     rms = lambda image: float(np.sqrt(np.mean((image.astype(float) - target) ** 2)))
     assert rms(warp.warp(pixels, points, moved)) < rms(pixels), (rms(warp.warp(pixels, points, moved)), rms(pixels))
+
+
+def scene_server(*extra):
+    return LiveServer(str(ROOT / "scenes"), *extra, width=W, height=H)
+
+
+async def wait_for_text(client, kind, seconds=60, steer=False):
+    """Pumps until a text message of this type arrives; returns it."""
+    deadline = time.monotonic() + seconds
+    while time.monotonic() < deadline:
+        seen = len(client.texts)
+        await client.pump(0.2, steer=steer)
+        for t in client.texts[seen:]:
+            if t["type"] == kind:
+                return t
+    raise AssertionError(f"no {kind} message in {seconds} s: {[t['type'] for t in client.texts]}")
+
+
+def test_14_a_session_switches_scenes_by_name_and_both_clients_follow(tmp_path):
+    """serve a folder: the hello lists its scenes (default first); a scene message switches the
+    whole session, both its clients get the new scene's hello and its still picture; an unknown
+    name or a path is refused with what is served, and the session goes on unchanged."""
+    s = scene_server()
+    try:
+        async def go():
+            a = await Client.open(s.ws, "zstd", session="pick")
+            b = await Client.open(s.ws, "zstd", session="pick")
+            names = a.hello["scenes"]
+            assert names[0] == "default" and "bouncing" in names and "knot" in names, names
+            assert a.hello["scene"]["name"] == "default"
+            assert a.hello["scene"]["camera"]["fov"] == a.hello["camera"]["fov"]
+            for bad in ("knto", "../scenes/knot.json", "/etc/passwd"):
+                await a.ws.send(p.scene(bad))
+                error = await wait_for_text(a, "error")
+                assert error["for"] == "scene" and error["field"] == "name", error
+                if bad == "knto":
+                    assert "did you mean \"knot\"" in error["message"] and "default, " in error["message"], error
+                a.texts.clear()
+            await a.ws.send(p.scene("knot"))
+            hellos = await asyncio.gather(wait_for_text(a, "hello"), wait_for_text(b, "hello"))
+            for h in hellos:
+                assert h["scene"]["name"] == "knot" and (h["width"], h["height"]) == (W, H), h
+            await asyncio.gather(a.pump(1.5), b.pump(1.5))
+            await a.ws.close()
+            await b.ws.close()
+            return hellos[0], a.fb.pixels.copy(), b.fb.pixels.copy()
+
+        hello, pixels_a, pixels_b = run(go())
+        out = tmp_path / "knot.png"
+        subprocess.run([str(BUILD / "bin" / "frameless"), "render", str(ROOT / "scenes" / "knot.json"), "-o", str(out),
+                        "--width", str(W), "--height", str(H)], check=True, capture_output=True)
+        want = np.asarray(Image.open(out).convert("RGB"))
+        assert np.array_equal(pixels_a, want), f"max diff {np.abs(pixels_a.astype(int) - want).max()}"
+        assert np.array_equal(pixels_b, want)
+        # "knto" and "knot"; the paths were refused by the message check before any lookup.
+        assert s.metrics()["frameless_scene_switches_total"] == 2
+    finally:
+        assert s.stop() == 0
+
+
+def test_15_a_still_equals_frameless_render_of_its_camera(server, tmp_path):
+    """A still at 4 spp of the view a client steered to is `frameless render --spp 4` of the
+    camera its metadata names, byte for byte; progress is reported on the way."""
+    async def go():
+        c = await Client.open(server.ws, "zstd")
+        await c.send_camera(0.3)
+        await c.pump(0.5)
+        got = []
+        await c.ws.send(p.still(4))
+        deadline = time.monotonic() + 60
+        while not got and time.monotonic() < deadline:
+            m = await next_message(c, 0.5)
+            if isinstance(m, bytes) and p.is_still(m):
+                got.append(p.decode_still(m))
+            elif isinstance(m, bytes):
+                await c.ws.send(p.ack(p.decode_delta(m).sequence))
+            elif m is not None:
+                c.texts.append(p.parse_server_message(m))
+        await c.ws.close()
+        return got, c.texts, c.hello
+
+    got, texts, hello = run(go())
+    assert got, f"no still in 60 s: {texts}"
+    still = got[0]
+    meta = still.metadata
+    assert (meta["width"], meta["height"], meta["samples"], meta["scene"]) == (W, H, 4, "default"), meta
+    assert abs(meta["camera"]["eye"][0] - (hello["camera"]["eye"][0] + 0.3)) < 1e-5, (meta, hello["camera"])
+    camera = tmp_path / "camera.json"
+    camera.write_text(json.dumps({k: meta["camera"][k] for k in ("eye", "look_at", "up", "fov")}))
+    out = tmp_path / "render.png"
+    subprocess.run([str(BUILD / "bin" / "frameless"), "render", "--camera", str(camera), "--spp", "4", "-o", str(out),
+                    "--width", str(W), "--height", str(H), "--time", str(meta["scene_time"])], check=True,
+                   capture_output=True)
+    assert np.array_equal(np.asarray(Image.open(io.BytesIO(still.png)).convert("RGB")),
+                          np.asarray(Image.open(out).convert("RGB")))
+    assert meta["rays"] >= W * H * 4 and meta["seconds"] > 0
+
+
+def test_16_still_abuse_is_refused_and_a_client_leaving_mid_still_harms_no_one(server):
+    """Too many samples for the size, a second still while one renders, and a client that
+    leaves with its still unfinished: errors for the first two, the still dropped for the last;
+    a bystander streams on throughout."""
+    async def go():
+        bystander = await Client.open(server.ws, "zstd")
+        c = await Client.open(server.ws, "zstd")
+        await c.ws.send(json.dumps({"type": "still", "samples": 257}))
+        assert (await wait_for_text(c, "error"))["field"] == "samples"
+        c.texts.clear()
+        # 96x64 at 256 spp is within 2^25 samples: taken; a second one while it renders is not.
+        await c.ws.send(p.still(256))
+        await c.ws.send(p.still(1))
+        error = await wait_for_text(c, "error")
+        assert error["code"] == "bad_state" and error["for"] == "still", error
+        progress = await wait_for_text(c, "still_progress")
+        assert 0 <= progress["rows_done"] <= progress["rows"] == H, progress
+        await c.ws.close()  # its still is dropped
+        got = await bystander.pump(1.0, steer=True)
+        assert got, "the bystander streams on"
+        # A new client gets a still at once: the dropped one no longer holds the renderer.
+        d = await Client.open(server.ws, "zstd")
+        await d.ws.send(p.still(1))
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline:
+            m = await next_message(d, 0.5)
+            if isinstance(m, bytes) and p.is_still(m):
+                break
+            if isinstance(m, bytes):
+                await d.ws.send(p.ack(p.decode_delta(m).sequence))
+        else:
+            raise AssertionError("no still for the next client")
+        await d.ws.close()
+        await bystander.ws.close()
+
+    run(go())
+    values = server.wait_for_metrics(lambda v: v["frameless_stills_rendered_total"] >= 1)
+    assert values["frameless_stills_refused_total"] == 1, values

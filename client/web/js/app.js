@@ -47,14 +47,26 @@ client.onstate = (s, detail) => {
   if (s === 'streaming') { streamedOnce = true; retryAt = 0; lastClose = ''; }
   showOffline();
 };
-client.onclosed = (code, reason) => { lastClose = code ? `${code}${reason ? ` ${reason}` : ''}` : ''; retryAt = 0; };
+client.onclosed = (code, reason) => {
+  lastClose = code ? `${code}${reason ? ` ${reason}` : ''}` : '';
+  retryAt = 0;
+  $('render-still').disabled = false;  // a still in progress is lost with the connection
+  $('still-status').textContent = '';
+};
 client.transport.onretry = (ms) => { retryAt = performance.now() + ms; };
 client.onerror = (e) => { state.errors.push(String(e.message || e)); console.warn(e); };
 client.onhello = (h) => {
   display.resize(h.width, h.height);
-  const camera = { eye: h.camera.eye, lookAt: h.camera.look_at, up: h.camera.up, fov: h.camera.fov };
+  const toControls = (c) => ({ eye: c.eye, lookAt: c.look_at, up: c.up, fov: c.fov });
+  const camera = toControls(h.camera);
+  // Home is the scene's own camera (the session's may have moved since it began).
+  const homeCamera = h.scene.camera ? toControls(h.scene.camera) : camera;
   if (!controls) controls = new CameraControls(canvas, camera, { bounds: h.scene.bounds });
-  else controls.set(camera, { home: true, bounds: h.scene.bounds });
+  controls.set(camera, { homeCamera, bounds: h.scene.bounds });
+  // The scenes this server serves; the picker shows only when there is a choice.
+  const scenes = h.scenes || [h.scene.name];
+  $('scene').replaceChildren(...scenes.map((name) => new Option(name, name, false, name === h.scene.name)));
+  $('scene-label').hidden = scenes.length < 2;
   $('alpha').value = h.settings.alpha;
   $('alpha-value').textContent = h.settings.alpha;
   $('jitter').checked = h.settings.jitter;
@@ -67,8 +79,8 @@ client.onhello = (h) => {
   // The menu offers what this server encodes (the hello's list), with the one in use selected.
   const menu = $('encoding');
   menu.replaceChildren(...h.encodings.map((name) => new Option(name, name, false, name === h.encoding)));
-  Object.assign(state, { session: h.session, width: h.width, height: h.height,
-                         hello: { camera: h.camera, bounds: h.scene.bounds } });
+  Object.assign(state, { session: h.session, width: h.width, height: h.height, scene: h.scene.name,
+                         hello: { camera: h.camera, bounds: h.scene.bounds, sceneCamera: h.scene.camera } });
   followWindow();
 };
 client.ondelta = (delta, rgb) => { display.apply(delta, rgb); state.deltas += 1; state.reflectedSeq = client.reflectedSeq; };
@@ -191,6 +203,44 @@ $('save-png').addEventListener('click', () => {
     setTimeout(() => URL.revokeObjectURL(link.href), 10000);
   }, 'image/png');
 });
+// Scenes by name: the picker, and N for the next one.
+$('scene').addEventListener('change', (e) => client.switchScene(e.target.value));
+canvas.addEventListener('keydown', (e) => {
+  if (e.key.toLowerCase() !== 'n' || !client.hello || !client.hello.scenes || client.hello.scenes.length < 2) return;
+  const names = client.hello.scenes;
+  client.switchScene(names[(names.indexOf(client.hello.scene.name) + 1) % names.length]);
+});
+
+// Stills rendered by the server at N samples per pixel, from the view shown; saved as a PNG.
+const stillStatus = (text) => { $('still-status').textContent = text; };
+$('render-still').addEventListener('click', () => {
+  const samples = Number($('still-samples').value);
+  if (client.requestStill(samples)) {
+    $('render-still').disabled = true;
+    stillStatus('rendering…');
+  }
+});
+client.onstillprogress = (m) => stillStatus(`${Math.round((100 * m.rows_done) / Math.max(1, m.rows))}%`);
+client.onstill = ({ metadata, png }) => {
+  $('render-still').disabled = false;
+  const m = metadata;
+  stillStatus(`${m.width}x${m.height}, ${m.samples} spp, ${m.seconds.toFixed(1)} s`);
+  state.still = { metadata: m, bytes: png.length, png: Array.from(png.subarray(0, 8)) };
+  const link = document.createElement('a');
+  link.href = URL.createObjectURL(new Blob([png], { type: 'image/png' }));
+  link.download = `frameless-${m.scene}-${m.width}x${m.height}-${m.samples}spp.png`;
+  link.click();
+  setTimeout(() => URL.revokeObjectURL(link.href), 10000);
+};
+client.onservererror = (m) => {
+  state.errors.push(`${m.code}: ${m.message}`);
+  if (m.for === 'still') {
+    $('render-still').disabled = false;
+    stillStatus(m.message.replace(/^still: /, ''));
+  }
+  if (m.for === 'scene' && client.hello) $('scene').value = client.hello.scene.name;
+};
+
 $('copy-camera').addEventListener('click', () => {
   if (!controls) return;
   const c = controls.camera;

@@ -71,10 +71,12 @@ export class CameraControls {
     element.addEventListener('blur', () => this.keys.clear());
   }
 
-  // Another client's camera, or a new hello's (home too, with home = true).
-  set(camera, { home = false, bounds } = {}) {
+  // Another client's camera, or a new hello's (home too, with home = true; or homeCamera, the
+  // hello's scene camera, where Home goes back to).
+  set(camera, { home = false, homeCamera = null, bounds } = {}) {
     this.camera = copy(camera);
-    if (home) this.home = copy(camera);
+    if (homeCamera) this.home = copy(homeCamera);
+    else if (home) this.home = copy(camera);
     if (bounds !== undefined) this.bounds = bounds;
   }
 

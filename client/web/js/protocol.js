@@ -175,6 +175,31 @@ export const cameraMessage = (seq, time, c) =>
   JSON.stringify({ type: 'camera', seq, time, eye: c.eye, look_at: c.lookAt, up: c.up, fov: c.fov });
 export const settingsMessage = (members) => JSON.stringify({ type: 'settings', ...members });
 export const ack = (seq) => JSON.stringify({ type: 'ack', seq });
+export const sceneMessage = (name) => JSON.stringify({ type: 'scene', name });
+export const stillMessage = (samples) => JSON.stringify({ type: 'still', samples });
+
+// The still message (binary): magic FLS2, the metadata's length (uint32 LE), the metadata (JSON),
+// then a PNG file to the end.
+export const STILL_MAGIC = 'FLS2';
+export function isStill(buffer) {
+  const b = buffer instanceof Uint8Array ? buffer : new Uint8Array(buffer);
+  return b.length >= 4 && String.fromCharCode(b[0], b[1], b[2], b[3]) === STILL_MAGIC;
+}
+export function decodeStill(buffer) {
+  const b = buffer instanceof Uint8Array ? buffer : new Uint8Array(buffer);
+  if (b.length < 8 || !isStill(b)) throw new ProtocolError('not a still message');
+  const length = new DataView(b.buffer, b.byteOffset, b.byteLength).getUint32(4, true);
+  if (8 + length > b.length) throw new ProtocolError(`still metadata of ${length} bytes in a message of ${b.length}`);
+  let metadata;
+  try { metadata = JSON.parse(new TextDecoder('utf-8', { fatal: true }).decode(b.subarray(8, 8 + length))); } catch (e) {
+    throw new ProtocolError(`still metadata is not JSON: ${e.message}`);
+  }
+  if (typeof metadata !== 'object' || metadata === null || metadata.type !== 'still') throw new ProtocolError('still metadata is not a still object');
+  const png = b.subarray(8 + length);
+  const signature = [0x89, 0x50, 0x4e, 0x47, 0x0d, 0x0a, 0x1a, 0x0a];
+  if (png.length < 8 || signature.some((v, i) => png[i] !== v)) throw new ProtocolError("a still's image is not a PNG file");
+  return { metadata, png };
+}
 
 const REQUIRED = {
   hello: ['version', 'session', 'width', 'height', 'tile_size', 'tiles_x', 'tiles_y', 'encodings', 'max_unacked',
@@ -183,6 +208,7 @@ const REQUIRED = {
   settings: ['alpha', 'jitter', 'shadows', 'width', 'height'],
   stats: ['session_clients', 'render_pixels_per_s', 'deltas_sent', 'bytes_sent'],
   error: ['code', 'message'],
+  still_progress: ['rows_done', 'rows'],
 };
 
 export function parseServerMessage(text) {

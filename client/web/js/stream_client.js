@@ -24,6 +24,9 @@ export class StreamClient {
     this.onstate = () => {};
     this.onerror = () => {};
     this.onclosed = () => {};  // (code, reason) of the socket's close, before reconnecting
+    this.onstill = () => {};   // ({metadata, png}): the still asked for with requestStill()
+    this.onstillprogress = () => {};  // ({rows_done, rows})
+    this.onservererror = (m) => this.onerror(new Error(`${m.code}: ${m.message}`));  // an error message
     transport.onopen = () => {
       this.setState('awaiting_hello');
       transport.send(protocol.hello('frameless-web/1', this.encoding));
@@ -46,6 +49,10 @@ export class StreamClient {
   receive(data) {
     if (typeof data === 'string') return this.receiveText(data);
     if (this.state !== 'streaming') return;
+    if (protocol.isStill(data)) {
+      try { this.onstill(protocol.decodeStill(data)); } catch (e) { this.onerror(e); }
+      return;
+    }
     const bytes = data.byteLength;
     // Chain decodes so they finish in arrival order even when JPEG decoding is asynchronous.
     this.decoding = this.decoding.then(async () => {
@@ -72,8 +79,10 @@ export class StreamClient {
       this.oncamera({ eye: m.eye, lookAt: m.look_at, up: m.up, fov: m.fov });
     } else if (m.type === 'settings') {
       this.onsettings(m);
+    } else if (m.type === 'still_progress') {
+      this.onstillprogress(m);
     } else if (m.type === 'error') {
-      this.onerror(new Error(`${m.code}: ${m.message}`));
+      this.onservererror(m);
     }
   }
 
@@ -104,6 +113,17 @@ export class StreamClient {
     this.sentCameras.set(this.cameraSeq, time);
     if (this.sentCameras.size > 512) this.sentCameras.delete(this.sentCameras.keys().next().value);
     this.transport.send(protocol.cameraMessage(this.cameraSeq, time, camera));
+  }
+
+  // The session's scene, by a name of the hello's scenes; a new hello follows.
+  switchScene(name) {
+    if (this.state === 'streaming') this.transport.send(protocol.sceneMessage(name));
+  }
+
+  requestStill(samples) {
+    if (this.state !== 'streaming') return false;
+    this.transport.send(protocol.stillMessage(samples));
+    return true;
   }
 
   sendSettings(members) {

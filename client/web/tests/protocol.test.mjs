@@ -110,3 +110,27 @@ test('client message builders match the vectors', () => {
   assert.deepEqual(JSON.parse(protocol.ack(41)), JSON.parse(readFileSync(vectorsDir + 'client_ack.json', 'utf8')));
   assert.throws(() => protocol.parseServerMessage('{"type":"hello","version":1}'), protocol.ProtocolError);
 });
+
+test('the still vector decodes to its metadata and PNG; damaged ones are refused', () => {
+  const v = vectors.find((x) => x.kind === 'still');
+  const data = read(v.file);
+  assert.ok(protocol.isStill(data));
+  assert.ok(!protocol.isStill(read('delta_raw.bin')));
+  const still = protocol.decodeStill(data);
+  assert.deepEqual(still.metadata, v.metadata);
+  assert.equal(still.png.length, v.png_bytes);
+  const length = data.length - v.png_bytes - 8;
+  const damaged = [
+    data.subarray(0, 6),
+    Uint8Array.from([...data.subarray(0, 4), 0xff, 0xff, 0xff, 0x7f, ...data.subarray(8)]),
+    Uint8Array.from([...data.subarray(0, 8), 0x5b, 0x5d, ...data.subarray(10)]),
+    Uint8Array.from([...data.subarray(0, 8 + length), 0x47, 0x49, 0x46, 0x38, 0x39, 0x61]),
+  ];
+  for (const bad of damaged) assert.throws(() => protocol.decodeStill(bad), protocol.ProtocolError);
+});
+
+test('scene and still builders match the vectors', () => {
+  const json = (name) => JSON.parse(readFileSync(vectorsDir + name, 'utf8'));
+  assert.deepEqual(JSON.parse(protocol.sceneMessage('bouncing')), json('client_scene.json'));
+  assert.deepEqual(JSON.parse(protocol.stillMessage(16)), json('client_still.json'));
+});

@@ -1,0 +1,44 @@
+// Scenes by name and the server's stills in the page:  node scenes_and_still.mjs URL OUT_DIR
+// Picks "knot" in the scene menu and waits for its hello; moves the camera, then H (back to the
+// knot's own camera); then "render still" at 4 spp (the download lands in OUT_DIR/still.png).
+// Prints {pickerHidden, scenes, after, homeCamera, sceneCamera, suggested, status, still, problems}.
+import { launchChromium } from './chromium.mjs';
+
+const [url, outDir] = process.argv.slice(2);
+const browser = await launchChromium();
+try {
+  const context = await browser.newContext({ acceptDownloads: true, viewport: { width: 900, height: 600 } });
+  const page = await context.newPage();
+  const problems = [];
+  page.on('pageerror', (e) => problems.push(e.message));
+  await page.goto(url);
+  await page.waitForFunction(() => window.frameless && window.frameless.deltas > 0 && window.frameless.camera, null,
+                             { timeout: 30000 });
+  const pickerHidden = await page.evaluate(() => document.getElementById('scene-label').hidden);
+  const scenes = await page.evaluate(() => [...document.getElementById('scene').options].map((o) => o.value));
+  await page.selectOption('#scene', 'knot');
+  await page.waitForFunction(() => window.frameless.scene === 'knot', null, { timeout: 30000 });
+  const after = await page.evaluate(() => ({ scene: window.frameless.scene, selected: document.getElementById('scene').value }));
+  // Drag, then H: the knot's own camera, not the default scene's.
+  const box = await page.locator('#view').boundingBox();
+  await page.mouse.move(box.x + box.width / 2, box.y + box.height / 2);
+  await page.mouse.down();
+  await page.mouse.move(box.x + box.width / 2 + 80, box.y + box.height / 2 + 30, { steps: 5 });
+  await page.mouse.up();
+  await page.keyboard.press('h');
+  await page.waitForFunction(() => {
+    const c = window.frameless.camera, s = window.frameless.hello.sceneCamera;
+    return c && s && c.eye.every((v, i) => Math.abs(v - s.eye[i]) < 1e-9);
+  }, null, { timeout: 10000 });
+  const homeCamera = await page.evaluate(() => window.frameless.camera);
+  const sceneCamera = await page.evaluate(() => window.frameless.hello.sceneCamera);
+  await page.selectOption('#still-samples', '4');
+  const [download] = await Promise.all([page.waitForEvent('download', { timeout: 60000 }), page.click('#render-still')]);
+  await download.saveAs(`${outDir}/still.png`);
+  const status = await page.evaluate(() => document.getElementById('still-status').textContent);
+  const still = await page.evaluate(() => window.frameless.still);
+  console.log(JSON.stringify({ pickerHidden, scenes, after, homeCamera, sceneCamera, suggested: download.suggestedFilename(),
+                               status, still, problems }));
+} finally {
+  await browser.close();
+}
