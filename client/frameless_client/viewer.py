@@ -47,10 +47,16 @@ class Network(threading.Thread):
     """Owns the connection; reconnects (backing off) until stopped. Shares with the GL thread:
     `lock` over the framebuffer, `camera` (the newest to send), `drawn_seq`, and `status`."""
 
-    def __init__(self, url, session, encoding, token=None, geometry=False):
+    def __init__(self, url, session, encoding, token=None, geometry=False, scene=None, still_out=None):
         super().__init__(daemon=True, name="frameless-network")
         self.url, self.session, self.encoding, self.token = url, session, encoding, token
         self.geometry = geometry
+        self.scene = scene  # the scene to show: the session is switched to it on connecting
+        self.scene_to_send = None  # from the GL thread (N)
+        self.still_to_request = None  # samples per pixel, from --still or S
+        self.still_out = still_out  # where a still is saved (default: named after it, here)
+        self.stills_saved: list[str] = []
+        self.size_to_send = None  # (width, height) the window asks for (--scale)
         self.lock = threading.Lock()
         self.stream: Stream | None = None
         self.camera = None
@@ -87,6 +93,9 @@ class Network(threading.Thread):
                     h = stream.hello
                     self.say(f"connected to {self.url}: session {h['session']}, {h['width']}x{h['height']}")
                     stream.on_text = self.on_text
+                    stream.on_still = self.on_still
+                    if self.scene and self.scene != h["scene"]["name"]:
+                        await stream.switch_scene(self.scene)
                     if self.geometry:
                         # Warping here makes the server's own reprojection redundant: in a View of
                         # its own this client turns it off (a shared session's is left to all).
@@ -116,6 +125,20 @@ class Network(threading.Thread):
             self.remote_camera = (message["eye"], message["look_at"], message["up"], message["fov"])
         elif message["type"] == "settings":
             self.settings = message
+        elif message["type"] == "hello":
+            self.say(f"session {message['session']}: {message['scene']['name']}, {message['width']}x{message['height']}")
+        elif message["type"] == "still_progress":
+            self.say(f"rendering a still: {100 * message['rows_done'] // max(1, message['rows'])}%")
+        elif message["type"] == "error":
+            print(f"frameless-view: the server says: {message['message']}", file=sys.stderr, flush=True)
+
+    def on_still(self, still):
+        m = still.metadata
+        path = self.still_out or f"frameless-{m['scene']}-{m['width']}x{m['height']}-{m['samples']}spp.png"
+        with open(path, "wb") as f:
+            f.write(still.png)
+        self.stills_saved.append(path)
+        self.say(f"saved a still ({m['width']}x{m['height']}, {m['samples']} spp, {m['seconds']:.1f} s) -> {path}")
 
     async def send_loop(self, stream):
         """The newest camera from the GL thread, and acknowledgements of what it drew."""
@@ -124,8 +147,19 @@ class Network(threading.Thread):
             if camera is not None:
                 await stream.send_camera(*camera)
             settings, self.settings_to_send = self.settings_to_send, {}
+            size, self.size_to_send = self.size_to_send, None
+            if size and size != (stream.hello["width"], stream.hello["height"]):
+                settings.update(width=size[0], height=size[1])
             if settings:
                 await stream.send_settings(**settings)
+            scene, self.scene_to_send = self.scene_to_send, None
+            if scene:
+                self.scene = scene
+                await stream.switch_scene(scene)
+            # A still of the scene asked for: after the switch to it, not of the one before.
+            if self.still_to_request and (not self.scene or stream.hello["scene"]["name"] == self.scene):
+                samples, self.still_to_request = self.still_to_request, None
+                await stream.request_still(samples)
             await stream.flush_acks()
             await asyncio.sleep(0.004)
 
@@ -135,13 +169,17 @@ class Network(threading.Thread):
 
 # Keys for run-time settings (the page's panel), beside the camera's (camera_controls.py).
 SETTING_KEYS = {"j": "jitter", "k": "shadows", "r": "reproject", "v": "warp here", "[": "alpha down", "]": "alpha up",
-                "c": "next encoding"}
+                "c": "next encoding", ",": "JPEG quality down", ".": "JPEG quality up", "n": "next scene",
+                "p": "render a still"}
 ALPHAS = [0.05, 0.1, 0.25, 0.5, 0.75, 1.0]
+STILL_SAMPLES = 16  # per pixel, for a still asked for by key
 
 
-def key_action(name: str | None, key_is_escape: bool, settings: dict | None, encoding: str, warping: bool):
-    """What a key press does to the settings: ("settings", members), ("warp", on), ("quit",) or
-    None. `settings` is the session's last settings message (None before one)."""
+def key_action(name: str | None, key_is_escape: bool, settings: dict | None, encoding: str, warping: bool,
+               hello: dict | None = None):
+    """What a key press does: ("settings", members), ("warp", on), ("scene", name), ("still",
+    samples), ("quit",) or None. `settings` is the session's last settings message (None before
+    one), `hello` the last hello (None before one)."""
     if key_is_escape:
         return ("quit",)
     name = (name or "").lower()
@@ -149,6 +187,14 @@ def key_action(name: str | None, key_is_escape: bool, settings: dict | None, enc
         return None
     if name == "v":
         return ("warp", not warping)
+    if name == "n":
+        scenes = (hello or {}).get("scenes") or []
+        if len(scenes) < 2:
+            return None
+        current = hello["scene"]["name"]
+        return ("scene", scenes[(scenes.index(current) + 1) % len(scenes)] if current in scenes else scenes[0])
+    if name == "p":
+        return ("still", STILL_SAMPLES) if hello else None
     if settings is None:
         return None
     if name in ("j", "k", "r"):
@@ -160,8 +206,29 @@ def key_action(name: str | None, key_is_escape: bool, settings: dict | None, enc
         higher = [a for a in ALPHAS if a > alpha + 1e-6]
         target = (lower[-1] if lower else ALPHAS[0]) if name == "[" else (higher[0] if higher else ALPHAS[-1])
         return ("settings", {"alpha": target})
+    if name in (",", "."):
+        quality = int(settings.get("jpeg_quality", 80))
+        return ("settings", {"jpeg_quality": max(10, quality - 10) if name == "," else min(100, quality + 10)})
     names = list(protocol.ENCODING_IDS)
     return ("settings", {"encoding": names[(names.index(encoding) + 1) % len(names)] if encoding in names else names[0]})
+
+
+def controls_for(hello: dict) -> CameraControls:
+    """Camera controls at the hello's camera, within its scene's bounds, Home at the scene's own
+    camera."""
+    c = hello["camera"]
+    controls = CameraControls(c["eye"], c["look_at"], c["up"], c["fov"], bounds=hello["scene"].get("bounds"))
+    home = hello["scene"].get("camera")
+    if home:
+        controls.home = (home["eye"], home["look_at"], home["up"], home["fov"])
+    return controls
+
+
+def render_size(framebuffer_size, scale: float, limits: dict) -> tuple[int, int]:
+    """--scale: the render size for a window of these pixels, within the hello's limits."""
+    clamp = lambda v, lo, hi: min(hi, max(lo, round(v)))
+    return (clamp(framebuffer_size[0] * scale, limits["min_width"], limits["max_width"]),
+            clamp(framebuffer_size[1] * scale, limits["min_height"], limits["max_height"]))
 
 
 def letterbox(image_size, target_size):
@@ -316,7 +383,8 @@ def settings_line(settings: dict | None, warping: bool) -> str:
     on = lambda v: "on" if v else "off"
     return (f"alpha {settings.get('alpha', 1):g} [ ]  jitter {on(settings.get('jitter'))} J  shadows "
             f"{on(settings.get('shadows'))} K  reproject {on(settings.get('reproject'))} R  warp here {on(warping)} V  "
-            f"{settings.get('encoding', '?')} C  |  Esc quits")
+            f"{settings.get('encoding', '?')} C  q {settings.get('jpeg_quality', '?')} , .  |  N scene  P still  "
+            f"Esc quits")
 
 
 def save_screenshot(target, path):
@@ -345,7 +413,7 @@ def run_headless(network: Network, args) -> int:
     renderer, hud = Renderer(ctx, warp=not args.no_warp), Hud()
     fbo = None
     deadline = time.monotonic() + args.seconds if args.seconds else None
-    while (deadline is None or time.monotonic() < deadline) and not network.refused:
+    while (deadline is None or time.monotonic() < deadline) and not network.refused and not still_done(network, args):
         renderer.upload(network)
         if renderer.texture is not None and (fbo is None or fbo.size != renderer.texture.size):
             fbo = ctx.simple_framebuffer(renderer.texture.size)
@@ -355,6 +423,11 @@ def run_headless(network: Network, args) -> int:
             print(f"frameless-view: {hud.text}", flush=True)
         time.sleep(1 / 60)
     return finish(network, fbo, args)
+
+
+def still_done(network, args) -> bool:
+    """--still without --seconds: the viewer's work ends once the still is saved."""
+    return bool(args.still and not args.seconds and network.stills_saved)
 
 
 def finish(network, target, args) -> int:
@@ -401,13 +474,24 @@ def run_window(network: Network, args) -> int:
     controls: CameraControls | None = None
     keys, drag = set(), {"last": None, "mode": None}
     sized_for = (width, height)
+    hello_seen = None
+    asked_for, window_changed = [None], [0.0]  # --scale: the size last asked for; when the window last changed
+
+    def on_resize(win, w, h):
+        window_changed[0] = time.monotonic()
 
     def apply_key(name, escape):
-        action = key_action(name, escape, network.settings, network.encoding, renderer.warp_enabled)
+        stream = network.stream
+        action = key_action(name, escape, network.settings, network.encoding, renderer.warp_enabled,
+                            stream.hello if stream is not None else None)
         if action is None:
             return False
         if action[0] == "quit":
             glfw.set_window_should_close(window, True)
+        elif action[0] == "scene":
+            network.scene_to_send = action[1]
+        elif action[0] == "still":
+            network.still_to_request = action[1]
         elif action[0] == "settings":
             network.settings_to_send.update(action[1])
             if "encoding" in action[1]:
@@ -457,23 +541,28 @@ def run_window(network: Network, args) -> int:
     glfw.set_cursor_pos_callback(window, on_cursor)
     glfw.set_scroll_callback(window, on_scroll)
     glfw.set_key_callback(window, on_key)
+    glfw.set_framebuffer_size_callback(window, on_resize)
 
     start = last = time.monotonic()
-    while not glfw.window_should_close(window) and not network.refused:
+    while not glfw.window_should_close(window) and not network.refused and not still_done(network, args):
         now = time.monotonic()
         if args.seconds and now - start >= args.seconds:
             break
         glfw.poll_events()
         stream = network.stream
         if stream is not None and stream.hello is not None:
-            c = stream.hello["camera"]
-            if controls is None:
-                controls = CameraControls(c["eye"], c["look_at"], c["up"], c["fov"],
-                                          bounds=stream.hello["scene"].get("bounds"))
+            if stream.hello is not hello_seen:
+                # A new hello (connected, resized, or another scene): its camera, bounds and home.
+                hello_seen = stream.hello
+                controls = controls_for(hello_seen)
             size = (stream.hello["width"], stream.hello["height"])
-            if size != sized_for and not args.size:
+            if size != sized_for and not args.size and not args.scale:
                 glfw.set_window_size(window, *size)  # one window pixel per image pixel
                 sized_for = size
+            if args.scale and not network.session:
+                wanted = render_size(glfw.get_framebuffer_size(window), args.scale, stream.hello["limits"])
+                if wanted != asked_for[0] and now - window_changed[0] >= 0.25:
+                    network.size_to_send = asked_for[0] = wanted
         if controls is not None:
             if network.remote_camera is not None:
                 controls.set(*network.remote_camera)
@@ -521,12 +610,25 @@ def main(argv=None) -> int:
     parser.add_argument("--no-warp", action="store_true",
                         help="show the server's pixels as they are, without asking for geometry and warping "
                              "them to the camera shown now")
+    parser.add_argument("--scale", type=float, metavar="F",
+                        help="the render size follows the window: its pixels times F (0.1 to 1; a session of its own "
+                             "only). Default: the server's size, the window one pixel per image pixel")
+    parser.add_argument("--scene", help="show this scene (one the server serves, by name)")
+    parser.add_argument("--still", type=int, metavar="SPP",
+                        help="have the server render a still of the view at SPP samples per pixel once connected")
+    parser.add_argument("--still-out", metavar="OUT.png",
+                        help="where a still is saved (default: frameless-SCENE-WxH-SPPspp.png here)")
     args = parser.parse_args(argv)
+    if args.scale is not None and not 0.1 <= args.scale <= 1:
+        parser.error("--scale is between 0.1 and 1")
+    if args.still is not None and not 1 <= args.still <= 256:
+        parser.error("--still is 1 to 256 samples per pixel")
     if args.screenshot and not args.seconds:
         parser.error("--screenshot needs --seconds")
     args.url, session, token = websocket_url(args.url)
     network = Network(args.url, args.session or session, args.encoding, args.token or token,
-                      geometry=not args.no_warp)
+                      geometry=not args.no_warp, scene=args.scene, still_out=args.still_out)
+    network.still_to_request = args.still
     network.start()
     try:
         if args.headless or not os.environ.get("DISPLAY"):

@@ -92,6 +92,19 @@ def test_02b_a_window_of_another_shape_letterboxes_and_draws_its_hud(server, tmp
     assert np.array_equal(with_hud[-40:, 240:], plain[-40:, 240:]), "and nothing else"
 
 
+def test_02f_with_scale_the_render_size_follows_the_window(server, tmp_path):
+    """--scale 0.5 in a 320x200 window: the viewer asks its session for 160x100 and shows it."""
+    if not shutil.which("xvfb-run"):
+        pytest.fail("xvfb-run missing: run deploy/install-deps.sh")
+    shot = tmp_path / "shot.png"
+    r = subprocess.run(["xvfb-run", "-a", "-s", "-screen 0 1280x800x24", str(VIEW), server.ws, "--screenshot",
+                        str(shot), "--seconds", "8", "--size", "320x200", "--scale", "0.5", "--no-hud"],
+                       capture_output=True, text=True, timeout=90)
+    assert r.returncode == 0, r.stderr
+    assert ", 160x100" in r.stderr, r.stderr
+    assert Image.open(shot).size == (320, 200)
+
+
 def test_02c_keys_map_to_settings_and_quit():
     from frameless_client.viewer import key_action, letterbox
     settings = {"alpha": 0.5, "jitter": False, "shadows": True, "reproject": True, "encoding": "zstd"}
@@ -107,9 +120,49 @@ def test_02c_keys_map_to_settings_and_quit():
     assert key_action("v", False, None, "zstd", True) == ("warp", False)
     assert key_action("j", False, None, "zstd", True) is None, "no settings known yet"
     assert key_action("w", False, settings, "zstd", True) is None, "W flies"
+    assert key_action(".", False, {**settings, "jpeg_quality": 80}, "jpeg", True) == ("settings", {"jpeg_quality": 90})
+    assert key_action(",", False, {**settings, "jpeg_quality": 10}, "jpeg", True) == ("settings", {"jpeg_quality": 10})
+    hello = {"scenes": ["default", "knot", "teapot"], "scene": {"name": "teapot"}}
+    assert key_action("n", False, settings, "zstd", True, hello) == ("scene", "default"), "N wraps round"
+    assert key_action("n", False, settings, "zstd", True, {**hello, "scenes": ["default"]}) is None
+    assert key_action("p", False, settings, "zstd", True, hello) == ("still", 16)
+    assert key_action("p", False, settings, "zstd", True, None) is None, "not before a hello"
     assert letterbox((160, 120), (320, 120)) == (80, 0, 160, 120)
     assert letterbox((160, 120), (160, 240)) == (0, 60, 160, 120)
     assert letterbox((160, 120), (640, 480)) == (0, 0, 640, 480)
+
+
+def test_02d_controls_and_render_size_follow_the_hello_and_the_window():
+    from frameless_client.viewer import controls_for, render_size
+    hello = {"camera": {"eye": [1, 2, 3], "look_at": [0, 0, 0], "up": [0, 1, 0], "fov": 30},
+             "scene": {"name": "x", "bounds": {"min": [-1, 0, -1], "max": [1, 1, 1]},
+                       "camera": {"eye": [0, 1, 5], "look_at": [0, 0, 0], "up": [0, 1, 0], "fov": 40}}}
+    c = controls_for(hello)
+    assert c.camera() == ([1.0, 2.0, 3.0], [0.0, 0.0, 0.0], [0.0, 1.0, 0.0], 30.0)
+    c.reset()
+    assert c.camera() == ([0.0, 1.0, 5.0], [0.0, 0.0, 0.0], [0.0, 1.0, 0.0], 40.0), "Home: the scene's own camera"
+    limits = {"min_width": 16, "min_height": 16, "max_width": 3840, "max_height": 2160}
+    assert render_size((800, 600), 0.5, limits) == (400, 300)
+    assert render_size((20, 10), 0.5, limits) == (16, 16)
+    assert render_size((9000, 9000), 1.0, limits) == (3840, 2160)
+
+
+def test_02e_a_still_of_another_scene_by_option(tmp_path):
+    """--scene switches the viewer's session to a scene the server serves, --still asks for a
+    still of it once shown and exits when it is saved: `frameless render` of its camera."""
+    server = LiveServer(str(ROOT / "scenes"), width=W, height=H)
+    out = tmp_path / "still.png"
+    try:
+        r = subprocess.run([str(VIEW), server.ws, "--headless", "--scene", "knot", "--still", "2", "--still-out", str(out)],
+                           capture_output=True, text=True, timeout=120)
+    finally:
+        server.stop()
+    assert r.returncode == 0, r.stderr
+    assert "saved a still" in r.stderr, r.stderr
+    want = tmp_path / "want.png"
+    subprocess.run([str(BUILD / "bin" / "frameless"), "render", str(ROOT / "scenes" / "knot.json"), "-o", str(want),
+                    "--width", str(W), "--height", str(H), "--spp", "2"], check=True, capture_output=True)
+    assert np.array_equal(np.asarray(Image.open(out).convert("RGB")), np.asarray(Image.open(want).convert("RGB")))
 
 
 def free_port():
