@@ -17,6 +17,7 @@ add_library(frameless_core STATIC
   util/input_file.cpp
   util/stderr_capture.cpp
   util/isolated_call.cpp
+  util/progress.cpp
   embree/device.cpp
   scene/camera.cpp
   scene/camera_path.cpp
@@ -91,6 +92,7 @@ target_compile_definitions(frameless PRIVATE FRAMELESS_SOURCE_DIR="${PROJECT_SOU
 add_executable(frameless_tests
   util/json_reader_test.cpp
   util/isolated_call_test.cpp
+  util/progress_test.cpp
   scene/camera_test.cpp
   scene/scene_test.cpp
   scene/scene_file_test.cpp

@@ -6,6 +6,7 @@
 #include "bench/bench.h"
 #include "cmd/commands.h"
 #include "cmd/scene_argument.h"
+#include "util/progress.h"
 
 namespace frameless::cmd {
 namespace {
@@ -43,7 +44,10 @@ void print_table(const nlohmann::json& j) {
 }
 
 int run_bench_command(const BenchArguments& a) {
-  std::shared_ptr<const Scene> scene = std::make_shared<Scene>(load_scene_argument(a.scene, a.overrides));
+  std::shared_ptr<const Scene> scene = [&] {
+    progress::Display display;  // a large scene's load and build
+    return std::make_shared<Scene>(load_scene_argument(a.scene, a.overrides));
+  }();
   bench::BenchOptions o;
   o.mode = a.mode == "sync" ? engine::Mode::sync : engine::Mode::frameless;
   o.shading = a.shading == "eyelight" ? Shading::eyelight : Shading::full;

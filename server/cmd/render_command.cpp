@@ -10,6 +10,7 @@
 #include "cmd/scene_argument.h"
 #include "render/still.h"
 #include "scene/camera_path.h"
+#include "util/progress.h"
 #include "util/user_error.h"
 
 namespace frameless::cmd {
@@ -91,9 +92,9 @@ int run_camera_path(const RenderOptions& o, const Scene& scene, StillSettings s)
     seconds += r.seconds;
     rays += r.rays;
   }
-  fmt::print("rendered {} frames of \"{}\" at {}x{}, {} spp, {} threads in {:.3f} s ({:.2f} Mrays/s) -> {}\n",
-             frames.size(), scene.name, s.width, s.height, s.samples_per_pixel, s.threads, seconds,
-             seconds > 0 ? double(rays.total()) / seconds * 1e-6 : 0.0, o.output);
+  fmt::print("rendered {} frames of \"{}\" at {}x{}, {} spp, {} threads in {:.3f} s ({}) -> {}\n", frames.size(),
+             scene.name, s.width, s.height, s.samples_per_pixel, s.threads, seconds,
+             progress::format_rate(seconds > 0 ? double(rays.total()) / seconds : 0.0, "rays"), o.output);
   return 0;
 }
 
@@ -101,6 +102,7 @@ int run_render(const RenderOptions& o) {
   if (o.camera_path.empty()) check_output_path(o.output);
   else if (!is_raw_output(o.output))
     throw UserError({o.output, ""}, "a camera path renders into one raw file: name it *.rgb");
+  progress::Display display;  // the load's and the render's progress, when either takes a while
   Scene scene = load_scene_argument(o.scene, o.overrides);
   StillSettings s;
   s.width = o.width ? o.width : scene.settings.width;
@@ -111,8 +113,9 @@ int run_render(const RenderOptions& o) {
   if (!o.camera_path.empty()) return run_camera_path(o, scene, s);
   StillResult r = render_still(scene, chosen_camera(o, scene), s);
   write_image(r.image, o.output);
-  fmt::print("rendered \"{}\" at {}x{}, {} spp, {} threads in {:.3f} s ({:.2f} Mrays/s) -> {}\n", scene.name, s.width,
-             s.height, s.samples_per_pixel, s.threads, r.seconds, double(r.rays.total()) / r.seconds * 1e-6, o.output);
+  fmt::print("rendered \"{}\" at {}x{}, {} spp, {} threads in {:.3f} s ({}) -> {}\n", scene.name, s.width, s.height,
+             s.samples_per_pixel, s.threads, r.seconds, progress::format_rate(double(r.rays.total()) / r.seconds, "rays"),
+             o.output);
   return 0;
 }
 

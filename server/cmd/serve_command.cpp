@@ -10,6 +10,7 @@
 #include "net/protocol.h"
 #include "net/server.h"
 #include "util/log.h"
+#include "util/progress.h"
 #include "util/user_error.h"
 
 namespace frameless::cmd {
@@ -49,7 +50,10 @@ int run_serve(ServeArguments& a) {
     log::warning("serving {} without a token (--insecure-no-token): anyone who can reach the port may connect",
                  a.bind);
 
-  SceneCatalog scenes = load_scene_catalog(a.scenes);
+  SceneCatalog scenes = [&] {
+    progress::Display display;  // a large scene's load and build, while nothing is served yet
+    return load_scene_catalog(a.scenes);
+  }();
   const SceneCatalog::Entry first = scenes.first();
   const Scene* scene = first.scene.get();
   // The first scene's own render size unless told otherwise, within what a View may be.

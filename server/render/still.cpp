@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "util/check.h"
+#include "util/progress.h"
 
 namespace frameless {
 
@@ -28,6 +29,7 @@ StillResult render_still(const Scene& scene, const CameraSpec& camera_spec, cons
   std::atomic<int> next_row{0};
   std::vector<RayCounts> counts(static_cast<size_t>(threads));
   const int n = settings.samples_per_pixel;
+  progress::Task task("rendering", uint64_t(settings.height), "rows");
 
   auto work = [&](int thread) {
     SampleContext local;
@@ -50,6 +52,7 @@ StillResult render_still(const Scene& scene, const CameraSpec& camera_spec, cons
         for (int k = 0; k < count; ++k) result.image.at(x0 + k, y) = n == 1 ? sum[k] : sum[k] / float(n);
       }
       if (progress) progress->rows_done.fetch_add(1, std::memory_order_relaxed);
+      task.add(1);
     }
     counts[size_t(thread)] = local.counts;
   };

@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <glm/geometric.hpp>
@@ -10,6 +11,7 @@
 #include "scene/bezier_patch.h"
 #include "scene/spline_geometry.h"
 #include "util/check.h"
+#include "util/progress.h"
 #include "util/orthonormal_basis.h"
 #include "util/user_error.h"
 
@@ -163,8 +165,24 @@ LightBeam make_beam(const Light& light, const Bounds& bounds, int rays) {
 
 }  // namespace
 
+namespace {
+
+// Embree's build progress (a fraction, from its build threads) into a progress task.
+bool report_build(void* task, double fraction) {
+  auto* t = static_cast<progress::Task*>(task);
+  t->set(uint64_t(std::clamp(fraction, 0.0, 1.0) * 1000.0));
+  return true;  // never cancel
+}
+
+}  // namespace
+
 Scene SceneBuilder::finish() {
-  rtcCommitScene(scene_.rtc_scene_.get());
+  {
+    progress::Task task(fmt::format("BVH of {} primitives", scene_.primitive_count_), 1000, "");
+    rtcSetSceneProgressMonitorFunction(scene_.rtc_scene_.get(), report_build, &task);
+    rtcCommitScene(scene_.rtc_scene_.get());
+    rtcSetSceneProgressMonitorFunction(scene_.rtc_scene_.get(), nullptr, nullptr);
+  }
   if (RTCError e = rtcGetDeviceError(scene_.device_.get()); e != RTC_ERROR_NONE) throw_embree_error(e, "the scene's BVH");
   for (Scene::GeometryRecord& g : scene_.geometries_)
     g.textured = std::visit([](const auto& m) { return m.texture >= 0; }, scene_.materials.at(g.material));

@@ -8,6 +8,7 @@
 #include <fstream>
 
 #include "util/input_file.h"
+#include "util/progress.h"
 #include "util/splitmix64.h"
 #include "util/user_error.h"
 
@@ -57,10 +58,13 @@ std::vector<glm::vec4> generate_sphere_set(const SphereSetRecipe& recipe) {
   SplitMix64 rng(recipe.seed);
   std::vector<glm::vec4> spheres(recipe.count);
   glm::vec3 extent = recipe.upper - recipe.lower;
-  for (glm::vec4& s : spheres) {
+  progress::Task task("generating spheres", recipe.count, "spheres");
+  constexpr size_t kReportEvery = size_t(1) << 16;
+  for (size_t i = 0; i < spheres.size(); ++i) {
     float x = rng.uniform(), y = rng.uniform(), z = rng.uniform(), r = rng.uniform();
-    s = glm::vec4(recipe.lower + extent * glm::vec3(x, y, z),
-                  recipe.min_radius + (recipe.max_radius - recipe.min_radius) * r);
+    spheres[i] = glm::vec4(recipe.lower + extent * glm::vec3(x, y, z),
+                           recipe.min_radius + (recipe.max_radius - recipe.min_radius) * r);
+    if ((i + 1) % kReportEvery == 0) task.set(i + 1);
   }
   return spheres;
 }

@@ -318,3 +318,49 @@ def test_23_a_view_is_reproduced_by_its_camera_json_or_flags(run_frameless, tmp_
                        (["--camera", tmp_path / "missing.json"], "missing.json: does not exist")):
         r = run_frameless("render", "-o", tmp_path / "x.png", *args)
         assert r.returncode == 2 and says in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
+
+
+def test_24_long_work_shows_its_progress_on_a_terminal_and_in_log_lines_otherwise(frameless_bin, tmp_path):
+    """A render of a few seconds: on a terminal a bar redrawn in place (percentage, rate, time
+    left) ended by "done in"; with stderr a pipe, log lines instead; a quick render shows none.
+    The rate is scaled to its size ("M rays/s", never "0.00 Mrays/s")."""
+    import pty
+    import re
+    import subprocess
+    args = [str(frameless_bin), "render", "-o", str(tmp_path / "big.png"), "--width", "1024", "--height", "1024",
+            "--spp", "4", "--threads", "1"]
+    primary, secondary = pty.openpty()
+    try:
+        r = subprocess.run(args, stdout=subprocess.PIPE, stderr=secondary, timeout=300, text=True)
+        os.close(secondary)
+        secondary = None
+        terminal = b""
+        while True:
+            try:
+                chunk = os.read(primary, 65536)
+            except OSError:  # the pty is drained once its other end closed
+                break
+            if not chunk:
+                break
+            terminal += chunk
+    finally:
+        if secondary is not None:
+            os.close(secondary)
+        os.close(primary)
+    assert r.returncode == 0
+    text = terminal.decode()
+    frames = [f for f in text.split("\r") if f.strip()]
+    assert len(frames) >= 2 and all("rendering [" in f for f in frames), text
+    assert "%" in frames[0] and "rows/s" in frames[0] and "left" in frames[0], frames[0]
+    assert "100%" in frames[-1] and "done in" in frames[-1] and text.endswith("\n"), frames[-1]
+    assert re.search(r"\(\d+\.\d\d M rays/s\)", r.stdout), r.stdout
+
+    piped = subprocess.run(args, capture_output=True, text=True, timeout=300)
+    lines = piped.stderr.splitlines()
+    assert lines and lines[0].startswith("frameless info: rendering ") and "%" in lines[0], piped.stderr
+    assert lines[-1].startswith("frameless info: rendering: done in"), piped.stderr
+    assert "\r" not in piped.stderr and "\033" not in piped.stderr
+
+    quick = subprocess.run([str(frameless_bin), "render", "-o", str(tmp_path / "small.png"), "--width", "32",
+                            "--height", "32"], capture_output=True, text=True, timeout=60)
+    assert quick.returncode == 0 and quick.stderr == "", quick.stderr
