@@ -98,8 +98,9 @@ class PageStates:
 
 
 def test_02_the_page_reconnects_after_the_server_restarts(chromium, tmp_path):
-    """Each step waits for the page to get there (streaming, noticing the loss, streaming again),
-    never a fixed time."""
+    """A page in a shared session: each step waits for the page to get there (streaming,
+    noticing the loss, streaming again), never a fixed time. The overlay keeps the close that
+    ended the stream (1001, the server shutting down) while its retries find no server."""
     import socket
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
@@ -108,7 +109,7 @@ def test_02_the_page_reconnects_after_the_server_restarts(chromium, tmp_path):
              "--threads", "2"]
     server = subprocess.Popen(serve, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     viewer = subprocess.Popen(["node", str(pathlib.Path(__file__).with_name("reconnect_viewer.mjs")),
-                               f"http://127.0.0.1:{port}/", "150"], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                               f"http://127.0.0.1:{port}/?session=shared", "150"], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                               stderr=subprocess.PIPE, text=True, cwd=ROOT)
     states = PageStates(viewer)
     try:
@@ -118,8 +119,11 @@ def test_02_the_page_reconnects_after_the_server_restarts(chromium, tmp_path):
         down = states.wait_for("noticed the server going away", lambda s: s.get("connection") == "connecting")
         # It says so over the dimmed, stale picture, with the close code and a retry countdown.
         counting = states.wait_for("showed the retry countdown", lambda s: "retrying in" in (s.get("offline") or ""))
-        assert counting["dimmed"] and counting["offline"].startswith("disconnected"), counting
+        assert counting["dimmed"] and counting["offline"].startswith("disconnected (1001"), counting
         print("overlay:", counting["offline"])
+        refused = states.wait_for("tried again and found no server",
+                                  lambda s: "does not answer" in (s.get("offline") or ""))
+        assert refused["offline"].startswith("disconnected (1001 server shutting down)"), refused
         server = subprocess.Popen(serve, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
         # The restarted server's View renders (and, converged, rests): its deltas reach the page.
         back = states.wait_for("streamed again", lambda s: s.get("connection") == "streaming" and

@@ -30,7 +30,7 @@ window.frameless = state;
 
 // Connection feedback: once the stream was up, losing it dims the stale picture and says why and
 // when the next try comes (the close code and reason, a countdown).
-let streamedOnce = false, retryAt = 0, lastClose = '';
+let streamedOnce = false, retryAt = 0, lastClose = '', unanswered = false;
 function showOffline() {
   const overlay = $('offline');
   const down = streamedOnce && state.connection !== 'streaming';
@@ -38,17 +38,20 @@ function showOffline() {
   canvas.classList.toggle('stale', down);
   if (!down) return;
   const seconds = Math.max(0, (retryAt - performance.now()) / 1000);
-  overlay.textContent = `disconnected${lastClose ? ` (${lastClose})` : ''}: ` +
+  overlay.textContent = `disconnected${lastClose ? ` (${lastClose})` : ''}${unanswered ? '; the server does not answer' : ''}: ` +
     (retryAt ? (seconds > 0 ? `retrying in ${seconds.toFixed(1)} s` : 'retrying…') : 'not retrying');
 }
 client.onstate = (s, detail) => {
   $('status').textContent = detail ? `${s}: ${detail}` : s;
   state.connection = s;
-  if (s === 'streaming') { streamedOnce = true; retryAt = 0; lastClose = ''; }
+  if (s === 'streaming') { streamedOnce = true; retryAt = 0; lastClose = ''; unanswered = false; }
   showOffline();
 };
 client.onclosed = (code, reason) => {
-  lastClose = code ? `${code}${reason ? ` ${reason}` : ''}` : '';
+  // A retry that never connected ends as 1006 too: that is not why the stream ended, so the
+  // close that ended it (1001, the server shutting down, say) stays shown.
+  if (state.connection === 'connecting' && streamedOnce) unanswered = true;
+  else lastClose = code ? `${code}${reason ? ` ${reason}` : ''}` : '';
   retryAt = 0;
   $('render-still').disabled = false;  // a still in progress is lost with the connection
   $('still-status').textContent = '';
