@@ -503,12 +503,15 @@ def run_window(network: Network, args) -> int:
 
     def on_button(win, button, action, mods):
         if action == glfw.PRESS:
-            drag["last"] = glfw.get_cursor_pos(win)
+            # Where the pointer was when the button went down: the last motion event's position
+            # (querying it now would give where it is after events still queued).
+            drag["last"] = drag.get("pointer") or glfw.get_cursor_pos(win)
             drag["mode"] = "pan" if button == glfw.MOUSE_BUTTON_RIGHT or mods & glfw.MOD_SHIFT else "orbit"
         elif action == glfw.RELEASE:
             drag["last"] = None
 
     def on_cursor(win, x, y):
+        drag["pointer"] = (x, y)
         if drag["last"] is None or controls is None:
             return
         dx, dy = x - drag["last"][0], y - drag["last"][1]

@@ -105,6 +105,73 @@ def test_02f_with_scale_the_render_size_follows_the_window(server, tmp_path):
     assert Image.open(shot).size == (320, 200)
 
 
+def test_02g_typed_keys_and_a_drag_reach_the_session_and_esc_quits(server):
+    """Under Xvfb, xdotool types into the window: J turns jitter on for the session, a drag
+    moves its camera, H brings back the scene's camera, F looks at the bounds' centre, and Esc
+    quits. A second client of the session sees each change."""
+    import asyncio
+    import os
+    from frameless_client.stream import Stream
+    if not shutil.which("Xvfb") or not shutil.which("xdotool"):
+        pytest.fail("Xvfb or xdotool missing: run deploy/install-deps.sh")
+    xvfb = subprocess.Popen(["Xvfb", "-displayfd", "1", "-screen", "0", "800x600x24", "-nolisten", "tcp"],
+                            stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+    env = {**os.environ, "DISPLAY": ":" + xvfb.stdout.readline().strip()}
+    viewer = None
+
+    def xdotool(*args):
+        subprocess.run(["xdotool", *args], env=env, check=True, timeout=30, capture_output=True)
+
+    async def go():
+        nonlocal viewer
+        async with Stream(server.ws, session="keys") as observer:
+            seen = []
+            observer.on_text = seen.append
+
+            async def until(what, condition, seconds=60):
+                deadline = time.monotonic() + seconds
+                while time.monotonic() < deadline:
+                    for m in seen:
+                        if condition(m):
+                            return m
+                    await observer.receive(until=observer.clock() + 0.1)
+                raise AssertionError(f"never saw {what}: {[m['type'] for m in seen][-20:]}")
+
+            home = observer.hello["scene"]["camera"]
+            viewer = subprocess.Popen([str(VIEW), server.ws, "--session", "keys"], env=env, stdout=subprocess.PIPE,
+                                      stderr=subprocess.PIPE, text=True)
+            window = subprocess.run(["xdotool", "search", "--sync", "--name", "frameless-view"], env=env, timeout=60,
+                                    capture_output=True, text=True).stdout.split()[0]
+            await until("the viewer's first settings", lambda m: m["type"] == "settings")
+            xdotool("windowfocus", "--sync", window)
+            xdotool("key", "j")
+            await until("jitter on", lambda m: m["type"] == "settings" and m["jitter"] is True)
+            xdotool("mousemove", "--window", window, "80", "60", "mousedown", "1", "mousemove", "--window", window,
+                    "120", "90", "mouseup", "1")
+            moved = await until("a dragged camera", lambda m: m["type"] == "camera" and m["eye"] != home["eye"])
+            seen.clear()
+            xdotool("key", "h")
+            await until("the scene's camera again", lambda m: m["type"] == "camera" and
+                        np.allclose(m["eye"], home["eye"], atol=1e-4) and np.allclose(m["look_at"], home["look_at"]))
+            seen.clear()
+            xdotool("key", "f")
+            bounds = observer.hello["scene"]["bounds"]
+            centre = (np.array(bounds["min"]) + np.array(bounds["max"])) / 2
+            await until("a camera looking at the bounds' centre", lambda m: m["type"] == "camera" and
+                        np.allclose(m["look_at"], centre, atol=1e-3))
+            xdotool("key", "Escape")
+            assert moved["eye"] != home["eye"]
+
+    try:
+        asyncio.run(asyncio.wait_for(go(), 180))
+        assert viewer.wait(timeout=30) == 0, viewer.stderr.read()
+    finally:
+        if viewer is not None and viewer.poll() is None:
+            viewer.kill()
+        xvfb.terminate()
+        xvfb.wait(timeout=15)
+
+
 def test_02c_keys_map_to_settings_and_quit():
     from frameless_client.viewer import key_action, letterbox
     settings = {"alpha": 0.5, "jitter": False, "shadows": True, "reproject": True, "encoding": "zstd"}
