@@ -115,12 +115,13 @@ add_executable(frameless_tests
   net/delta_stream_test.cpp
   net/session_test.cpp
   net/still_renderer_test.cpp
+  image/image_test.cpp
   net/access_policy_test.cpp
   net/static_files_test.cpp
   net/connection_limits_test.cpp
   ${PROJECT_SOURCE_DIR}/tests/regression/image_regression_test.cpp
 )
-target_link_libraries(frameless_tests PRIVATE frameless_core GTest::gtest_main frameless_warnings)
+target_link_libraries(frameless_tests PRIVATE frameless_core GTest::gtest_main OpenImageIO::OpenImageIO frameless_warnings)
 target_compile_definitions(frameless_tests PRIVATE
   FRAMELESS_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   FRAMELESS_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")

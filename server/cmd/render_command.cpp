@@ -29,6 +29,7 @@ struct RenderOptions {
   std::vector<float> eye, look_at, up;  // each 3 numbers, over the camera's
   float fov = 0.0f;                     // 0: the camera's
   SceneOverrides overrides;
+  std::string aov;  // "": every AOV for EXR, none otherwise
 };
 
 // The scene's camera, or the one --camera gives, with --eye, --look-at, --up and --fov over it.
@@ -98,10 +99,21 @@ int run_camera_path(const RenderOptions& o, const Scene& scene, StillSettings s)
   return 0;
 }
 
+// The AOVs the output gets: all of them in an EXR unless --aov picks; none elsewhere.
+std::vector<Aov> chosen_aovs(const RenderOptions& o) {
+  if (!o.aov.empty() && o.aov != "none" && (!o.camera_path.empty() || !holds_aovs(o.output)))
+    throw UserError(fmt::format("--aov: only EXR files hold AOVs, not {}",
+                                o.camera_path.empty() ? std::filesystem::path(o.output).extension().string()
+                                                      : std::string("a camera path's raw frames")));
+  if (!o.camera_path.empty() || !holds_aovs(o.output)) return {};
+  return parse_aovs(o.aov.empty() ? "all" : o.aov);
+}
+
 int run_render(const RenderOptions& o) {
   if (o.camera_path.empty()) check_output_path(o.output);
   else if (!is_raw_output(o.output))
     throw UserError({o.output, ""}, "a camera path renders into one raw file: name it *.rgb");
+  const std::vector<Aov> aovs = chosen_aovs(o);
   progress::Display display;  // the load's and the render's progress, when either takes a while
   Scene scene = load_scene_argument(o.scene, o.overrides);
   StillSettings s;
@@ -111,8 +123,9 @@ int run_render(const RenderOptions& o) {
   s.threads = resolve_threads(o.threads);
   s.time = o.time;
   if (!o.camera_path.empty()) return run_camera_path(o, scene, s);
+  s.channels = is_float_format(o.output);  // float files get the linear radiance
   StillResult r = render_still(scene, chosen_camera(o, scene), s);
-  write_image(r.image, o.output);
+  write_image(r.image, o.output, s.channels ? &r.channels : nullptr, aovs);
   fmt::print("rendered \"{}\" at {}x{}, {} spp, {} threads in {:.3f} s ({}) -> {}\n", scene.name, s.width, s.height,
              s.samples_per_pixel, s.threads, r.seconds, progress::format_rate(double(r.rays.total()) / r.seconds, "rays"),
              o.output);
@@ -125,7 +138,8 @@ Action add_render_command(CLI::App& app) {
   auto options = std::make_shared<RenderOptions>();
   CLI::App* c = app.add_subcommand("render", "Render a still image of a scene");
   add_scene_argument(c, options->scene);
-  c->add_option("-o,--output", options->output, "Output image; the format follows the extension (.png, .jpg, .exr)")
+  c->add_option("-o,--output", options->output,
+                 "Output image; the format follows the extension: .png, .jpg (8-bit), .exr, .tif (float, linear)")
       ->required();
   c->add_option("--width", options->width, "Image width in pixels (default: the scene's)")
       ->check(CLI::Range(1, 16384))
@@ -145,6 +159,10 @@ Action add_render_command(CLI::App& app) {
   c->add_option("--look-at", options->look_at, "Point looked at X Y Z")->expected(3);
   c->add_option("--up", options->up, "Up direction X Y Z")->expected(3);
   c->add_option("--fov", options->fov, "Vertical field of view in degrees")->check(CLI::Range(0.001f, 179.999f))->default_str("");
+  c->add_option("--aov", options->aov,
+                 "Per-pixel channels an EXR output holds beside R G B: depth (Z), normal (N.X N.Y N.Z), object (id), "
+                 "comma-separated; all or none (default: all, for .exr)")
+      ->default_str("");
   c->add_option("--camera-path", options->camera_path,
                  "JSON file of cameras ({\"cameras\": [{\"eye\", \"look_at\", \"up\", \"fov\", \"time\"}, ...]}): "
                  "render each into one raw RGB8 file (-o NAME.rgb), frame after frame")

@@ -57,7 +57,18 @@ SceneCatalog load_scene_catalog(const std::vector<std::string>& paths) {
       auto is_default = [](const std::string& f) { return std::filesystem::path(f).stem() == "default"; };
       return is_default(a) != is_default(b) ? is_default(a) : a < b;
     });
-    for (const std::string& f : files) add(f);
+    // A folder's scene that does not load (its data absent here, say) is left out with its one
+    // line; the folder serves the others. A scene named on its own must load.
+    size_t loaded = 0;
+    for (const std::string& f : files) {
+      try {
+        add(f);
+        ++loaded;
+      } catch (const UserError& e) {
+        log::warning("not serving {}", e.what());
+      }
+    }
+    if (!loaded) throw UserError({path, ""}, "none of the folder's scenes loads (the lines above say why)");
   }
   return catalog;
 }

@@ -21,7 +21,8 @@ Scene load_scene_argument(const std::string& path, const SceneOverrides& overrid
 // What `serve` serves: each argument a scene file or a folder of them (its *.json files in name
 // order, default.json first),
 // each scene named by its file's name less .json; the built-in scene as "default" when none.
-// Throws UserError for a scene that does not load, a folder without scenes, or a repeated name.
+// Throws UserError for a scene file that does not load, a folder without scenes (a folder's scene
+// that does not load is left out with a warning), or a repeated name.
 SceneCatalog load_scene_catalog(const std::vector<std::string>& paths);
 
 // The options every subcommand shares: the optional SCENE and --threads (0: one per core).

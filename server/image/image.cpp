@@ -5,7 +5,9 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 
 #include "util/check.h"
@@ -42,29 +44,94 @@ std::vector<uint8_t> encode_png(const Image& image) {
   return {file.begin(), file.end()};
 }
 
-void write_image(const Image& image, const std::string& path) {
+namespace {
+
+std::string extension_of(const std::string& path) {
+  std::string e = std::filesystem::path(path).extension().string();
+  for (char& c : e) c = char(std::tolower(static_cast<unsigned char>(c)));
+  return e;
+}
+
+}  // namespace
+
+bool is_float_format(const std::string& path) {
+  const std::string e = extension_of(path);
+  return e == ".exr" || e == ".tif" || e == ".tiff" || e == ".hdr";
+}
+
+bool holds_aovs(const std::string& path) { return extension_of(path) == ".exr"; }
+
+std::vector<Aov> parse_aovs(const std::string& list) {
+  if (list == "all") return {Aov::depth, Aov::normal, Aov::object};
+  std::vector<Aov> aovs;
+  if (list == "none" || list.empty()) return aovs;
+  size_t start = 0;
+  while (start <= list.size()) {
+    const size_t comma = std::min(list.find(',', start), list.size());
+    const std::string name = list.substr(start, comma - start);
+    Aov aov;
+    if (name == "depth") aov = Aov::depth;
+    else if (name == "normal") aov = Aov::normal;
+    else if (name == "object") aov = Aov::object;
+    else
+      throw UserError(fmt::format("--aov: \"{}\" is not a channel: depth, normal, object (comma-separated), all or none",
+                                  name));
+    if (std::find(aovs.begin(), aovs.end(), aov) == aovs.end()) aovs.push_back(aov);
+    start = comma + 1;
+  }
+  return aovs;
+}
+
+void write_image(const Image& image, const std::string& path, const PixelChannels* channels,
+                 const std::vector<Aov>& aovs) {
   FRAMELESS_CHECK(image.width > 0 && image.height > 0);
+  FRAMELESS_CHECK(aovs.empty() || (channels && holds_aovs(path)));
   auto out = OIIO::ImageOutput::create(path);
   if (!out) {
     OIIO::geterror();  // clear OIIO's pending message
     throw UserError({path, ""}, fmt::format("cannot write images of type \"{}\" (try .png, .jpg or .exr)",
                                             std::filesystem::path(path).extension().string()));
   }
-  bool is_float = out->supports("float") == 0 ? false : true;
-  std::string format_name = out->format_name();
-  bool eight_bit = format_name == "png" || format_name == "jpeg" || format_name == "bmp" || format_name == "targa" ||
-                   format_name == "gif" || !is_float;
-  OIIO::ImageSpec spec(image.width, image.height, 3, eight_bit ? OIIO::TypeDesc::UINT8 : OIIO::TypeDesc::FLOAT);
+  const bool is_float = is_float_format(path);
+  const size_t n = image.pixels.size();
+  // The channels in file order, each pixel's values contiguous: float, but the object id uint32.
+  std::vector<std::string> names = {"R", "G", "B"};
+  std::vector<OIIO::TypeDesc> formats(3, is_float ? OIIO::TypeDesc::FLOAT : OIIO::TypeDesc::UINT8);
+  for (Aov a : aovs) {
+    if (a == Aov::depth) names.push_back("Z"), formats.push_back(OIIO::TypeDesc::FLOAT);
+    if (a == Aov::normal)
+      for (const char* c : {"N.X", "N.Y", "N.Z"}) names.push_back(c), formats.push_back(OIIO::TypeDesc::FLOAT);
+    if (a == Aov::object) names.push_back("id"), formats.push_back(OIIO::TypeDesc::UINT32);
+  }
+  OIIO::ImageSpec spec(image.width, image.height, int(names.size()), formats[0]);
+  spec.channelnames = names;
+  if (!aovs.empty()) spec.channelformats = formats;
   if (!out->open(path, spec)) {
     std::string why = out->geterror();
     throw UserError({path, ""}, fmt::format("cannot write: {}", why.empty() ? "open failed" : why));
   }
   bool ok;
-  if (eight_bit) {
+  if (!is_float) {
     std::vector<uint8_t> bytes = to_rgb8(image);
     ok = out->write_image(OIIO::TypeDesc::UINT8, bytes.data());
+  } else if (aovs.empty()) {
+    const Image& rgb = channels ? channels->radiance : image;
+    ok = out->write_image(OIIO::TypeDesc::FLOAT, rgb.pixels.data());
   } else {
-    ok = out->write_image(OIIO::TypeDesc::FLOAT, image.pixels.data());
+    // Mixed formats go in as their native types, one pixel after another (4 bytes a value).
+    std::vector<uint32_t> native(n * names.size());
+    size_t o = 0;
+    auto put_float = [&](float v) { std::memcpy(&native[o++], &v, 4); };
+    for (size_t i = 0; i < n; ++i) {
+      for (int c = 0; c < 3; ++c) put_float(channels->radiance.pixels[i][c]);
+      for (Aov a : aovs) {
+        if (a == Aov::depth) put_float(channels->depth[i]);
+        if (a == Aov::normal)
+          for (int c = 0; c < 3; ++c) put_float(channels->normal[i][c]);
+        if (a == Aov::object) native[o++] = channels->object[i];
+      }
+    }
+    ok = out->write_image(OIIO::TypeDesc::UNKNOWN, native.data());
   }
   ok = out->close() && ok;
   if (!ok) throw UserError({path, ""}, fmt::format("cannot write: {}", out->geterror()));

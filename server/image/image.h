@@ -1,6 +1,7 @@
 #pragma once
 // An RGB float image and its files. Files go through OpenImageIO, the format following the
-// extension (PNG, JPEG, EXR, TIFF, ...); 8-bit formats get the clamped, rounded values.
+// extension (PNG, JPEG, EXR, TIFF, ...): 8-bit formats get the clamped, rounded values, float
+// formats the linear ones, EXR with the per-pixel channels (AOVs) asked for.
 
 #include <glm/vec3.hpp>
 #include <cstdint>
@@ -21,8 +22,29 @@ struct Image {
   const glm::vec3& at(int x, int y) const { return pixels[size_t(y) * size_t(width) + size_t(x)]; }
 };
 
+// What a visualization user keeps beside the picture, per pixel (as OSPRay Studio's framebuffer
+// channels), row-major like Image::pixels.
+struct PixelChannels {
+  Image radiance;                 // linear, unclamped
+  std::vector<float> depth;       // distance along the primary ray; +inf for the background
+  std::vector<glm::vec3> normal;  // world-space shading normal facing the eye; 0 for the background
+  std::vector<uint32_t> object;   // the object's index in the scene; UINT32_MAX for the background
+};
+
+// The channels `--aov` picks. In an EXR file: depth is Z, the normal N.X N.Y N.Z, the object
+// id (uint32); R G B are always there.
+enum class Aov { depth, normal, object };
+std::vector<Aov> parse_aovs(const std::string& list);  // "depth,normal" (or "all", "none"); UserError else
+
 // Throws UserError naming the path when the extension is unknown or the file cannot be written.
-void write_image(const Image& image, const std::string& path);
+// 8-bit formats (PNG, JPEG, ...) get the clamped, rounded picture; float formats (EXR, TIFF,
+// HDR) the channels' linear radiance when given, else the picture, as float; EXR also holds
+// the AOVs asked for (which need the channels).
+void write_image(const Image& image, const std::string& path, const PixelChannels* channels = nullptr,
+                 const std::vector<Aov>& aovs = {});
+// Whether the file this path names holds float values (and, for EXR, AOVs).
+bool is_float_format(const std::string& path);
+bool holds_aovs(const std::string& path);
 // The bytes of a PNG file of the image, 8 bits a channel as write_image makes them.
 std::vector<uint8_t> encode_png(const Image& image);
 // Throws UserError naming the path when the file cannot be read.

@@ -46,7 +46,7 @@ void PacketTracer::trace(const Ray* rays, int count, Shading shading, PrimarySam
         scene_.dynamic.intersect(ray.origin, ray.direction, 0.0f, t_far, context.time, moving)) {
       scene_.complete_dynamic_hit(ray, moving, surface);
     } else if (packet.hit.geomID[i] == RTC_INVALID_GEOMETRY_ID) {
-      out[i] = {glm::clamp(scene_.background_radiance(ray.direction), 0.0f, 1.0f), HUGE_VALF, UINT32_MAX};
+      out[i] = tracer_.background_sample(ray);
       continue;
     } else {
       RTCHit hit;
@@ -59,10 +59,10 @@ void PacketTracer::trace(const Ray* rays, int count, Shading shading, PrimarySam
       hit.geomID = packet.hit.geomID[i];
       scene_.complete_hit(ray, hit, packet.ray.tfar[i], surface);
     }
-    glm::vec3 color = shading == Shading::eyelight
-                          ? glm::vec3(std::abs(glm::dot(surface.shading_normal, ray.direction)))
-                          : tracer_.shade_primary_hit(ray, surface, context);
-    out[i] = {color, surface.t, surface.object};
+    glm::vec3 radiance = shading == Shading::eyelight
+                             ? glm::vec3(std::abs(glm::dot(surface.shading_normal, ray.direction)))
+                             : tracer_.shade_primary_hit(ray, surface, context);
+    out[i] = WhittedTracer::hit_sample(ray, surface, radiance);
   }
 }
 

@@ -30,6 +30,14 @@ StillResult render_still(const Scene& scene, const CameraSpec& camera_spec, cons
   std::vector<RayCounts> counts(static_cast<size_t>(threads));
   const int n = settings.samples_per_pixel;
   progress::Task task("rendering", uint64_t(settings.height), "rows");
+  PixelChannels* channels = settings.channels ? &result.channels : nullptr;
+  if (channels) {
+    const size_t pixels = size_t(settings.width) * size_t(settings.height);
+    channels->radiance = Image(settings.width, settings.height);
+    channels->depth.assign(pixels, HUGE_VALF);
+    channels->normal.assign(pixels, glm::vec3(0.0f));
+    channels->object.assign(pixels, UINT32_MAX);
+  }
 
   auto work = [&](int thread) {
     SampleContext local;
@@ -42,14 +50,25 @@ StillResult render_still(const Scene& scene, const CameraSpec& camera_spec, cons
       local.random.reseed(uint64_t(y));  // per row, so the image does not depend on the threads
       for (int x0 = 0; x0 < settings.width; x0 += kPacketSize) {
         const int count = std::min(kPacketSize, settings.width - x0);
-        glm::vec3 sum[kPacketSize] = {};
+        glm::vec3 sum[kPacketSize] = {}, linear[kPacketSize] = {};
+        const size_t row = size_t(y) * size_t(settings.width) + size_t(x0);
         for (int i = 0; i < n; ++i) {
           glm::vec2 s = sample_position(i, n);
           for (int k = 0; k < count; ++k) rays[k] = camera.ray(float(x0 + k) + s.x, float(y) + s.y);
           packets.trace(rays, count, settings.shading, samples, local);
           for (int k = 0; k < count; ++k) sum[k] += samples[k].color;
+          if (!channels) continue;
+          for (int k = 0; k < count; ++k) linear[k] += samples[k].radiance;
+          if (i == 0)  // depth, normal and object of the pixel's first sample (its centre at 1 spp)
+            for (int k = 0; k < count; ++k) {
+              channels->depth[row + size_t(k)] = samples[k].depth;
+              channels->normal[row + size_t(k)] = samples[k].normal;
+              channels->object[row + size_t(k)] = samples[k].object;
+            }
         }
         for (int k = 0; k < count; ++k) result.image.at(x0 + k, y) = n == 1 ? sum[k] : sum[k] / float(n);
+        if (channels)
+          for (int k = 0; k < count; ++k) channels->radiance.at(x0 + k, y) = linear[k] / float(n);
       }
       if (progress) progress->rows_done.fetch_add(1, std::memory_order_relaxed);
       task.add(1);

@@ -30,10 +30,12 @@ struct StillSettings {
   bool shadows = true;
   float time = 0.0f;  // scene seconds: where dynamic objects are
   StillProgress* progress = nullptr;  // optional; when cancelled, the image is incomplete
+  bool channels = false;  // also keep the linear radiance, depth, normal and object of each pixel
 };
 
 struct StillResult {
-  Image image;
+  Image image;              // what a display shows: the mean of the clamped samples
+  PixelChannels channels;   // when asked for (StillSettings::channels)
   RayCounts rays;
   double seconds = 0.0;
   bool cancelled = false;

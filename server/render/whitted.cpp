@@ -28,13 +28,22 @@ glm::vec3 WhittedTracer::material_color(int texture, glm::vec3 color, const Surf
 PrimarySample WhittedTracer::trace_primary(const Ray& ray, SampleContext& context) const {
   ++context.counts.primary;
   SurfaceHit hit;
-  if (!scene_.intersect(ray, 0.0f, HUGE_VALF, hit, context.time))
-    return {glm::clamp(scene_.background_radiance(ray.direction), 0.0f, 1.0f), HUGE_VALF, UINT32_MAX};
-  return {shade_primary_hit(ray, hit, context), hit.t, hit.object};
+  if (!scene_.intersect(ray, 0.0f, HUGE_VALF, hit, context.time)) return background_sample(ray);
+  return hit_sample(ray, hit, shade_primary_hit(ray, hit, context));
 }
 
 glm::vec3 WhittedTracer::shade_primary_hit(const Ray& ray, const SurfaceHit& hit, SampleContext& context) const {
-  return glm::clamp(shade(ray, hit, 0, 1.0f, context), 0.0f, 1.0f);
+  return shade(ray, hit, 0, 1.0f, context);
+}
+
+PrimarySample WhittedTracer::background_sample(const Ray& ray) const {
+  const glm::vec3 radiance = scene_.background_radiance(ray.direction);
+  return {glm::clamp(radiance, 0.0f, 1.0f), HUGE_VALF, UINT32_MAX, radiance, glm::vec3(0.0f)};
+}
+
+PrimarySample WhittedTracer::hit_sample(const Ray& ray, const SurfaceHit& hit, glm::vec3 radiance) {
+  const glm::vec3 n = glm::dot(hit.shading_normal, ray.direction) > 0.0f ? -hit.shading_normal : hit.shading_normal;
+  return {glm::clamp(radiance, 0.0f, 1.0f), hit.t, hit.object, radiance, n};
 }
 
 glm::vec3 WhittedTracer::trace(const Ray& ray, int depth, float weight, SampleContext& context) const {

@@ -15,9 +15,11 @@ namespace frameless {
 
 // What a primary ray found, for per-pixel state (object id, depth) as well as colour.
 struct PrimarySample {
-  glm::vec3 color{0.0f};  // clamped to [0, 1]
+  glm::vec3 color{0.0f};  // clamped to [0, 1]: what a display shows
   float depth = HUGE_VALF;
   uint32_t object = UINT32_MAX;  // UINT32_MAX: background
+  glm::vec3 radiance{0.0f};      // linear and unclamped: what float files keep
+  glm::vec3 normal{0.0f};        // the shading normal, unit, facing the ray; 0: background
 };
 
 class WhittedTracer {
@@ -27,8 +29,12 @@ class WhittedTracer {
 
   PrimarySample trace_primary(const Ray& ray, SampleContext& context) const;
 
-  // Shades a primary hit found elsewhere (a packet tracer), counting only what it traces.
+  // Shades a primary hit found elsewhere (a packet tracer), counting only what it traces: its
+  // linear radiance, unclamped.
   glm::vec3 shade_primary_hit(const Ray& ray, const SurfaceHit& hit, SampleContext& context) const;
+  // The sample of a primary ray that hit nothing / that hit `hit` with this radiance.
+  PrimarySample background_sample(const Ray& ray) const;
+  static PrimarySample hit_sample(const Ray& ray, const SurfaceHit& hit, glm::vec3 radiance);
 
   // Radiance arriving along the ray; depth counts bounces so far; weight is the product of the
   // coefficients that scale this ray's contribution to the pixel, so negligible rays are cut.

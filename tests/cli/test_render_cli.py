@@ -364,3 +364,49 @@ def test_24_long_work_shows_its_progress_on_a_terminal_and_in_log_lines_otherwis
     quick = subprocess.run([str(frameless_bin), "render", "-o", str(tmp_path / "small.png"), "--width", "32",
                             "--height", "32"], capture_output=True, text=True, timeout=60)
     assert quick.returncode == 0 and quick.stderr == "", quick.stderr
+
+
+def test_25_serve_takes_a_folder_default_first_leaving_out_what_does_not_load(frameless_bin, tmp_path):
+    """A folder's scenes are served in name order with default.json first; one that does not
+    load is one warning line and left out; a folder where none loads is one error line, exit 2."""
+    import shutil
+    import subprocess
+    folder = tmp_path / "scenes"
+    folder.mkdir()
+    for name in ("default", "a", "b"):
+        shutil.copy(ROOT / "scenes" / "default.json", folder / f"{name}.json")
+    (folder / "broken.json").write_text('{"objects": [{"type": "sphere", "radius": 0}]}')
+    (folder / "notes.txt").write_text("not a scene")
+    p = subprocess.Popen([str(frameless_bin), "serve", str(folder), "--port", "0"], stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE, text=True)
+    try:
+        line = p.stdout.readline()
+    finally:
+        p.terminate()
+        p.wait(timeout=15)
+    stderr = p.stderr.read()
+    assert 'serving "default" and 2 more scenes' in line, (line, stderr)
+    warnings = [l for l in stderr.splitlines() if "not serving" in l]
+    assert len(warnings) == 1 and "broken.json: /camera: missing required key" in warnings[0], stderr
+    (folder / "a.json").unlink(), (folder / "b.json").unlink(), (folder / "default.json").unlink()
+    r = subprocess.run([str(frameless_bin), "serve", str(folder), "--port", "0"], capture_output=True, text=True,
+                       timeout=60)
+    assert r.returncode == 2, r.stderr
+    assert r.stderr.strip().splitlines()[-1].startswith(f"frameless: {folder}: none of the folder's scenes loads"), r.stderr
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    r = subprocess.run([str(frameless_bin), "serve", str(empty), "--port", "0"], capture_output=True, text=True,
+                       timeout=60)
+    assert r.returncode == 2 and "no scene files" in r.stderr, r.stderr
+
+
+def test_26_aovs_go_to_exr_only_and_are_named(run_frameless, tmp_path):
+    """--aov picks an EXR's channels; elsewhere, or a name that is none, is one line, exit 2.
+    (The values an EXR holds are checked in image_test.cpp, read back through OpenImageIO.)"""
+    ok = run_frameless("render", "-o", str(tmp_path / "a.exr"), "--width", "32", "--height", "24", "--aov", "depth")
+    assert ok.returncode == 0, ok.stderr
+    assert (tmp_path / "a.exr").read_bytes()[:4] == b"\x76\x2f\x31\x01"
+    for args, says in ((["-o", str(tmp_path / "a.png"), "--aov", "depth"], "only EXR files hold AOVs, not .png"),
+                       (["-o", str(tmp_path / "b.exr"), "--aov", "albedo"], '"albedo" is not a channel')):
+        r = run_frameless("render", *args, "--width", "32", "--height", "24")
+        assert r.returncode == 2 and says in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
