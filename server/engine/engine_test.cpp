@@ -14,10 +14,7 @@ namespace {
 
 using namespace std::chrono_literals;
 
-std::shared_ptr<const Scene> default_scene() {
-  static std::shared_ptr<const Scene> scene = std::make_shared<Scene>(load_builtin_scene());
-  return scene;
-}
+std::shared_ptr<const Scene> default_scene() { return shared_builtin_scene(); }
 
 std::shared_ptr<const Scene> bouncing_scene() {
   static std::shared_ptr<const Scene> scene = std::make_shared<Scene>(load_scene_json(nlohmann::json::parse(R"({

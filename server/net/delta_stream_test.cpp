@@ -16,10 +16,7 @@
 namespace frameless::net {
 namespace {
 
-std::shared_ptr<const Scene> scene() {
-  static std::shared_ptr<const Scene> s = std::make_shared<Scene>(load_builtin_scene());
-  return s;
-}
+std::shared_ptr<const Scene> scene() { return shared_builtin_scene(); }
 
 engine::ViewConfig config(int w, int h) {
   engine::ViewConfig c;

@@ -16,10 +16,7 @@ namespace {
 
 using namespace std::chrono_literals;
 
-std::shared_ptr<const Scene> scene() {
-  static std::shared_ptr<const Scene> s = std::make_shared<Scene>(load_builtin_scene());
-  return s;
-}
+std::shared_ptr<const Scene> scene() { return shared_builtin_scene(); }
 
 // The built-in scene as "default", and as "wide" seen from another camera.
 const SceneCatalog& catalog() {

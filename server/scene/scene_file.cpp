@@ -607,4 +607,9 @@ Scene load_builtin_scene() {
   return load_scene_json(document, "<built-in scene>", std::filesystem::current_path());
 }
 
+std::shared_ptr<const Scene> shared_builtin_scene() {
+  static const std::shared_ptr<const Scene> scene = std::make_shared<const Scene>(load_builtin_scene());
+  return scene;
+}
+
 }  // namespace frameless

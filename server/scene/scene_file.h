@@ -3,6 +3,7 @@
 // UserError naming the file, the JSON pointer and what is wrong.
 
 #include <filesystem>
+#include <memory>
 #include <nlohmann/json.hpp>
 #include <string>
 
@@ -18,6 +19,9 @@ Scene load_scene_json(const nlohmann::json& document, const std::string& name,
 
 // The built-in default scene (scenes/default.json, compiled into the binary).
 Scene load_builtin_scene();
+// The built-in scene loaded once for the whole process and shared (it is immutable): for the
+// many tests that render it.
+std::shared_ptr<const Scene> shared_builtin_scene();
 extern const char* const kBuiltinSceneJson;
 
 }  // namespace frameless

@@ -2,18 +2,12 @@
 // Picks "knot" in the scene menu and waits for its hello; moves the camera, then H (back to the
 // knot's own camera); then "render still" at 4 spp (the download lands in OUT_DIR/still.png).
 // Prints {pickerHidden, scenes, after, homeCamera, sceneCamera, suggested, status, still, problems}.
-import { launchChromium } from './chromium.mjs';
+import { launchChromium, openStreamingPage } from './chromium.mjs';
 
 const [url, outDir] = process.argv.slice(2);
 const browser = await launchChromium();
 try {
-  const context = await browser.newContext({ acceptDownloads: true, viewport: { width: 900, height: 600 } });
-  const page = await context.newPage();
-  const problems = [];
-  page.on('pageerror', (e) => problems.push(e.message));
-  await page.goto(url);
-  await page.waitForFunction(() => window.frameless && window.frameless.deltas > 0 && window.frameless.camera, null,
-                             { timeout: 30000 });
+  const { page, problems } = await openStreamingPage(browser, url);
   const pickerHidden = await page.evaluate(() => document.getElementById('scene-label').hidden);
   const scenes = await page.evaluate(() => [...document.getElementById('scene').options].map((o) => o.value));
   await page.selectOption('#scene', 'knot');

@@ -1,18 +1,12 @@
 // The page's stills:  node stills.mjs URL OUT_DIR
 // Clicks "save PNG" (the download lands in OUT_DIR/saved.png) and "copy camera"; prints
 // {suggested, copied, canvas: [w, h], problems}.
-import { launchChromium } from './chromium.mjs';
+import { launchChromium, openStreamingPage } from './chromium.mjs';
 
 const [url, outDir] = process.argv.slice(2);
 const browser = await launchChromium();
 try {
-  const context = await browser.newContext({ acceptDownloads: true, viewport: { width: 900, height: 600 } });
-  const page = await context.newPage();
-  const problems = [];
-  page.on('pageerror', (e) => problems.push(e.message));
-  await page.goto(url);
-  await page.waitForFunction(() => window.frameless && window.frameless.deltas > 0 && window.frameless.camera, null,
-                             { timeout: 30000 });
+  const { page, problems } = await openStreamingPage(browser, url);
   // Converged and all of it shown: the server's threads rest and the page has every delta sent.
   for (const deadline = Date.now() + 30000; Date.now() < deadline;) {
     const metrics = await (await page.request.get(new URL('/metrics', url).href)).text();
