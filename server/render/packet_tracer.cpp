@@ -8,8 +8,8 @@
 
 namespace frameless {
 
-void PacketTracer::trace(const Ray* rays, int count, Shading shading, PrimarySample* out,
-                         SampleContext& context) const {
+void PacketTracer::trace(const Ray* rays, int count, Shading shading, PrimarySample* out, SampleContext& context,
+                         SampleChannels* channels) const {
   FRAMELESS_CHECK(count > 0 && count <= kPacketSize);
   alignas(32) int valid[kPacketSize];
   RTCRayHit8 packet;
@@ -46,7 +46,7 @@ void PacketTracer::trace(const Ray* rays, int count, Shading shading, PrimarySam
         scene_.dynamic.intersect(ray.origin, ray.direction, 0.0f, t_far, context.time, moving)) {
       scene_.complete_dynamic_hit(ray, moving, surface);
     } else if (packet.hit.geomID[i] == RTC_INVALID_GEOMETRY_ID) {
-      out[i] = tracer_.background_sample(ray);
+      out[i] = tracer_.background_sample(ray, channels ? &channels[i] : nullptr);
       continue;
     } else {
       RTCHit hit;
@@ -62,7 +62,7 @@ void PacketTracer::trace(const Ray* rays, int count, Shading shading, PrimarySam
     glm::vec3 radiance = shading == Shading::eyelight
                              ? glm::vec3(std::abs(glm::dot(surface.shading_normal, ray.direction)))
                              : tracer_.shade_primary_hit(ray, surface, context);
-    out[i] = WhittedTracer::hit_sample(ray, surface, radiance);
+    out[i] = WhittedTracer::hit_sample(ray, surface, radiance, channels ? &channels[i] : nullptr);
   }
 }
 

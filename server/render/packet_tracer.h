@@ -27,7 +27,9 @@ class PacketTracer {
   PacketTracer(const Scene& scene, const WhittedTracer& tracer) : scene_(scene), tracer_(tracer) {}
 
   // Traces rays[0..count) (count <= kPacketSize) and writes out[0..count).
-  void trace(const Ray* rays, int count, Shading shading, PrimarySample* out, SampleContext& context) const;
+  // channels, when given (count of them), also get each sample's linear radiance and normal.
+  void trace(const Ray* rays, int count, Shading shading, PrimarySample* out, SampleContext& context,
+             SampleChannels* channels = nullptr) const;
 
  private:
   const Scene& scene_;

@@ -44,6 +44,7 @@ StillResult render_still(const Scene& scene, const CameraSpec& camera_spec, cons
     local.time = settings.time;
     Ray rays[kPacketSize];
     PrimarySample samples[kPacketSize];
+    SampleChannels sample_channels[kPacketSize];
     StillProgress* progress = settings.progress;
     for (int y; (y = next_row.fetch_add(1, std::memory_order_relaxed)) < settings.height;) {
       if (progress && progress->cancel.load(std::memory_order_relaxed)) break;
@@ -55,14 +56,14 @@ StillResult render_still(const Scene& scene, const CameraSpec& camera_spec, cons
         for (int i = 0; i < n; ++i) {
           glm::vec2 s = sample_position(i, n);
           for (int k = 0; k < count; ++k) rays[k] = camera.ray(float(x0 + k) + s.x, float(y) + s.y);
-          packets.trace(rays, count, settings.shading, samples, local);
+          packets.trace(rays, count, settings.shading, samples, local, channels ? sample_channels : nullptr);
           for (int k = 0; k < count; ++k) sum[k] += samples[k].color;
           if (!channels) continue;
-          for (int k = 0; k < count; ++k) linear[k] += samples[k].radiance;
+          for (int k = 0; k < count; ++k) linear[k] += sample_channels[k].radiance;
           if (i == 0)  // depth, normal and object of the pixel's first sample (its centre at 1 spp)
             for (int k = 0; k < count; ++k) {
               channels->depth[row + size_t(k)] = samples[k].depth;
-              channels->normal[row + size_t(k)] = samples[k].normal;
+              channels->normal[row + size_t(k)] = sample_channels[k].normal;
               channels->object[row + size_t(k)] = samples[k].object;
             }
         }

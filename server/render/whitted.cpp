@@ -36,15 +36,12 @@ glm::vec3 WhittedTracer::shade_primary_hit(const Ray& ray, const SurfaceHit& hit
   return shade(ray, hit, 0, 1.0f, context);
 }
 
-PrimarySample WhittedTracer::background_sample(const Ray& ray) const {
+PrimarySample WhittedTracer::background_sample(const Ray& ray, SampleChannels* channels) const {
   const glm::vec3 radiance = scene_.background_radiance(ray.direction);
-  return {glm::clamp(radiance, 0.0f, 1.0f), HUGE_VALF, UINT32_MAX, radiance, glm::vec3(0.0f)};
+  if (channels) *channels = {radiance, glm::vec3(0.0f)};
+  return {glm::clamp(radiance, 0.0f, 1.0f), HUGE_VALF, UINT32_MAX};
 }
 
-PrimarySample WhittedTracer::hit_sample(const Ray& ray, const SurfaceHit& hit, glm::vec3 radiance) {
-  const glm::vec3 n = glm::dot(hit.shading_normal, ray.direction) > 0.0f ? -hit.shading_normal : hit.shading_normal;
-  return {glm::clamp(radiance, 0.0f, 1.0f), hit.t, hit.object, radiance, n};
-}
 
 glm::vec3 WhittedTracer::trace(const Ray& ray, int depth, float weight, SampleContext& context) const {
   ++context.counts.secondary;

@@ -5,6 +5,8 @@
 // Stateless and const: any number of render threads may share one.
 
 #include <cstdint>
+#include <glm/common.hpp>
+#include <glm/geometric.hpp>
 #include <glm/vec3.hpp>
 
 #include "render/sample_context.h"
@@ -18,8 +20,14 @@ struct PrimarySample {
   glm::vec3 color{0.0f};  // clamped to [0, 1]: what a display shows
   float depth = HUGE_VALF;
   uint32_t object = UINT32_MAX;  // UINT32_MAX: background
-  glm::vec3 radiance{0.0f};      // linear and unclamped: what float files keep
-  glm::vec3 normal{0.0f};        // the shading normal, unit, facing the ray; 0: background
+};
+
+// What float outputs keep of a primary sample besides: kept apart from PrimarySample, which the
+// interactive engines fill by the million and which costs them 8% in eyelight when it is twice
+// the size.
+struct SampleChannels {
+  glm::vec3 radiance{0.0f};  // linear and unclamped
+  glm::vec3 normal{0.0f};    // the shading normal, unit, facing the ray; 0: background
 };
 
 class WhittedTracer {
@@ -32,9 +40,17 @@ class WhittedTracer {
   // Shades a primary hit found elsewhere (a packet tracer), counting only what it traces: its
   // linear radiance, unclamped.
   glm::vec3 shade_primary_hit(const Ray& ray, const SurfaceHit& hit, SampleContext& context) const;
-  // The sample of a primary ray that hit nothing / that hit `hit` with this radiance.
-  PrimarySample background_sample(const Ray& ray) const;
-  static PrimarySample hit_sample(const Ray& ray, const SurfaceHit& hit, glm::vec3 radiance);
+  // A primary ray that hit nothing: its sample, and its channels when asked for.
+  PrimarySample background_sample(const Ray& ray, SampleChannels* channels = nullptr) const;
+  // A primary ray that hit `hit` with this radiance: likewise.
+  // (Inline: the packet loop calls it for every sample.)
+  static PrimarySample hit_sample(const Ray& ray, const SurfaceHit& hit, glm::vec3 radiance,
+                                  SampleChannels* channels = nullptr) {
+    if (channels)
+      *channels = {radiance,
+                   glm::dot(hit.shading_normal, ray.direction) > 0.0f ? -hit.shading_normal : hit.shading_normal};
+    return {glm::clamp(radiance, 0.0f, 1.0f), hit.t, hit.object};
+  }
 
   // Radiance arriving along the ray; depth counts bounces so far; weight is the product of the
   // coefficients that scale this ray's contribution to the pixel, so negligible rays are cut.
