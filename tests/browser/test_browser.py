@@ -196,7 +196,7 @@ def test_05_the_pages_webgl2_warp_equals_the_reference(chromium, tmp_path):
 
 def test_06_the_mouse_orbits_as_orbit_controls_do_and_home_and_f_work(chromium):
     """Dragging down lifts the eye; a huge drag stops above the scene's floor; H returns to the
-    hello's camera; F looks at the scene's centre (camera_controls.js, tested in detail, and
+    scene's own camera; F looks at the scene's centre (camera_controls.js, tested in detail, and
     against the desktop's, by tests/client/test_camera_controls.py)."""
     import math
     server = LiveServer(width=96, height=64)
@@ -209,8 +209,10 @@ def test_06_the_mouse_orbits_as_orbit_controls_do_and_home_and_f_work(chromium):
     bounds = hello["bounds"]
     size = math.dist(bounds["min"], bounds["max"])
     assert steps["dragUpFar"]["eye"][1] >= bounds["min"][1] + 0.01 * size - 1e-6, "the eye stays above the floor"
-    assert steps["home"]["eye"] == pytest.approx(hello["camera"]["eye"])
-    assert steps["home"]["lookAt"] == pytest.approx(hello["camera"]["look_at"])
+    # Home is the scene's own camera (the hello's camera is the session's: after the page's own
+    # resize, the camera it had dragged to).
+    assert steps["home"]["eye"] == pytest.approx(hello["sceneCamera"]["eye"])
+    assert steps["home"]["lookAt"] == pytest.approx(hello["sceneCamera"]["look_at"])
     centre = [(a + b) / 2 for a, b in zip(bounds["min"], bounds["max"])]
     assert steps["fit"]["lookAt"] == pytest.approx(centre)
 
