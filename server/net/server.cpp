@@ -310,11 +310,13 @@ class Server::Impl::Connection : public std::enable_shared_from_this<Connection>
   }
 
   void on_still(const StillMessage& m) {
-    const engine::View& view = *session_->view();
     auto refuse = [&](const char* code, const std::string& why) {
       ++server_.metrics.stills_refused;
       send_reply(error_message(code, "still: " + why, "samples", "still"));
     };
+    // A client may send it right after its hello, before the session's first View exists.
+    if (!session_->ready()) return refuse("bad_state", "the session's View is still being built; ask after the hello");
+    const engine::View& view = *session_->view();
     if (still_) return refuse("bad_state", "this client's last still is still being rendered");
     const uint64_t samples = uint64_t(view.width()) * uint64_t(view.height()) * uint64_t(m.samples);
     if (samples > kMaxStillSamples)

@@ -22,6 +22,8 @@ std::shared_ptr<StillProgress> StillRenderer::submit(Request request, Done done)
   auto progress = std::make_shared<StillProgress>();
   {
     std::lock_guard lock(mutex_);
+    // Stills of clients that left hold no place in the queue.
+    std::erase_if(jobs_, [](const Job& j) { return j.progress->cancel.load(); });
     if (jobs_.size() >= max_waiting_) return nullptr;
     jobs_.push_back({std::move(request), std::move(done), progress});
   }

@@ -87,6 +87,10 @@ TEST(StillRenderer, CancelledStillsAreDroppedAndTheQueueIsBounded) {
     EXPECT_GE(refused, 1) << "one renders and at most one waits";
     EXPECT_LE(accepted.size(), 2u);
     for (auto& p : accepted) p->cancel = true;
+    // Cancelled stills give their places back: a new one is taken at once.
+    auto again = stills.submit(request(16, 16, 1), [&](StillRenderer::Result) {});
+    ASSERT_TRUE(again);
+    again->cancel = true;
     // The destructor does not wait for the cancelled stills to finish rendering.
   }
   EXPECT_TRUE(owner.jobs.empty()) << "a cancelled still is never handed back";

@@ -559,3 +559,27 @@ def test_16_still_abuse_is_refused_and_a_client_leaving_mid_still_harms_no_one(s
     run(go())
     values = server.wait_for_metrics(lambda v: v["frameless_stills_rendered_total"] >= 1)
     assert values["frameless_stills_refused_total"] == 1, values
+
+
+def test_16b_a_still_asked_for_with_the_hello_before_the_view_exists_is_refused():
+    """A still sent right behind the hello, while the new session's 1280x720 View is still being
+    built off the network thread: refused with bad_state (it once dereferenced the missing View),
+    and the server goes on."""
+    big = LiveServer(width=1280, height=720)
+    try:
+        async def go():
+            firsts = []
+            for _ in range(5):
+                async with connect(big.ws, max_size=p.MAX_DELTA_BYTES) as eager:
+                    await eager.send(p.hello(encoding="zstd"))
+                    await eager.send(p.still(1))
+                    firsts.append(p.parse_server_message(await asyncio.wait_for(eager.recv(), 30)))
+            return firsts
+
+        firsts = run(go())
+        assert all(m["type"] in ("hello", "error") for m in firsts), firsts
+        refused = [m for m in firsts if m["type"] == "error"]
+        assert refused and all(m["code"] == "bad_state" and m["for"] == "still" for m in refused), firsts
+        assert big.get("/healthz")[0] == 200, "the server goes on"
+    finally:
+        assert big.stop() == 0
