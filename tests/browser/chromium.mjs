@@ -10,15 +10,21 @@ export function launchChromium() {
   });
 }
 
-// A page of the client at `url` (in a context of its own: downloads accepted), with its errors
-// collected in `problems`, once it has drawn a delta and has a camera.
-export async function openStreamingPage(browser, url, viewport = { width: 900, height: 600 }) {
+// A page at `url` in a context of its own (downloads accepted), with its errors collected in
+// `problems`.
+export async function openPage(browser, url, viewport = { width: 900, height: 600 }) {
   const context = await browser.newContext({ acceptDownloads: true, viewport });
   const page = await context.newPage();
   const problems = [];
   page.on('pageerror', (e) => problems.push(e.message));
   await page.goto(url);
-  await page.waitForFunction(() => window.frameless && window.frameless.deltas > 0 && window.frameless.camera, null,
-                             { timeout: 30000 });
   return { page, problems };
+}
+
+// The same, once the client has drawn a delta and has a camera.
+export async function openStreamingPage(browser, url, viewport = { width: 900, height: 600 }) {
+  const opened = await openPage(browser, url, viewport);
+  await opened.page.waitForFunction(() => window.frameless && window.frameless.deltas > 0 && window.frameless.camera,
+                                    null, { timeout: 30000 });
+  return opened;
 }

@@ -3,16 +3,13 @@
 // waits until the canvas stops changing (converged), saves it as before.png, drags the mouse
 // across it, waits for deltas reflecting the new camera, saves after.png, and prints the
 // client's state (window.frameless) before and after as one JSON line.
-import { launchChromium } from './chromium.mjs';
+import { launchChromium, openPage } from './chromium.mjs';
 import { writeFileSync } from 'node:fs';
 
 const [url, outDir] = process.argv.slice(2);
 const browser = await launchChromium();
 try {
-  const page = await browser.newPage({ viewport: { width: 900, height: 700 } });
-  const problems = [];
-  page.on('pageerror', (e) => problems.push(e.message));
-  await page.goto(url);
+  const { page, problems } = await openPage(browser, url, { width: 900, height: 700 });
   const canvasPng = async () => Buffer.from((await page.evaluate(() =>
     document.getElementById('view').toDataURL('image/png'))).split(',')[1], 'base64');
   const waitFor = async (predicate, limitMs) => {

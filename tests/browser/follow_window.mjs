@@ -1,15 +1,12 @@
 // The page's render size as its window changes:  node follow_window.mjs URL
 // Opens at 600x400, then grows the window to 800x400; prints {first, resized, problems}: the
 // page's image size (window.frameless.width/height) once each settled.
-import { launchChromium } from './chromium.mjs';
+import { launchChromium, openPage } from './chromium.mjs';
 
 const [url] = process.argv.slice(2);
 const browser = await launchChromium();
 try {
-  const page = await browser.newPage({ viewport: { width: 600, height: 400 } });
-  const problems = [];
-  page.on('pageerror', (e) => problems.push(e.message));
-  await page.goto(url);
+  const { page, problems } = await openPage(browser, url, { width: 600, height: 400 });
   const size = () => page.evaluate(() => [window.frameless.width, window.frameless.height]);
   const settle = (w, h) => page.waitForFunction(([w, h]) => window.frameless && window.frameless.width === w &&
     window.frameless.height === h && window.frameless.deltas > 0, [w, h], { timeout: 30000 }).catch(() => null);

@@ -1,14 +1,11 @@
 // The page's help overlay and panel by keys:  node help_panel.mjs URL
 // Prints {steps: {name: {help, panel}}, helpText, problems}: whether each is shown after each key.
-import { launchChromium } from './chromium.mjs';
+import { launchChromium, openPage } from './chromium.mjs';
 
 const [url] = process.argv.slice(2);
 const browser = await launchChromium();
 try {
-  const page = await browser.newPage({ viewport: { width: 900, height: 600 } });
-  const problems = [];
-  page.on('pageerror', (e) => problems.push(e.message));
-  await page.goto(url);
+  const { page, problems } = await openPage(browser, url);
   await page.waitForFunction(() => window.frameless && window.frameless.deltas > 0, null, { timeout: 30000 });
   const shown = () => page.evaluate(() => ({ help: !document.getElementById('help').hidden,
                                              panel: !document.getElementById('panel').hidden }));

@@ -2,17 +2,12 @@
 //   node steer_viewer.mjs URL
 // Steps: a small drag down, a huge drag up (towards the floor), H (home), F (fit the scene).
 // Prints {hello, steps: {name: camera}, problems} as one JSON line.
-import { launchChromium } from './chromium.mjs';
+import { launchChromium, openStreamingPage } from './chromium.mjs';
 
 const [url] = process.argv.slice(2);
 const browser = await launchChromium();
 try {
-  const page = await browser.newPage({ viewport: { width: 900, height: 700 } });
-  const problems = [];
-  page.on('pageerror', (e) => problems.push(e.message));
-  await page.goto(url);
-  await page.waitForFunction(() => window.frameless && window.frameless.deltas > 0 && window.frameless.camera,
-                             null, { timeout: 30000 });
+  const { page, problems } = await openStreamingPage(browser, url, { width: 900, height: 700 });
   const camera = () => page.evaluate(() => JSON.parse(JSON.stringify(window.frameless.camera)));
   const box = await page.locator('#view').boundingBox();
   const cx = box.x + box.width / 2, cy = box.y + box.height / 2;
