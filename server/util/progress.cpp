@@ -113,7 +113,11 @@ Display::Display() : Display(isatty(STDERR_FILENO) == 1) {}
 Display::Display(bool terminal) : terminal_(terminal), thread_([this] { run(); }) {}
 
 Display::~Display() {
-  quit_ = true;
+  {
+    std::lock_guard lock(mutex_);
+    quit_ = true;
+  }
+  wake_.notify_all();
   thread_.join();
   std::lock_guard lock(draw_mutex);
   if (on_screen && on_screen_terminal) std::fputs("\n", stderr);  // a bar left unfinished (the work failed)
@@ -122,7 +126,12 @@ Display::~Display() {
 
 void Display::run() {
   Clock::time_point last_log{};
-  while (!quit_) {
+  for (;;) {
+    {
+      std::unique_lock lock(mutex_);
+      // Between frames; a quick command's end is not held up by a frame's wait.
+      if (wake_.wait_for(lock, kRedraw, [&] { return quit_; })) return;
+    }
     std::shared_ptr<Task::State> task;
     {
       std::lock_guard lock(current_mutex);
@@ -143,7 +152,6 @@ void Display::run() {
         on_screen_terminal = terminal_;
       }
     }
-    std::this_thread::sleep_for(kRedraw);
   }
 }
 

@@ -11,8 +11,10 @@
 
 #include <atomic>
 #include <chrono>
+#include <condition_variable>
 #include <cstdint>
 #include <memory>
+#include <mutex>
 #include <string>
 #include <thread>
 
@@ -54,7 +56,9 @@ class Display {
  private:
   void run();
   bool terminal_;
-  std::atomic<bool> quit_{false};
+  std::mutex mutex_;
+  std::condition_variable wake_;  // the destructor wakes the drawing thread at once
+  bool quit_ = false;
   std::thread thread_;
 };
 
