@@ -33,6 +33,8 @@ add_library(frameless_core STATIC
   scene/penumbra_scene.cpp
   scene/bezier_patch.cpp
   scene/spline_geometry.cpp
+  scene/scalar_volume.cpp
+  scene/isosurface.cpp
   scene/nurbs.cpp
   scene/bpt_file.cpp
   ${builtin_scene_cpp}
@@ -111,6 +113,7 @@ add_executable(frameless_tests
   engine/reprojection_test.cpp
   scene/dynamic_objects_test.cpp
   scene/spline_test.cpp
+  scene/isosurface_test.cpp
   net/protocol_vectors_test.cpp
   net/delta_stream_test.cpp
   net/session_test.cpp

@@ -26,8 +26,8 @@ double raw_primary_rays_per_s(const Scene& scene, int width, int height, int thr
   std::atomic<int64_t> next_row{0};
 
   auto work = [&] {
-    RTCIntersectContext context;
-    rtcInitIntersectContext(&context);
+    TraceContext trace_context;
+    RTCIntersectContext& context = trace_context.rtc;
     if (packets) context.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
     uint64_t rays = 0, local_hits = 0;
     while (!stop.load(std::memory_order_relaxed)) {

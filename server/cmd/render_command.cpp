@@ -87,7 +87,7 @@ int run_camera_path(const RenderOptions& o, const Scene& scene, StillSettings s)
   double seconds = 0.0;
   RayCounts rays;
   for (const CameraPathFrame& f : frames) {
-    s.time = f.time;
+    s.state.time = f.time;
     StillResult r = render_still(scene, f.camera, s);
     write_raw_frame(out.get(), r.image, o.output);
     seconds += r.seconds;
@@ -121,7 +121,7 @@ int run_render(const RenderOptions& o) {
   s.height = o.height ? o.height : scene.settings.height;
   s.samples_per_pixel = o.spp ? o.spp : scene.settings.samples_per_pixel;
   s.threads = resolve_threads(o.threads);
-  s.time = o.time;
+  s.state.time = o.time;
   if (!o.camera_path.empty()) return run_camera_path(o, scene, s);
   s.channels = is_float_format(o.output);  // float files get the linear radiance
   StillResult r = render_still(scene, chosen_camera(o, scene), s);

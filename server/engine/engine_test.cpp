@@ -144,7 +144,9 @@ TEST(Engine, DynamicObjectsMoveBetweenFramesWithoutTouchingTheStaticBvh) {
       engine.pause();
       seen[k] = view->read_image();
       engine.resume();
-      Image still = render_still(*scene, scene->camera, {.width = w, .height = h, .threads = 1, .time = time}).image;
+      StillSettings settings{.width = w, .height = h, .threads = 1};
+      settings.state.time = time;
+      Image still = render_still(*scene, scene->camera, settings).image;
       std::vector<uint32_t> want(still.pixels.size());
       for (size_t i = 0; i < want.size(); ++i) want[i] = pack_rgba8(still.pixels[i]);
       EXPECT_EQ(count_differences(seen[k], want), 0u) << to_string(mode) << ": the still image at time " << time;

@@ -137,7 +137,8 @@ uint64_t FramelessScheduler::render_quantum(int thread, uint32_t max_pixels) {
   const uint32_t sequence = w.camera_state.sequence;
 
   SampleContext context;
-  context.time = controls.scene_time();
+  context.state.time = controls.scene_time();
+  context.state.isovalues = s.isovalues;
   Ray ray[kPacketSize];
   PrimarySample sample[kPacketSize];
   uint32_t done = 0;

@@ -50,7 +50,8 @@ uint64_t SyncScheduler::render_quantum(int thread, uint32_t) {
     const Camera& camera = *frame_camera_object_;
     const int back = fb.back();
     SampleContext context;
-    context.time = frame_time_;
+    context.state.time = frame_time_;
+    context.state.isovalues = frame_settings_.isovalues;
     uint64_t pixels = 0;
     Ray ray[kPacketSize];
     PrimarySample sample[kPacketSize];

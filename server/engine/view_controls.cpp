@@ -52,6 +52,7 @@ void ViewControls::set_settings(const ViewSettings& s) {
   shading_.store(s.shading, std::memory_order_relaxed);
   pickup_fraction_.store(s.camera_pickup_fraction, std::memory_order_relaxed);
   reproject_.store(s.reproject, std::memory_order_relaxed);
+  for (size_t i = 0; i < kMaxVolumes; ++i) isovalues_[i].store(s.isovalues[i], std::memory_order_relaxed);
   settings_version_.fetch_add(1, std::memory_order_release);
   changed();
 }
@@ -64,6 +65,7 @@ ViewSettings ViewControls::settings() const {
   s.shading = shading_.load(std::memory_order_relaxed);
   s.camera_pickup_fraction = pickup_fraction_.load(std::memory_order_relaxed);
   s.reproject = reproject_.load(std::memory_order_relaxed);
+  for (size_t i = 0; i < kMaxVolumes; ++i) s.isovalues[i] = isovalues_[i].load(std::memory_order_relaxed);
   return s;
 }
 

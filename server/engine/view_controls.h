@@ -3,6 +3,7 @@
 // them: the camera (a mailbox), the render settings, the scene clock. Every change bumps a
 // version (so a scheduler knows its picture is out of date) and wakes resting render threads.
 
+#include <array>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -14,6 +15,7 @@
 
 #include "engine/camera_mailbox.h"
 #include "engine/work_signal.h"
+#include "scene/scene_state.h"
 #include "render/packet_tracer.h"
 
 namespace frameless::engine {
@@ -27,6 +29,8 @@ struct ViewSettings {
   // Frameless only: on a camera change, warp what is rendered into the new view at once (the
   // render cache of Walter et al. 1999) while the threads trace the new view.
   bool reproject = true;
+  // Per volume of the scene (SceneState): NaN keeps the scene file's isovalue.
+  std::array<float, kMaxVolumes> isovalues = SceneState().isovalues;
 
   std::string to_string() const;
 };
@@ -79,6 +83,7 @@ class ViewControls {
   std::atomic<float> alpha_{1.0f}, pickup_fraction_{0.02f};
   std::atomic<bool> jitter_{false}, shadows_{true}, reproject_{true};
   std::atomic<Shading> shading_{Shading::full};
+  std::array<std::atomic<float>, kMaxVolumes> isovalues_;
   std::atomic<uint64_t> settings_version_{0};
   std::atomic<WorkSignal*> signal_{nullptr};
 };

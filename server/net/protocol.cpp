@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 
+#include "scene/scene_state.h"
 #include "util/client_name.h"
 #include "util/json_reader.h"
 
@@ -48,7 +49,7 @@ CameraMessage parse_camera(const JsonReader& r) {
 
 SettingsMessage parse_settings(const JsonReader& r) {
   r.expect_keys({"type", "alpha", "jitter", "shadows", "reproject", "encoding", "jpeg_quality", "geometry",
-                 "width", "height"});
+                 "width", "height", "isovalues"});
   SettingsMessage m;
   if (auto v = r.find("alpha")) m.alpha = float(v->number_in(0, 1, true, false));
   if (auto v = r.find("jitter")) m.jitter = v->boolean();
@@ -60,6 +61,13 @@ SettingsMessage parse_settings(const JsonReader& r) {
   if (r.has("width") != r.has("height")) r.fail("width and height go together");
   if (auto v = r.find("width")) m.width = int(v->integer_in(kMinSize, kMaxWidth));
   if (auto v = r.find("height")) m.height = int(v->integer_in(kMinSize, kMaxHeight));
+  if (auto v = r.find("isovalues")) {
+    v->expect_array();
+    if (v->size() > kMaxVolumes) v->fail(fmt::format("at most {} isovalues (a scene holds at most {} volumes)",
+                                                     kMaxVolumes, kMaxVolumes));
+    m.isovalues.emplace();
+    for (size_t i = 0; i < v->size(); ++i) m.isovalues->push_back(float((*v)[i].number_in(-1e30, 1e30, false, false)));
+  }
   return m;
 }
 

@@ -43,6 +43,9 @@ struct SettingsMessage {
   std::optional<int> jpeg_quality;
   std::optional<bool> geometry;  // this client only
   std::optional<int> width, height;
+  // One per volume of the session's scene (hello.scene.volumes); checked against the scene by
+  // the session.
+  std::optional<std::vector<float>> isovalues;
 };
 struct AckMessage {
   uint32_t seq = 0;

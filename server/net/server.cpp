@@ -276,7 +276,15 @@ class Server::Impl::Connection : public std::enable_shared_from_this<Connection>
                      uint32_t session_sequence = session_->set_camera(this, camera);
                      stream_.camera_sent(session_sequence, camera.seq, camera.time);
                    },
-                   [&](const SettingsMessage& settings) {
+                   [&](SettingsMessage settings) {
+                     if (settings.isovalues) {
+                       if (auto problem = session_->isovalues_problem(*settings.isovalues)) {
+                         ++server_.metrics.protocol_errors;
+                         send_reply(error_message(problem->code, "settings: /isovalues: " + problem->message,
+                                                  "isovalues", "settings"));
+                         settings.isovalues.reset();  // the rest of the message still applies
+                       }
+                     }
                      if (settings.encoding) format_.encoding = *settings.encoding;
                      if (settings.jpeg_quality) format_.jpeg_quality = *settings.jpeg_quality;
                      if (settings.geometry && *settings.geometry != format_.geometry) {
@@ -331,14 +339,16 @@ class Server::Impl::Connection : public std::enable_shared_from_this<Connection>
     request.settings.height = view.height();
     request.settings.samples_per_pixel = m.samples;
     request.settings.shadows = session_->settings().shadows;
-    request.settings.time = view.scene_time();
+    request.settings.state.time = view.scene_time();
+    request.settings.state.isovalues = session_->settings().isovalues;
     // What the still shows, sent back with its pixels.
     nlohmann::json about = camera_json(request.camera, view.camera().sequence);
     about.erase("type");
     nlohmann::json metadata = {{"type", "still"},           {"scene", session_->scene().name},
                                {"width", view.width()},     {"height", view.height()},
                                {"samples", m.samples},      {"camera", about},
-                               {"scene_time", view.scene_time()}, {"shadows", request.settings.shadows}};
+                               {"scene_time", view.scene_time()}, {"shadows", request.settings.shadows},
+                               {"isovalues", session_->isovalues_json()}};
     still_ = server_.stills.submit(std::move(request), [weak = weak_from_this(), metadata](StillRenderer::Result r) mutable {
       auto self = weak.lock();
       if (!self || self->closing_) return;

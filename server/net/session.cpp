@@ -2,6 +2,10 @@
 
 #include <fmt/format.h>
 
+#include <cmath>
+
+#include "scene/isosurface.h"
+
 namespace frameless::net {
 namespace {
 
@@ -150,6 +154,7 @@ std::optional<std::string> Session::switch_scene(const std::string& name) {
   const std::pair<int, int> size = current_size();
   if (auto refused = request_view({size.first, size.second, entry})) return refused;
   scene_ = entry;
+  settings_.isovalues = SceneState().isovalues;  // the new scene's own
   // The new scene from its own camera; a newer sequence, so clients take it over the old one.
   camera_ = {entry->scene->camera, ++camera_sequence_};
   switching_scene_ = view_ != nullptr && scene_of_view_ != scene_;
@@ -179,8 +184,10 @@ std::optional<std::string> Session::apply_settings(const SettingsMessage& m) {
   if (m.jitter) settings_.jitter = *m.jitter;
   if (m.reproject) settings_.reproject = *m.reproject;
   if (m.shadows) settings_.shadows = *m.shadows;
+  if (m.isovalues)
+    for (size_t i = 0; i < m.isovalues->size() && i < kMaxVolumes; ++i) settings_.isovalues[i] = (*m.isovalues)[i];
   // Only a change of what is rendered touches the View: it starts its convergence over.
-  if (view_ && (m.alpha || m.jitter || m.shadows || m.reproject)) view_->set_settings(settings_);
+  if (view_ && (m.alpha || m.jitter || m.shadows || m.reproject || m.isovalues)) view_->set_settings(settings_);
   std::optional<std::string> refused;
   if (m.width && m.height) refused = request_view({*m.width, *m.height, scene_});
   nlohmann::json settings = settings_json();
@@ -188,10 +195,35 @@ std::optional<std::string> Session::apply_settings(const SettingsMessage& m) {
   return refused;
 }
 
+std::optional<Session::Refusal> Session::isovalues_problem(const std::vector<float>& isovalues) const {
+  if (switching_scene_ || !view_) return Refusal{"bad_state", "the session's scene is still being built"};
+  const auto& volumes = scene_->scene->volumes();
+  if (isovalues.size() != volumes.size())
+    return Refusal{"bad_field", fmt::format("{} isovalues, but the scene \"{}\" has {} volumes", isovalues.size(),
+                                            scene_->name, volumes.size())};
+  for (size_t i = 0; i < isovalues.size(); ++i) {
+    const glm::vec2 range = volumes[i]->range();
+    if (!(isovalues[i] >= range.x && isovalues[i] <= range.y))
+      return Refusal{"bad_field", fmt::format("/{}: {} is outside volume {}'s values [{}, {}]", i, isovalues[i], i,
+                                              range.x, range.y)};
+  }
+  return std::nullopt;
+}
+
+nlohmann::json Session::isovalues_json() const {
+  nlohmann::json values = nlohmann::json::array();
+  if (!scene_of_view_) return values;
+  const auto& volumes = scene_of_view_->scene->volumes();
+  for (size_t i = 0; i < volumes.size(); ++i)
+    values.push_back(as_json_number(std::isnan(settings_.isovalues[i]) ? volumes[i]->isovalue() : settings_.isovalues[i]));
+  return values;
+}
+
 nlohmann::json Session::settings_json() const {
   std::pair<int, int> size = view_ || building_ ? current_size() : std::pair{0, 0};
   return {{"type", "settings"}, {"alpha", as_json_number(settings_.blend_alpha)}, {"jitter", settings_.jitter},
-          {"shadows", settings_.shadows}, {"reproject", settings_.reproject}, {"width", size.first}, {"height", size.second}};
+          {"shadows", settings_.shadows}, {"reproject", settings_.reproject}, {"isovalues", isovalues_json()},
+          {"width", size.first}, {"height", size.second}};
 }
 
 nlohmann::json Session::hello_json() const {
@@ -204,6 +236,10 @@ nlohmann::json Session::hello_json() const {
   nlohmann::json home = camera_json(scene.camera, 0);
   home.erase("type");
   home.erase("seq");
+  nlohmann::json volumes = nlohmann::json::array();
+  for (const auto& v : scene.volumes())
+    volumes.push_back({{"min", as_json_number(v->range().x)}, {"max", as_json_number(v->range().y)},
+                       {"isovalue", as_json_number(v->isovalue())}});
   return {{"type", "hello"},
           {"version", kProtocolVersion},
           {"session", name_},
@@ -219,7 +255,8 @@ nlohmann::json Session::hello_json() const {
            {{"name", scene_of_view_->name},
             {"title", scene.name},
             {"bounds", {{"min", vec(scene.bounds().lower)}, {"max", vec(scene.bounds().upper)}}},
-            {"camera", home}}},
+            {"camera", home},
+            {"volumes", volumes}}},
           {"scenes", context_.scenes.names()},
           {"camera", cam},
           {"scene_time", view_->scene_time()},
@@ -227,7 +264,8 @@ nlohmann::json Session::hello_json() const {
            {{"alpha", as_json_number(settings_.blend_alpha)},
             {"jitter", settings_.jitter},
             {"shadows", settings_.shadows},
-            {"reproject", settings_.reproject}}},
+            {"reproject", settings_.reproject},
+            {"isovalues", isovalues_json()}}},
           {"limits",
            {{"max_message_bytes", kMaxClientMessageBytes},
             {"max_width", kMaxWidth},

@@ -110,6 +110,13 @@ class Session : public std::enable_shared_from_this<Session> {
   // it does not fit the memory budget it is refused (the rest still applies) and the reason
   // returned.
   std::optional<std::string> apply_settings(const SettingsMessage& settings);
+  // What is wrong with isovalues for the session's scene (their count, a value outside its
+  // volume's samples, a scene switch under way), as an error code and message; apply_settings
+  // takes only isovalues that passed.
+  struct Refusal {
+    std::string code, message;
+  };
+  std::optional<Refusal> isovalues_problem(const std::vector<float>& isovalues) const;
   // Switches to the catalog's scene of this name at the same size, from that scene's camera;
   // every client gets a new hello once its View is built. Why not, when no scene has the name
   // or the View does not fit the memory budget.
@@ -118,6 +125,7 @@ class Session : public std::enable_shared_from_this<Session> {
   const SceneCatalog::Entry& scene() const { return *scene_of_view_; }
   const engine::ViewSettings& settings() const { return settings_; }
   nlohmann::json settings_json() const;
+  nlohmann::json isovalues_json() const;  // the isovalues the View shows, one per volume
   nlohmann::json hello_json() const;  // the server hello, less the per-client members
   uint64_t rendered_pixels() const;   // by every View this session has had
   uint64_t rendered_rays() const;

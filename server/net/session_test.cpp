@@ -27,6 +27,11 @@ const SceneCatalog& catalog() {
     wide["name"] = "the wide one";
     wide["camera"]["fov"] = 70;
     c.add("wide", "wide.json", std::make_shared<Scene>(load_scene_json(wide, "wide.json", ".")));
+    nlohmann::json volume = parse_json_text(R"({"camera": {"eye": [0, 0, 5], "look_at": [0, 0, 0]},
+      "materials": {"m": {"type": "diffuse"}},
+      "objects": [{"type": "volume", "generate": {"shape": "sphere_distance", "samples": 9}, "isovalue": 0.5,
+                   "material": "m"}]})", "volume.json");
+    c.add("volume", "volume.json", std::make_shared<Scene>(load_scene_json(volume, "volume.json", ".")));
     return c;
   }();
   return c;
@@ -207,7 +212,7 @@ TEST_F(SessionTest, ASceneSwitchRebuildsAtTheSameSizeFromTheNewScenesCamera) {
   live = {s.get()};
   wait_idle();
   EXPECT_EQ(s->hello_json()["scene"]["name"], "default");
-  EXPECT_EQ(s->hello_json()["scenes"], (nlohmann::json{"default", "wide"}));
+  EXPECT_EQ(s->hello_json()["scenes"], (nlohmann::json{"default", "wide", "volume"}));
   SettingsMessage m;
   m.width = 40, m.height = 20;
   EXPECT_FALSE(s->apply_settings(m));
@@ -238,7 +243,7 @@ TEST_F(SessionTest, ASceneSwitchRebuildsAtTheSameSizeFromTheNewScenesCamera) {
   for (std::string bad : {"wid", "../scenes/default.json", "/etc/passwd", ""}) {
     auto why = s->switch_scene(bad);
     ASSERT_TRUE(why) << bad;
-    EXPECT_NE(why->find("default, wide"), std::string::npos) << *why;
+    EXPECT_NE(why->find("default, wide, volume"), std::string::npos) << *why;
   }
   EXPECT_NE(s->switch_scene("wid")->find("did you mean \"wide\""), std::string::npos);
   EXPECT_FALSE(s->building());
@@ -248,6 +253,47 @@ TEST_F(SessionTest, ASceneSwitchRebuildsAtTheSameSizeFromTheNewScenesCamera) {
   wait_idle();
   EXPECT_EQ(s->hello_json()["scene"]["name"], "wide");
   EXPECT_EQ(budget.used(), Session::memory_bytes(engine::Mode::frameless, 40, 20));
+}
+
+TEST_F(SessionTest, IsovaluesAreTheSessionsCheckedAgainstItsSceneAndResetBySwitching) {
+  FakeClient a;
+  auto s = join(a, "iso");
+  live = {s.get()};
+  wait_idle();
+  EXPECT_EQ(s->hello_json()["scene"]["volumes"], nlohmann::json::array()) << "the built-in scene has none";
+  EXPECT_EQ(s->isovalues_problem({0.5f})->code, "bad_field");
+  EXPECT_FALSE(s->isovalues_problem({})) << "no volumes, no isovalues";
+  EXPECT_FALSE(s->switch_scene("volume"));
+  EXPECT_EQ(s->isovalues_problem({0.5f})->code, "bad_state") << "while the new scene is built";
+  wait_idle();
+  nlohmann::json hello = s->hello_json();
+  ASSERT_EQ(hello["scene"]["volumes"].size(), 1u) << hello["scene"];
+  EXPECT_EQ(hello["scene"]["volumes"][0]["min"], 0.0);
+  EXPECT_NEAR(hello["scene"]["volumes"][0]["max"].get<double>(), std::sqrt(3.0), 1e-6);
+  EXPECT_EQ(hello["scene"]["volumes"][0]["isovalue"], 0.5);
+  EXPECT_EQ(hello["settings"]["isovalues"], nlohmann::json{0.5});
+  auto problem = s->isovalues_problem({0.5f, 0.6f});
+  ASSERT_TRUE(problem);
+  EXPECT_EQ(problem->message, "2 isovalues, but the scene \"volume\" has 1 volumes");
+  problem = s->isovalues_problem({2.5f});
+  ASSERT_TRUE(problem);
+  EXPECT_EQ(problem->message, "/0: 2.5 is outside volume 0's values [0, 1.7320508]");
+  EXPECT_FALSE(s->isovalues_problem({0.25f}));
+  SettingsMessage m;
+  m.isovalues = std::vector<float>{0.25f};
+  a.settings.clear();
+  EXPECT_FALSE(s->apply_settings(m));
+  EXPECT_EQ(s->view()->settings().isovalues[0], 0.25f) << "the View renders it";
+  ASSERT_EQ(a.settings.size(), 1u);
+  EXPECT_EQ(a.settings[0]["isovalues"], nlohmann::json{0.25});
+  // A switch away and back starts from the scene's own isovalue.
+  EXPECT_FALSE(s->switch_scene("default"));
+  wait_idle();
+  EXPECT_EQ(s->settings_json()["isovalues"], nlohmann::json::array());
+  EXPECT_FALSE(s->switch_scene("volume"));
+  wait_idle();
+  EXPECT_EQ(s->settings_json()["isovalues"], nlohmann::json{0.5});
+  EXPECT_TRUE(std::isnan(s->view()->settings().isovalues[0]));
 }
 
 TEST_F(SessionTest, SessionAndMemoryLimitsRefuseWithAReason) {

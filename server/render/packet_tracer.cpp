@@ -31,10 +31,9 @@ void PacketTracer::trace(const Ray* rays, int count, Shading shading, PrimarySam
     packet.hit.geomID[i] = RTC_INVALID_GEOMETRY_ID;
     packet.hit.instID[0][i] = RTC_INVALID_GEOMETRY_ID;
   }
-  RTCIntersectContext coherent;
-  rtcInitIntersectContext(&coherent);
-  coherent.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
-  rtcIntersect8(valid, scene_.rtc(), &coherent, &packet);
+  TraceContext coherent(&context.state);
+  coherent.rtc.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+  rtcIntersect8(valid, scene_.rtc(), &coherent.rtc, &packet);
   context.counts.primary += uint64_t(count);
 
   for (int i = 0; i < count; ++i) {
@@ -43,7 +42,7 @@ void PacketTracer::trace(const Ray* rays, int count, Shading shading, PrimarySam
     float t_far = packet.ray.tfar[i];
     DynamicHit moving;
     if (!scene_.dynamic.empty() &&
-        scene_.dynamic.intersect(ray.origin, ray.direction, 0.0f, t_far, context.time, moving)) {
+        scene_.dynamic.intersect(ray.origin, ray.direction, 0.0f, t_far, context.state.time, moving)) {
       scene_.complete_dynamic_hit(ray, moving, surface);
     } else if (packet.hit.geomID[i] == RTC_INVALID_GEOMETRY_ID) {
       out[i] = tracer_.background_sample(ray, channels ? &channels[i] : nullptr);

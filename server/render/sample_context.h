@@ -1,10 +1,11 @@
 #pragma once
 // What one sample carries through the tracer besides its rays: the counts of rays it traced,
-// the scene time it sees (where dynamic objects are) and its own random stream (stochastic soft
-// shadows). Each render thread owns its contexts, so nothing here is shared.
+// the View's state of the scene it sees (the time that places dynamic objects, the volumes'
+// isovalues) and its own random stream (stochastic soft shadows). Each render thread owns its contexts, so nothing here is shared.
 
 #include <cstdint>
 
+#include "scene/scene_state.h"
 #include "util/splitmix64.h"
 
 namespace frameless {
@@ -24,7 +25,7 @@ struct RayCounts {
 
 struct SampleContext {
   RayCounts counts;
-  float time = 0.0f;  // scene seconds
+  SceneState state;
   SplitMix64 random;  // reseeded per sample from its pixel and visit, so images reproduce
 };
 

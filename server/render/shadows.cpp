@@ -31,7 +31,7 @@ float ShadowTester::visibility(glm::vec3 point, glm::vec3 normal, size_t light_i
     }
   }
   ++context.counts.shadow;
-  return scene_.occluded(origin, to_light, 0.0f, distance * (1.0f - 1e-5f), context.time) ? 0.0f : 1.0f;
+  return scene_.occluded(origin, to_light, 0.0f, distance * (1.0f - 1e-5f), context.state) ? 0.0f : 1.0f;
 }
 
 float ShadowTester::beam(glm::vec3 origin, const Light& light, const LightBeam& beam, glm::vec3 to_light,
@@ -65,13 +65,12 @@ float ShadowTester::beam(glm::vec3 origin, const Light& light, const LightBeam& 
       packet.flags[i] = 0;
       valid[i] = -1;
     }
-    RTCIntersectContext rtc_context;
-    rtcInitIntersectContext(&rtc_context);
-    rtcOccluded8(valid, scene_.rtc(), &rtc_context, &packet);
+    TraceContext trace_context(&context.state);
+    rtcOccluded8(valid, scene_.rtc(), &trace_context.rtc, &packet);
     for (int i = 0; i < count; ++i) {
       if (packet.tfar[i] < 0.0f) continue;
       if (!scene_.dynamic.empty() &&
-          scene_.dynamic.occluded(origin, direction[i], 0.0f, length[i] * (1.0f - 1e-5f), context.time))
+          scene_.dynamic.occluded(origin, direction[i], 0.0f, length[i] * (1.0f - 1e-5f), context.state.time))
         continue;
       ++visible;
     }
@@ -89,16 +88,16 @@ float ShadowTester::stochastic(glm::vec3 origin, const Light& light, glm::vec3 t
   glm::vec3 offset = to_light * distance + r * (std::cos(a) * u + std::sin(a) * w);
   float length = glm::length(offset);
   ++context.counts.shadow;
-  return scene_.occluded(origin, offset / length, 0.0f, length * (1.0f - 1e-5f), context.time) ? 0.0f : 1.0f;
+  return scene_.occluded(origin, offset / length, 0.0f, length * (1.0f - 1e-5f), context.state) ? 0.0f : 1.0f;
 }
 
 float ShadowTester::approximate(glm::vec3 origin, const Light& light, glm::vec3 to_light, float distance,
                                 SampleContext& context) const {
   ++context.counts.shadow;
-  float s = scene_.penumbra()->visibility(origin, to_light, distance, light.radius);
+  float s = scene_.penumbra()->visibility(origin, to_light, distance, light.radius, context.state);
   for (const BouncingSphere& ball : scene_.dynamic.spheres()) {
     if (s <= 0.0f) break;
-    s = std::min(s, sphere_penumbra(origin, to_light, scene_.ray_epsilon(), distance, light.radius, ball.center_at(context.time),
+    s = std::min(s, sphere_penumbra(origin, to_light, scene_.ray_epsilon(), distance, light.radius, ball.center_at(context.state.time),
                                     ball.radius));
   }
   return s;

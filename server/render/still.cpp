@@ -41,7 +41,7 @@ StillResult render_still(const Scene& scene, const CameraSpec& camera_spec, cons
 
   auto work = [&](int thread) {
     SampleContext local;
-    local.time = settings.time;
+    local.state = settings.state;
     Ray rays[kPacketSize];
     PrimarySample samples[kPacketSize];
     SampleChannels sample_channels[kPacketSize];

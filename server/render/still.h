@@ -9,6 +9,7 @@
 
 #include "image/image.h"
 #include "render/packet_tracer.h"
+#include "scene/scene_state.h"
 #include "render/whitted.h"
 #include "scene/scene.h"
 
@@ -28,7 +29,7 @@ struct StillSettings {
   int threads = 1;
   Shading shading = Shading::full;
   bool shadows = true;
-  float time = 0.0f;  // scene seconds: where dynamic objects are
+  SceneState state;  // the scene time (where dynamic objects are) and the volumes' isovalues
   StillProgress* progress = nullptr;  // optional; when cancelled, the image is incomplete
   bool channels = false;  // also keep the linear radiance, depth, normal and object of each pixel
 };

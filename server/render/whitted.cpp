@@ -28,7 +28,7 @@ glm::vec3 WhittedTracer::material_color(int texture, glm::vec3 color, const Surf
 PrimarySample WhittedTracer::trace_primary(const Ray& ray, SampleContext& context) const {
   ++context.counts.primary;
   SurfaceHit hit;
-  if (!scene_.intersect(ray, 0.0f, HUGE_VALF, hit, context.time)) return background_sample(ray);
+  if (!scene_.intersect(ray, 0.0f, HUGE_VALF, hit, context.state)) return background_sample(ray);
   return hit_sample(ray, hit, shade_primary_hit(ray, hit, context));
 }
 
@@ -46,7 +46,7 @@ PrimarySample WhittedTracer::background_sample(const Ray& ray, SampleChannels* c
 glm::vec3 WhittedTracer::trace(const Ray& ray, int depth, float weight, SampleContext& context) const {
   ++context.counts.secondary;
   SurfaceHit hit;
-  if (!scene_.intersect(ray, 0.0f, HUGE_VALF, hit, context.time)) return scene_.background_radiance(ray.direction);
+  if (!scene_.intersect(ray, 0.0f, HUGE_VALF, hit, context.state)) return scene_.background_radiance(ray.direction);
   return shade(ray, hit, depth, weight, context);
 }
 

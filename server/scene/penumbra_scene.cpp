@@ -102,7 +102,7 @@ struct PenumbraScene::Triangles {
 namespace {
 
 struct Query {
-  RTCIntersectContext context;  // first, so Embree's pointer is the query's
+  TraceContext context;  // first, so Embree's pointer is the query's (and hard occluders read it)
   glm::vec3 p, l;
   float D, R, t_min;
   float visible;
@@ -236,9 +236,9 @@ void PenumbraScene::add_hard_occluder(RTCGeometry geometry) { rtcAttachGeometry(
 
 void PenumbraScene::commit() { rtcCommitScene(scene_.get()); }
 
-float PenumbraScene::visibility(glm::vec3 p, glm::vec3 l, float D, float R) const {
+float PenumbraScene::visibility(glm::vec3 p, glm::vec3 l, float D, float R, const SceneState& state) const {
   Query q;
-  rtcInitIntersectContext(&q.context);
+  q.context.state = &state;
   q.p = p;
   q.l = l;
   q.D = D;
@@ -254,7 +254,7 @@ float PenumbraScene::visibility(glm::vec3 p, glm::vec3 l, float D, float R) cons
   r.mask = ~0u;
   r.id = 0;
   r.flags = 0;
-  rtcOccluded1(scene_.get(), &q.context, &r);
+  rtcOccluded1(scene_.get(), &q.context.rtc, &r);
   return r.tfar < 0.0f ? 0.0f : q.visible;
 }
 

@@ -20,6 +20,7 @@
 #include <vector>
 
 #include "embree/handles.h"
+#include "scene/scene_state.h"
 
 namespace frameless {
 
@@ -53,7 +54,7 @@ class PenumbraScene {
   void commit();
 
   // Visible fraction in [0, 1] of a spherical light of radius R at distance D along unit l from p.
-  float visibility(glm::vec3 p, glm::vec3 l, float D, float R) const;
+  float visibility(glm::vec3 p, glm::vec3 l, float D, float R, const SceneState& state = {}) const;
 
  private:
   struct Spheres;

@@ -9,6 +9,7 @@
 #include <numbers>
 
 #include "scene/bezier_patch.h"
+#include "scene/isosurface.h"
 #include "scene/spline_geometry.h"
 #include "util/check.h"
 #include "util/progress.h"
@@ -131,6 +132,20 @@ uint32_t SceneBuilder::add_splines(std::vector<BezierPatch> patches, int depth, 
   return object;
 }
 
+uint32_t SceneBuilder::add_isosurface(std::unique_ptr<Isosurface> volume, uint32_t material) {
+  FRAMELESS_CHECK(scene_.volumes_.size() < kMaxVolumes && volume->index() == scene_.volumes_.size());
+  embree::Geometry geometry(volume->make_geometry(scene_.device_.get()));
+  scene_.bounds_.extend(volume->bounds());
+  uint32_t id = rtcAttachGeometry(scene_.rtc_scene_.get(), geometry.get());
+  FRAMELESS_CHECK(id == scene_.geometries_.size());
+  uint32_t object = uint32_t(scene_.object_count_++);
+  scene_.geometries_.push_back({.kind = Scene::GeometryRecord::Kind::user, .material = material, .object = object});
+  scene_.primitive_count_ += 1;
+  scene_.volumes_.push_back(std::move(volume));
+  hard_occluders_.push_back(std::move(geometry));
+  return object;
+}
+
 uint32_t SceneBuilder::add_dynamic(BouncingSphere sphere) {
   sphere.object = uint32_t(scene_.object_count_++);
   scene_.dynamic.add(sphere);
@@ -212,9 +227,8 @@ Scene SceneBuilder::finish() {
   return std::move(scene_);
 }
 
-bool Scene::intersect(const Ray& ray, float t_min, float t_max, SurfaceHit& hit, float time) const {
-  RTCIntersectContext context;
-  rtcInitIntersectContext(&context);
+bool Scene::intersect(const Ray& ray, float t_min, float t_max, SurfaceHit& hit, const SceneState& state) const {
+  TraceContext context(&state);
   RTCRayHit rh;
   rh.ray.org_x = ray.origin.x;
   rh.ray.org_y = ray.origin.y;
@@ -230,10 +244,10 @@ bool Scene::intersect(const Ray& ray, float t_min, float t_max, SurfaceHit& hit,
   rh.ray.flags = 0;
   rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
   rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
-  rtcIntersect1(rtc_scene_.get(), &context, &rh);
+  rtcIntersect1(rtc_scene_.get(), &context.rtc, &rh);
   float t_far = rh.ray.tfar;
   DynamicHit moving;
-  if (!dynamic.empty() && dynamic.intersect(ray.origin, ray.direction, t_min, t_far, time, moving)) {
+  if (!dynamic.empty() && dynamic.intersect(ray.origin, ray.direction, t_min, t_far, state.time, moving)) {
     complete_dynamic_hit(ray, moving, hit);
     return true;
   }
@@ -285,10 +299,9 @@ void Scene::complete_hit(const Ray& ray, const RTCHit& rtc_hit, float t, Surface
   hit.object = g.object;
 }
 
-bool Scene::occluded(glm::vec3 origin, glm::vec3 direction, float t_min, float t_max, float time) const {
-  if (!dynamic.empty() && dynamic.occluded(origin, direction, t_min, t_max, time)) return true;
-  RTCIntersectContext context;
-  rtcInitIntersectContext(&context);
+bool Scene::occluded(glm::vec3 origin, glm::vec3 direction, float t_min, float t_max, const SceneState& state) const {
+  if (!dynamic.empty() && dynamic.occluded(origin, direction, t_min, t_max, state.time)) return true;
+  TraceContext context(&state);
   RTCRay r;
   r.org_x = origin.x;
   r.org_y = origin.y;
@@ -302,7 +315,7 @@ bool Scene::occluded(glm::vec3 origin, glm::vec3 direction, float t_min, float t
   r.mask = ~0u;
   r.id = 0;
   r.flags = 0;
-  rtcOccluded1(rtc_scene_.get(), &context, &r);
+  rtcOccluded1(rtc_scene_.get(), &context.rtc, &r);
   return r.tfar < 0.0f;
 }
 

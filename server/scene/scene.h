@@ -16,6 +16,7 @@
 #include "scene/camera.h"
 #include "scene/dynamic_objects.h"
 #include "scene/penumbra_scene.h"
+#include "scene/scene_state.h"
 #include "shading/ambient.h"
 #include "shading/material.h"
 #include "shading/texture.h"
@@ -84,6 +85,7 @@ struct SurfaceHit {
 };
 
 class SplineSurfaces;
+class Isosurface;
 struct BezierPatch;
 
 class Scene {
@@ -111,14 +113,17 @@ class Scene {
   RTCScene rtc() const { return rtc_scene_.get(); }
 
   // The nearest hit along the ray with t in (t_min, t_max), or false; dynamic objects are where
-  // they are at `time`.
-  bool intersect(const Ray& ray, float t_min, float t_max, SurfaceHit& hit, float time = 0.0f) const;
+  // they are at the state's time, volumes show the state's isovalues.
+  bool intersect(const Ray& ray, float t_min, float t_max, SurfaceHit& hit, const SceneState& state = {}) const;
   // Whether anything blocks the segment origin + t dir, t in (t_min, t_max).
-  bool occluded(glm::vec3 origin, glm::vec3 direction, float t_min, float t_max, float time = 0.0f) const;
+  bool occluded(glm::vec3 origin, glm::vec3 direction, float t_min, float t_max, const SceneState& state = {}) const;
   // Completes a hit from Embree's record (normals, point, material), for packet tracers.
   void complete_hit(const Ray& ray, const RTCHit& rtc_hit, float t, SurfaceHit& hit) const;
   // Completes a hit on a dynamic object.
   void complete_dynamic_hit(const Ray& ray, const DynamicHit& dynamic_hit, SurfaceHit& hit) const;
+
+  // The isosurfaces of volumes, in the scene's order (SceneState::isovalues).
+  const std::vector<std::unique_ptr<Isosurface>>& volumes() const { return volumes_; }
 
   // The approximate soft-shadow method's occluders; null unless shadows.method is approximate.
   const PenumbraScene* penumbra() const { return penumbra_.get(); }
@@ -151,6 +156,7 @@ class Scene {
   std::vector<GeometryRecord> geometries_;  // indexed by Embree geometry id
   std::unique_ptr<PenumbraScene> penumbra_;
   std::vector<std::unique_ptr<SplineSurfaces>> splines_;  // the user geometries' data
+  std::vector<std::unique_ptr<Isosurface>> volumes_;
   std::vector<LightBeam> beams_;  // one per light
   Bounds bounds_;
   size_t object_count_ = 0;
@@ -175,6 +181,9 @@ class SceneBuilder {
   // Spline surfaces as rational Bezier patches, subdivided `depth` times (section 3.3): one
   // object. Returns the object id.
   uint32_t add_splines(std::vector<BezierPatch> patches, int depth, uint32_t material);
+  // The isosurface of a volume (one object); at most kMaxVolumes per scene. Returns the object id.
+  uint32_t add_isosurface(std::unique_ptr<Isosurface> volume, uint32_t material);
+  size_t volume_count() const { return scene_.volumes_.size(); }
   // A moving sphere, outside the BVH; its object id is set here and returned.
   uint32_t add_dynamic(BouncingSphere sphere);
 

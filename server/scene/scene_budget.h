@@ -19,6 +19,7 @@ class SceneBudget {
   static constexpr size_t kBytesPerTriangle = 200;
   static constexpr size_t kBytesPerTexel = 28;  // float RGB kept, float RGBA while decoding
   static constexpr size_t kBytesPerSplineLeaf = 320;  // a bicubic sub-patch and its box
+  static constexpr size_t kBytesPerVoxel = 5;  // a float sample and its share of the macrocells
   static constexpr size_t kDefaultLimitBytes = size_t(12) << 30;
 
   // The budget every scene load gets (default kDefaultLimitBytes); the fuzz targets lower it.

@@ -4,6 +4,7 @@
 #include <glm/geometric.hpp>
 #include <glm/gtc/matrix_transform.hpp>
 #include <glm/mat4x4.hpp>
+#include <algorithm>
 #include <map>
 
 #include "scene/bezier_patch.h"
@@ -12,6 +13,8 @@
 #include "scene/nurbs.h"
 #include "scene/mesh_generators.h"
 #include "image/image.h"
+#include "scene/isosurface.h"
+#include "scene/scalar_volume.h"
 #include "scene/sphere_set.h"
 #include "scene/scene_budget.h"
 #include "util/input_file.h"
@@ -352,8 +355,9 @@ class Loader {
 
   void read_object(const JsonReader& r) {
     std::string type = r.at("type").one_of(
-        {"sphere", "plane", "quad", "box", "mesh", "sphere_set", "bezier_patches", "nurbs", "nurbs_set"});
+        {"sphere", "plane", "quad", "box", "mesh", "sphere_set", "bezier_patches", "nurbs", "nurbs_set", "volume"});
     if (type == "bezier_patches" || type == "nurbs" || type == "nurbs_set") return read_splines(r, type);
+    if (type == "volume") return read_volume(r);
     if (type == "sphere") {
       r.expect_keys({"type", "center", "radius", "motion", "material"});
       glm::vec3 c = position(r.at("center"));
@@ -418,6 +422,79 @@ class Loader {
       }
       builder_.add_spheres(spheres, material);
     }
+  }
+
+  // The isosurface of a scalar volume: from a NRRD or raw file, or generated.
+  void read_volume(const JsonReader& r) {
+    r.expect_keys({"type", "file", "raw", "generate", "isovalue", "inside", "center", "size", "material"});
+    uint32_t material = material_of(r);
+    if (builder_.volume_count() >= kMaxVolumes) r.fail(fmt::format("a scene holds at most {} volumes", kMaxVolumes));
+    if (r.has("file") == r.has("generate")) r.fail("a volume needs exactly one of \"file\" and \"generate\"");
+    ScalarVolume volume;
+    Isosurface::Inside inside = Isosurface::Inside::above;
+    if (auto file = r.find("file")) {
+      const std::string path = (base_ / file->string()).string();
+      const std::string extension = std::filesystem::path(path).extension().string();
+      if (auto raw = r.find("raw")) {
+        volume = read_raw_volume(path, read_raw_layout(*raw), file->location(), &budget_);
+        if (auto spacing = raw->find("spacing")) {
+          if (spacing->size() != 3) spacing->fail("expected three spacings");
+          for (int a = 0; a < 3; ++a) volume.spacing[a] = float((*spacing)[size_t(a)].number_in(0, 1e6, true, false));
+        }
+      } else if (extension == ".nrrd" || extension == ".nhdr") {
+        volume = read_nrrd_volume(path, file->location(), &budget_);
+      } else {
+        file->fail("a volume file is NRRD (.nrrd, .nhdr), or raw samples described by \"raw\"");
+      }
+    } else {
+      if (r.has("raw")) r.at("raw").fail("\"raw\" describes a file; a generated volume has none");
+      const JsonReader g = r.at("generate");
+      g.expect_keys({"shape", "samples", "frequency", "alpha"});
+      VolumeRecipe recipe;
+      recipe.shape = g.at("shape").one_of({"marschner_lobb", "sphere_distance"}) == "marschner_lobb"
+                         ? VolumeShape::marschner_lobb
+                         : VolumeShape::sphere_distance;
+      if (auto v = g.find("samples")) recipe.samples = int(v->integer_in(2, kMaxVolumeSide));
+      if (auto v = g.find("frequency")) recipe.frequency = float(v->number_in(0, 1000, false, false));
+      if (auto v = g.find("alpha")) recipe.alpha = float(v->number_in(0, 1000, false, false));
+      budget_.charge(uint64_t(recipe.samples) * uint64_t(recipe.samples) * uint64_t(recipe.samples),
+                     SceneBudget::kBytesPerVoxel, g.location(), "volume samples");
+      volume = generate_volume(recipe);
+      // A distance grows outward: its inside is below the isovalue.
+      if (recipe.shape == VolumeShape::sphere_distance) inside = Isosurface::Inside::below;
+    }
+    if (auto v = r.find("inside")) inside = v->one_of({"above", "below"}) == "above" ? Isosurface::Inside::above
+                                                                                     : Isosurface::Inside::below;
+    const glm::vec2 range = volume.range();
+    if (!(range.x < range.y)) r.fail(fmt::format("the volume is constant ({:g}): it has no isosurface", range.x));
+    float isovalue = 0.5f * (range.x + range.y);
+    if (auto v = r.find("isovalue")) {
+      double iso = v->number();
+      if (!(iso >= range.x && iso <= range.y))
+        v->fail(fmt::format("{:g} is outside the volume's values [{:g}, {:g}]", iso, range.x, range.y));
+      isovalue = float(iso);
+    }
+    // The box: centred at `center`, its longest side `size`, its shape the grid's (spacing).
+    const glm::vec3 center = r.has("center") ? position(r.at("center")) : glm::vec3(0.0f);
+    const float side = r.has("size") ? float(r.at("size").number_in(0, kMaxCoordinate, true, false)) : 2.0f;
+    const glm::vec3 extent = volume.extent();
+    const glm::vec3 half = 0.5f * side * extent / std::max({extent.x, extent.y, extent.z});
+    const size_t index = builder_.volume_count();
+    builder_.add_isosurface(
+        std::make_unique<Isosurface>(std::move(volume), center - half, center + half, isovalue, inside, index),
+        material);
+  }
+
+  RawVolumeLayout read_raw_layout(const JsonReader& r) {
+    r.expect_keys({"size", "type", "endian", "header_bytes", "spacing"});
+    RawVolumeLayout layout;
+    const JsonReader size = r.at("size");
+    if (size.size() != 3) size.fail("expected three sizes [x, y, z]");
+    for (int a = 0; a < 3; ++a) layout.size[a] = int(size[size_t(a)].integer_in(2, kMaxVolumeSide));
+    layout.type = parse_sample_type(r.at("type").string(), r.at("type").location());
+    if (auto e = r.find("endian")) layout.big_endian = e->one_of({"little", "big"}) == "big";
+    if (auto h = r.find("header_bytes")) layout.header_bytes = size_t(h->integer_in(0, int64_t(kMaxVolumeFileBytes)));
+    return layout;
   }
 
   // Spline surfaces: traced directly, or tessellated into triangles when asked (to compare).
