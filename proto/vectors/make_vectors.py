@@ -156,11 +156,12 @@ def main():
              "tiles_x": 3, "tiles_y": 2, "encodings": ["raw", "zstd", "jpeg"], "encoding": "zstd",
              "max_unacked": 2, "mode": "frameless",
              "scene": {"name": "default", "title": "default", "bounds": {"min": [-30, 0, -30], "max": [30, 2, 30]},
-                       "camera": {"eye": [0, 1.6, 6.2], "look_at": [0, 0.8, 0], "up": [0, 1, 0], "fov": 40}},
-             "scenes": ["default", "bouncing", "knot"],
+                       "camera": {"eye": [0, 1.6, 6.2], "look_at": [0, 0.8, 0], "up": [0, 1, 0], "fov": 40},
+                       "volumes": []},
+             "scenes": ["default", "bouncing", "knot", "iso"],
              "camera": {"seq": 0, "eye": [0, 1.6, 6.2], "look_at": [0, 0.8, 0], "up": [0, 1, 0], "fov": 40},
              "scene_time": 12.5,
-             "settings": {"alpha": 1.0, "jitter": False, "shadows": True},
+             "settings": {"alpha": 1.0, "jitter": False, "shadows": True, "reproject": True, "isovalues": []},
              "limits": {"max_message_bytes": 65536, "max_width": 3840, "max_height": 2160,
                         "min_width": 16, "min_height": 16}}
     server_messages = [
@@ -171,8 +172,11 @@ def main():
                                "deltas_sent": 812, "bytes_sent": 9000000, "camera_seq": 17}),
         ("server_camera.json", {"type": "camera", "seq": 5, "eye": [1, 1.6, 6], "look_at": [0, 0.8, 0],
                                 "up": [0, 1, 0], "fov": 40, "from_other": True}),
-        ("server_settings.json", {"type": "settings", "alpha": 0.5, "jitter": True, "shadows": True, "width": 960,
-                                  "height": 540, "encoding": "jpeg", "jpeg_quality": 75, "geometry": False}),
+        ("server_settings.json", {"type": "settings", "alpha": 0.5, "jitter": True, "shadows": True, "reproject": True,
+                                  "isovalues": [0.42], "width": 960, "height": 540, "encoding": "jpeg",
+                                  "jpeg_quality": 75, "geometry": False}),
+        ("server_error_isovalues.json", {"type": "error", "code": "bad_field", "for": "settings", "field": "isovalues",
+                                         "message": "settings: /isovalues/0: 2.5 is outside volume 0's values [0, 1]"}),
         ("server_error_limit.json", {"type": "error", "code": "limit", "for": "settings", "field": "width",
                                      "message": "settings: 3840x2160 needs 910 MiB and the server's Views have 120 "
                                                 "of 512 MiB in use (--max-view-memory)"}),
@@ -209,6 +213,8 @@ def main():
         ("client_bad_scene_path.json", {"type": "scene", "name": "../scenes/knot.json"}, "bad_field", "name"),
         ("client_still.json", {"type": "still", "samples": 16}, "ok", None),
         ("client_bad_still.json", {"type": "still", "samples": 0}, "bad_field", "samples"),
+        ("client_settings_isovalues.json", {"type": "settings", "isovalues": [0.42]}, "ok", None),
+        ("client_bad_isovalues.json", {"type": "settings", "isovalues": [0.5, "high"]}, "bad_field", "isovalues"),
     ]
     for name, message, outcome, field in client_messages:
         (HERE / name).write_text((message if isinstance(message, str) else json.dumps(message)) + "\n")
@@ -222,7 +228,7 @@ def main():
     # A still: its metadata, then a 2x1 PNG (red, blue) written here with the standard library.
     still_metadata = {"type": "still", "scene": "default", "width": 2, "height": 1, "samples": 16,
                       "camera": {"seq": 7, "eye": [0, 1.6, 6.2], "look_at": [0, 0.8, 0], "up": [0, 1, 0], "fov": 40},
-                      "scene_time": 12.5, "shadows": True, "seconds": 0.25, "rays": 96}
+                      "scene_time": 12.5, "shadows": True, "isovalues": [], "seconds": 0.25, "rays": 96}
     meta = json.dumps(still_metadata, separators=(",", ":")).encode()
     png = tiny_png([(255, 0, 0), (0, 0, 255)])
     (HERE / "still.bin").write_bytes(b"FLS2" + struct.pack("<I", len(meta)) + meta + png)

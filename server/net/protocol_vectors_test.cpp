@@ -183,7 +183,7 @@ TEST(ProtocolVectors, ClientMessagesParseOrAreRefusedNamingTheField) {
     }
     ++checked;
   }
-  EXPECT_EQ(checked, 16);
+  EXPECT_EQ(checked, 18);
 }
 
 TEST(ProtocolVectors, SceneAndStillMessagesCarryTheirFields) {
@@ -242,12 +242,14 @@ TEST(ProtocolVectors, ServerMessagesHaveTheMembersOfTheVectors) {
   forwarded["from_other"] = true;  // as Session::set_camera forwards it
   EXPECT_EQ(keys(forwarded), keys(vector_message("server_camera.json"))) << forwarded;
   nlohmann::json session_settings = {{"type", "settings"}, {"alpha", 1.0}, {"jitter", false}, {"shadows", true},
-                                     {"width", 64}, {"height", 48}};
+                                     {"reproject", true}, {"isovalues", {0.5}}, {"width", 64}, {"height", 48}};
   nlohmann::json settings = client_settings_json(session_settings, DeltaFormat{Encoding::jpeg, 75, false});
   EXPECT_EQ(keys(settings), keys(vector_message("server_settings.json"))) << settings;
   EXPECT_EQ(keys(error_message("limit", "m", "width", "settings")), keys(vector_message("server_error_limit.json")));
   EXPECT_EQ(keys(error_message("bad_field", "m", "fov", "camera")), keys(vector_message("server_error.json")));
   EXPECT_EQ(keys(error_message("bad_field", "m", "name", "scene")), keys(vector_message("server_error_scene.json")));
+  EXPECT_EQ(keys(error_message("bad_field", "m", "isovalues", "settings")),
+            keys(vector_message("server_error_isovalues.json")));
 }
 
 TEST(ProtocolVectors, HelloCarriesAToken) {

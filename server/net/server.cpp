@@ -280,7 +280,8 @@ class Server::Impl::Connection : public std::enable_shared_from_this<Connection>
                      if (settings.isovalues) {
                        if (auto problem = session_->isovalues_problem(*settings.isovalues)) {
                          ++server_.metrics.protocol_errors;
-                         send_reply(error_message(problem->code, "settings: /isovalues: " + problem->message,
+                         send_reply(error_message(problem->code,
+                                                  "settings: " + problem->path + ": " + problem->message,
                                                   "isovalues", "settings"));
                          settings.isovalues.reset();  // the rest of the message still applies
                        }

@@ -196,16 +196,16 @@ std::optional<std::string> Session::apply_settings(const SettingsMessage& m) {
 }
 
 std::optional<Session::Refusal> Session::isovalues_problem(const std::vector<float>& isovalues) const {
-  if (switching_scene_ || !view_) return Refusal{"bad_state", "the session's scene is still being built"};
+  if (switching_scene_ || !view_) return Refusal{"bad_state", "/isovalues", "the session's scene is still being built"};
   const auto& volumes = scene_->scene->volumes();
   if (isovalues.size() != volumes.size())
-    return Refusal{"bad_field", fmt::format("{} isovalues, but the scene \"{}\" has {} volumes", isovalues.size(),
+    return Refusal{"bad_field", "/isovalues", fmt::format("{} isovalues, but the scene \"{}\" has {} volumes", isovalues.size(),
                                             scene_->name, volumes.size())};
   for (size_t i = 0; i < isovalues.size(); ++i) {
     const glm::vec2 range = volumes[i]->range();
     if (!(isovalues[i] >= range.x && isovalues[i] <= range.y))
-      return Refusal{"bad_field", fmt::format("/{}: {} is outside volume {}'s values [{}, {}]", i, isovalues[i], i,
-                                              range.x, range.y)};
+      return Refusal{"bad_field", fmt::format("/isovalues/{}", i),
+                     fmt::format("{} is outside volume {}'s values [{}, {}]", isovalues[i], i, range.x, range.y)};
   }
   return std::nullopt;
 }

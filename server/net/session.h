@@ -114,7 +114,9 @@ class Session : public std::enable_shared_from_this<Session> {
   // volume's samples, a scene switch under way), as an error code and message; apply_settings
   // takes only isovalues that passed.
   struct Refusal {
-    std::string code, message;
+    std::string code;
+    std::string path;  // the JSON pointer in the settings message: /isovalues or /isovalues/N
+    std::string message;
   };
   std::optional<Refusal> isovalues_problem(const std::vector<float>& isovalues) const;
   // Switches to the catalog's scene of this name at the same size, from that scene's camera;

@@ -277,7 +277,8 @@ TEST_F(SessionTest, IsovaluesAreTheSessionsCheckedAgainstItsSceneAndResetBySwitc
   EXPECT_EQ(problem->message, "2 isovalues, but the scene \"volume\" has 1 volumes");
   problem = s->isovalues_problem({2.5f});
   ASSERT_TRUE(problem);
-  EXPECT_EQ(problem->message, "/0: 2.5 is outside volume 0's values [0, 1.7320508]");
+  EXPECT_EQ(problem->path, "/isovalues/0");
+  EXPECT_EQ(problem->message, "2.5 is outside volume 0's values [0, 1.7320508]");
   EXPECT_FALSE(s->isovalues_problem({0.25f}));
   SettingsMessage m;
   m.isovalues = std::vector<float>{0.25f};

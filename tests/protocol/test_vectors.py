@@ -113,3 +113,5 @@ def test_06_the_still_vector_decodes_to_its_metadata_and_png():
 def test_07_scene_and_still_builders_match_the_vectors():
     assert json.loads(p.scene("bouncing")) == json.loads((VECTORS / "client_scene.json").read_text())
     assert json.loads(p.still(16)) == json.loads((VECTORS / "client_still.json").read_text())
+    assert json.loads(p.settings(isovalues=[0.42])) == json.loads(
+        (VECTORS / "client_settings_isovalues.json").read_text())
