@@ -10,6 +10,7 @@
 #include "cmd/scene_argument.h"
 #include "render/still.h"
 #include "scene/camera_path.h"
+#include "scene/isosurface.h"
 #include "util/progress.h"
 #include "util/user_error.h"
 
@@ -30,7 +31,25 @@ struct RenderOptions {
   float fov = 0.0f;                     // 0: the camera's
   SceneOverrides overrides;
   std::string aov;  // "": every AOV for EXR, none otherwise
+  std::vector<float> isovalues;  // the first volumes' isovalues, over the scene's
 };
+
+// The volumes' isovalues: --isovalue's, in the scene's order, each within its volume's values.
+std::array<float, kMaxVolumes> chosen_isovalues(const RenderOptions& o, const Scene& scene) {
+  std::array<float, kMaxVolumes> chosen = SceneState().isovalues;
+  const auto& volumes = scene.volumes();
+  if (o.isovalues.size() > volumes.size())
+    throw UserError(fmt::format("--isovalue: {} values, but the scene \"{}\" has {} volumes", o.isovalues.size(),
+                                scene.name, volumes.size()));
+  for (size_t i = 0; i < o.isovalues.size(); ++i) {
+    const glm::vec2 range = volumes[i]->range();
+    if (!(o.isovalues[i] >= range.x && o.isovalues[i] <= range.y))
+      throw UserError(fmt::format("--isovalue: {} is outside volume {}'s values [{}, {}]", o.isovalues[i], i, range.x,
+                                  range.y));
+    chosen[i] = o.isovalues[i];
+  }
+  return chosen;
+}
 
 // The scene's camera, or the one --camera gives, with --eye, --look-at, --up and --fov over it.
 CameraSpec chosen_camera(const RenderOptions& o, const Scene& scene) {
@@ -122,6 +141,7 @@ int run_render(const RenderOptions& o) {
   s.samples_per_pixel = o.spp ? o.spp : scene.settings.samples_per_pixel;
   s.threads = resolve_threads(o.threads);
   s.state.time = o.time;
+  s.state.isovalues = chosen_isovalues(o, scene);
   if (!o.camera_path.empty()) return run_camera_path(o, scene, s);
   s.channels = is_float_format(o.output);  // float files get the linear radiance
   StillResult r = render_still(scene, chosen_camera(o, scene), s);
@@ -153,6 +173,9 @@ Action add_render_command(CLI::App& app) {
   add_threads_option(c, options->threads);
   add_shadow_options(c, options->overrides);
   c->add_option("--time", options->time, "Scene time in seconds: where moving objects are (default 0)");
+  c->add_option("--isovalue", options->isovalues,
+                 "The isovalue of each volume, in the scene's order (default: the scene's own)")
+      ->take_all();
   c->add_option("--camera", options->camera,
                  "A camera as JSON, {\"eye\", \"look_at\", \"up\", \"fov\"} (what the page copies), or a file of it");
   c->add_option("--eye", options->eye, "Eye position X Y Z (over the camera's)")->expected(3);

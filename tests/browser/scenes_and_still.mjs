@@ -1,7 +1,8 @@
 // Scenes by name and the server's stills in the page:  node scenes_and_still.mjs URL OUT_DIR
 // Picks "knot" in the scene menu and waits for its hello; moves the camera, then H (back to the
 // knot's own camera); then "render still" at 4 spp (the download lands in OUT_DIR/still.png).
-// Prints {pickerHidden, scenes, after, homeCamera, sceneCamera, suggested, status, still, problems}.
+// Then picks "iso", moves its isovalue slider to 0.3 and renders a 1 spp still (OUT_DIR/iso.png).
+// Prints {pickerHidden, scenes, after, homeCamera, sceneCamera, suggested, status, still, iso, problems}.
 import { launchChromium, openStreamingPage } from './chromium.mjs';
 
 const [url, outDir] = process.argv.slice(2);
@@ -31,8 +32,30 @@ try {
   await download.saveAs(`${outDir}/still.png`);
   const status = await page.evaluate(() => document.getElementById('still-status').textContent);
   const still = await page.evaluate(() => window.frameless.still);
+  // A volume's scene: one isovalue slider over its values; moving it moves the surface.
+  await page.selectOption('#scene', 'iso');
+  await page.waitForFunction(() => window.frameless.scene === 'iso' && !document.getElementById('isovalues').hidden,
+                             null, { timeout: 30000 });
+  const slider = await page.evaluate(() => {
+    const s = document.getElementById('isovalue-0');
+    return { min: Number(s.min), max: Number(s.max), value: Number(s.value), count: document.querySelectorAll('#isovalues input').length };
+  });
+  await page.evaluate(() => {
+    const s = document.getElementById('isovalue-0');
+    s.value = 0.3;
+    s.dispatchEvent(new Event('input'));
+  });
+  const sent = await page.evaluate(() => Number(document.getElementById('isovalue-0').value));
+  // The server's settings echo says the session took it; a still asked for after shows it.
+  await page.waitForFunction((v) => Math.fround((window.frameless.isovalues || [])[0]) === Math.fround(v), sent,
+                             { timeout: 30000 });
+  await page.selectOption('#still-samples', '1');
+  await page.waitForFunction(() => !document.getElementById('render-still').disabled, null, { timeout: 60000 });
+  const [isoDownload] = await Promise.all([page.waitForEvent('download', { timeout: 60000 }), page.click('#render-still')]);
+  await isoDownload.saveAs(`${outDir}/iso.png`);
+  const isoStill = await page.evaluate(() => window.frameless.still);
   console.log(JSON.stringify({ pickerHidden, scenes, after, homeCamera, sceneCamera, suggested: download.suggestedFilename(),
-                               status, still, problems }));
+                               status, still, iso: { slider, sent, still: isoStill }, problems }));
 } finally {
   await browser.close();
 }

@@ -305,3 +305,22 @@ def test_11_the_scene_picker_switches_scenes_and_render_still_saves_the_servers_
                    capture_output=True)
     assert np.array_equal(np.asarray(Image.open(tmp_path / "still.png").convert("RGB")),
                           np.asarray(Image.open(out).convert("RGB"))), "the saved still is the render of its camera"
+    # The volume's slider spans its values and moves the session's isosurface: the still after it
+    # is `frameless render --isovalue` of what the slider sent.
+    iso = result["iso"]
+    assert iso["slider"]["count"] == 1 and iso["slider"]["min"] < 0.01 and iso["slider"]["max"] > 0.99, iso
+    assert iso["slider"]["value"] == 0.5, iso
+    meta = iso["still"]["metadata"]
+    assert meta["scene"] == "iso" and len(meta["isovalues"]) == 1 and abs(meta["isovalues"][0] - 0.3) < 1e-3, meta
+    camera = {k: meta["camera"][k] for k in ("eye", "look_at", "up", "fov")}
+    out = tmp_path / "iso_render.png"
+    subprocess.run([str(BUILD / "bin" / "frameless"), "render", str(ROOT / "scenes" / "iso.json"), "-o", str(out),
+                    "--width", "96", "--height", "64", "--spp", "1", "--camera", json.dumps(camera),
+                    "--isovalue", repr(meta["isovalues"][0])], check=True, capture_output=True)
+    shown = np.asarray(Image.open(tmp_path / "iso.png").convert("RGB"))
+    assert np.array_equal(shown, np.asarray(Image.open(out).convert("RGB"))), "the still is the render at its isovalue"
+    at_scene_value = tmp_path / "iso_05.png"
+    subprocess.run([str(BUILD / "bin" / "frameless"), "render", str(ROOT / "scenes" / "iso.json"), "-o",
+                    str(at_scene_value), "--width", "96", "--height", "64", "--spp", "1", "--camera", json.dumps(camera)],
+                   check=True, capture_output=True)
+    assert not np.array_equal(shown, np.asarray(Image.open(at_scene_value).convert("RGB"))), "0.3 is not the scene's 0.5"

@@ -75,6 +75,7 @@ client.onhello = (h) => {
   $('jitter').checked = h.settings.jitter;
   $('reproject').checked = h.settings.reproject !== false;
   $('shadows').checked = h.settings.shadows;
+  showIsovalues(h.scene.volumes || [], h.settings.isovalues || []);
   display.warping = $('warp').checked;
   // Geometry lets the page warp to the camera it shows; in a View of its own the server's
   // reprojection is then redundant (a shared session's is left to all).
@@ -98,7 +99,45 @@ client.onsettings = (s) => {
   $('jitter').checked = s.jitter;
   $('reproject').checked = s.reproject !== false;
   $('shadows').checked = s.shadows;
+  state.isovalues = s.isovalues || [];
+  // Another client's isovalues; a slider being dragged here keeps the user's.
+  (s.isovalues || []).forEach((v, i) => {
+    const slider = document.getElementById(`isovalue-${i}`);
+    if (slider && document.activeElement !== slider) {
+      slider.value = v;
+      document.getElementById(`isovalue-${i}-value`).textContent = formatIsovalue(v);
+    }
+  });
 };
+
+// One slider per volume (hello.scene.volumes), over the values of its samples. Values go to the
+// server at most once per displayed frame, however fast the slider moves.
+const formatIsovalue = (v) => Number(v.toPrecision(4)).toString();
+let isovaluesPending = false;
+function showIsovalues(volumes, values) {
+  const box = $('isovalues');
+  box.hidden = volumes.length === 0;
+  box.replaceChildren(...volumes.map((v, i) => {
+    const label = document.createElement('label');
+    const slider = Object.assign(document.createElement('input'), {
+      type: 'range', id: `isovalue-${i}`, min: v.min, max: v.max, step: 'any',
+      value: values[i] ?? v.isovalue });
+    const shown = Object.assign(document.createElement('output'), {
+      id: `isovalue-${i}-value`, textContent: formatIsovalue(Number(slider.value)) });
+    slider.addEventListener('input', () => {
+      shown.textContent = formatIsovalue(Number(slider.value));
+      if (isovaluesPending) return;
+      isovaluesPending = true;
+      requestAnimationFrame(() => {
+        isovaluesPending = false;
+        const sliders = [...box.querySelectorAll('input[type=range]')];
+        client.sendSettings({ isovalues: sliders.map((s) => Number(s.value)) });
+      });
+    });
+    label.append(volumes.length > 1 ? `isovalue ${i + 1} ` : 'isovalue ', slider, shown);
+    return label;
+  }));
+}
 
 $('alpha').addEventListener('input', (e) => {
   $('alpha-value').textContent = e.target.value;
