@@ -170,9 +170,10 @@ class Network(threading.Thread):
 # Keys for run-time settings (the page's panel), beside the camera's (camera_controls.py).
 SETTING_KEYS = {"j": "jitter", "k": "shadows", "r": "reproject", "v": "warp here", "[": "alpha down", "]": "alpha up",
                 "c": "next encoding", ",": "JPEG quality down", ".": "JPEG quality up", "n": "next scene",
-                "p": "render a still"}
+                "p": "render a still", "-": "isovalue down", "=": "isovalue up"}
 ALPHAS = [0.05, 0.1, 0.25, 0.5, 0.75, 1.0]
 STILL_SAMPLES = 16  # per pixel, for a still asked for by key
+ISOVALUE_STEPS = 50  # presses of - or = across the first volume's values
 
 
 def key_action(name: str | None, key_is_escape: bool, settings: dict | None, encoding: str, warping: bool,
@@ -206,6 +207,15 @@ def key_action(name: str | None, key_is_escape: bool, settings: dict | None, enc
         higher = [a for a in ALPHAS if a > alpha + 1e-6]
         target = (lower[-1] if lower else ALPHAS[0]) if name == "[" else (higher[0] if higher else ALPHAS[-1])
         return ("settings", {"alpha": target})
+    if name in ("-", "="):
+        volumes = ((hello or {}).get("scene") or {}).get("volumes") or []
+        values = list(settings.get("isovalues") or [])
+        if not volumes or len(values) != len(volumes):
+            return None
+        low, high = volumes[0]["min"], volumes[0]["max"]
+        step = (high - low) / ISOVALUE_STEPS
+        values[0] = min(high, max(low, values[0] + (step if name == "=" else -step)))
+        return ("settings", {"isovalues": values})
     if name in (",", "."):
         quality = int(settings.get("jpeg_quality", 80))
         return ("settings", {"jpeg_quality": max(10, quality - 10) if name == "," else min(100, quality + 10)})
@@ -383,8 +393,9 @@ def settings_line(settings: dict | None, warping: bool) -> str:
     on = lambda v: "on" if v else "off"
     return (f"alpha {settings.get('alpha', 1):g} [ ]  jitter {on(settings.get('jitter'))} J  shadows "
             f"{on(settings.get('shadows'))} K  reproject {on(settings.get('reproject'))} R  warp here {on(warping)} V  "
-            f"{settings.get('encoding', '?')} C  q {settings.get('jpeg_quality', '?')} , .  |  N scene  P still  "
-            f"Esc quits")
+            f"{settings.get('encoding', '?')} C  q {settings.get('jpeg_quality', '?')} , .  "
+            + (f"isovalue {settings['isovalues'][0]:.4g} - =  " if settings.get("isovalues") else "")
+            + "|  N scene  P still  Esc quits")
 
 
 def save_screenshot(target, path):

@@ -194,6 +194,15 @@ def test_02c_keys_map_to_settings_and_quit():
     assert key_action("n", False, settings, "zstd", True, {**hello, "scenes": ["default"]}) is None
     assert key_action("p", False, settings, "zstd", True, hello) == ("still", 16)
     assert key_action("p", False, settings, "zstd", True, None) is None, "not before a hello"
+    # - and = step the first volume's isovalue by a 50th of its values, within them.
+    volume_hello = {**hello, "scene": {**hello["scene"], "volumes": [{"min": 0, "max": 100, "isovalue": 50},
+                                                                       {"min": 0, "max": 1, "isovalue": 0.5}]}}
+    iso = {**settings, "isovalues": [50, 0.25]}
+    assert key_action("=", False, iso, "zstd", True, volume_hello) == ("settings", {"isovalues": [52, 0.25]})
+    assert key_action("-", False, iso, "zstd", True, volume_hello) == ("settings", {"isovalues": [48, 0.25]})
+    assert key_action("-", False, {**iso, "isovalues": [1, 0.25]}, "zstd", True, volume_hello) == (
+        "settings", {"isovalues": [0, 0.25]})
+    assert key_action("=", False, settings, "zstd", True, hello) is None, "no volumes"
     assert letterbox((160, 120), (320, 120)) == (80, 0, 160, 120)
     assert letterbox((160, 120), (160, 240)) == (0, 60, 160, 120)
     assert letterbox((160, 120), (640, 480)) == (0, 0, 640, 480)
