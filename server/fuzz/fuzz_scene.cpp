@@ -1,7 +1,8 @@
 // libFuzzer target: the scene loader and every file it reads, and the camera paths of
 // `render --camera-path`. The first byte picks what the rest is: a scene document itself, one
 // of the files a fixed scene names (PLY, OBJ, sphere set, Bezier patches, a NURBS surface file,
-// a PNG texture), written to a private folder, or a camera path file. A load either succeeds or
+// a PNG texture, a NRRD volume, raw volume samples), written to a private folder, or a camera
+// path file. A load either succeeds or
 // throws a UserError; anything else (a crash, a hang, an allocation past the lowered scene
 // budget) is a bug.
 #include <unistd.h>
@@ -36,6 +37,8 @@ const Kind kKinds[] = {
     {"in.json", R"({"type": "nurbs_set", "file": "in.json", "subdivision_depth": 1, "material": "m"})"},
     {"in.png", R"({"type": "sphere", "center": [0, 0, 0], "radius": 1, "material": "t"})"},
     {"cameras.json", ""},  // a camera path, read by itself
+    {"in.nrrd", R"({"type": "volume", "file": "in.nrrd", "material": "m"})"},
+    {"in.raw", R"({"type": "volume", "file": "in.raw", "raw": {"size": [4, 4, 4], "type": "uint16"}, "material": "m"})"},
 };
 
 const std::filesystem::path& folder() {

@@ -15,7 +15,7 @@ from hostile_inputs import IMAGE_FILES, MESH_FILES, SPHERE_SET_FILES  # noqa: E4
 
 CORPUS = ROOT / "tests" / "fuzz" / "corpus"
 # The first byte of a scene-target input picks the kind (server/fuzz/fuzz_scene.cpp).
-SCENE, PLY, OBJ, SPHERES, BPT, NURBS, PNG, CAMERA_PATH = range(8)
+SCENE, PLY, OBJ, SPHERES, BPT, NURBS, PNG, CAMERA_PATH, NRRD, RAW_VOLUME = range(10)
 
 
 def client_message_seeds():
@@ -71,6 +71,16 @@ def scene_seeds():
     seeds["camera_path_good"] = bytes([CAMERA_PATH]) + json.dumps({"cameras": [camera, camera]}).encode()
     seeds["camera_path_eye_is_look_at"] = bytes([CAMERA_PATH]) + json.dumps(
         {"cameras": [{**camera, "look_at": camera["eye"]}]}).encode()
+    nrrd = b"NRRD0004\ntype: uchar\ndimension: 3\nsizes: 3 3 3\nencoding: raw\n\n"
+    seeds["nrrd_good"] = bytes([NRRD]) + nrrd + bytes(range(0, 27 * 9, 9))
+    seeds["nrrd_big_endian_float"] = bytes([NRRD]) + b"NRRD0005\ntype: float\ndimension: 3\nsizes: 2 2 2\n" \
+        b"spacings: 1 1 nan\nencoding: raw\nendian: big\n\n" + b"".join(struct.pack(">f", i * 0.5) for i in range(8))
+    seeds["nrrd_data_file_elsewhere"] = bytes([NRRD]) + nrrd.replace(b"\n\n", b"\ndata file: ../../etc/passwd\n")
+    seeds["nrrd_short"] = bytes([NRRD]) + nrrd + b"\x01\x02"
+    seeds["nrrd_gzip"] = bytes([NRRD]) + nrrd.replace(b"raw", b"gzip")
+    seeds["nrrd_constant"] = bytes([NRRD]) + nrrd + bytes(27)
+    seeds["raw_good"] = bytes([RAW_VOLUME]) + b"".join(struct.pack("<H", i * 97 % 65536) for i in range(64))
+    seeds["raw_nan_free_odd_length"] = bytes([RAW_VOLUME]) + bytes(127)
     return seeds
 
 

@@ -583,3 +583,74 @@ def test_16b_a_still_asked_for_with_the_hello_before_the_view_exists_is_refused(
         assert big.get("/healthz")[0] == 200, "the server goes on"
     finally:
         assert big.stop() == 0
+
+
+def test_17_isovalues_move_the_isosurface_for_the_session_and_bad_ones_are_refused(tmp_path):
+    """serve scenes/iso.json: the hello describes its volume; isovalues of the wrong count, out of
+    the volume's values, of the wrong type or sent during a scene switch are refused (the rest of
+    the message applies), a burst of valid ones is taken, and both clients of the session end on
+    the picture `frameless render --isovalue` gives, while a client of another session keeps the
+    scene's own isovalue."""
+    iso = LiveServer(str(ROOT / "scenes" / "iso.json"), str(ROOT / "scenes" / "default.json"), width=W, height=H)
+    try:
+        async def go():
+            a = await Client.open(iso.ws, "zstd", session="vol")
+            b = await Client.open(iso.ws, "zstd", session="vol")
+            other = await Client.open(iso.ws, "zstd", session="elsewhere")
+            volumes = a.hello["scene"]["volumes"]
+            assert len(volumes) == 1 and volumes[0]["isovalue"] == 0.5, volumes
+            assert 0 <= volumes[0]["min"] < 0.01 and volumes[0]["max"] == 1, volumes
+            assert a.hello["settings"]["isovalues"] == [0.5], a.hello["settings"]
+            for bad, path in (([0.2, 0.3], "/isovalues:"), ([1.5], "/isovalues/0:"), ([-1], "/isovalues/0:")):
+                await a.ws.send(p.settings(isovalues=bad, alpha=0.5))
+                deadline = time.monotonic() + 30
+                while not {"error", "settings"} <= {t["type"] for t in a.texts}:
+                    assert time.monotonic() < deadline, a.texts
+                    await a.pump(0.2)
+                error = next(t for t in a.texts if t["type"] == "error")
+                assert (error["code"], error["for"], error["field"]) == ("bad_field", "settings", "isovalues"), error
+                assert path in error["message"], error
+                settings = next(t for t in a.texts if t["type"] == "settings")
+                assert settings["alpha"] == 0.5 and settings["isovalues"] == [0.5], settings
+                a.texts.clear()
+            await a.ws.send(json.dumps({"type": "settings", "isovalues": ["high"]}))
+            assert (await wait_for_text(a, "error"))["field"] == "isovalues"
+            await a.ws.send(json.dumps({"type": "settings", "isovalues": [0.5] * 9}))
+            assert (await wait_for_text(a, "error"))["field"] == "isovalues"
+            a.texts.clear()
+            # A slider dragged fast: 200 values in a burst, the last one wins.
+            for k in range(200):
+                await a.ws.send(p.settings(isovalues=[0.3 + 0.001 * (k % 50)]))
+            await a.ws.send(p.settings(isovalues=[0.35], alpha=1.0))
+            for c in (a, b):
+                deadline = time.monotonic() + 30
+                while not any(t["type"] == "settings" and t["isovalues"] == [0.35] and t["alpha"] == 1.0
+                              for t in c.texts):
+                    assert time.monotonic() < deadline, "no settings with the last isovalue"
+                    await c.pump(0.2)
+            await asyncio.gather(a.pump(2.0), b.pump(2.0), other.pump(2.0))
+            pictures = a.fb.pixels.copy(), b.fb.pixels.copy(), other.fb.pixels.copy()
+            # During a switch, isovalues are refused with bad_state.
+            await a.ws.send(p.scene("default"))
+            await a.ws.send(p.settings(isovalues=[0.4]))
+            error = await wait_for_text(a, "error")
+            assert error["code"] in ("bad_state", "bad_field"), error  # bad_field once the switch is shown
+            for c in (a, b, other):
+                await c.ws.close()
+            return pictures
+
+        pixels_a, pixels_b, pixels_other = run(go())
+        render = lambda out, *extra: subprocess.run(
+            [str(BUILD / "bin" / "frameless"), "render", str(ROOT / "scenes" / "iso.json"), "-o", str(out),
+             "--width", str(W), "--height", str(H), *extra], check=True, capture_output=True)
+        render(tmp_path / "at035.png", "--isovalue", "0.35")
+        render(tmp_path / "own.png")
+        want = np.asarray(Image.open(tmp_path / "at035.png").convert("RGB"))
+        own = np.asarray(Image.open(tmp_path / "own.png").convert("RGB"))
+        assert not np.array_equal(want, own), "0.35 must look different from 0.5"
+        assert np.array_equal(pixels_a, want), f"max diff {np.abs(pixels_a.astype(int) - want).max()}"
+        assert np.array_equal(pixels_b, want)
+        assert np.array_equal(pixels_other, own), "another session keeps the scene's isovalue"
+        assert iso.get("/healthz")[0] == 200
+    finally:
+        assert iso.stop() == 0
