@@ -28,6 +28,7 @@ add_library(frameless_core STATIC
   scene/ply_header.cpp
   scene/mesh_generators.cpp
   scene/sphere_set.cpp
+  scene/crack_spheres.cpp
   scene/scene_budget.cpp
   scene/dynamic_objects.cpp
   scene/penumbra_scene.cpp
@@ -114,6 +115,7 @@ add_executable(frameless_tests
   scene/dynamic_objects_test.cpp
   scene/spline_test.cpp
   scene/isosurface_test.cpp
+  scene/crack_spheres_test.cpp
   net/protocol_vectors_test.cpp
   net/delta_stream_test.cpp
   net/session_test.cpp

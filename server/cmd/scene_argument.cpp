@@ -14,26 +14,32 @@
 namespace frameless::cmd {
 
 Scene load_scene_argument(const std::string& path, const SceneOverrides& overrides) {
-  if (overrides.shadows.empty() && overrides.shadow_rays == 0)
-    return path.empty() ? load_builtin_scene() : load_scene_file(path);
+  if (!overrides.any()) return path.empty() ? load_builtin_scene() : load_scene_file(path);
   const std::string name = path.empty() ? "<built-in scene>" : path;
   nlohmann::json document = path.empty() ? parse_json_text(kBuiltinSceneJson, name) : parse_json_file(path);
   // Applied to the document, so the loader checks the result as it checks any scene.
-  nlohmann::json& shadows = document["shadows"];
-  if (!shadows.is_object()) shadows = nlohmann::json::object();
-  if (!overrides.shadows.empty()) shadows["method"] = overrides.shadows;
-  if (!shadows.contains("method")) shadows["method"] = "hard";
-  if (overrides.shadow_rays) shadows["rays"] = overrides.shadow_rays;
-  else if (shadows["method"] != "beam") shadows.erase("rays");
+  if (!overrides.shadows.empty() || overrides.shadow_rays) {
+    nlohmann::json& shadows = document["shadows"];
+    if (!shadows.is_object()) shadows = nlohmann::json::object();
+    if (!overrides.shadows.empty()) shadows["method"] = overrides.shadows;
+    if (!shadows.contains("method")) shadows["method"] = "hard";
+    if (overrides.shadow_rays) shadows["rays"] = overrides.shadow_rays;
+    else if (shadows["method"] != "beam") shadows.erase("rays");
+  }
+  if (overrides.sphere_count && document.contains("objects") && document["objects"].is_array())
+    for (nlohmann::json& object : document["objects"])
+      if (object.is_object() && object.value("type", "") == "sphere_set" && object.contains("generate") &&
+          object["generate"].is_object())
+        object["generate"]["count"] = overrides.sphere_count;
   std::filesystem::path base = path.empty() ? std::filesystem::current_path() : std::filesystem::path(path).parent_path();
   return load_scene_json(document, name, base);
 }
 
-SceneCatalog load_scene_catalog(const std::vector<std::string>& paths) {
+SceneCatalog load_scene_catalog(const std::vector<std::string>& paths, const SceneOverrides& overrides) {
   SceneCatalog catalog;
   auto add = [&](const std::string& file) {
     auto start = std::chrono::steady_clock::now();
-    auto scene = std::make_shared<const Scene>(load_scene_argument(file));
+    auto scene = std::make_shared<const Scene>(load_scene_argument(file, overrides));
     std::string name = file.empty() ? "default" : std::filesystem::path(file).stem().string();
     catalog.add(name, file.empty() ? "<built-in scene>" : file, scene);
     if (paths.size() != 1 || std::filesystem::is_directory(paths[0]))
@@ -78,6 +84,9 @@ void add_shadow_options(CLI::App* command, SceneOverrides& overrides) {
       ->check(CLI::IsMember({"hard", "beam", "approximate", "stochastic"}));
   command->add_option("--shadow-rays", overrides.shadow_rays, "Rays per light of the beam method (default: the scene's)")
       ->check(CLI::Range(1, 1024));
+  command->add_option("--sphere-count", overrides.sphere_count,
+                      "Spheres in each generated sphere set, the crack's included (default: the scene's)")
+      ->check(CLI::Range(uint64_t(1), uint64_t(100'000'000)));
 }
 
 void add_scene_argument(CLI::App* command, std::string& scene) {

@@ -18,6 +18,7 @@ namespace {
 
 struct ServeArguments {
   std::vector<std::string> scenes;
+  SceneOverrides overrides;  // applied to every scene served
   std::string bind = "127.0.0.1";
   int port = 8080;
   int threads = 0;
@@ -52,7 +53,7 @@ int run_serve(ServeArguments& a) {
 
   SceneCatalog scenes = [&] {
     progress::Display display;  // a large scene's load and build, while nothing is served yet
-    return load_scene_catalog(a.scenes);
+    return load_scene_catalog(a.scenes, a.overrides);
   }();
   const SceneCatalog::Entry first = scenes.first();
   const Scene* scene = first.scene.get();
@@ -105,6 +106,7 @@ Action add_serve_command(CLI::App& app) {
       ->check(CLI::Range(net::kMinSize, net::kMaxHeight))
       ->default_str("");
   c->add_option("--mode", a->mode, "frameless or sync")->check(CLI::IsMember({"frameless", "sync"}));
+  add_shadow_options(c, a->overrides);
   c->add_option("--web-root", a->web_root, "Folder of the browser client");
   c->add_option("--vendor-root", a->vendor_root, "Folder of the npm packages the browser client imports");
   c->add_option("--allow-origin", a->allow_origins,

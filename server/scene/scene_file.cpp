@@ -13,6 +13,7 @@
 #include "scene/nurbs.h"
 #include "scene/mesh_generators.h"
 #include "image/image.h"
+#include "scene/crack_spheres.h"
 #include "scene/isosurface.h"
 #include "scene/scalar_volume.h"
 #include "scene/sphere_set.h"
@@ -408,10 +409,13 @@ class Loader {
       if (auto smooth = r.find("smooth"); smooth && !smooth->boolean()) mesh.normals.clear();
       add_transformed(std::move(mesh), r.find("transform"), material);
     } else {
-      r.expect_keys({"type", "file", "generate", "material"});
+      r.expect_keys({"type", "file", "generate", "material", "materials"});
+      if (r.has("file") == r.has("generate")) r.fail("a sphere_set needs exactly one of \"file\" and \"generate\"");
+      if (auto g = r.find("generate"); g && g->has("shape") && g->at("shape").one_of({"uniform", "crack"}) == "crack")
+        return read_crack(r);
+      if (r.has("materials")) r.at("materials").fail("\"materials\" (one per stress bin) is for the crack generator");
       uint32_t material = material_of(r);
       std::vector<glm::vec4> spheres;
-      if (r.has("file") == r.has("generate")) r.fail("a sphere_set needs exactly one of \"file\" and \"generate\"");
       if (auto file = r.find("file")) {
         spheres = read_sphere_set((base_ / file->string()).string(), name_, file->path(), &budget_);
       } else {
@@ -643,8 +647,40 @@ class Loader {
     return k;
   }
 
+  // The crack generator's particles: one sphere group per stress bin, each its own material.
+  void read_crack(const JsonReader& r) {
+    if (r.has("material")) r.at("material").fail("a crack's spheres take \"materials\", one per stress bin");
+    const JsonReader names = r.at("materials");
+    if (names.size() < 1 || names.size() > 16) names.fail("expected 1 to 16 materials, low stress to high");
+    std::vector<uint32_t> materials;
+    for (size_t i = 0; i < names.size(); ++i) materials.push_back(id_of(names[i], material_ids_, "material"));
+    const JsonReader g = r.at("generate");
+    g.expect_keys({"shape", "count", "seed", "min", "max", "opening", "tip"});
+    CrackRecipe recipe;
+    recipe.count = uint64_t(g.at("count").integer_in(1, 100'000'000));
+    if (auto s = g.find("seed")) recipe.seed = uint64_t(s->integer_in(0, INT64_MAX));
+    recipe.lower = position(g.at("min"));
+    recipe.upper = position(g.at("max"));
+    for (int i = 0; i < 3; ++i)
+      if (!(recipe.lower[i] < recipe.upper[i])) g.at("max")[size_t(i)].fail("max must be above min");
+    // Up to a fifth of the block: the faces' displacement decays over a tenth of it, which then
+    // still leaves the gap empty.
+    if (auto o = g.find("opening")) recipe.opening = float(o->number_in(0, 0.2, false, false));
+    if (auto t = g.find("tip")) recipe.tip = float(t->number_in(0, 1, false, false));
+    recipe.bins = int(materials.size());
+    const glm::ivec3 lattice = crack_lattice(recipe);  // the count, rounded to a lattice
+    const uint64_t points = uint64_t(lattice.x) * uint64_t(lattice.y) * uint64_t(lattice.z);
+    budget_.charge(points, SceneBudget::kBytesPerSphere, g.location(),
+                   fmt::format("{} spheres ({} x {} x {})", points, lattice.x, lattice.y, lattice.z));
+    CrackSpheres crack = generate_crack_spheres(recipe);
+    for (size_t i = 0; i < crack.bins.size(); ++i) {
+      if (!crack.bins[i].empty()) builder_.add_spheres(crack.bins[i], materials[i]);
+      std::vector<glm::vec4>().swap(crack.bins[i]);  // given to Embree: free it before the next
+    }
+  }
+
   SphereSetRecipe read_recipe(const JsonReader& r) {
-    r.expect_keys({"count", "seed", "min", "max", "radius"});
+    r.expect_keys({"shape", "count", "seed", "min", "max", "radius"});
     SphereSetRecipe recipe;
     recipe.count = uint64_t(r.at("count").integer_in(1, 100'000'000));
     if (auto s = r.find("seed")) recipe.seed = uint64_t(s->integer_in(0, INT64_MAX));

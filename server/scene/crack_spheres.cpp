@@ -1,0 +1,97 @@
+#include "scene/crack_spheres.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+#include "util/check.h"
+#include "util/progress.h"
+#include "util/splitmix64.h"
+
+namespace frameless {
+namespace {
+
+constexpr float kPi = std::numbers::pi_v<float>;
+constexpr float kRadiusOfSpacing = 0.45f;  // particles nearly touch, as a solid sampled
+constexpr float kJitterOfSpacing = 0.12f;  // each lattice point moves up to this, per axis
+
+}  // namespace
+
+uint64_t CrackSpheres::count() const {
+  uint64_t n = 0;
+  for (const auto& b : bins) n += b.size();
+  return n;
+}
+
+float crack_front_x(const CrackRecipe& r, float z) {
+  const glm::vec3 extent = r.upper - r.lower;
+  const float middle = 0.5f * (r.lower.z + r.upper.z);
+  // A thumbnail front: ahead in the middle of the block, behind at its faces.
+  const float bow = extent.z > 0.0f ? std::cos(kPi * (z - middle) / extent.z) : 1.0f;
+  return r.lower.x + extent.x * (r.tip + 0.08f * (bow - 0.5f));
+}
+
+float crack_half_opening(const CrackRecipe& r, float x, float z) {
+  const float front = crack_front_x(r, z);
+  if (x >= front) return 0.0f;
+  const float behind = std::max(front - r.lower.x, 1e-20f);
+  return 0.5f * r.opening * (r.upper.y - r.lower.y) * std::sqrt((front - x) / behind);
+}
+
+glm::ivec3 crack_lattice(const CrackRecipe& r) {
+  const glm::vec3 extent = r.upper - r.lower;
+  const double h = std::cbrt(double(extent.x) * extent.y * extent.z / double(r.count));
+  glm::ivec3 lattice;
+  for (int a = 0; a < 3; ++a) lattice[a] = int(std::clamp(std::lround(extent[a] / h), 1l, 1l << 20));
+  return lattice;
+}
+
+CrackSpheres generate_crack_spheres(const CrackRecipe& r) {
+  FRAMELESS_CHECK(r.count >= 1 && r.bins >= 1);
+  const glm::vec3 extent = r.upper - r.lower;
+  FRAMELESS_CHECK(extent.x > 0.0f && extent.y > 0.0f && extent.z > 0.0f);
+  CrackSpheres out;
+  out.lattice = crack_lattice(r);
+  const glm::vec3 step = extent / glm::vec3(out.lattice);
+  out.spacing = std::min({step.x, step.y, step.z});
+  const float radius = kRadiusOfSpacing * out.spacing;
+  const float middle_y = 0.5f * (r.lower.y + r.upper.y);
+  // Displacement decays away from the crack plane over a tenth of the block's height.
+  const float decay = 0.1f * extent.y;
+  // Stress bins, log-spaced in the near-tip stress K / sqrt(2 pi r) f(theta), r in block heights:
+  // from r = 0.5 (bin 0 and below) to r = 0.02 (the last bin and above), whatever the count.
+  const float stress_low = 1.0f / std::sqrt(2.0f * kPi * 0.5f), stress_high = 1.0f / std::sqrt(2.0f * kPi * 0.02f);
+  const float log_range = std::log(stress_high / stress_low);
+  out.bins.resize(size_t(r.bins));
+  const uint64_t total = uint64_t(out.lattice.x) * uint64_t(out.lattice.y) * uint64_t(out.lattice.z);
+  for (auto& b : out.bins) b.reserve(size_t(total / uint64_t(r.bins) + 1));
+  progress::Task task("generating the crack's particles", total, "spheres");
+  SplitMix64 rng(r.seed);
+  uint64_t done = 0;
+  for (int iz = 0; iz < out.lattice.z; ++iz) {
+    const float z0 = r.lower.z + (float(iz) + 0.5f) * step.z;
+    const float front = crack_front_x(r, z0);
+    for (int iy = 0; iy < out.lattice.y; ++iy)
+      for (int ix = 0; ix < out.lattice.x; ++ix, ++done) {
+        glm::vec3 p = r.lower + (glm::vec3(float(ix), float(iy), float(iz)) + 0.5f) * step;
+        p += kJitterOfSpacing * out.spacing * glm::vec3(2 * rng.uniform() - 1, 2 * rng.uniform() - 1, 2 * rng.uniform() - 1);
+        // Stress from where the particle sits in the uncut block, relative to the front.
+        const float dx = p.x - front, dy = p.y - middle_y;
+        const float distance = std::max(std::sqrt(dx * dx + dy * dy), out.spacing) / extent.y;
+        const float theta = std::atan2(dy, dx);
+        const float shape = std::cos(0.5f * theta) * (1.0f + std::sin(0.5f * theta) * std::sin(1.5f * theta));
+        const float stress = shape / std::sqrt(2.0f * kPi * distance);
+        const int bin = stress > stress_low ? std::min(int(float(r.bins) * std::log(stress / stress_low) / log_range),
+                                                       r.bins - 1)
+                                            : 0;
+        // The faces open: material moves away from the plane, most at the plane itself.
+        const float opening = crack_half_opening(r, p.x, p.z);
+        if (opening > 0.0f) p.y += (dy >= 0.0f ? 1.0f : -1.0f) * opening * std::exp(-std::abs(dy) / decay);
+        out.bins[size_t(bin)].emplace_back(p, radius);
+        if ((done & 0xffff) == 0) task.set(done);
+      }
+  }
+  return out;
+}
+
+}  // namespace frameless
