@@ -1,8 +1,10 @@
 #include "scene/crack_spheres.h"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <numbers>
+#include <thread>
 
 #include "util/check.h"
 #include "util/progress.h"
@@ -62,34 +64,61 @@ CrackSpheres generate_crack_spheres(const CrackRecipe& r) {
   // from r = 0.5 (bin 0 and below) to r = 0.02 (the last bin and above), whatever the count.
   const float stress_low = 1.0f / std::sqrt(2.0f * kPi * 0.5f), stress_high = 1.0f / std::sqrt(2.0f * kPi * 0.02f);
   const float log_range = std::log(stress_high / stress_low);
-  out.bins.resize(size_t(r.bins));
   const uint64_t total = uint64_t(out.lattice.x) * uint64_t(out.lattice.y) * uint64_t(out.lattice.z);
-  for (auto& b : out.bins) b.reserve(size_t(total / uint64_t(r.bins) + 1));
   progress::Task task("generating the crack's particles", total, "spheres");
-  SplitMix64 rng(r.seed);
-  uint64_t done = 0;
-  for (int iz = 0; iz < out.lattice.z; ++iz) {
-    const float z0 = r.lower.z + (float(iz) + 0.5f) * step.z;
-    const float front = crack_front_x(r, z0);
-    for (int iy = 0; iy < out.lattice.y; ++iy)
-      for (int ix = 0; ix < out.lattice.x; ++ix, ++done) {
-        glm::vec3 p = r.lower + (glm::vec3(float(ix), float(iy), float(iz)) + 0.5f) * step;
-        p += kJitterOfSpacing * out.spacing * glm::vec3(2 * rng.uniform() - 1, 2 * rng.uniform() - 1, 2 * rng.uniform() - 1);
-        // Stress from where the particle sits in the uncut block, relative to the front.
-        const float dx = p.x - front, dy = p.y - middle_y;
-        const float distance = std::max(std::sqrt(dx * dx + dy * dy), out.spacing) / extent.y;
-        const float theta = std::atan2(dy, dx);
-        const float shape = std::cos(0.5f * theta) * (1.0f + std::sin(0.5f * theta) * std::sin(1.5f * theta));
-        const float stress = shape / std::sqrt(2.0f * kPi * distance);
-        const int bin = stress > stress_low ? std::min(int(float(r.bins) * std::log(stress / stress_low) / log_range),
-                                                       r.bins - 1)
-                                            : 0;
-        // The faces open: material moves away from the plane, most at the plane itself.
-        const float opening = crack_half_opening(r, p.x, p.z);
-        if (opening > 0.0f) p.y += (dy >= 0.0f ? 1.0f : -1.0f) * opening * std::exp(-std::abs(dy) / decay);
-        out.bins[size_t(bin)].emplace_back(p, radius);
-        if ((done & 0xffff) == 0) task.set(done);
-      }
+  std::atomic<uint64_t> done{0};
+  // Layers of z, each from its own seed, so the spheres do not depend on how many threads made
+  // them; each thread takes a run of layers and the runs are joined in order.
+  auto layers = [&](int z_begin, int z_end, std::vector<std::vector<glm::vec4>>& bins) {
+    bins.assign(size_t(r.bins), {});
+    for (int iz = z_begin; iz < z_end; ++iz) {
+      SplitMix64 rng(r.seed ^ (uint64_t(iz) + 1) * 0x9E3779B97F4A7C15ull);
+      const float z0 = r.lower.z + (float(iz) + 0.5f) * step.z;
+      const float front = crack_front_x(r, z0);
+      for (int iy = 0; iy < out.lattice.y; ++iy)
+        for (int ix = 0; ix < out.lattice.x; ++ix) {
+          glm::vec3 p = r.lower + (glm::vec3(float(ix), float(iy), float(iz)) + 0.5f) * step;
+          p += kJitterOfSpacing * out.spacing *
+               glm::vec3(2 * rng.uniform() - 1, 2 * rng.uniform() - 1, 2 * rng.uniform() - 1);
+          // Stress from where the particle sits in the uncut block, relative to the front.
+          const float dx = p.x - front, dy = p.y - middle_y;
+          const float distance = std::max(std::sqrt(dx * dx + dy * dy), out.spacing) / extent.y;
+          const float theta = std::atan2(dy, dx);
+          const float shape = std::cos(0.5f * theta) * (1.0f + std::sin(0.5f * theta) * std::sin(1.5f * theta));
+          const float stress = shape / std::sqrt(2.0f * kPi * distance);
+          const int bin = stress > stress_low
+                              ? std::min(int(float(r.bins) * std::log(stress / stress_low) / log_range), r.bins - 1)
+                              : 0;
+          // The faces open: material moves away from the plane, most at the plane itself.
+          const float opening = crack_half_opening(r, p.x, p.z);
+          if (opening > 0.0f) p.y += (dy >= 0.0f ? 1.0f : -1.0f) * opening * std::exp(-std::abs(dy) / decay);
+          bins[size_t(bin)].emplace_back(p, radius);
+        }
+      task.set(done.fetch_add(uint64_t(out.lattice.x) * uint64_t(out.lattice.y)) +
+               uint64_t(out.lattice.x) * uint64_t(out.lattice.y));
+    }
+  };
+  const int threads = std::clamp(int(std::thread::hardware_concurrency()), 1, std::min(8, out.lattice.z));
+  std::vector<std::vector<std::vector<glm::vec4>>> parts(static_cast<size_t>(threads));
+  {
+    std::vector<std::jthread> workers;
+    for (int t = 0; t < threads; ++t)
+      workers.emplace_back(layers, out.lattice.z * t / threads, out.lattice.z * (t + 1) / threads,
+                           std::ref(parts[size_t(t)]));
+  }
+  out.bins.assign(size_t(r.bins), {});
+  for (size_t b = 0; b < size_t(r.bins); ++b) {
+    size_t n = 0;
+    for (const auto& part : parts) n += part[b].size();
+    if (threads == 1) {
+      out.bins[b] = std::move(parts[0][b]);
+      continue;
+    }
+    out.bins[b].reserve(n);
+    for (auto& part : parts) {
+      out.bins[b].insert(out.bins[b].end(), part[b].begin(), part[b].end());
+      std::vector<glm::vec4>().swap(part[b]);
+    }
   }
   return out;
 }

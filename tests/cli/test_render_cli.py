@@ -11,6 +11,8 @@ from PIL import Image
 from conftest import ROOT
 
 SCENES = sorted((ROOT / "scenes").glob("*.json"))
+# The paper's scenes at full scale (tens of millions of primitives); the tests load them small.
+FULL_SCALE = sorted((ROOT / "scenes" / "full-scale").glob("*.json"))
 
 MINIMAL = {
     "camera": {"eye": [0, 0, 5], "look_at": [0, 0, 0]},
@@ -55,6 +57,20 @@ def test_03_every_shipped_scene_renders(run_frameless, tmp_path, scene):
     r = run_frameless("render", scene, "-o", out, "--width", 48, "--height", 36)
     assert r.returncode == 0, r.stderr
     assert np.asarray(Image.open(out)).std() > 3
+
+
+@pytest.mark.parametrize("scene", FULL_SCALE, ids=[s.stem for s in FULL_SCALE])
+def test_03b_every_full_scale_scene_renders_at_a_small_count(run_frameless, tmp_path, scene):
+    """--sphere-count sets every generated sphere set's count: the crack's 35 million become 20,000,
+    and its stress colours (one material a bin) still show."""
+    out = tmp_path / "out.png"
+    r = run_frameless("render", scene, "-o", out, "--width", 64, "--height", 64, "--sphere-count", 20000)
+    assert r.returncode == 0, r.stderr
+    image = np.asarray(Image.open(out)).astype(int)
+    assert image.std() > 3
+    if scene.stem == "crack":
+        reddish = (image[..., 0] > image[..., 2] + 40).sum()
+        assert reddish > 0, "no particle of the high-stress bins is seen"
 
 
 def test_04_help_on_the_command_and_every_subcommand(run_frameless):
