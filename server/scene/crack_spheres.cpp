@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <glm/common.hpp>
 #include <numbers>
 #include <thread>
 
@@ -67,43 +68,56 @@ CrackSpheres generate_crack_spheres(const CrackRecipe& r) {
   const uint64_t total = uint64_t(out.lattice.x) * uint64_t(out.lattice.y) * uint64_t(out.lattice.z);
   progress::Task task("generating the crack's particles", total, "spheres");
   std::atomic<uint64_t> done{0};
-  // Layers of z, each from its own seed, so the spheres do not depend on how many threads made
-  // them; each thread takes a run of layers and the runs are joined in order.
-  auto layers = [&](int z_begin, int z_end, std::vector<std::vector<glm::vec4>>& bins) {
+  // Bricks of 8^3 lattice points, each from its own seed, so the spheres do not depend on how
+  // many threads made them. Spheres are stored brick by brick, so neighbours in space are near
+  // in memory along every axis (the BVH's leaves then share cache lines). Each thread takes a run
+  // of brick layers (8 z-layers) and the runs are joined in order.
+  constexpr int kBrick = 8;
+  const glm::ivec3 bricks = (out.lattice + kBrick - 1) / kBrick;
+  auto layers = [&](int brick_z_begin, int brick_z_end, std::vector<std::vector<glm::vec4>>& bins) {
     bins.assign(size_t(r.bins), {});
-    for (int iz = z_begin; iz < z_end; ++iz) {
-      SplitMix64 rng(r.seed ^ (uint64_t(iz) + 1) * 0x9E3779B97F4A7C15ull);
-      const float z0 = r.lower.z + (float(iz) + 0.5f) * step.z;
-      const float front = crack_front_x(r, z0);
-      for (int iy = 0; iy < out.lattice.y; ++iy)
-        for (int ix = 0; ix < out.lattice.x; ++ix) {
-          glm::vec3 p = r.lower + (glm::vec3(float(ix), float(iy), float(iz)) + 0.5f) * step;
-          p += kJitterOfSpacing * out.spacing *
-               glm::vec3(2 * rng.uniform() - 1, 2 * rng.uniform() - 1, 2 * rng.uniform() - 1);
-          // Stress from where the particle sits in the uncut block, relative to the front.
-          const float dx = p.x - front, dy = p.y - middle_y;
-          const float distance = std::max(std::sqrt(dx * dx + dy * dy), out.spacing) / extent.y;
-          const float theta = std::atan2(dy, dx);
-          const float shape = std::cos(0.5f * theta) * (1.0f + std::sin(0.5f * theta) * std::sin(1.5f * theta));
-          const float stress = shape / std::sqrt(2.0f * kPi * distance);
-          const int bin = stress > stress_low
-                              ? std::min(int(float(r.bins) * std::log(stress / stress_low) / log_range), r.bins - 1)
-                              : 0;
-          // The faces open: material moves away from the plane, most at the plane itself.
-          const float opening = crack_half_opening(r, p.x, p.z);
-          if (opening > 0.0f) p.y += (dy >= 0.0f ? 1.0f : -1.0f) * opening * std::exp(-std::abs(dy) / decay);
-          bins[size_t(bin)].emplace_back(p, radius);
+    for (int bz = brick_z_begin; bz < brick_z_end; ++bz) {
+      uint64_t made = 0;
+      for (int by = 0; by < bricks.y; ++by)
+        for (int bx = 0; bx < bricks.x; ++bx) {
+          const uint64_t brick = (uint64_t(bz) * uint64_t(bricks.y) + uint64_t(by)) * uint64_t(bricks.x) + uint64_t(bx);
+          SplitMix64 rng(r.seed ^ (brick + 1) * 0x9E3779B97F4A7C15ull);
+          const glm::ivec3 lo = glm::ivec3(bx, by, bz) * kBrick, hi = glm::min(lo + kBrick, out.lattice);
+          for (int iz = lo.z; iz < hi.z; ++iz) {
+            const float front = crack_front_x(r, r.lower.z + (float(iz) + 0.5f) * step.z);
+            for (int iy = lo.y; iy < hi.y; ++iy)
+              for (int ix = lo.x; ix < hi.x; ++ix, ++made) {
+                glm::vec3 p = r.lower + (glm::vec3(float(ix), float(iy), float(iz)) + 0.5f) * step;
+                p += kJitterOfSpacing * out.spacing *
+                     glm::vec3(2 * rng.uniform() - 1, 2 * rng.uniform() - 1, 2 * rng.uniform() - 1);
+                // Stress from where the particle sits in the uncut block, relative to the front.
+                const float dx = p.x - front, dy = p.y - middle_y;
+                const float distance = std::max(std::sqrt(dx * dx + dy * dy), out.spacing) / extent.y;
+                const float theta = std::atan2(dy, dx);
+                const float shape =
+                    std::cos(0.5f * theta) * (1.0f + std::sin(0.5f * theta) * std::sin(1.5f * theta));
+                const float stress = shape / std::sqrt(2.0f * kPi * distance);
+                const int bin =
+                    stress > stress_low
+                        ? std::min(int(float(r.bins) * std::log(stress / stress_low) / log_range), r.bins - 1)
+                        : 0;
+                // The faces open: material moves away from the plane, most at the plane itself.
+                const float opening = crack_half_opening(r, p.x, p.z);
+                if (opening > 0.0f)
+                  p.y += (dy >= 0.0f ? 1.0f : -1.0f) * opening * std::exp(-std::abs(dy) / decay);
+                bins[size_t(bin)].emplace_back(p, radius);
+              }
+          }
         }
-      task.set(done.fetch_add(uint64_t(out.lattice.x) * uint64_t(out.lattice.y)) +
-               uint64_t(out.lattice.x) * uint64_t(out.lattice.y));
+      task.set(done.fetch_add(made) + made);
     }
   };
-  const int threads = std::clamp(int(std::thread::hardware_concurrency()), 1, std::min(8, out.lattice.z));
+  const int threads = std::clamp(int(std::thread::hardware_concurrency()), 1, std::min(8, bricks.z));
   std::vector<std::vector<std::vector<glm::vec4>>> parts(static_cast<size_t>(threads));
   {
     std::vector<std::jthread> workers;
     for (int t = 0; t < threads; ++t)
-      workers.emplace_back(layers, out.lattice.z * t / threads, out.lattice.z * (t + 1) / threads,
+      workers.emplace_back(layers, bricks.z * t / threads, bricks.z * (t + 1) / threads,
                            std::ref(parts[size_t(t)]));
   }
   out.bins.assign(size_t(r.bins), {});

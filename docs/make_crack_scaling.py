@@ -1,0 +1,68 @@
+#!/usr/bin/env python3
+"""The crack scene's cost per pixel against its sphere count, the README's scaling figure:
+`frameless bench scenes/full-scale/crack.json --sphere-count N` at 512x512 on 2 threads, eyelight
+and full shading, for N from a thousand to 35 million, beside the raw Embree loop on the same
+camera. Writes docs/crack-scaling.png and docs/crack-scaling.json and prints a table. Bounded:
+one bench run per count and shading (each loads the scene, renders `--seconds`, then the raw loop).
+
+    .venv/bin/python docs/make_crack_scaling.py [--seconds 4] [--counts 1000,...]"""
+import argparse
+import json
+import pathlib
+import subprocess
+import sys
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+FRAMELESS = ROOT / "build" / "bin" / "frameless"
+SCENE = ROOT / "scenes" / "full-scale" / "crack.json"
+COUNTS = [1000, 10_000, 100_000, 1_000_000, 10_000_000, 35_000_000]
+
+
+def bench(count, shading, seconds, threads):
+    out = subprocess.run([str(FRAMELESS), "bench", str(SCENE), "--sphere-count", str(count), "--shading", shading,
+                          "--threads", str(threads), "--seconds", str(seconds), "--json"],
+                         check=True, capture_output=True, text=True, timeout=600)
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seconds", type=float, default=4)
+    parser.add_argument("--threads", type=int, default=2)
+    parser.add_argument("--counts", default=",".join(map(str, COUNTS)))
+    args = parser.parse_args()
+    counts = [int(c) for c in args.counts.split(",")]
+    rows = []
+    for count in counts:
+        for shading in ("eyelight", "full"):
+            r = bench(count, shading, args.seconds, args.threads)
+            rows.append({"count": count, "spheres": r["primitives"], "shading": shading,
+                         "pixels_per_s": r["pixels_per_s"], "raw_rays_per_s": r["raw_primary_rays_per_s"],
+                         "raw_packet_rays_per_s": r["raw_primary_packet_rays_per_s"],
+                         "fps": r["pixels_per_s"] / (r["width"] * r["height"])})
+            print(f"{r['primitives']:>10} {shading:8} {r['pixels_per_s'] / 1e6:6.2f} M px/s "
+                  f"({rows[-1]['fps']:5.1f} fps), raw {r['raw_primary_rays_per_s'] / 1e6:6.2f} M rays/s", flush=True)
+    (ROOT / "docs" / "crack-scaling.json").write_text(json.dumps(rows, indent=1) + "\n")
+
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(figsize=(6.4, 3.8), dpi=100)
+    for shading, style in (("eyelight", "o-"), ("full", "s-")):
+        pts = [r for r in rows if r["shading"] == shading]
+        ax.plot([r["spheres"] for r in pts], [1e9 / r["pixels_per_s"] for r in pts], style, label=f"frameless, {shading}")
+    raw = [r for r in rows if r["shading"] == "eyelight"]
+    ax.plot([r["spheres"] for r in raw], [1e9 / r["raw_rays_per_s"] for r in raw], "k--", label="raw rtcIntersect1 loop")
+    ax.set_xscale("log")
+    ax.set_xlabel("spheres")
+    ax.set_ylabel(f"ns per pixel ({args.threads} threads)")
+    ax.set_title("crack scene, 512x512: cost per pixel against size")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(ROOT / "docs" / "crack-scaling.png")
+    print("wrote docs/crack-scaling.png and docs/crack-scaling.json")
+
+
+if __name__ == "__main__":
+    sys.exit(main())
