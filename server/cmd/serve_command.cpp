@@ -1,7 +1,11 @@
 #include <fmt/format.h>
 
 #include <cstdlib>
+#include <algorithm>
+#include <atomic>
+#include <exception>
 #include <memory>
+#include <optional>
 #include <thread>
 
 #include "cmd/commands.h"
@@ -51,16 +55,6 @@ int run_serve(ServeArguments& a) {
     log::warning("serving {} without a token (--insecure-no-token): anyone who can reach the port may connect",
                  a.bind);
 
-  SceneCatalog scenes = [&] {
-    progress::Display display;  // a large scene's load and build, while nothing is served yet
-    return load_scene_catalog(a.scenes, a.overrides);
-  }();
-  const SceneCatalog::Entry first = scenes.first();
-  const Scene* scene = first.scene.get();
-  // The first scene's own render size unless told otherwise, within what a View may be.
-  if (!a.width) a.width = std::clamp(scene->settings.width, net::kMinSize, net::kMaxWidth);
-  if (!a.height) a.height = std::clamp(scene->settings.height, net::kMinSize, net::kMaxHeight);
-  const size_t scene_count = scenes.size();
   const int threads = resolve_threads(a.threads);
   engine::Engine engine(threads);
   net::ServerOptions options;
@@ -69,20 +63,44 @@ int run_serve(ServeArguments& a) {
   options.web_root = a.web_root;
   options.vendor_root = a.vendor_root;
   options.defaults.mode = a.mode == "sync" ? engine::Mode::sync : engine::Mode::frameless;
-  options.defaults.width = a.width;
-  options.defaults.height = a.height;
   options.limits = a.limits;
   options.limits.max_view_memory_bytes = a.max_view_memory_mib << 20;
   options.access.allowed_origins = a.allow_origins;
   options.access.token = a.token;
-  net::Server server(engine, std::move(scenes), options);
-  uint16_t port = server.listen();
-  std::string host = a.bind.find(':') != std::string::npos ? "[" + a.bind + "]" : a.bind;
-  fmt::print("frameless: serving \"{}\"{} ({} mode, {}x{}, {} render threads) at http://{}:{}/{}\n", first.name,
-             scene_count > 1 ? fmt::format(" and {} more scenes", scene_count - 1) : "", a.mode, a.width, a.height,
-             threads, host, port, a.token.empty() ? "" : "?token=" + a.token);
-  std::fflush(stdout);
+  // The port first, so a health check (or a client) hears "loading" while a large scene loads
+  // and builds on a thread of its own; the URL line comes once the scenes are served.
+  net::Server server(engine, options);
+  const uint16_t port = server.listen();
+  const std::string host = a.bind.find(':') != std::string::npos ? "[" + a.bind + "]" : a.bind;
+  std::exception_ptr load_error;
+  std::atomic<bool> stopped{false};  // the server stopped (a signal) before the scenes were ready
+  std::jthread loader([&] {
+    try {
+      SceneCatalog scenes = [&] {
+        progress::Display display;  // a large scene's load and build
+        return load_scene_catalog(a.scenes, a.overrides);
+      }();
+      const SceneCatalog::Entry first = scenes.first();
+      // The first scene's own render size unless told otherwise, within what a View may be.
+      net::SessionDefaults defaults = options.defaults;
+      defaults.width = a.width ? a.width : std::clamp(first.scene->settings.width, net::kMinSize, net::kMaxWidth);
+      defaults.height = a.height ? a.height : std::clamp(first.scene->settings.height, net::kMinSize, net::kMaxHeight);
+      const size_t scene_count = scenes.size();
+      if (stopped.load()) return;
+      server.serve_scenes(std::move(scenes), defaults);
+      fmt::print("frameless: serving \"{}\"{} ({} mode, {}x{}, {} render threads) at http://{}:{}/{}\n", first.name,
+                 scene_count > 1 ? fmt::format(" and {} more scenes", scene_count - 1) : "", a.mode, defaults.width,
+                 defaults.height, threads, host, port, a.token.empty() ? "" : "?token=" + a.token);
+      std::fflush(stdout);
+    } catch (...) {
+      load_error = std::current_exception();  // a scene error: one line and exit 2, from the main thread
+      server.stop();
+    }
+  });
   server.run();
+  stopped.store(true);
+  loader.join();  // a signal during the load waits for it: Embree's build cannot be interrupted
+  if (load_error) std::rethrow_exception(load_error);
   log::info("stopped");
   return 0;
 }

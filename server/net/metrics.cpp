@@ -29,6 +29,8 @@ std::string Metrics::prometheus_text(const Live& live) const {
          live.view_memory_bytes);
   metric("frameless_connections_open", "gauge", "TCP connections open now (HTTP and WebSocket).",
          live.connections_open);
+  metric("frameless_loading", "gauge", "1 while the server loads its scenes (/healthz answers 503), then 0.",
+         uint64_t(live.loading));
   metric("frameless_http_requests_total", "counter", "HTTP requests answered.", http_requests);
   metric("frameless_handshakes_refused_total", "counter", "WebSocket upgrades refused (path, query, Origin, token).",
          handshakes_refused);

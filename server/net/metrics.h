@@ -42,6 +42,7 @@ struct Metrics {
     uint64_t render_threads_resting = 0;  // asleep: every View they render has converged
     uint64_t view_memory_bytes = 0;  // reserved by sessions against --max-view-memory
     uint64_t connections_open = 0;   // TCP connections, HTTP and WebSocket
+    bool loading = false;            // the scenes are still loading: nothing is served yet
   };
   std::string prometheus_text(const Live& live) const;
 };

@@ -91,24 +91,29 @@ std::string path_of(std::string_view target) { return std::string(target.substr(
 }  // namespace
 
 struct Server::Impl {
-  Impl(engine::Engine& e, SceneCatalog s, ServerOptions o)
+  Impl(engine::Engine& e, std::optional<SceneCatalog> s, ServerOptions o)
       : engine(e),
-        scenes(std::move(s)),
         options(std::move(o)),
         files(StaticFiles::load(options.web_root, options.vendor_root)),
         slots(options.limits.max_connections, options.limits.max_connections_per_address),
         builder(engine, [this](std::function<void()> f) { asio::post(io, std::move(f)); }),
         stills([this](std::function<void()> f) { asio::post(io, std::move(f)); }, kMaxWaitingStills),
-        budget(options.limits.max_view_memory_bytes),
-        sessions(SessionContext{engine, scenes, builder, budget, options.defaults}, options.limits.max_sessions) {
+        budget(options.limits.max_view_memory_bytes) {
     for (const std::string& problem : files.problems()) log::warning("not serving {}", problem);
+    if (s) serve(std::move(*s));
   }
+
+  // On the network thread (or before it runs): from now on the scenes are served.
+  void serve(SceneCatalog s) {
+    scenes.emplace(std::move(s));
+    sessions.emplace(SessionContext{engine, *scenes, builder, budget, options.defaults}, options.limits.max_sessions);
+  }
+  bool loading() const { return !sessions; }
 
   class Connection;
   class HttpConnection;
 
   engine::Engine& engine;
-  const SceneCatalog scenes;
   ServerOptions options;
   asio::io_context io{1};
   tcp::acceptor acceptor{io};
@@ -124,7 +129,8 @@ struct Server::Impl {
   ViewBuilder builder;
   StillRenderer stills;
   ViewMemoryBudget budget;
-  SessionRegistry sessions;
+  std::optional<SceneCatalog> scenes;  // empty while they load
+  std::optional<SessionRegistry> sessions;  // made with the scenes
   Metrics metrics;
   std::set<std::shared_ptr<Connection>> connections;
   std::set<HttpConnection*> http_connections;  // owned by their handlers; listed to be aborted
@@ -395,14 +401,19 @@ class Server::Impl::Connection : public std::enable_shared_from_this<Connection>
     }
     if (hello.encoding) format_.encoding = *hello.encoding;
     hello_timer_.cancel();
-    auto joined = server_.sessions.join(session_name_, this);
+    if (server_.loading()) {
+      ++server_.metrics.sessions_refused;
+      // 1013, Try Again Later: nothing is wrong with the client, the scenes are not ready yet.
+      return close(websocket::close_code::try_again_later, "the server is still loading its scenes");
+    }
+    auto joined = server_.sessions->join(session_name_, this);
     if (auto* refused = std::get_if<std::string>(&joined)) {
       ++server_.metrics.sessions_refused;
       // 1013, Try Again Later: the server is full, the client did nothing wrong.
       return close(websocket::close_code::try_again_later, *refused);
     }
     session_ = std::get<std::shared_ptr<Session>>(joined);
-    server_.metrics.sessions_active = server_.sessions.size();
+    server_.metrics.sessions_active = server_.sessions->size();
     if (session_->ready()) view_ready();  // otherwise the session calls it once its View is built
   }
 
@@ -532,8 +543,8 @@ class Server::Impl::Connection : public std::enable_shared_from_this<Connection>
     if (still_) still_->cancel = true;  // nobody to send it to
     if (ec && !expected_end(ec)) log::warning("client connection: {}", ec.message());
     if (session_) {
-      server_.sessions.leave(session_, this);
-      server_.metrics.sessions_active = server_.sessions.size();
+      server_.sessions->leave(session_, this);
+      server_.metrics.sessions_active = server_.sessions->size();
       session_.reset();
     }
     if (counted_) --server_.metrics.clients_connected;
@@ -568,8 +579,9 @@ class Server::Impl::Connection : public std::enable_shared_from_this<Connection>
 
 std::string Server::Impl::metrics_text() {
   Metrics::Live live;
-  live.render_pixels = sessions.rendered_pixels();
-  live.render_rays = sessions.rendered_rays();
+  live.loading = loading();
+  live.render_pixels = sessions ? sessions->rendered_pixels() : 0;
+  live.render_rays = sessions ? sessions->rendered_rays() : 0;
   live.views = engine.view_count();
   live.render_threads = uint64_t(engine.threads());
   live.render_threads_resting = uint64_t(engine.resting_threads());
@@ -598,7 +610,12 @@ http::response<http::string_body> Server::Impl::respond(const http::request<http
     return res;
   }
   const std::string path = path_of(sv(req.target()));
-  if (path == "/healthz") return reply(http::status::ok, "ok\n", "text/plain");
+  if (path == "/healthz") {
+    if (!loading()) return reply(http::status::ok, "ok\n", "text/plain");
+    auto res = reply(http::status::service_unavailable, "loading\n", "text/plain");
+    res.set(http::field::retry_after, "2");
+    return res;
+  }
   if (path == "/favicon.ico") return reply(http::status::no_content, "", "image/x-icon");
   if (path == "/metrics") {
     // With a token, the figures are the token holder's: Authorization: Bearer, or ?token=.
@@ -784,7 +801,8 @@ void Server::Impl::shutdown() {
   if (stopping) return;
   stopping = true;
   stop_started = std::chrono::steady_clock::now();
-  log::info("shutting down: closing {} client connections", connections.size());
+  // A scene that failed to load stops a server nobody has used: no line then, only the error's.
+  if (!loading() || !connections.empty()) log::info("shutting down: closing {} client connections", connections.size());
   beast::error_code ignored;
   acceptor.close(ignored);
   accept_backoff.cancel();
@@ -801,6 +819,18 @@ bool is_loopback_bind(const std::string& bind) {
 
 Server::Server(engine::Engine& engine, SceneCatalog scenes, ServerOptions options)
     : impl_(std::make_unique<Impl>(engine, std::move(scenes), std::move(options))) {}
+
+Server::Server(engine::Engine& engine, ServerOptions options)
+    : impl_(std::make_unique<Impl>(engine, std::nullopt, std::move(options))) {}
+
+void Server::serve_scenes(SceneCatalog scenes, SessionDefaults defaults) {
+  auto shared = std::make_shared<SceneCatalog>(std::move(scenes));
+  asio::post(impl_->io, [this, shared, defaults] {
+    if (impl_->stopping) return;
+    impl_->options.defaults = defaults;
+    impl_->serve(std::move(*shared));
+  });
+}
 
 Server::~Server() = default;
 
@@ -824,6 +854,18 @@ void Server::run() {
     if (!ec) impl_->shutdown();
   });
   impl_->accept();
+  // A load that takes a while says where the server already answers (with "loading").
+  asio::steady_timer loading_notice(impl_->io);
+  loading_notice.expires_after(1s);
+  loading_notice.async_wait([this](beast::error_code ec) {
+    if (ec || !impl_->loading() || impl_->stopping) return;
+    beast::error_code local_ec;
+    const tcp::endpoint at = impl_->acceptor.local_endpoint(local_ec);
+    if (local_ec) return;
+    const std::string host = at.address().is_v6() ? "[" + at.address().to_string() + "]" : at.address().to_string();
+    log::info("listening on http://{}:{}/ while the scenes load (/healthz answers 503 until they are served)", host,
+              at.port());
+  });
   // Closing handshakes get a moment; then whatever is left is dropped.
   asio::steady_timer deadline(impl_->io);
   std::function<void()> watch = [&] {

@@ -29,6 +29,13 @@ class Server {
  public:
   // New sessions start with the catalog's first scene; clients switch among its scenes by name.
   Server(engine::Engine& engine, SceneCatalog scenes, ServerOptions options);
+  // A server whose scenes are still loading: it answers /healthz with 503 and the page's files,
+  // and closes WebSocket clients after their hello with 1013 (try again later), until
+  // serve_scenes() gives it its scenes.
+  Server(engine::Engine& engine, ServerOptions options);
+  // Any thread: the scenes, and the session defaults that follow from them (the first scene's
+  // size); from now on the server serves them.
+  void serve_scenes(SceneCatalog scenes, SessionDefaults defaults);
   ~Server();
 
   // Binds and listens; throws UserError when the address cannot be used. Returns the port.

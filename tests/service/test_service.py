@@ -654,3 +654,66 @@ def test_17_isovalues_move_the_isosurface_for_the_session_and_bad_ones_are_refus
         assert iso.get("/healthz")[0] == 200
     finally:
         assert iso.stop() == 0
+
+
+def test_18_a_server_still_loading_answers_healthz_503_and_closes_hellos_with_1013(tmp_path):
+    """A scene that takes seconds to load (the crack at 10 million spheres): the port answers at
+    once, /healthz says 503 "loading" (frameless_loading 1) and a client's hello gets close 1013
+    (try again later) until the scene is served; then /healthz is 200 and the same client's
+    retry streams."""
+    import socket
+    import urllib.error
+    import urllib.request
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    process = subprocess.Popen([str(BUILD / "bin" / "frameless"), "serve", "--port", str(port), "--threads", "2",
+                                "--width", str(W), "--height", str(H), str(ROOT / "scenes" / "full-scale" / "crack.json"),
+                                "--sphere-count", "10000000"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        def healthz():
+            try:
+                with urllib.request.urlopen(f"http://127.0.0.1:{port}/healthz", timeout=5) as r:
+                    return r.status, r.read().decode()
+            except urllib.error.HTTPError as e:
+                return e.code, e.read().decode()
+            except OSError:
+                return None, ""  # not listening yet
+
+        seen = []
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline:
+            status, body = healthz()
+            if status is not None and (not seen or seen[-1][0] != status):
+                seen.append((status, body))
+            if status == 503 and len(seen) == 1:
+                with urllib.request.urlopen(f"http://127.0.0.1:{port}/metrics", timeout=5) as r:
+                    assert "frameless_loading 1" in r.read().decode()
+
+                async def hello_while_loading():
+                    async with connect(f"ws://127.0.0.1:{port}/ws", max_size=p.MAX_DELTA_BYTES) as ws:
+                        await ws.send(p.hello(encoding="zstd"))
+                        try:
+                            await asyncio.wait_for(ws.recv(), 30)
+                        except ConnectionClosed as e:
+                            return e.rcvd.code, e.rcvd.reason
+                    return None, None
+                code, reason = run(hello_while_loading())
+                # The load may end between /healthz and the hello: then it is served.
+                assert (code, "loading" in (reason or "")) in ((1013, True), (None, False)), (code, reason)
+            if status == 200:
+                break
+            time.sleep(0.02)  # the polling interval
+        assert [s for s, _ in seen] == [503, 200], seen
+        assert seen[0][1] == "loading\n", seen
+        assert "serving \"crack\"" in process.stdout.readline()
+
+        async def stream():
+            c = await Client.open(f"ws://127.0.0.1:{port}/ws", "zstd")
+            got = await c.pump(1.0)
+            await c.ws.close()
+            return got
+        assert run(stream()), "once served, clients stream"
+    finally:
+        process.send_signal(signal.SIGINT)
+        assert process.wait(60) == 0
