@@ -36,7 +36,7 @@ COPY scenes /usr/local/share/frameless/scenes
 USER 10001:10001
 EXPOSE 8080
 # bash's /dev/tcp: the slim image has no curl, and the check needs nothing else.
-HEALTHCHECK --interval=10s --timeout=3s --retries=3 \
+HEALTHCHECK --interval=10s --timeout=3s --retries=3 --start-period=120s \
   CMD ["bash", "-c", "exec 3<>/dev/tcp/127.0.0.1/8080 && printf 'GET /healthz HTTP/1.0\\r\\n\\r\\n' >&3 && grep -q '200 OK' <&3"]
 ENTRYPOINT ["/usr/local/bin/frameless", "serve", "--bind", "0.0.0.0", "--port", "8080", \
             "--web-root", "/usr/local/share/frameless/web", "--vendor-root", "/usr/local/share/frameless/vendor"]
