@@ -9,6 +9,8 @@
 #include "render/still.h"
 #include "scene/penumbra_scene.h"
 #include "scene/scene_file.h"
+#include "embree/handles.h"
+#include "util/splitmix64.h"
 
 namespace frameless {
 namespace {
@@ -213,6 +215,57 @@ TEST(SoftShadows, ApproximateAndBeamAgreeWithTheConvergedStochasticShadow) {
   EXPECT_LT(approximate_error, 0.015) << report;
   EXPECT_LT(approximate_error, hard_error) << report;
   std::cout << "[ shadows ] mean error against stochastic at 1024 spp: " << report << "\n";
+}
+
+TEST(SoftShadows, TheApproximationOnAMeshAgreesWithTheConvergedStochasticShadowAsOnASphere) {
+  // The ball of the test above as 1,152 triangles (a NURBS sphere tessellated): its approximate
+  // shadow (silhouette edges, the penumbra levels) against its own converged stochastic one.
+  const std::string mesh_ball =
+      R"(, {"type": "nurbs", "generate": {"shape": "sphere", "center": [0, 1.5, 0], "radius": 0.5}, "tessellate": 12,
+            "material": "white"})";
+  auto scene = [&](const std::string& method, const std::string& ball) {
+    return floor_scene(method, ball, 16, {-8.0f, 10.0f, 0.0f}, 2.0f);
+  };
+  const std::string sphere = sphere_at(1.5f, 0.5f);
+  const double sphere_error =
+      mean_error(render_floor(scene("approximate", sphere), 4), render_floor(scene("stochastic", sphere), 1024));
+  const Image reference = render_floor(scene("stochastic", mesh_ball), 1024);
+  const double mesh_error = mean_error(render_floor(scene("approximate", mesh_ball), 4), reference);
+  const double hard_error = mean_error(render_floor(scene("hard", mesh_ball), 4), reference);
+  const std::string report = fmt::format("mesh {:.4f} sphere {:.4f} hard {:.4f}", mesh_error, sphere_error, hard_error);
+  EXPECT_LT(mesh_error, 0.015) << report;
+  EXPECT_LT(mesh_error, hard_error) << report;
+  EXPECT_LT(mesh_error, 1.5 * sphere_error + 0.002) << "the mesh's agreement should be the sphere's: " << report;
+  std::cout << "[ shadows ] approximate against stochastic at 1024 spp: " << report << "\n";
+}
+
+TEST(Penumbra, TheSegmentLevelsFindEveryOccluderABruteForceMinimumFinds) {
+  // 3,000 small spheres in a slab under a big light: the levels (each segment of the shadow ray
+  // against boxes grown for it) must give exactly the minimum over every sphere's term.
+  SplitMix64 rng(5);
+  std::vector<glm::vec4> spheres;
+  for (int i = 0; i < 3000; ++i)
+    spheres.emplace_back(4 * rng.uniform() - 2, 0.2f + 2 * rng.uniform(), 4 * rng.uniform() - 2,
+                         0.005f + 0.03f * rng.uniform());
+  embree::Device device = embree::make_device();
+  const float R = 1.5f, epsilon = 1e-4f;
+  PenumbraScene penumbra(device.get(), R, epsilon);
+  penumbra.add_spheres(spheres);
+  penumbra.commit();
+  const glm::vec3 light(1.0f, 9.0f, -2.0f);
+  int partial = 0;
+  for (int i = 0; i < 4000; ++i) {
+    const glm::vec3 p(4 * rng.uniform() - 2, 0.0f, 4 * rng.uniform() - 2);
+    const glm::vec3 to = light - p;
+    const float D = glm::length(to);
+    const glm::vec3 l = to / D;
+    float brute = 1.0f;
+    for (const glm::vec4& s : spheres) brute = std::min(brute, sphere_penumbra(p, l, epsilon, D, R, glm::vec3(s), s.w));
+    const float found = penumbra.visibility(p, l, D, R);
+    ASSERT_EQ(found, brute) << "point " << i << " at " << p.x << "," << p.z;
+    partial += brute > 0.0f && brute < 1.0f;
+  }
+  EXPECT_GT(partial, 500) << "most probes should sit in some penumbra";
 }
 
 TEST(SoftShadows, PointLightsAndDisabledShadowsStayHard) {
