@@ -6,6 +6,7 @@
 #include <glm/vec3.hpp>
 #include <limits>
 
+#include "embree/user_geometry.h"
 #include "scene/scene_state.h"
 #include "util/check.h"
 
@@ -334,39 +335,22 @@ float isovalue_of(const Isosurface& self, const RTCIntersectContext* context) {
 void isosurface_intersect(const RTCIntersectFunctionNArguments* args) {
   const auto& self = *static_cast<const Isosurface*>(args->geometryUserPtr);
   const float isovalue = isovalue_of(self, args->context);
-  RTCRayN* ray = RTCRayHitN_RayN(args->rayhit, args->N);
-  RTCHitN* hit = RTCRayHitN_HitN(args->rayhit, args->N);
-  const unsigned N = args->N;
-  for (unsigned i = 0; i < N; ++i) {
-    if (args->valid[i] == 0) continue;
-    glm::vec3 o(RTCRayN_org_x(ray, N, i), RTCRayN_org_y(ray, N, i), RTCRayN_org_z(ray, N, i));
-    glm::vec3 d(RTCRayN_dir_x(ray, N, i), RTCRayN_dir_y(ray, N, i), RTCRayN_dir_z(ray, N, i));
+  embree::intersect_each(args, [&](glm::vec3 o, glm::vec3 d, float t_near, float t_far, embree::UserHit& hit) {
     IsosurfaceHit h;
-    if (!self.intersect(o, d, RTCRayN_tnear(ray, N, i), RTCRayN_tfar(ray, N, i), isovalue, h)) continue;
-    RTCRayN_tfar(ray, N, i) = h.t;
-    RTCHitN_Ng_x(hit, N, i) = h.normal.x;
-    RTCHitN_Ng_y(hit, N, i) = h.normal.y;
-    RTCHitN_Ng_z(hit, N, i) = h.normal.z;
-    RTCHitN_u(hit, N, i) = 0.0f;
-    RTCHitN_v(hit, N, i) = 0.0f;
-    RTCHitN_primID(hit, N, i) = args->primID;
-    RTCHitN_geomID(hit, N, i) = args->geomID;
-    RTCHitN_instID(hit, N, i, 0) = args->context->instID[0];
-  }
+    if (!self.intersect(o, d, t_near, t_far, isovalue, h)) return false;
+    hit.t = h.t;
+    hit.normal = h.normal;
+    return true;
+  });
 }
 
 void isosurface_occluded(const RTCOccludedFunctionNArguments* args) {
   const auto& self = *static_cast<const Isosurface*>(args->geometryUserPtr);
   const float isovalue = isovalue_of(self, args->context);
-  const unsigned N = args->N;
-  for (unsigned i = 0; i < N; ++i) {
-    if (args->valid[i] == 0) continue;
-    glm::vec3 o(RTCRayN_org_x(args->ray, N, i), RTCRayN_org_y(args->ray, N, i), RTCRayN_org_z(args->ray, N, i));
-    glm::vec3 d(RTCRayN_dir_x(args->ray, N, i), RTCRayN_dir_y(args->ray, N, i), RTCRayN_dir_z(args->ray, N, i));
+  embree::occluded_each(args, [&](glm::vec3 o, glm::vec3 d, float t_near, float t_far, embree::UserHit&) {
     IsosurfaceHit h;
-    if (self.intersect(o, d, RTCRayN_tnear(args->ray, N, i), RTCRayN_tfar(args->ray, N, i), isovalue, h))
-      RTCRayN_tfar(args->ray, N, i) = -HUGE_VALF;
-  }
+    return self.intersect(o, d, t_near, t_far, isovalue, h);
+  });
 }
 
 }  // namespace

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <glm/geometric.hpp>
 
+#include "embree/user_geometry.h"
 #include "util/check.h"
 #include "util/orthonormal_basis.h"
 
@@ -190,39 +191,23 @@ namespace {
 
 void spline_intersect(const RTCIntersectFunctionNArguments* args) {
   const auto& self = *static_cast<const SplineSurfaces*>(args->geometryUserPtr);
-  RTCRayN* ray = RTCRayHitN_RayN(args->rayhit, args->N);
-  RTCHitN* hit = RTCRayHitN_HitN(args->rayhit, args->N);
-  const unsigned N = args->N;
-  for (unsigned i = 0; i < N; ++i) {
-    if (args->valid[i] == 0) continue;
-    glm::vec3 o(RTCRayN_org_x(ray, N, i), RTCRayN_org_y(ray, N, i), RTCRayN_org_z(ray, N, i));
-    glm::vec3 d(RTCRayN_dir_x(ray, N, i), RTCRayN_dir_y(ray, N, i), RTCRayN_dir_z(ray, N, i));
+  embree::intersect_each(args, [&](glm::vec3 o, glm::vec3 d, float t_near, float t_far, embree::UserHit& hit) {
     SplineHit h;
-    if (!self.intersect(args->primID, o, d, RTCRayN_tnear(ray, N, i), RTCRayN_tfar(ray, N, i), h)) continue;
+    if (!self.intersect(args->primID, o, d, t_near, t_far, h)) return false;
     const glm::vec4& domain = self.patch(args->primID).domain;
-    RTCRayN_tfar(ray, N, i) = h.t;
-    RTCHitN_Ng_x(hit, N, i) = h.normal.x;
-    RTCHitN_Ng_y(hit, N, i) = h.normal.y;
-    RTCHitN_Ng_z(hit, N, i) = h.normal.z;
-    RTCHitN_u(hit, N, i) = domain.x + (domain.y - domain.x) * h.u;
-    RTCHitN_v(hit, N, i) = domain.z + (domain.w - domain.z) * h.v;
-    RTCHitN_primID(hit, N, i) = args->primID;
-    RTCHitN_geomID(hit, N, i) = args->geomID;
-    RTCHitN_instID(hit, N, i, 0) = args->context->instID[0];
-  }
+    hit.t = h.t;
+    hit.normal = h.normal;
+    hit.uv = {domain.x + (domain.y - domain.x) * h.u, domain.z + (domain.w - domain.z) * h.v};
+    return true;
+  });
 }
 
 void spline_occluded(const RTCOccludedFunctionNArguments* args) {
   const auto& self = *static_cast<const SplineSurfaces*>(args->geometryUserPtr);
-  const unsigned N = args->N;
-  for (unsigned i = 0; i < N; ++i) {
-    if (args->valid[i] == 0) continue;
-    glm::vec3 o(RTCRayN_org_x(args->ray, N, i), RTCRayN_org_y(args->ray, N, i), RTCRayN_org_z(args->ray, N, i));
-    glm::vec3 d(RTCRayN_dir_x(args->ray, N, i), RTCRayN_dir_y(args->ray, N, i), RTCRayN_dir_z(args->ray, N, i));
+  embree::occluded_each(args, [&](glm::vec3 o, glm::vec3 d, float t_near, float t_far, embree::UserHit&) {
     SplineHit h;
-    if (self.intersect(args->primID, o, d, RTCRayN_tnear(args->ray, N, i), RTCRayN_tfar(args->ray, N, i), h))
-      RTCRayN_tfar(args->ray, N, i) = -HUGE_VALF;
-  }
+    return self.intersect(args->primID, o, d, t_near, t_far, h);
+  });
 }
 
 }  // namespace
