@@ -55,6 +55,7 @@ add_library(frameless_core STATIC
   engine/scheduler.cpp
   engine/reprojection.cpp
   engine/frameless_scheduler.cpp
+  engine/sample_priority.cpp
   engine/sync_scheduler.cpp
   engine/view.cpp
   engine/engine.cpp
@@ -112,6 +113,7 @@ add_executable(frameless_tests
   engine/engine_test.cpp
   engine/camera_mailbox_test.cpp
   engine/reprojection_test.cpp
+  engine/sample_priority_test.cpp
   scene/dynamic_objects_test.cpp
   scene/spline_test.cpp
   scene/isosurface_test.cpp

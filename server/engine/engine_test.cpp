@@ -129,10 +129,15 @@ TEST(Engine, DynamicObjectsMoveBetweenFramesWithoutTouchingTheStaticBvh) {
       } else {
         // Chunk versions count quanta that touched a chunk, not passes: wait until every thread
         // finished the quantum in flight at the pin (at most kQuantumPixels) and then a whole
-        // pass of its pixels.
-        const std::vector<uint64_t> before = view->stats().thread_pixels;
+        // pass of its pixels (hot pixels traced again besides do not count).
+        auto pass_pixels = [&] {
+          ViewStats s = view->stats();
+          for (size_t t = 0; t < s.thread_pixels.size(); ++t) s.thread_pixels[t] -= s.thread_prioritized[t];
+          return s.thread_pixels;
+        };
+        const std::vector<uint64_t> before = pass_pixels();
         auto done = [&] {
-          const std::vector<uint64_t> now = view->stats().thread_pixels;
+          const std::vector<uint64_t> now = pass_pixels();
           for (int t = 0; t < engine.threads(); ++t)
             if (now[size_t(t)] - before[size_t(t)] < view->thread_pixel_count(t) + Engine::kQuantumPixels) return false;
           return true;

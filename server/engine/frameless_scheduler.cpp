@@ -30,7 +30,8 @@ uint32_t passes_to_converge(const ViewSettings& s) {
 }
 
 size_t FramelessScheduler::bytes_per_pixel() {
-  return sizeof(uint32_t) * 2 + sizeof(PixelState) + PointCache::kBytesPerPixel + Reprojector::kBytesPerPixel;
+  return sizeof(uint32_t) * 2 + sizeof(PixelState) + PointCache::kBytesPerPixel + Reprojector::kBytesPerPixel +
+         SamplePriority::kBytesPerPixel;
 }
 
 FramelessScheduler::FramelessScheduler(const RenderTarget& target, int threads, uint64_t seed,
@@ -40,7 +41,8 @@ FramelessScheduler::FramelessScheduler(const RenderTarget& target, int threads, 
       rest_when_converged_(rest_when_converged),
       workers_(size_t(threads)),
       points_(size_t(target.layout.width) * size_t(target.layout.height)),
-      reprojector_(target.layout.width, target.layout.height) {
+      reprojector_(target.layout.width, target.layout.height),
+      priority_(target.layout.width, target.layout.height) {
   reprojected_version_.store(target.controls.camera_version(), std::memory_order_relaxed);
   std::vector<ThreadChunks> parts = partition_chunks(target.layout, threads, seed);
   for (size_t t = 0; t < parts.size(); ++t) {
@@ -104,6 +106,7 @@ uint64_t FramelessScheduler::render_quantum(int thread, uint32_t max_pixels) {
     w.camera_state = controls.camera(&v);
     w.camera.emplace(w.camera_state.spec, target_.layout.width, target_.layout.height);
     w.camera_version = v;
+    w.pixels_with_camera = 0;
     camera_changed = true;
   }
   if (camera_changed || settings_version != w.settings_version || !target_.scene.dynamic.empty() ||
@@ -136,41 +139,32 @@ uint64_t FramelessScheduler::render_quantum(int thread, uint32_t max_pixels) {
   const float footprint = 2.0f * std::tan(glm::radians(camera.spec().fov_degrees) * 0.5f) / float(target_.layout.height);
   const uint32_t sequence = w.camera_state.sequence;
 
+  const bool moving_objects = !target_.scene.dynamic.empty();
   SampleContext context;
   context.state.time = controls.scene_time();
   context.state.isovalues = s.isovalues;
   Ray ray[kPacketSize];
   PrimarySample sample[kPacketSize];
-  uint32_t done = 0;
-  bool span_touched = false;
-  auto close_span = [&](bool whole) {
-    const uint32_t oldest = std::min(w.pass_oldest, whole ? w.pass_oldest : w.span_oldest[w.span]);
-    fb.publish_chunk(w.span_chunk[w.span], oldest, sequence);
-    if (whole) w.span_oldest[w.span] = w.pass_oldest;
-    span_touched = false;
-  };
-  if (w.cursor == w.span_begin[w.span]) w.pass_oldest = sequence;
-  w.pass_oldest = std::min(w.pass_oldest, sequence);
-
-  while (done < budget) {
-    const size_t span_end = w.span_begin[w.span + 1];
-    const size_t group = std::min<size_t>(s.jitter ? kPacketSize / 2 : kPacketSize, span_end - w.cursor);
+  // Traces the pixels at positions pos[0..group) of this thread's visit order, as one packet.
+  // hot_sweep: they were traced because they were hot; those that did not change cool.
+  auto trace_group = [&](const uint32_t* pos, size_t group, bool hot_sweep) {
     int rays_in_packet = 0;
     for (size_t k = 0; k < group; ++k) {
-      uint32_t p = w.pixels[w.cursor + k];
+      uint32_t p = w.pixels[pos[k]];
       float x = float(p % uint32_t(W)), y = float(p / uint32_t(W));
       if (s.jitter) {
-        int first = (w.state[w.cursor + k].visits & 1) ? 1 : 0;  // pairs {0, 3}, then {1, 2}
+        int first = (w.state[pos[k]].visits & 1) ? 1 : 0;  // pairs {0, 3}, then {1, 2}
         for (int j : {first, 3 - first})
           ray[rays_in_packet++] = camera.ray(x + kJitterPositions[j][0], y + kJitterPositions[j][1]);
       } else {
         ray[rays_in_packet++] = camera.ray(x + 0.5f, y + 0.5f);
       }
     }
-    context.random.reseed(w.pixels[w.cursor], w.state[w.cursor].visits);
+    context.random.reseed(w.pixels[pos[0]], w.state[pos[0]].visits);
     packets.trace(ray, rays_in_packet, s.shading, sample, context);
     for (size_t k = 0; k < group; ++k) {
-      PixelState& ps = w.state[w.cursor + k];
+      PixelState& ps = w.state[pos[k]];
+      const uint32_t pixel = w.pixels[pos[k]];
       const size_t r = s.jitter ? 2 * k : k;  // the ray whose hit stands for the pixel
       const PrimarySample& hit = sample[r];
       const int first = (ps.visits & 1) ? 1 : 0;  // the jitter pair traced: {0, 3}, or {1, 2}
@@ -196,6 +190,7 @@ uint64_t FramelessScheduler::render_quantum(int thread, uint32_t max_pixels) {
       } else {
         value = hit.color;
       }
+      const uint32_t old_rgba = pack_rgba8(ps.mean), old_object = ps.object;
       ps.depth = hit.depth;
       ps.object = hit.object;
       if (ps.visits == 0 || alpha >= 1.0f) {
@@ -209,10 +204,38 @@ uint64_t FramelessScheduler::render_quantum(int thread, uint32_t max_pixels) {
       ps.last_update = now;
       ++ps.visits;
       const uint32_t rgba = pack_rgba8(ps.mean);
-      points_.store(w.pixels[w.cursor + k], point, background ? PointCache::kBackground : PointCache::kSurface, rgba,
+      // Priority sampling: a pixel that changed under the same camera (a moving object, its
+      // shadow or reflection) is hot.
+      if (moving_objects && ps.traces > 0 && points_.camera(pixel) == uint32_t(w.camera_version) &&
+          SamplePriority::changed(old_rgba, old_object, rgba, hit.object))
+        priority_.mark(pixel);
+      else if (hot_sweep)
+        priority_.cool(pixel);
+      ++ps.traces;
+      points_.store(pixel, point, background ? PointCache::kBackground : PointCache::kSurface, rgba,
                     uint32_t(w.camera_version));
-      fb.store_release(w.slots[w.cursor + k], rgba);
+      fb.store_release(w.slots[pos[k]], rgba);
     }
+  };
+
+  uint32_t done = 0;
+  bool span_touched = false;
+  auto close_span = [&](bool whole) {
+    const uint32_t oldest = std::min(w.pass_oldest, whole ? w.pass_oldest : w.span_oldest[w.span]);
+    fb.publish_chunk(w.span_chunk[w.span], oldest, sequence);
+    if (whole) w.span_oldest[w.span] = w.pass_oldest;
+    span_touched = false;
+  };
+  if (w.cursor == w.span_begin[w.span]) w.pass_oldest = sequence;
+  w.pass_oldest = std::min(w.pass_oldest, sequence);
+
+  uint32_t pos[kPacketSize];
+  const size_t packet_pixels = s.jitter ? kPacketSize / 2 : kPacketSize;
+  while (done < budget) {
+    const size_t span_end = w.span_begin[w.span + 1];
+    const size_t group = std::min<size_t>(packet_pixels, span_end - w.cursor);
+    for (size_t k = 0; k < group; ++k) pos[k] = uint32_t(w.cursor + k);
+    trace_group(pos, group, false);
     w.cursor += group;
     done += uint32_t(group);
     span_touched = true;
@@ -223,8 +246,54 @@ uint64_t FramelessScheduler::render_quantum(int thread, uint32_t max_pixels) {
     }
   }
   if (span_touched) close_span(false);
+
+  // The hot sweep (sample_priority.h): as many pixels again, only hot ones, walking at most
+  // once around this thread's pixels per quantum; each span it touched is published as it is
+  // left. Only in a scene with moving objects (elsewhere nothing changes under a still camera
+  // but convergence, which the pass paces), and only once the camera stood for a whole pass:
+  // then what is not hot is done, and only a moving edge could change it (and marks it first).
+  // While the camera moves every pixel ages, and the motion benchmark measured any share of
+  // time taken from the pass for hot pixels as worse (orbit with client warping, RMS p50
+  // 6.15-6.76 against 5.44-5.68).
+  uint32_t hot_done = 0;
+  size_t walked = 0;
+  if (moving_objects && w.pixels_with_camera >= w.pixels.size()) {
+    size_t group = 0;
+    size_t hot_span = SIZE_MAX;
+    auto publish_hot_span = [&] {
+      if (hot_span == SIZE_MAX) return;
+      uint32_t oldest = w.span_oldest[hot_span];
+      if (hot_span == w.span) oldest = std::min(oldest, w.pass_oldest);
+      fb.publish_chunk(w.span_chunk[hot_span], std::min(oldest, sequence), sequence);
+    };
+    auto flush = [&] {
+      if (group == 0) return;
+      trace_group(pos, group, true);
+      hot_done += uint32_t(group);
+      group = 0;
+    };
+    while (walked < w.pixels.size() && hot_done + group < budget) {
+      const size_t at = w.hot_cursor;
+      if (++w.hot_cursor == w.pixels.size()) w.hot_cursor = 0;
+      ++walked;
+      if (!priority_.hot(w.pixels[at])) continue;
+      const size_t span = size_t(std::upper_bound(w.span_begin.begin(), w.span_begin.end(), uint32_t(at)) -
+                                 w.span_begin.begin()) - 1;
+      if (span != hot_span) {  // a packet never mixes spans: each is published after its pixels
+        flush();
+        publish_hot_span();
+        hot_span = span;
+      }
+      pos[group++] = uint32_t(at);
+      if (group == packet_pixels) flush();
+    }
+    flush();
+    publish_hot_span();
+  }
   w.unchanged_pixels += done;
-  count(thread, context.counts, done);
+  w.pixels_with_camera += done;
+  count(thread, context.counts, done + hot_done);
+  counters(thread).prioritized.fetch_add(hot_done, std::memory_order_relaxed);
   return done;
 }
 

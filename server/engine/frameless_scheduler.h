@@ -14,6 +14,7 @@
 #include <optional>
 
 #include "engine/reprojection.h"
+#include "engine/sample_priority.h"
 #include "engine/scheduler.h"
 
 namespace frameless::engine {
@@ -35,6 +36,7 @@ struct PixelState {
   uint32_t object = UINT32_MAX;
   float last_update = 0.0f;  // seconds since the View was made
   uint32_t visits = 0;       // since the history last started over
+  uint32_t traces = 0;       // ever, hot re-traces included (0: mean and object are no sample's yet)
 };
 
 // Passes over its pixels a thread makes with unchanged controls before its picture can no
@@ -65,6 +67,8 @@ class FramelessScheduler final : public Scheduler {
     std::vector<uint32_t> span_oldest;   // the oldest camera among the span's pixels of its last whole pass
     std::vector<PixelState> state;       // parallel to pixels
     size_t cursor = 0;
+    size_t hot_cursor = 0;  // the hot sweep's position in pixels
+    uint64_t pixels_with_camera = 0;  // of its pass, traced since it last picked up a camera
     size_t span = 0;
     uint32_t pass_oldest = 0;  // the oldest camera used so far in this pass over the current span
     uint64_t camera_version = UINT64_MAX, settings_version = UINT64_MAX;
@@ -81,6 +85,7 @@ class FramelessScheduler final : public Scheduler {
   std::vector<Worker> workers_;
   PointCache points_;
   Reprojector reprojector_;
+  SamplePriority priority_;
   std::atomic<uint64_t> reprojected_version_{0};  // the camera version last warped to
   // Serializes warps (the Reprojector's scratch is one): a thread that finds a warp running
   // goes on tracing, and a later quantum catches up to the newest camera.

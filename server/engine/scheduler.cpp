@@ -13,6 +13,9 @@ ViewStats Scheduler::stats() const {
     s.rays.secondary += c.secondary.load(std::memory_order_relaxed);
     s.busy_seconds += double(c.busy_nanoseconds.load(std::memory_order_relaxed)) * 1e-9;
     s.reprojected += c.reprojected.load(std::memory_order_relaxed);
+    const uint64_t prioritized = c.prioritized.load(std::memory_order_relaxed);
+    s.prioritized += prioritized;
+    s.thread_prioritized.push_back(prioritized);
   }
   s.frames = frames_.load(std::memory_order_relaxed);
   return s;

@@ -23,7 +23,8 @@ struct ViewStats {
   uint64_t frames = 0;  // sync: frames completed
   double busy_seconds = 0.0;  // sync: time threads spent inside jobs
   uint64_t reprojected = 0;  // frameless: pixels written by reprojection
-  std::vector<uint64_t> thread_pixels;
+  uint64_t prioritized = 0;  // frameless: of pixels, the re-traces of hot pixels (sample_priority.h)
+  std::vector<uint64_t> thread_pixels, thread_prioritized;
 };
 
 // What a scheduler renders from and into; all owned by its View.
@@ -39,7 +40,9 @@ class Scheduler {
   explicit Scheduler(int threads) : counters_(size_t(threads)) {}
   virtual ~Scheduler() = default;
 
-  // Renders one quantum as thread `thread`; returns the pixels rendered (0: nothing to do).
+  // Renders one quantum of `thread`'s pass, at most max_pixels, and whatever else the scheduler
+  // traces beside it (frameless: hot pixels again); returns the pass's pixels rendered (0:
+  // nothing to do).
   virtual uint64_t render_quantum(int thread, uint32_t max_pixels) = 0;
   // True when `thread` has nothing to render until the controls change (the picture it owns has
   // converged): the Engine then lets it sleep instead of spinning.
@@ -52,7 +55,7 @@ class Scheduler {
   // Written by their thread, read by stats().
   struct alignas(64) Counters {
     std::atomic<uint64_t> pixels{0}, primary{0}, shadow{0}, secondary{0};
-    std::atomic<uint64_t> busy_nanoseconds{0}, reprojected{0};
+    std::atomic<uint64_t> busy_nanoseconds{0}, reprojected{0}, prioritized{0};
   };
   void count(int thread, const RayCounts& rays, uint64_t pixels);
   Counters& counters(int thread) { return counters_[size_t(thread)]; }
