@@ -15,7 +15,9 @@ server's CPU) and a PNG strip of displayed over gold frames.
 A variant with `client_warp=true` is a client that warps what it shows to the camera it sends
 at each tick (warp.py; it asks the server for geometry): the deltas it received are replayed
 after the run and each tick's frame is warped to that tick's camera, as a GPU would at display
-time, so the warp's cost on this CPU does not slow the run itself."""
+time, so the warp's cost on this CPU does not slow the run itself. With `predict=true` besides,
+the client sends the camera of each tick extrapolated along the path's motion so far by the
+measured age of what it shows (camera_prediction.py), and still warps to the tick's own camera."""
 from __future__ import annotations
 
 import argparse
@@ -35,7 +37,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import protocol, warp
+from . import camera_prediction, protocol, warp
 from .stream import Stream
 
 TICK_HZ = 60.0
@@ -254,6 +256,9 @@ async def _drive(server, path, variant, args, gold, scene_start, strip_ticks) ->
     moving = gold.shape[0] - 1 - args.hold_ticks
     variant = dict(variant)
     client_warp = bool(variant.pop("client_warp", False))
+    # A client that predicts its camera (only a warping one should).
+    predictor = camera_prediction.CameraPredictor() if variant.pop("predict", False) else None
+    sent = tick_camera(path, 0, moving)
     if client_warp:
         variant["geometry"] = True
     async with Stream(server.ws, encoding="raw", client="frameless-motion/1") as stream:
@@ -300,7 +305,16 @@ async def _drive(server, path, variant, args, gold, scene_start, strip_ticks) ->
             if k == moving:
                 moving_end = (time.monotonic(), server.cpu_seconds(), server.metric("frameless_pixels_updated_total"),
                               stream.stats.deltas, stream.stats.bytes)
-            if 0 < k <= moving and path.kind != "still":
+            if predictor is not None and path.kind != "still" and k <= moving + 1:
+                # The camera of this tick moved on by the age of what is shown (camera_prediction.py);
+                # one tick after the stop the motion is gone and the real camera goes out.
+                predictor.observe(k / TICK_HZ, tick_camera(path, k, moving))
+                c = predictor.predict(camera_prediction.sample_age_s(stream.stats.latencies_ms,
+                                                                     stream.stats.oldest_ages_ms))
+                if k > 0 and c != sent:
+                    await stream.send_camera(c["eye"], c["look_at"], c["up"], c["fov"])
+                    sent = c
+            elif 0 < k <= moving and path.kind != "still":
                 c = tick_camera(path, k, moving)
                 await stream.send_camera(c["eye"], c["look_at"], c["up"], c["fov"])
         t1, cpu1, pixels1, deltas1, bytes1 = moving_end

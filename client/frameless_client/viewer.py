@@ -21,6 +21,7 @@ from PIL import Image
 
 from . import protocol
 from .camera_controls import CameraControls
+from .camera_prediction import CameraPredictor, sample_age_s
 from .gl_warp import GLWarp
 from .stream import Stream, percentile, websocket_url
 
@@ -557,6 +558,7 @@ def run_window(network: Network, args) -> int:
     glfw.set_key_callback(window, on_key)
     glfw.set_framebuffer_size_callback(window, on_resize)
 
+    predictor, sent = CameraPredictor(), None
     start = last = time.monotonic()
     while not glfw.window_should_close(window) and not network.refused and not still_done(network, args):
         now = time.monotonic()
@@ -569,6 +571,8 @@ def run_window(network: Network, args) -> int:
                 # A new hello (connected, resized, or another scene): its camera, bounds and home.
                 hello_seen = stream.hello
                 controls = controls_for(hello_seen)
+                predictor.reset()  # a hello's camera is no motion to extrapolate
+                sent = controls.camera()
             size = (stream.hello["width"], stream.hello["height"])
             if size != sized_for and not args.size and not args.scale:
                 glfw.set_window_size(window, *size)  # one window pixel per image pixel
@@ -581,9 +585,21 @@ def run_window(network: Network, args) -> int:
             if network.remote_camera is not None:
                 controls.set(*network.remote_camera)
                 network.remote_camera = None
+                predictor.reset()  # another client's camera: nothing to extrapolate, nothing to send back
+                sent = controls.camera()
             controls.fly(keys, now - last)
-            if controls.changed:
-                network.camera = controls.camera()  # the newest wins; the network thread sends it
+            camera = controls.camera() if controls.changed else None
+            if renderer.warp_enabled and not args.no_predict:
+                # Warping: send the camera it expects to show when the pixels arrive (camera_prediction.py).
+                eye, look_at, up, fov = controls.camera()
+                predictor.observe(now, {"eye": eye, "look_at": look_at, "up": up, "fov": fov})
+                p = predictor.predict(sample_age_s(stream.stats.latencies_ms, stream.stats.oldest_ages_ms)
+                                      if stream is not None else 0.0)
+                predicted = (p["eye"], p["look_at"], p["up"], p["fov"])
+                if controls.changed or (sent is not None and predicted != sent):
+                    camera = predicted  # when the motion stops, the shown camera itself
+            if camera is not None:
+                network.camera = sent = camera  # the newest wins; the network thread sends it
                 controls.changed = False
         last = now
         renderer.upload(network)
@@ -624,6 +640,8 @@ def main(argv=None) -> int:
     parser.add_argument("--no-warp", action="store_true",
                         help="show the server's pixels as they are, without asking for geometry and warping "
                              "them to the camera shown now")
+    parser.add_argument("--no-predict", action="store_true",
+                        help="while warping, send the camera shown, not the one expected when its pixels arrive")
     parser.add_argument("--scale", type=float, metavar="F",
                         help="the render size follows the window: its pixels times F (0.1 to 1; a session of its own "
                              "only). Default: the server's size, the window one pixel per image pixel")

@@ -17,6 +17,7 @@ const std::vector<StaticRoute> kStaticRoutes = {
     {"/js/display.js", "web", "js/display.js"},
     {"/js/camera_controls.js", "web", "js/camera_controls.js"},
     {"/js/warp.js", "web", "js/warp.js"},
+    {"/js/camera_prediction.js", "web", "js/camera_prediction.js"},
     {"/vendor/fzstd/esm/index.mjs", "vendor", "fzstd/esm/index.mjs"},
 };
 

@@ -3,6 +3,7 @@ import { Transport } from './transport.js';
 import { StreamClient } from './stream_client.js';
 import { Display, decodeJpegInBrowser } from './display.js';
 import { CameraControls } from './camera_controls.js';
+import { CameraPredictor, copyCamera, sampleAgeSeconds, sameCamera } from './camera_prediction.js';
 
 const $ = (id) => document.getElementById(id);
 const params = new URLSearchParams(location.search);
@@ -23,6 +24,9 @@ const canvas = $('view');
 const display = new Display(canvas);
 const client = new StreamClient(new Transport(wsUrl), { encoding: $('encoding').value, jpegDecoder: decodeJpegInBrowser });
 let controls = null;
+// While warping, the camera sent is the one this page expects to show when its pixels arrive.
+const predictor = new CameraPredictor();
+let sentCamera = null;
 
 // What tests and scripts can read: window.frameless.
 const state = { cameraSeq: 0, reflectedSeq: 0, deltas: 0, session: null, width: 0, height: 0, errors: [] };
@@ -66,6 +70,8 @@ client.onhello = (h) => {
   const homeCamera = h.scene.camera ? toControls(h.scene.camera) : camera;
   if (!controls) controls = new CameraControls(canvas, camera, { bounds: h.scene.bounds });
   controls.set(camera, { homeCamera, bounds: h.scene.bounds });
+  predictor.reset();  // a hello's camera is no motion either
+  sentCamera = copyCamera(controls.camera);
   // The scenes this server serves; the picker shows only when there is a choice.
   const scenes = h.scenes || [h.scene.name];
   $('scene').replaceChildren(...scenes.map((name) => new Option(name, name, false, name === h.scene.name)));
@@ -88,7 +94,13 @@ client.onhello = (h) => {
   followWindow();
 };
 client.ondelta = (delta, rgb) => { display.apply(delta, rgb); state.deltas += 1; state.reflectedSeq = client.reflectedSeq; };
-client.oncamera = (camera) => controls && controls.set(camera);
+client.oncamera = (camera) => {
+  if (!controls) return;
+  controls.set(camera);
+  // Another client's camera: no motion of this page's to extrapolate, nothing to send back.
+  predictor.reset();
+  sentCamera = copyCamera(controls.camera);
+};
 client.onsettings = (s) => {
   if (s.jpeg_quality) {
     $('jpeg-quality').value = s.jpeg_quality;
@@ -185,8 +197,16 @@ function frame(now) {
   if (controls) {
     controls.tick(seconds);
     state.camera = controls.camera;
-    if (controls.changed) {
-      client.sendCamera(controls.camera);
+    let camera = controls.changed ? controls.camera : null;
+    if (display.warping && $('predict').checked) {
+      predictor.observe(now / 1000, controls.camera);
+      const predicted = predictor.predict(sampleAgeSeconds(client.stats.latencies, client.stats.oldestAges));
+      // The motion just ended: the real camera goes out once prediction has nothing to add.
+      if (controls.changed || (sentCamera && !sameCamera(predicted, sentCamera))) camera = predicted;
+    }
+    if (camera) {
+      client.sendCamera(camera);
+      sentCamera = copyCamera(camera);
       state.cameraSeq = client.cameraSeq;
       controls.changed = false;
     }
