@@ -542,6 +542,7 @@ def run_window(network: Network, args) -> int:
         lowered = (name or "").lower()
         if action == glfw.PRESS and controls is not None and (key == glfw.KEY_HOME or lowered in ("h", "f")):
             controls.fit() if lowered == "f" else controls.reset()
+            predictor.reset()  # a jump, no motion to extrapolate
             return
         if action == glfw.PRESS and apply_key(name, key == glfw.KEY_ESCAPE):
             return

@@ -6,6 +6,7 @@
 #include <cstring>
 #include <thread>
 
+#include "engine/test_scenes.h"
 #include "render/still.h"
 #include "scene/scene_file.h"
 
@@ -16,17 +17,7 @@ using namespace std::chrono_literals;
 
 std::shared_ptr<const Scene> default_scene() { return shared_builtin_scene(); }
 
-std::shared_ptr<const Scene> bouncing_scene() {
-  static std::shared_ptr<const Scene> scene = std::make_shared<Scene>(load_scene_json(nlohmann::json::parse(R"({
-    "camera": {"eye": [0, 1.5, 6], "look_at": [0, 1.5, 0], "fov": 45},
-    "lights": [{"type": "point", "position": [3, 8, 4]}],
-    "materials": {"floor": {"type": "diffuse"}, "ball": {"type": "diffuse", "color": [0.9, 0.2, 0.1]}},
-    "objects": [
-      {"type": "plane", "point": [0, 0, 0], "normal": [0, 1, 0], "size": 20, "material": "floor"},
-      {"type": "sphere", "center": [0, 2.5, 0], "radius": 0.5, "material": "ball",
-       "motion": {"type": "bounce", "floor": 0}}]})"), "bouncing", "."));
-  return scene;
-}
+std::shared_ptr<const Scene> bouncing_scene() { return bouncing_ball_scene(); }
 
 ViewConfig config(Mode mode, int w, int h, ViewSettings settings = {}) {
   ViewConfig c;

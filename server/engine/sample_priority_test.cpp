@@ -8,6 +8,7 @@
 
 #include "engine/engine.h"
 #include "engine/view.h"
+#include "engine/test_scenes.h"
 #include "render/still.h"
 #include "scene/scene_file.h"
 
@@ -53,18 +54,7 @@ TEST(SamplePriority, AMarkHeatsThePixelAndItsNeighboursAndUnchangedSamplesCoolTh
   EXPECT_TRUE(hot_set().empty());
 }
 
-// A ball bouncing over a floor, seen by a still camera.
-std::shared_ptr<const Scene> ball_scene() {
-  static std::shared_ptr<const Scene> scene = std::make_shared<Scene>(load_scene_json(nlohmann::json::parse(R"({
-    "camera": {"eye": [0, 1.5, 6], "look_at": [0, 1.5, 0], "fov": 45},
-    "lights": [{"type": "point", "position": [3, 8, 4]}],
-    "materials": {"floor": {"type": "diffuse"}, "ball": {"type": "diffuse", "color": [0.9, 0.2, 0.1]}},
-    "objects": [
-      {"type": "plane", "point": [0, 0, 0], "normal": [0, 1, 0], "size": 20, "material": "floor"},
-      {"type": "sphere", "center": [0, 2.5, 0], "radius": 0.5, "material": "ball",
-       "motion": {"type": "bounce", "floor": 0}}]})"), "ball", "."));
-  return scene;
-}
+std::shared_ptr<const Scene> ball_scene() { return bouncing_ball_scene(); }
 
 ViewConfig ball_config(int w, int h) {
   ViewConfig c;

@@ -1,7 +1,7 @@
 // Steers the browser client with the mouse and keys and reports its camera after each step:
 //   node steer_viewer.mjs URL
 // Steps: a small drag down, a huge drag up (towards the floor), H (home), F (fit the scene).
-// Prints {hello, steps: {name: camera}, problems} as one JSON line.
+// Prints {hello, steps: {name: camera}, sentAfterStop, problems} as one JSON line.
 import { launchChromium, openStreamingPage } from './chromium.mjs';
 
 const [url] = process.argv.slice(2);
@@ -29,8 +29,13 @@ try {
   steps.dragUpFar = await step(() => drag(0, -box.height * 3));
   steps.home = await step(() => page.keyboard.press('h'));
   steps.fit = await step(() => page.keyboard.press('f'));
+  // With warping and prediction on (the defaults), once the motion stopped the camera last sent
+  // is the one shown, not a prediction past it.
+  await page.waitForFunction(() => JSON.stringify(window.frameless.sentCamera) === JSON.stringify(window.frameless.camera),
+                             null, { timeout: 10000 });
+  const sentAfterStop = await page.evaluate(() => window.frameless.sentCamera);
   const hello = await page.evaluate(() => window.frameless.hello);
-  console.log(JSON.stringify({ hello, steps, problems }));
+  console.log(JSON.stringify({ hello, steps, sentAfterStop, problems }));
 } finally {
   await browser.close();
 }

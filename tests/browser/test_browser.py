@@ -215,6 +215,8 @@ def test_06_the_mouse_orbits_as_orbit_controls_do_and_home_and_f_work(chromium):
     assert steps["home"]["lookAt"] == pytest.approx(hello["sceneCamera"]["look_at"])
     centre = [(a + b) / 2 for a, b in zip(bounds["min"], bounds["max"])]
     assert steps["fit"]["lookAt"] == pytest.approx(centre)
+    # Predicting while warping, the page ends on sending the camera it shows (camera_prediction.js).
+    assert result["sentAfterStop"] == steps["fit"], (result["sentAfterStop"], steps["fit"])
 
 
 def test_07_hud_and_panel_never_overlap_and_fit_the_window(chromium):

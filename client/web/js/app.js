@@ -198,6 +198,8 @@ function frame(now) {
     controls.tick(seconds);
     state.camera = controls.camera;
     let camera = controls.changed ? controls.camera : null;
+    if (controls.jumped) predictor.reset();  // Home or F: a jump, not a motion
+    controls.jumped = false;
     if (display.warping && $('predict').checked) {
       predictor.observe(now / 1000, controls.camera);
       const predicted = predictor.predict(sampleAgeSeconds(client.stats.latencies, client.stats.oldestAges));
@@ -207,6 +209,7 @@ function frame(now) {
     if (camera) {
       client.sendCamera(camera);
       sentCamera = copyCamera(camera);
+      state.sentCamera = sentCamera;
       state.cameraSeq = client.cameraSeq;
       controls.changed = false;
     }

@@ -9,7 +9,8 @@
 // - pan (right or shift drag) moves eye and target with the point under the mouse; zoom (wheel);
 //   fly with WASD (Q/E down and up); Home or H returns to the first camera; F fits the scene's
 //   bounds in view, looking the same way.
-// `changed` tells the client to send the camera.
+// `changed` tells the client to send the camera; `jumped`, that it moved by a jump (Home, F), no
+// motion a client should extrapolate (camera_prediction.js).
 
 const sub = (a, b) => [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
 const add = (a, b) => [a[0] + b[0], a[1] + b[1], a[2] + b[2]];
@@ -165,6 +166,7 @@ export class CameraControls {
   reset() {
     this.camera = copy(this.home);
     this.changed = true;
+    this.jumped = true;
   }
 
   // The scene's bounding sphere in view, looking the way the camera looks now.
@@ -178,6 +180,7 @@ export class CameraControls {
     c.lookAt = [...s.centre];
     c.eye = sub(s.centre, scale(forward, distance));
     this.changed = true;
+    this.jumped = true;
   }
 
   // Applies held keys; call once per animation frame with the seconds since the last.
