@@ -7,6 +7,7 @@
 #include <thread>
 #include <vector>
 
+#include "embree/single_ray.h"
 #include "engine/engine.h"
 
 namespace frameless::bench {
@@ -51,12 +52,7 @@ double raw_primary_rays_per_s(const Scene& scene, int width, int height, int thr
         } else {
           for (int k = 0; k < count; ++k) {
             Ray r = camera.ray(float(x0 + k) + 0.5f, float(y) + 0.5f);
-            RTCRayHit rh;
-            rh.ray.org_x = r.origin.x, rh.ray.org_y = r.origin.y, rh.ray.org_z = r.origin.z;
-            rh.ray.dir_x = r.direction.x, rh.ray.dir_y = r.direction.y, rh.ray.dir_z = r.direction.z;
-            rh.ray.tnear = 0.0f, rh.ray.tfar = HUGE_VALF, rh.ray.time = 0.0f;
-            rh.ray.mask = ~0u, rh.ray.id = 0, rh.ray.flags = 0;
-            rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+            RTCRayHit rh = embree::single_ray_hit(r.origin, r.direction, 0.0f, HUGE_VALF);
             rtcIntersect1(scene.rtc(), &context, &rh);
             local_hits += rh.hit.geomID != RTC_INVALID_GEOMETRY_ID;
           }

@@ -8,6 +8,7 @@
 #include <numbers>
 #include <unordered_map>
 
+#include "embree/single_ray.h"
 #include "util/check.h"
 #include "util/orthonormal_basis.h"
 
@@ -302,15 +303,7 @@ float PenumbraScene::visibility(glm::vec3 p, glm::vec3 l, float D, float R, cons
   float t_begin = 0.0f;
   for (const Level& level : levels_) {
     const float t_end = level.fraction * D;
-    RTCRay r;
-    r.org_x = p.x, r.org_y = p.y, r.org_z = p.z;
-    r.dir_x = l.x, r.dir_y = l.y, r.dir_z = l.z;
-    r.tnear = t_begin;
-    r.tfar = t_end;
-    r.time = 0.0f;
-    r.mask = ~0u;
-    r.id = 0;
-    r.flags = 0;
+    RTCRay r = embree::single_ray(p, l, t_begin, t_end);
     rtcOccluded1(level.scene.get(), &q.context.rtc, &r);
     if (r.tfar < 0.0f || q.visible <= 0.0f) return 0.0f;
     t_begin = t_end;

@@ -8,6 +8,7 @@
 #include <glm/geometric.hpp>
 #include <numbers>
 
+#include "embree/single_ray.h"
 #include "scene/bezier_patch.h"
 #include "scene/isosurface.h"
 #include "scene/spline_geometry.h"
@@ -229,21 +230,7 @@ Scene SceneBuilder::finish() {
 
 bool Scene::intersect(const Ray& ray, float t_min, float t_max, SurfaceHit& hit, const SceneState& state) const {
   TraceContext context(&state);
-  RTCRayHit rh;
-  rh.ray.org_x = ray.origin.x;
-  rh.ray.org_y = ray.origin.y;
-  rh.ray.org_z = ray.origin.z;
-  rh.ray.dir_x = ray.direction.x;
-  rh.ray.dir_y = ray.direction.y;
-  rh.ray.dir_z = ray.direction.z;
-  rh.ray.tnear = t_min;
-  rh.ray.tfar = t_max;
-  rh.ray.time = 0.0f;
-  rh.ray.mask = ~0u;
-  rh.ray.id = 0;
-  rh.ray.flags = 0;
-  rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
-  rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+  RTCRayHit rh = embree::single_ray_hit(ray.origin, ray.direction, t_min, t_max);
   rtcIntersect1(rtc_scene_.get(), &context.rtc, &rh);
   float t_far = rh.ray.tfar;
   DynamicHit moving;
@@ -302,19 +289,7 @@ void Scene::complete_hit(const Ray& ray, const RTCHit& rtc_hit, float t, Surface
 bool Scene::occluded(glm::vec3 origin, glm::vec3 direction, float t_min, float t_max, const SceneState& state) const {
   if (!dynamic.empty() && dynamic.occluded(origin, direction, t_min, t_max, state.time)) return true;
   TraceContext context(&state);
-  RTCRay r;
-  r.org_x = origin.x;
-  r.org_y = origin.y;
-  r.org_z = origin.z;
-  r.dir_x = direction.x;
-  r.dir_y = direction.y;
-  r.dir_z = direction.z;
-  r.tnear = t_min;
-  r.tfar = t_max;
-  r.time = 0.0f;
-  r.mask = ~0u;
-  r.id = 0;
-  r.flags = 0;
+  RTCRay r = embree::single_ray(origin, direction, t_min, t_max);
   rtcOccluded1(rtc_scene_.get(), &context.rtc, &r);
   return r.tfar < 0.0f;
 }
