@@ -190,7 +190,8 @@ uint64_t FramelessScheduler::render_quantum(int thread, uint32_t max_pixels) {
       } else {
         value = hit.color;
       }
-      const uint32_t old_rgba = pack_rgba8(ps.mean), old_object = ps.object;
+      // What the pixel showed, for priority sampling only (no packing per pixel elsewhere).
+      const uint32_t old_rgba = moving_objects ? pack_rgba8(ps.mean) : 0, old_object = ps.object;
       ps.depth = hit.depth;
       ps.object = hit.object;
       if (ps.visits == 0 || alpha >= 1.0f) {
@@ -256,9 +257,8 @@ uint64_t FramelessScheduler::render_quantum(int thread, uint32_t max_pixels) {
   // time taken from the pass for hot pixels as worse (orbit with client warping, RMS p50
   // 6.15-6.76 against 5.44-5.68).
   uint32_t hot_done = 0;
-  size_t walked = 0;
   if (moving_objects && w.pixels_with_camera >= w.pixels.size()) {
-    size_t group = 0;
+    size_t walked = 0, group = 0;
     size_t hot_span = SIZE_MAX;
     auto publish_hot_span = [&] {
       if (hot_span == SIZE_MAX) return;
