@@ -10,7 +10,9 @@ services:
     environment:
       FRAMELESS_TOKEN: ${FRAMELESS_TOKEN:?set FRAMELESS_TOKEN}
     # Pages come through nginx: allow its public origin (set FRAMELESS_ORIGIN to https://HOST).
-    command: ["--allow-origin", "${FRAMELESS_ORIGIN:-https://localhost}", "--max-view-memory", "3072"]
+    command: ["--allow-origin", "${FRAMELESS_ORIGIN:-https://localhost}", "--max-view-memory", "3072",
+              # nginx bounds each client address; every connection here comes from nginx.
+              "--max-connections-per-address", "512"]
     read_only: true
     cap_drop: [ALL]
     security_opt: ["no-new-privileges:true"]
@@ -27,12 +29,14 @@ services:
     ports: ["443:8443"]
     environment:
       FRAMELESS_LISTEN: "8443"
-      FRAMELESS_UPSTREAM: "frameless:8080"
+      FRAMELESS_BACKENDS: /etc/nginx/frameless-backends.conf
+      FRAMELESS_CONNECTIONS_PER_ADDRESS: "32"
       FRAMELESS_CERT: /etc/nginx/tls/fullchain.pem
       FRAMELESS_KEY: /etc/nginx/tls/privkey.pem
       NGINX_ENVSUBST_FILTER: "^FRAMELESS_"
     volumes:
       - ./nginx/frameless.conf.template:/etc/nginx/templates/frameless.conf.template:ro
+      - ./nginx/backends.conf:/etc/nginx/frameless-backends.conf:ro
       - ./tls:/etc/nginx/tls:ro
     read_only: true
     tmpfs: [/var/cache/nginx, /var/run, /etc/nginx/conf.d]

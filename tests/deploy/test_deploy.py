@@ -8,93 +8,28 @@ import os
 import pathlib
 import re
 import shutil
-import socket
 import subprocess
-import time
 
 import pytest
 
 from conftest import BUILD, ROOT
 from service_fixtures import LiveServer
+from nginx_proxy import DEPLOY, nginx_in_front, self_signed
 
-DEPLOY = ROOT / "deploy"
 VIEW = ROOT / ".venv" / "bin" / "frameless-view"
 TOKEN = "deploy-token-0123456789"
-
-
-def free_port():
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-def render_template(text, values):
-    out = re.sub(r"\$\{(FRAMELESS_[A-Z_]+)\}", lambda m: values[m.group(1)], text)
-    assert "${" not in out, out
-    return out
 
 
 @pytest.fixture
 def tls_proxy(tmp_path):
     """frameless serve on loopback behind nginx with TLS; yields (https URL, certificate, server)."""
-    for tool in ("nginx", "openssl"):
-        if not shutil.which(tool) and not pathlib.Path(f"/usr/sbin/{tool}").exists():
-            pytest.fail(f"{tool} missing: run deploy/install-deps.sh")
-    cert, key = tmp_path / "cert.pem", tmp_path / "key.pem"
-    subprocess.run(["openssl", "req", "-x509", "-newkey", "rsa:2048", "-nodes", "-days", "1", "-subj", "/CN=127.0.0.1",
-                    "-addext", "subjectAltName=IP:127.0.0.1", "-keyout", str(key), "-out", str(cert)],
-                   check=True, capture_output=True)
+    cert, key = self_signed(tmp_path)
     server = LiveServer("--token", TOKEN, width=96, height=64)
     try:
-        yield from proxy_in_front(tmp_path, cert, key, server)
+        with nginx_in_front(tmp_path, cert, key, [server.port]) as proxy:
+            yield proxy.url, cert, server
     finally:
         server.stop()
-
-
-def proxy_in_front(tmp_path, cert, key, server):
-    port = free_port()
-    site = render_template((DEPLOY / "nginx" / "frameless.conf.template").read_text(), {
-        "FRAMELESS_LISTEN": f"127.0.0.1:{port}", "FRAMELESS_UPSTREAM": f"127.0.0.1:{server.port}",
-        "FRAMELESS_CERT": str(cert), "FRAMELESS_KEY": str(key)})
-    (tmp_path / "logs").mkdir()
-    # The wrapper a distribution's nginx.conf would be; as root the workers stay root so they can
-    # read the pytest folder (a real install runs them as www-data on /etc/nginx files).
-    (tmp_path / "nginx.conf").write_text(f"""
-user root;
-worker_processes 1;
-pid {tmp_path}/nginx.pid;
-error_log stderr warn;
-events {{ worker_connections 256; }}
-http {{
-    access_log off;
-    client_body_temp_path {tmp_path}/body;
-    proxy_temp_path {tmp_path}/proxy;
-    fastcgi_temp_path {tmp_path}/fastcgi;
-    uwsgi_temp_path {tmp_path}/uwsgi;
-    scgi_temp_path {tmp_path}/scgi;
-{site}
-}}
-""")
-    nginx = subprocess.Popen([shutil.which("nginx") or "/usr/sbin/nginx", "-p", str(tmp_path), "-c",
-                              str(tmp_path / "nginx.conf"), "-g", "daemon off;"],
-                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    deadline = time.monotonic() + 30
-    while True:
-        if nginx.poll() is not None:
-            raise AssertionError(f"nginx exited: {nginx.stderr.read()}")
-        try:
-            socket.create_connection(("127.0.0.1", port), timeout=1).close()
-            break
-        except OSError:
-            if time.monotonic() > deadline:
-                nginx.kill()
-                raise AssertionError("nginx did not listen")
-            time.sleep(0.05)
-    try:
-        yield f"https://127.0.0.1:{port}", cert, server
-    finally:
-        nginx.terminate()
-        nginx.wait(timeout=30)
 
 
 def test_01_the_python_viewer_streams_over_wss_through_nginx(tls_proxy, tmp_path):
