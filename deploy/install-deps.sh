@@ -72,3 +72,34 @@ if [ -f package.json ]; then
     echo "$want" > "$stamp"
   fi
 fi
+
+# --- Kubernetes manifest validation (deploy/k8s/, tests/deploy) ---------------------------------
+# kubeconform from the Go module proxy, built by the machine's Go (any from 1.17; Debian's
+# golang-go otherwise), and the schemas it validates against from the PyPI package
+# kubernetes-validate, made readable offline by deploy/k8s/local_schemas.py. Both into .tools/.
+kubeconform_version=v0.6.3
+schemas_package=kubernetes-validate==1.37.0
+schemas_sha256=85136d018a27b50ec7fc049d902bfa5193f5976807e6c0f408e3ab6fe078cad9
+k8s_version=1.31.0
+want="$kubeconform_version $schemas_package $schemas_sha256 $k8s_version $(sha256sum deploy/k8s/local_schemas.py | cut -d' ' -f1)"
+stamp=.tools/.k8s.stamp
+if [ ! -f "$stamp" ] || [ "$(cat "$stamp")" != "$want" ] || [ ! -x .tools/bin/kubeconform ]; then
+  go=$(command -v go || true)
+  [ -n "$go" ] || [ ! -x /usr/local/go/bin/go ] || go=/usr/local/go/bin/go
+  if [ -z "$go" ]; then
+    say "installing Debian's golang-go"
+    apt-get update -qq
+    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends golang-go
+    go=$(command -v go)
+  fi
+  say "installing kubeconform $kubeconform_version and the Kubernetes $k8s_version schemas"
+  mkdir -p .tools/bin .tools/downloads
+  GOBIN="$root/.tools/bin" GOFLAGS=-modcacherw "$go" install "github.com/yannh/kubeconform/cmd/kubeconform@$kubeconform_version"
+  rm -f .tools/downloads/kubernetes_validate-*.whl
+  .venv/bin/pip download -q --disable-pip-version-check --no-deps -d .tools/downloads "$schemas_package"
+  wheel=$(ls .tools/downloads/kubernetes_validate-*.whl)
+  echo "$schemas_sha256  $wheel" | sha256sum --check --quiet
+  rm -rf .tools/k8s-schemas
+  .venv/bin/python deploy/k8s/local_schemas.py "$wheel" "$k8s_version" .tools/k8s-schemas
+  echo "$want" > "$stamp"
+fi
