@@ -25,6 +25,9 @@ find_package(fmt REQUIRED CONFIG)
 find_package(CLI11 REQUIRED CONFIG)
 find_package(Boost 1.74 REQUIRED)
 find_package(PkgConfig REQUIRED)
+# One session across machines (serve --mpi): Debian's Open MPI (its C API, through the C++ compiler).
+set(MPI_CXX_SKIP_MPICXX ON)  # the C API only: no libmpi_cxx
+find_package(MPI REQUIRED COMPONENTS CXX)
 pkg_check_modules(zstd REQUIRED IMPORTED_TARGET libzstd)
 pkg_check_modules(turbojpeg REQUIRED IMPORTED_TARGET libturbojpeg)
 

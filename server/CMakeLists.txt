@@ -72,6 +72,7 @@ add_library(frameless_core STATIC
   net/access_policy.cpp
   net/connection_slots.cpp
   image/image.cpp
+  cluster/wire.cpp
 )
 target_include_directories(frameless_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(frameless_core
@@ -83,6 +84,15 @@ add_library(frameless_net STATIC net/server.cpp)
 target_link_libraries(frameless_net PUBLIC frameless_core Boost::headers PRIVATE frameless_warnings)
 # OpenImageIO's headers are needed by image users only through image.h, which hides them.
 
+# The MPI job's links (serve --mpi): only the binary links Open MPI, never the tests' sanitizer builds.
+add_library(frameless_cluster STATIC
+  cluster/mpi_job.cpp
+  cluster/send_queue.cpp
+  cluster/front_link.cpp
+  cluster/replica_link.cpp
+)
+target_link_libraries(frameless_cluster PUBLIC frameless_core MPI::MPI_CXX PRIVATE frameless_warnings)
+
 add_executable(frameless
   cmd/main.cpp
   cmd/scene_argument.cpp
@@ -90,7 +100,7 @@ add_executable(frameless
   cmd/bench_command.cpp
   cmd/serve_command.cpp
 )
-target_link_libraries(frameless PRIVATE frameless_core frameless_net CLI11::CLI11 OpenImageIO::OpenImageIO frameless_warnings)
+target_link_libraries(frameless PRIVATE frameless_core frameless_net frameless_cluster CLI11::CLI11 OpenImageIO::OpenImageIO frameless_warnings)
 target_compile_definitions(frameless PRIVATE FRAMELESS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 add_executable(frameless_tests

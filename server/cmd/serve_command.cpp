@@ -6,8 +6,12 @@
 #include <exception>
 #include <memory>
 #include <optional>
+#include <csignal>
 #include <thread>
 
+#include "cluster/front_link.h"
+#include "cluster/mpi_job.h"
+#include "cluster/replica_link.h"
 #include "cmd/commands.h"
 #include "cmd/scene_argument.h"
 #include "engine/engine.h"
@@ -36,9 +40,30 @@ struct ServeArguments {
   bool insecure_no_token = false;
   net::ServiceLimits limits;
   size_t max_view_memory_mib = net::ServiceLimits{}.max_view_memory_bytes >> 20;
+  bool mpi = false;
 };
 
-int run_serve(ServeArguments& a) {
+std::atomic<bool> replica_stop_requested{false};
+
+// A rank other than the front (cluster/replica_link.h): the same scenes, its slots of every View,
+// until the front says stop (or a signal; mpirun forwards SIGTERM to every rank).
+int run_replica(ServeArguments& a, cluster::MpiJob& job, engine::RenderSlots slots, int threads) {
+  std::signal(SIGTERM, [](int) { replica_stop_requested.store(true); });
+  std::signal(SIGINT, [](int) { replica_stop_requested.store(true); });
+  SceneCatalog scenes;
+  try {
+    scenes = load_scene_catalog(a.scenes, a.overrides);
+  } catch (const UserError&) {
+    return 2;  // the front loads the same scenes and says what is wrong, once
+  }
+  engine::Engine engine(threads, slots);
+  cluster::ReplicaLink link(job, engine, scenes);
+  log::info("rank {}: rendering slots {}..{} of {}", job.rank(), slots.first, slots.first + threads - 1, slots.total);
+  link.run(replica_stop_requested);
+  return 0;
+}
+
+int run_serve(ServeArguments& a, cluster::MpiJob* job = nullptr, engine::RenderSlots slots = {}) {
   // The token and the exposure are checked before anything slow (the scene) happens.
   if (a.token.empty())
     if (const char* env = std::getenv("FRAMELESS_TOKEN")) a.token = env;
@@ -56,7 +81,8 @@ int run_serve(ServeArguments& a) {
                  a.bind);
 
   const int threads = resolve_threads(a.threads);
-  engine::Engine engine(threads);
+  engine::Engine engine(threads, slots);
+  std::unique_ptr<cluster::FrontLink> front_link;  // an MPI job's front: the other ranks' link
   net::ServerOptions options;
   options.bind = a.bind;
   options.port = uint16_t(a.port);
@@ -87,10 +113,13 @@ int run_serve(ServeArguments& a) {
       defaults.height = a.height ? a.height : std::clamp(first.scene->settings.height, net::kMinSize, net::kMaxHeight);
       const size_t scene_count = scenes.size();
       if (stopped.load()) return;
+      // The link first: a View the server makes is then told to every rank from its start.
+      if (job) front_link = std::make_unique<cluster::FrontLink>(*job, engine, scenes);
       server.serve_scenes(std::move(scenes), defaults);
-      fmt::print("frameless: serving \"{}\"{} ({} mode, {}x{}, {} render threads) at http://{}:{}/{}\n", first.name,
+      const std::string ranks = job ? fmt::format(" on {} MPI ranks", job->size()) : "";
+      fmt::print("frameless: serving \"{}\"{} ({} mode, {}x{}, {} render threads{}) at http://{}:{}/{}\n", first.name,
                  scene_count > 1 ? fmt::format(" and {} more scenes", scene_count - 1) : "", a.mode, defaults.width,
-                 defaults.height, threads, host, port, a.token.empty() ? "" : "?token=" + a.token);
+                 defaults.height, engine.total_slots(), ranks, host, port, a.token.empty() ? "" : "?token=" + a.token);
       std::fflush(stdout);
     } catch (...) {
       load_error = std::current_exception();  // a scene error: one line and exit 2, from the main thread
@@ -100,9 +129,20 @@ int run_serve(ServeArguments& a) {
   server.run();
   stopped.store(true);
   loader.join();  // a signal during the load waits for it: Embree's build cannot be interrupted
+  front_link.reset();  // every other rank stops
   if (load_error) std::rethrow_exception(load_error);
   log::info("stopped");
   return 0;
+}
+
+// `mpirun -n N frameless serve --mpi ...`: rank 0 serves, every rank renders its share.
+int run_mpi(ServeArguments& a) {
+  if (a.mode == "sync") throw UserError("--mpi: sync mode across ranks is not built yet; use --mode frameless");
+  cluster::MpiJob job;
+  const int threads = resolve_threads(a.threads);
+  const engine::RenderSlots slots = job.share_slots(threads);
+  if (!job.front()) return run_replica(a, job, slots, threads);
+  return run_serve(a, &job, slots);
 }
 
 }  // namespace
@@ -145,7 +185,10 @@ Action add_serve_command(CLI::App& app) {
       ->check(CLI::Range(1.0, 1e7));
   c->add_option("--hello-timeout", l.hello_timeout_seconds, "Seconds a new client has to send its hello")
       ->check(CLI::Range(0.1, 3600.0));
-  return [c, a] { return c->parsed() ? run_serve(*a) : -1; };
+  c->add_flag("--mpi", a->mpi,
+              "Run as one rank of an MPI job (mpirun -n N frameless serve --mpi ...): rank 0 serves, every rank "
+              "loads the same scenes and renders its share of each View");
+  return [c, a] { return c->parsed() ? (a->mpi ? run_mpi(*a) : run_serve(*a)) : -1; };
 }
 
 }  // namespace frameless::cmd

@@ -6,8 +6,10 @@
 
 namespace frameless::engine {
 
-Engine::Engine(int threads) {
+Engine::Engine(int threads, RenderSlots slots)
+    : first_slot_(slots.first), total_slots_(slots.total ? slots.total : threads) {
   FRAMELESS_CHECK(threads > 0);
+  FRAMELESS_CHECK(first_slot_ >= 0 && first_slot_ + threads <= total_slots_);
   seen_generation_ = std::make_unique<std::atomic<uint64_t>[]>(size_t(threads));
   for (int i = 0; i < threads; ++i) threads_.emplace_back([this, i] { run(i); });
 }
@@ -23,7 +25,7 @@ Engine::~Engine() {
 }
 
 std::shared_ptr<View> Engine::create_view(std::shared_ptr<const Scene> scene, const ViewConfig& config) {
-  auto view = std::make_shared<View>(std::move(scene), config, threads());
+  auto view = std::make_shared<View>(std::move(scene), config, total_slots_, first_slot_, threads());
   view->set_signal(&work_);
   {
     std::lock_guard lock(mutex_);
@@ -57,6 +59,11 @@ void Engine::remove_view(const std::shared_ptr<View>& view) {
 size_t Engine::view_count() const {
   std::lock_guard lock(mutex_);
   return views_.size();
+}
+
+std::vector<std::shared_ptr<View>> Engine::views() const {
+  std::lock_guard lock(mutex_);
+  return views_;
 }
 
 void Engine::pause() {
@@ -102,10 +109,11 @@ void Engine::run(int index) {
     }
     const uint64_t epoch = work_.epoch();  // before looking, so no change made meanwhile is missed
     bool worked = false;
-    for (const std::shared_ptr<View>& view : views) worked |= view->render_quantum(index, kQuantumPixels) > 0;
+    const int slot = first_slot_ + index;
+    for (const std::shared_ptr<View>& view : views) worked |= view->render_quantum(slot, kQuantumPixels) > 0;
     if (worked) continue;
     bool resting = true;
-    for (const std::shared_ptr<View>& view : views) resting &= view->resting(index);
+    for (const std::shared_ptr<View>& view : views) resting &= view->resting(slot);
     // A pause, quit or new View list announced before the epoch was read is seen here; one
     // announced after it moves the epoch, so the wait returns at once.
     if (pause_requested_.load() || quit_.load() || seen != generation_.load(std::memory_order_acquire)) continue;

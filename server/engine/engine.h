@@ -17,14 +17,25 @@
 
 namespace frameless::engine {
 
+// Which of a View's render slots this Engine's threads render. One process renders every slot
+// (first 0, total = its threads); the ranks of an MPI job (cluster/) share one static partition
+// of each View over all their threads, each Engine rendering its own run of slots.
+struct RenderSlots {
+  int first = 0;
+  int total = 0;  // 0: the Engine's thread count
+};
+
 class Engine {
  public:
-  explicit Engine(int threads);
+  explicit Engine(int threads, RenderSlots slots = {});
   ~Engine();  // stops and joins every thread
   Engine(const Engine&) = delete;
   Engine& operator=(const Engine&) = delete;
 
   int threads() const { return int(threads_.size()); }
+  // The slots every View is partitioned into, and the first this Engine's thread 0 renders.
+  int total_slots() const { return total_slots_; }
+  int first_slot() const { return first_slot_; }
   // Threads asleep because every View they render has converged (metrics, tests).
   int resting_threads() const { return resting_threads_.load(std::memory_order_acquire); }
 
@@ -33,6 +44,8 @@ class Engine {
   // Stops rendering the View; returns once no thread renders it any more.
   void remove_view(const std::shared_ptr<View>& view);
   size_t view_count() const;
+  // The Views rendered now (a copy of the list).
+  std::vector<std::shared_ptr<View>> views() const;
 
   // Parks every thread between quanta and returns when all are parked: Views are then in a
   // known state (their pixel state may be read). resume() starts them again.
@@ -46,6 +59,7 @@ class Engine {
   void run(int index);
   void park(int index, std::unique_lock<std::mutex>& lock);
 
+  int first_slot_ = 0, total_slots_ = 0;
   WorkSignal work_;
   std::atomic<int> resting_threads_{0};
   mutable std::mutex mutex_;

@@ -35,7 +35,7 @@ size_t FramelessScheduler::bytes_per_pixel() {
 }
 
 FramelessScheduler::FramelessScheduler(const RenderTarget& target, int threads, uint64_t seed,
-                                       bool rest_when_converged)
+                                       bool rest_when_converged, int first_local, int local_count)
     : Scheduler(threads),
       target_(target),
       rest_when_converged_(rest_when_converged),
@@ -45,7 +45,9 @@ FramelessScheduler::FramelessScheduler(const RenderTarget& target, int threads, 
       priority_(target.layout.width, target.layout.height) {
   reprojected_version_.store(target.controls.camera_version(), std::memory_order_relaxed);
   std::vector<ThreadChunks> parts = partition_chunks(target.layout, threads, seed);
+  if (local_count < 0) local_count = threads;
   for (size_t t = 0; t < parts.size(); ++t) {
+    if (int(t) < first_local || int(t) >= first_local + local_count) continue;  // another rank's
     Worker& w = workers_[t];
     w.pixels.reserve(parts[t].pixel_count);
     for (uint32_t c : parts[t].chunks) {

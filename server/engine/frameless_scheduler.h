@@ -47,11 +47,18 @@ uint32_t passes_to_converge(const ViewSettings& settings);
 
 class FramelessScheduler final : public Scheduler {
  public:
-  FramelessScheduler(const RenderTarget& target, int threads, uint64_t seed, bool rest_when_converged = true);
+  // threads: the render slots the pixels are dealt to; pixel state is kept for the local_count
+  // slots from first_local only (an MPI rank renders only its own; -1: all).
+  FramelessScheduler(const RenderTarget& target, int threads, uint64_t seed, bool rest_when_converged = true,
+                     int first_local = 0, int local_count = -1);
 
   uint64_t render_quantum(int thread, uint32_t max_pixels) override;
   bool resting(int thread) const override;
   const PointCache* points() const override { return &points_; }
+  // A sample another MPI rank traced, for the warp and the geometry of deltas.
+  void store_remote_sample(uint32_t pixel, glm::vec3 point, uint32_t kind, uint32_t rgba, uint32_t camera) {
+    points_.store(pixel, point, kind, rgba, camera);
+  }
 
   // Only while no thread renders (tests, after Engine::pause()).
   const std::vector<PixelState>& pixel_state(int thread) const { return workers_[size_t(thread)].state; }

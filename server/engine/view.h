@@ -7,6 +7,7 @@
 // - sync (sync_scheduler.h, section 2.1): whole frames as shrinking jobs, double-buffered.
 // Readers find what changed through the Framebuffer's per-chunk versions.
 
+#include <atomic>
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -36,18 +37,25 @@ struct ViewConfig {
   bool rest_when_converged = true;
   ViewSettings settings;
   CameraState camera;
+  // The scene clock's reading when the View is made (an MPI rank's replica of a View: the front's).
+  float clock_start = 0.0f;
 };
 
 class View {
  public:
-  // threads: how many render threads will render it (the Engine's count).
-  View(std::shared_ptr<const Scene> scene, const ViewConfig& config, int threads);
+  // threads: how many render slots its pixels are partitioned into (the Engine's threads, or
+  // every rank's in an MPI job); of those, this process renders local_count from first_local
+  // (-1: all), and keeps frameless pixel state for those only.
+  View(std::shared_ptr<const Scene> scene, const ViewConfig& config, int threads, int first_local = 0,
+       int local_count = -1);
   View(const View&) = delete;
   View& operator=(const View&) = delete;
 
   // --- steering (any thread) ---
   void set_camera(const CameraState& camera) { controls_.set_camera(camera); }
-  CameraState camera() const { return controls_.camera(); }
+  CameraState camera(uint64_t* version = nullptr) const { return controls_.camera(version); }
+  // Bumped by every set_camera (by 2); the point cache keeps its low 32 bits per sample.
+  uint64_t camera_version() const { return controls_.camera_version(); }
   void set_settings(const ViewSettings& settings) { controls_.set_settings(settings); }
   ViewSettings settings() const { return controls_.settings(); }
   // The scene's clock (view_controls.h): frameless samples read it per quantum, sync frames
@@ -55,11 +63,17 @@ class View {
   void pin_scene_time(float seconds) { controls_.pin_scene_time(seconds); }
   void unpin_scene_time() { controls_.unpin_scene_time(); }
   float scene_time() const { return controls_.scene_time(); }
+  float pinned_scene_time() const { return controls_.pinned_scene_time(); }
+  // Seconds on the scene clock's wall time since the View was made (its clock_start included).
+  float clock_seconds() const { return controls_.seconds(); }
   // An Engine's View wakes the Engine's resting threads when its controls change.
   void set_signal(WorkSignal* signal) { controls_.set_signal(signal); }
 
   // --- reading (any thread, never blocks the renderers) ---
   Mode mode() const { return mode_; }
+  // What the View was made with (its first camera and settings; the controls hold the current).
+  const ViewConfig& config() const { return config_; }
+  uint64_t settings_version() const { return controls_.settings_version(); }
   int width() const { return layout_.width; }
   int height() const { return layout_.height; }
   const ChunkLayout& layout() const { return layout_; }
@@ -71,7 +85,9 @@ class View {
   // The whole image as row-major RGBA8.
   std::vector<uint32_t> read_image() const { return framebuffer_.read_image(); }
   uint64_t frames_completed() const { return framebuffer_.frames_completed(); }
-  ViewStats stats() const { return scheduler_->stats(); }
+  ViewStats stats() const;
+  // Pixels and rays other MPI ranks rendered of this View (their reports reach the front).
+  void add_remote_work(uint64_t pixels, const RayCounts& rays);
   // Frameless: each pixel's last traced sample, its world point and camera version (see
   // ViewControls::camera_at); sync: nothing.
   const PointCache* points() const { return scheduler_->points(); }
@@ -79,6 +95,18 @@ class View {
   // The bytes a View of this configuration allocates, known before building one: the service
   // admits sessions and resolutions against its memory budget with it.
   static size_t memory_bytes(const ViewConfig& config);
+
+  // --- pixels rendered elsewhere (an MPI front's link thread) ---
+  // Frameless: stores pixel's display word and last sample (world point or direction, kind,
+  // sample colour, camera version of the front's numbering) as its own render thread would.
+  void store_remote_pixel(uint32_t pixel, uint32_t display, glm::vec3 point, uint32_t kind, uint32_t sample,
+                          uint32_t camera_version);
+  // Frameless: the chunk's pixels are written (readers see a new version).
+  void publish_remote_chunk(uint32_t chunk, uint32_t oldest_camera, uint32_t newest_camera) {
+    framebuffer_.publish_chunk(chunk, oldest_camera, newest_camera);
+  }
+  Framebuffer& framebuffer_for_remote() { return framebuffer_; }
+  Scheduler& scheduler() { return *scheduler_; }
 
   // --- rendering (the Engine's threads) ---
   // Renders one quantum as thread `thread`; returns the pixels rendered (0: nothing to do).
@@ -96,11 +124,13 @@ class View {
   const FramelessScheduler& frameless() const;
 
   std::shared_ptr<const Scene> scene_;
+  ViewConfig config_;
   Mode mode_;
   ChunkLayout layout_;
   ViewControls controls_;
   Framebuffer framebuffer_;
   std::unique_ptr<Scheduler> scheduler_;
+  std::atomic<uint64_t> remote_pixels_{0}, remote_primary_{0}, remote_shadow_{0}, remote_secondary_{0};
 };
 
 }  // namespace frameless::engine

@@ -11,7 +11,10 @@ std::string ViewSettings::to_string() const {
                      blend_alpha, jitter, shadows, frameless::to_string(shading), camera_pickup_fraction, reproject);
 }
 
-ViewControls::ViewControls(const CameraState& camera, const ViewSettings& settings) : camera_(camera) {
+ViewControls::ViewControls(const CameraState& camera, const ViewSettings& settings, float clock_start)
+    : camera_(camera),
+      epoch_(std::chrono::steady_clock::now() -
+             std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<float>(clock_start))) {
   history_.push_back({camera_.version(), camera.spec});
   set_settings(settings);
 }

@@ -37,7 +37,8 @@ struct ViewSettings {
 
 class ViewControls {
  public:
-  ViewControls(const CameraState& camera, const ViewSettings& settings);
+  // clock_start: the scene clock's reading now (an MPI rank's replica starts at the front's).
+  ViewControls(const CameraState& camera, const ViewSettings& settings, float clock_start = 0.0f);
 
   // A View made by an Engine wakes the Engine's resting threads on every change.
   void set_signal(WorkSignal* signal) { signal_.store(signal, std::memory_order_release); }
@@ -60,6 +61,8 @@ class ViewControls {
   void pin_scene_time(float seconds);
   void unpin_scene_time();
   float scene_time() const;
+  // The pinned time, or NaN while the clock runs.
+  float pinned_scene_time() const { return pinned_time_.load(std::memory_order_relaxed); }
   // Seconds since the View was made, on the wall clock.
   float seconds() const {
     return std::chrono::duration<float>(std::chrono::steady_clock::now() - epoch_).count();
