@@ -88,6 +88,7 @@ target_link_libraries(frameless_net PUBLIC frameless_core Boost::headers PRIVATE
 add_library(frameless_cluster STATIC
   cluster/mpi_job.cpp
   cluster/send_queue.cpp
+  cluster/ticket_window.cpp
   cluster/front_link.cpp
   cluster/replica_link.cpp
 )

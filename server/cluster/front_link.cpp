@@ -5,6 +5,8 @@
 #include <cmath>
 #include <cstring>
 
+#include <fmt/format.h>
+
 #include "util/log.h"
 
 namespace frameless::cluster {
@@ -17,8 +19,8 @@ bool same_pinned(float a, float b) { return (std::isnan(a) && std::isnan(b)) || 
 
 }  // namespace
 
-FrontLink::FrontLink(MpiJob& job, engine::Engine& engine, const SceneCatalog& scenes)
-    : job_(job), engine_(engine), ranks_(size_t(job.size())) {
+FrontLink::FrontLink(MpiJob& job, TicketWindow& window, engine::Engine& engine, const SceneCatalog& scenes)
+    : job_(job), window_(window), engine_(engine), ranks_(size_t(job.size())) {
   for (const SceneCatalog::Entry& e : scenes.entries()) scenes_.emplace_back(e.name, e.scene);
   for (int r = 1; r < job.size(); ++r)
     ranks_[size_t(r)].sends = std::make_unique<SendQueue>(r, kTagControl, kControlInFlight);
@@ -38,6 +40,25 @@ FrontLink::~FrontLink() {
   }
 }
 
+std::string FrontLink::metrics_text() const {
+  std::string out;
+  auto metric = [&](const char* name, const char* type, const char* help, uint64_t value) {
+    out += fmt::format("# HELP {} {}\n# TYPE {} {}\n{} {}\n", name, help, name, type, name, value);
+  };
+  metric("frameless_mpi_ranks", "gauge", "Ranks of the MPI job (serve --mpi).", uint64_t(job_.size()));
+  metric("frameless_mpi_batches_received_total", "counter", "Batches of pixels the other ranks sent.",
+         counters_.batches.load(std::memory_order_relaxed));
+  metric("frameless_mpi_bytes_received_total", "counter", "Bytes of those batches.",
+         counters_.batch_bytes.load(std::memory_order_relaxed));
+  metric("frameless_mpi_pixels_received_total", "counter", "Pixels the other ranks rendered and the front showed.",
+         counters_.remote_pixels.load(std::memory_order_relaxed));
+  metric("frameless_mpi_batches_dropped_total", "counter", "Batches the front could not use (a View gone, a bad batch).",
+         counters_.dropped_batches.load(std::memory_order_relaxed));
+  metric("frameless_mpi_control_rounds_total", "counter", "Rounds in which the front told the ranks of changes.",
+         counters_.control_messages.load(std::memory_order_relaxed));
+  return out;
+}
+
 std::shared_ptr<engine::View> FrontLink::find(uint64_t id) const {
   for (const Tracked& t : views_)
     if (t.id == id) return t.view.lock();
@@ -47,6 +68,7 @@ std::shared_ptr<engine::View> FrontLink::find(uint64_t id) const {
 void FrontLink::run() {
   while (!quit_.load(std::memory_order_relaxed)) {
     bool busy = track_views();
+    busy |= tell_frames();
     busy |= tell_ranks();
     busy |= receive_batches();
     if (!busy) std::this_thread::sleep_for(std::chrono::microseconds(500));
@@ -71,6 +93,7 @@ bool FrontLink::track_views() {
       ranks_[size_t(r)].told.erase(it->id);
       ranks_[size_t(r)].sends->post(text);  // never dropped: the replica's memory depends on it
     }
+    if (it->sync) releasing_slots_[it->id] = it->ticket_slot;
     it = views_.erase(it);
     changed = true;
   }
@@ -94,6 +117,11 @@ bool FrontLink::track_views() {
     m.config.clock_start = v->clock_seconds();
     told.pinned = v->pinned_scene_time();
     if (!std::isnan(told.pinned)) m.pinned_time = told.pinned;
+    if (v->mode() == engine::Mode::sync) {
+      t.sync = true;
+      t.ticket_slot = m.ticket_slot = TicketWindow::slot_of(*v->config().sync_cluster.tickets);
+      window_.announce(t.ticket_slot);
+    }
     const std::string text = encode_control(m);
     for (int r = 1; r < job_.size(); ++r) {
       ranks_[size_t(r)].told[t.id] = told;
@@ -154,6 +182,31 @@ bool FrontLink::tell_ranks() {
   return sent;
 }
 
+bool FrontLink::tell_frames() {
+  bool sent = false;
+  for (Tracked& t : views_) {
+    if (!t.sync) continue;
+    std::shared_ptr<engine::View> v = t.view.lock();
+    if (!v) continue;
+    const engine::SyncFrame f = v->current_sync_frame();
+    if (t.told_frame != UINT64_MAX && f.frame <= t.told_frame) continue;
+    ControlMessage m;
+    m.op = ControlOp::frame;
+    m.view = t.id;
+    m.frame = f.frame;
+    m.frame_time = f.time;
+    m.config.camera = f.camera;
+    m.camera_version = f.camera_version;
+    m.config.settings = f.settings;
+    const std::string text = encode_control(m);
+    // Never held back: every rank needs each frame's state to render the jobs it takes.
+    for (int r = 1; r < job_.size(); ++r) ranks_[size_t(r)].sends->post(text);
+    t.told_frame = f.frame;
+    sent = true;
+  }
+  return sent;
+}
+
 bool FrontLink::receive_batches() {
   bool received = false;
   for (int i = 0; i < 64; ++i) {
@@ -171,8 +224,11 @@ bool FrontLink::receive_batches() {
     try {
       if (size_t(bytes) > kMaxBatchBytes) throw WireError("batch: too large");
       const std::span<const uint8_t> in(receive_buffer_.data(), size_t(bytes));
-      if (batch_kind(in) == BatchKind::chunks) apply(decode_chunk_batch(in));
-      else apply(decode_job_batch(in));
+      switch (batch_kind(in)) {
+        case BatchKind::chunks: apply(decode_chunk_batch(in)); break;
+        case BatchKind::job: apply(decode_job_batch(in)); break;
+        case BatchKind::removed: apply(decode_removed_batch(in)); break;
+      }
     } catch (const WireError& e) {
       if (counters_.dropped_batches.fetch_add(1) == 0)
         log::error("a batch from rank {} was dropped: {}", status.MPI_SOURCE, e.what());
@@ -207,7 +263,21 @@ void FrontLink::apply(const JobBatch& batch) {
   std::shared_ptr<engine::View> v = find(batch.view);
   if (!v || v->mode() != engine::Mode::sync) return;
   v->add_remote_work(batch.work.pixels, {batch.work.primary, batch.work.shadow, batch.work.secondary});
-  // Sync frames across ranks: cluster_sync (a later step).
+  if (!v->remote_job_done(batch.frame, batch.job, batch.pixels))
+    counters_.dropped_batches.fetch_add(1, std::memory_order_relaxed);
+  else
+    counters_.remote_pixels.fetch_add(batch.pixels.size(), std::memory_order_relaxed);
+}
+
+void FrontLink::apply(const RemovedBatch& batch) {
+  auto it = releasing_slots_.find(batch.view);
+  if (it == releasing_slots_.end()) return;  // a frameless View: nothing waits for it
+  window_.acknowledged(it->second);
+  // Every rank acknowledges once; the window frees the slot after the last.
+  if (++removal_acks_[batch.view] == job_.size() - 1) {
+    removal_acks_.erase(batch.view);
+    releasing_slots_.erase(it);
+  }
 }
 
 }  // namespace frameless::cluster

@@ -16,6 +16,7 @@
 
 #include "cluster/mpi_job.h"
 #include "cluster/send_queue.h"
+#include "cluster/ticket_window.h"
 #include "cluster/wire.h"
 #include "engine/engine.h"
 #include "scene/scene_catalog.h"
@@ -28,18 +29,23 @@ struct LinkCounters {
 
 class FrontLink {
  public:
-  FrontLink(MpiJob& job, engine::Engine& engine, const SceneCatalog& scenes);
+  FrontLink(MpiJob& job, TicketWindow& window, engine::Engine& engine, const SceneCatalog& scenes);
   ~FrontLink();  // tells every rank to stop, then joins
   FrontLink(const FrontLink&) = delete;
   FrontLink& operator=(const FrontLink&) = delete;
 
   const LinkCounters& counters() const { return counters_; }
+  // The link's figures in Prometheus text (/metrics); any thread.
+  std::string metrics_text() const;
 
  private:
   struct Tracked {
     uint64_t id = 0;
     std::weak_ptr<engine::View> view;
     const engine::View* identity = nullptr;
+    bool sync = false;
+    uint32_t ticket_slot = 0;
+    uint64_t told_frame = UINT64_MAX;  // sync: the last frame every rank was told of
   };
   // What a rank was last told of a View.
   struct Told {
@@ -55,12 +61,18 @@ class FrontLink {
   bool track_views();
   bool tell_ranks();
   bool receive_batches();
+  bool tell_frames();
   void apply(const ChunkBatch& batch);
   void apply(const JobBatch& batch);
+  void apply(const RemovedBatch& batch);
   std::shared_ptr<engine::View> find(uint64_t id) const;
 
   MpiJob& job_;
+  TicketWindow& window_;
   engine::Engine& engine_;
+  // Removed sync Views whose ticket slot waits for every rank to let go of its replica.
+  std::map<uint64_t, uint32_t> releasing_slots_;
+  std::map<uint64_t, int> removal_acks_;
   std::vector<std::pair<std::string, std::shared_ptr<const Scene>>> scenes_;
   std::vector<Tracked> views_;  // the link thread's
   std::vector<Rank> ranks_;     // index = rank (0 unused)

@@ -19,8 +19,8 @@ engine::ViewSettings replica_settings(engine::ViewSettings s) {
 
 }  // namespace
 
-ReplicaLink::ReplicaLink(MpiJob& job, engine::Engine& engine, const SceneCatalog& scenes)
-    : job_(job), engine_(engine), scenes_(scenes), sends_(0, kTagBatch, kBatchesInFlight) {}
+ReplicaLink::ReplicaLink(MpiJob& job, TicketWindow& window, engine::Engine& engine, const SceneCatalog& scenes)
+    : job_(job), window_(window), engine_(engine), scenes_(scenes), sends_(0, kTagBatch, kBatchesInFlight) {}
 
 ReplicaLink::~ReplicaLink() {
   for (auto& [id, r] : replicas_) engine_.remove_view(r.view);
@@ -29,6 +29,7 @@ ReplicaLink::~ReplicaLink() {
 void ReplicaLink::run(const std::atomic<bool>& stop_requested) {
   while (!stopped_ && !stop_requested.load(std::memory_order_relaxed)) {
     bool busy = receive_control();
+    busy |= send_jobs();
     busy |= send_chunks();
     if (!busy) std::this_thread::sleep_for(std::chrono::microseconds(500));
   }
@@ -80,6 +81,25 @@ void ReplicaLink::apply(const ControlMessage& m) {
     }
     engine::ViewConfig config = m.config;
     config.settings = replica_settings(config.settings);
+    if (config.mode == engine::Mode::sync) {
+      if (m.ticket_slot >= TicketWindow::kSlots) {
+        log::error("rank {}: ticket slot {} is outside the window", job_.rank(), m.ticket_slot);
+        return;
+      }
+      config.sync_cluster.tickets = window_.tickets(m.ticket_slot);
+      config.sync_cluster.replica = true;
+      config.sync_cluster.job_done = [this, id = m.view](uint64_t frame, uint32_t job, std::vector<uint32_t> pixels,
+                                                          const RayCounts& rays) {
+        JobBatch b;
+        b.view = id;
+        b.work = {pixels.size(), rays.primary, rays.shadow, rays.secondary};
+        b.frame = frame;
+        b.job = job;
+        b.pixels = std::move(pixels);
+        std::lock_guard lock(outbox_mutex_);
+        outbox_.push_back(std::move(b));
+      };
+    }
     Replica r;
     r.view = engine_.create_view(scenes_.entries()[m.scene_index].scene, config);
     if (m.pinned_time) r.view->pin_scene_time(*m.pinned_time);
@@ -98,10 +118,15 @@ void ReplicaLink::apply(const ControlMessage& m) {
   if (it == replicas_.end()) return;  // a View this rank could not make
   Replica& r = it->second;
   switch (m.op) {
-    case ControlOp::remove:
-      engine_.remove_view(r.view);
+    case ControlOp::remove: {
+      engine_.remove_view(r.view);  // no render thread of this rank uses it (or its ticket slot) now
       replicas_.erase(it);
+      RemovedBatch removed;
+      removed.view = m.view;
+      sends_.room();
+      sends_.post(encode_batch(removed));
       break;
+    }
     case ControlOp::camera:
       r.view->set_camera(m.config.camera);
       remember_camera(r, m.camera_version);
@@ -111,10 +136,28 @@ void ReplicaLink::apply(const ControlMessage& m) {
       if (m.pinned_time) r.view->pin_scene_time(*m.pinned_time);
       else r.view->unpin_scene_time();
       break;
-    case ControlOp::frame: break;  // sync frames: cluster_sync (a later step)
+    case ControlOp::frame:
+      r.view->start_replica_frame({m.frame, m.config.camera, m.camera_version, m.config.settings, m.frame_time});
+      break;
     case ControlOp::view:
     case ControlOp::stop: break;
   }
+}
+
+bool ReplicaLink::send_jobs() {
+  bool sent = false;
+  while (sends_.room()) {
+    JobBatch b;
+    {
+      std::lock_guard lock(outbox_mutex_);
+      if (outbox_.empty()) break;
+      b = std::move(outbox_.front());
+      outbox_.pop_front();
+    }
+    sends_.post(encode_batch(b));
+    sent = true;
+  }
+  return sent;
 }
 
 bool ReplicaLink::send_chunks() {

@@ -8,12 +8,15 @@
 
 #include <atomic>
 #include <cstdint>
+#include <deque>
 #include <map>
+#include <mutex>
 #include <memory>
 #include <vector>
 
 #include "cluster/mpi_job.h"
 #include "cluster/send_queue.h"
+#include "cluster/ticket_window.h"
 #include "cluster/wire.h"
 #include "engine/engine.h"
 #include "scene/scene_catalog.h"
@@ -22,7 +25,7 @@ namespace frameless::cluster {
 
 class ReplicaLink {
  public:
-  ReplicaLink(MpiJob& job, engine::Engine& engine, const SceneCatalog& scenes);
+  ReplicaLink(MpiJob& job, TicketWindow& window, engine::Engine& engine, const SceneCatalog& scenes);
   ~ReplicaLink();
   // Runs until the front says stop, or stop_requested becomes true (a signal).
   void run(const std::atomic<bool>& stop_requested);
@@ -41,16 +44,21 @@ class ReplicaLink {
   bool receive_control();
   void apply(const ControlMessage& m);
   bool send_chunks();
+  bool send_jobs();
   uint32_t front_version(const Replica& r, uint32_t local) const;
   void remember_camera(Replica& r, uint64_t front_version);
 
   MpiJob& job_;
+  TicketWindow& window_;
   engine::Engine& engine_;
   const SceneCatalog& scenes_;
   std::map<uint64_t, Replica> replicas_;
   SendQueue sends_;
   std::vector<char> receive_buffer_;
   bool stopped_ = false;
+  // Sync jobs the render threads finished, in order; every one must reach the front.
+  std::mutex outbox_mutex_;
+  std::deque<JobBatch> outbox_;
 };
 
 }  // namespace frameless::cluster

@@ -13,6 +13,7 @@ using nlohmann::json;
 
 constexpr uint32_t kChunkMagic = 0x42434c46;  // "FLCB"
 constexpr uint32_t kJobMagic = 0x424a4c46;    // "FLJB"
+constexpr uint32_t kRemovedMagic = 0x4d524c46;  // "FLRM"
 constexpr const char* kOps[] = {"view", "remove", "camera", "settings", "clock", "frame", "stop"};
 
 json vec(glm::vec3 v) { return json::array({v.x, v.y, v.z}); }
@@ -139,6 +140,7 @@ std::string encode_control(const ControlMessage& m) {
       j["camera"] = camera_json(c.camera);
       j["camera_version"] = m.camera_version;
       j["pinned"] = m.pinned_time ? json(*m.pinned_time) : json(nullptr);
+      j["tickets"] = m.ticket_slot;
       break;
     }
     case ControlOp::camera:
@@ -195,6 +197,7 @@ ControlMessage decode_control(std::string_view text) {
         c.camera = to_camera(j.at("camera"));
         m.camera_version = j.at("camera_version").get<uint64_t>();
         pinned();
+        m.ticket_slot = j.at("tickets").get<uint32_t>();
         break;
       }
       case ControlOp::camera:
@@ -252,11 +255,28 @@ std::vector<uint8_t> encode_batch(const JobBatch& b) {
   return std::move(w.out);
 }
 
+std::vector<uint8_t> encode_batch(const RemovedBatch& b) {
+  Writer w;
+  w.put(kRemovedMagic);
+  w.put(b.view);
+  return std::move(w.out);
+}
+
+RemovedBatch decode_removed_batch(std::span<const uint8_t> bytes) {
+  Reader r{bytes};
+  if (r.get<uint32_t>() != kRemovedMagic) throw WireError("batch: not a removal");
+  RemovedBatch b;
+  b.view = r.get<uint64_t>();
+  if (r.left()) throw WireError("batch: bytes after the removal");
+  return b;
+}
+
 BatchKind batch_kind(std::span<const uint8_t> bytes) {
   Reader r{bytes};
   const uint32_t magic = r.get<uint32_t>();
   if (magic == kChunkMagic) return BatchKind::chunks;
   if (magic == kJobMagic) return BatchKind::job;
+  if (magic == kRemovedMagic) return BatchKind::removed;
   throw WireError("batch: unknown kind");
 }
 

@@ -37,6 +37,8 @@ struct ControlMessage {
   uint64_t camera_version = 0;
   // view, clock: the pinned scene time, or none while the clock runs
   std::optional<float> pinned_time;
+  // view (sync): the View's ticket counter in the job's window (ticket_window.h)
+  uint32_t ticket_slot = 0;
   // frame (sync): the frame number and the scene time it shows
   uint64_t frame = 0;
   float frame_time = 0.0f;
@@ -79,13 +81,20 @@ struct JobBatch {
   std::vector<uint32_t> pixels;
 };
 
-enum class BatchKind { chunks, job };
+// A replica is gone: its View's resources (a ticket slot) may be given to another.
+struct RemovedBatch {
+  uint64_t view = 0;
+};
+
+enum class BatchKind { chunks, job, removed };
 std::vector<uint8_t> encode_batch(const ChunkBatch& batch);
 std::vector<uint8_t> encode_batch(const JobBatch& batch);
+std::vector<uint8_t> encode_batch(const RemovedBatch& batch);
 // Which batch the bytes hold (WireError when neither).
 BatchKind batch_kind(std::span<const uint8_t> bytes);
 ChunkBatch decode_chunk_batch(std::span<const uint8_t> bytes);
 JobBatch decode_job_batch(std::span<const uint8_t> bytes);
+RemovedBatch decode_removed_batch(std::span<const uint8_t> bytes);
 
 // Bytes a chunk of n pixels adds to a batch.
 size_t chunk_wire_bytes(size_t pixels);

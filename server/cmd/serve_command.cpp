@@ -12,6 +12,7 @@
 #include "cluster/front_link.h"
 #include "cluster/mpi_job.h"
 #include "cluster/replica_link.h"
+#include "cluster/ticket_window.h"
 #include "cmd/commands.h"
 #include "cmd/scene_argument.h"
 #include "engine/engine.h"
@@ -47,7 +48,8 @@ std::atomic<bool> replica_stop_requested{false};
 
 // A rank other than the front (cluster/replica_link.h): the same scenes, its slots of every View,
 // until the front says stop (or a signal; mpirun forwards SIGTERM to every rank).
-int run_replica(ServeArguments& a, cluster::MpiJob& job, engine::RenderSlots slots, int threads) {
+int run_replica(ServeArguments& a, cluster::MpiJob& job, cluster::TicketWindow& window, engine::RenderSlots slots,
+                int threads) {
   std::signal(SIGTERM, [](int) { replica_stop_requested.store(true); });
   std::signal(SIGINT, [](int) { replica_stop_requested.store(true); });
   SceneCatalog scenes;
@@ -57,13 +59,14 @@ int run_replica(ServeArguments& a, cluster::MpiJob& job, engine::RenderSlots slo
     return 2;  // the front loads the same scenes and says what is wrong, once
   }
   engine::Engine engine(threads, slots);
-  cluster::ReplicaLink link(job, engine, scenes);
+  cluster::ReplicaLink link(job, window, engine, scenes);
   log::info("rank {}: rendering slots {}..{} of {}", job.rank(), slots.first, slots.first + threads - 1, slots.total);
   link.run(replica_stop_requested);
   return 0;
 }
 
-int run_serve(ServeArguments& a, cluster::MpiJob* job = nullptr, engine::RenderSlots slots = {}) {
+int run_serve(ServeArguments& a, cluster::MpiJob* job = nullptr, engine::RenderSlots slots = {},
+              cluster::TicketWindow* window = nullptr) {
   // The token and the exposure are checked before anything slow (the scene) happens.
   if (a.token.empty())
     if (const char* env = std::getenv("FRAMELESS_TOKEN")) a.token = env;
@@ -82,7 +85,9 @@ int run_serve(ServeArguments& a, cluster::MpiJob* job = nullptr, engine::RenderS
 
   const int threads = resolve_threads(a.threads);
   engine::Engine engine(threads, slots);
+  if (window) engine.set_sync_tickets([window] { return window->allocate(); });
   std::unique_ptr<cluster::FrontLink> front_link;  // an MPI job's front: the other ranks' link
+  std::atomic<cluster::FrontLink*> link_for_metrics{nullptr};
   net::ServerOptions options;
   options.bind = a.bind;
   options.port = uint16_t(a.port);
@@ -93,6 +98,10 @@ int run_serve(ServeArguments& a, cluster::MpiJob* job = nullptr, engine::RenderS
   options.limits.max_view_memory_bytes = a.max_view_memory_mib << 20;
   options.access.allowed_origins = a.allow_origins;
   options.access.token = a.token;
+  options.extra_metrics = [&link_for_metrics] {
+    const cluster::FrontLink* link = link_for_metrics.load();
+    return link ? link->metrics_text() : std::string();
+  };
   // The port first, so a health check (or a client) hears "loading" while a large scene loads
   // and builds on a thread of its own; the URL line comes once the scenes are served.
   net::Server server(engine, options);
@@ -114,7 +123,10 @@ int run_serve(ServeArguments& a, cluster::MpiJob* job = nullptr, engine::RenderS
       const size_t scene_count = scenes.size();
       if (stopped.load()) return;
       // The link first: a View the server makes is then told to every rank from its start.
-      if (job) front_link = std::make_unique<cluster::FrontLink>(*job, engine, scenes);
+      if (job) {
+        front_link = std::make_unique<cluster::FrontLink>(*job, *window, engine, scenes);
+        link_for_metrics.store(front_link.get());
+      }
       server.serve_scenes(std::move(scenes), defaults);
       const std::string ranks = job ? fmt::format(" on {} MPI ranks", job->size()) : "";
       fmt::print("frameless: serving \"{}\"{} ({} mode, {}x{}, {} render threads{}) at http://{}:{}/{}\n", first.name,
@@ -129,6 +141,7 @@ int run_serve(ServeArguments& a, cluster::MpiJob* job = nullptr, engine::RenderS
   server.run();
   stopped.store(true);
   loader.join();  // a signal during the load waits for it: Embree's build cannot be interrupted
+  link_for_metrics.store(nullptr);
   front_link.reset();  // every other rank stops
   if (load_error) std::rethrow_exception(load_error);
   log::info("stopped");
@@ -137,12 +150,16 @@ int run_serve(ServeArguments& a, cluster::MpiJob* job = nullptr, engine::RenderS
 
 // `mpirun -n N frameless serve --mpi ...`: rank 0 serves, every rank renders its share.
 int run_mpi(ServeArguments& a) {
-  if (a.mode == "sync") throw UserError("--mpi: sync mode across ranks is not built yet; use --mode frameless");
+  // A session may hold two Views for a moment (a new size or scene is built before the old one
+  // goes), each sync View a ticket slot.
+  if (a.limits.max_sessions > cluster::TicketWindow::kSlots / 2)
+    throw UserError(fmt::format("--mpi: --max-sessions is at most {}", cluster::TicketWindow::kSlots / 2));
   cluster::MpiJob job;
   const int threads = resolve_threads(a.threads);
   const engine::RenderSlots slots = job.share_slots(threads);
-  if (!job.front()) return run_replica(a, job, slots, threads);
-  return run_serve(a, &job, slots);
+  cluster::TicketWindow window(job);  // before the Engines: their threads take tickets from it
+  if (!job.front()) return run_replica(a, job, window, slots, threads);
+  return run_serve(a, &job, slots, &window);
 }
 
 }  // namespace

@@ -25,7 +25,14 @@ Engine::~Engine() {
 }
 
 std::shared_ptr<View> Engine::create_view(std::shared_ptr<const Scene> scene, const ViewConfig& config) {
-  auto view = std::make_shared<View>(std::move(scene), config, total_slots_, first_slot_, threads());
+  std::shared_ptr<View> view;
+  if (config.mode == Mode::sync && !config.sync_cluster.tickets && make_tickets_) {
+    ViewConfig shared = config;
+    shared.sync_cluster.tickets = make_tickets_();
+    view = std::make_shared<View>(std::move(scene), shared, total_slots_, first_slot_, threads());
+  } else {
+    view = std::make_shared<View>(std::move(scene), config, total_slots_, first_slot_, threads());
+  }
   view->set_signal(&work_);
   {
     std::lock_guard lock(mutex_);

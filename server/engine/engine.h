@@ -7,6 +7,7 @@
 
 #include <atomic>
 #include <condition_variable>
+#include <functional>
 #include <memory>
 #include <mutex>
 #include <thread>
@@ -39,6 +40,10 @@ class Engine {
   // Threads asleep because every View they render has converged (metrics, tests).
   int resting_threads() const { return resting_threads_.load(std::memory_order_acquire); }
 
+  // Where sync Views made from now on take their frame tickets (an MPI job's window), unless
+  // their config names some; unset: each View its own counter. Set before any View is made.
+  void set_sync_tickets(std::function<std::shared_ptr<FrameTickets>()> make) { make_tickets_ = std::move(make); }
+
   // Makes a View for this engine's threads and starts rendering it.
   std::shared_ptr<View> create_view(std::shared_ptr<const Scene> scene, const ViewConfig& config);
   // Stops rendering the View; returns once no thread renders it any more.
@@ -60,6 +65,7 @@ class Engine {
   void park(int index, std::unique_lock<std::mutex>& lock);
 
   int first_slot_ = 0, total_slots_ = 0;
+  std::function<std::shared_ptr<FrameTickets>()> make_tickets_;
   WorkSignal work_;
   std::atomic<int> resting_threads_{0};
   mutable std::mutex mutex_;

@@ -21,7 +21,7 @@ View::View(std::shared_ptr<const Scene> scene, const ViewConfig& config, int thr
                                                       first_local, local_count < 0 ? threads : local_count);
   else
     scheduler_ = std::make_unique<SyncScheduler>(target, threads, config.camera, config.settings,
-                                                 config.rest_when_converged);
+                                                 config.rest_when_converged, config.sync_cluster);
 }
 
 ViewStats View::stats() const {

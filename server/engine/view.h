@@ -39,6 +39,8 @@ struct ViewConfig {
   CameraState camera;
   // The scene clock's reading when the View is made (an MPI rank's replica of a View: the front's).
   float clock_start = 0.0f;
+  // Sync mode in an MPI job (sync_scheduler.h); empty in one process.
+  SyncCluster sync_cluster;
 };
 
 class View {
@@ -105,8 +107,16 @@ class View {
   void publish_remote_chunk(uint32_t chunk, uint32_t oldest_camera, uint32_t newest_camera) {
     framebuffer_.publish_chunk(chunk, oldest_camera, newest_camera);
   }
-  Framebuffer& framebuffer_for_remote() { return framebuffer_; }
-  Scheduler& scheduler() { return *scheduler_; }
+  // Sync: a job another rank rendered (false: not a job of the current frame; nothing written).
+  bool remote_job_done(uint64_t frame, uint32_t job, const std::vector<uint32_t>& pixels) {
+    return mode_ == Mode::sync && sync().remote_job_done(frame, job, pixels);
+  }
+  // Sync, front: the frame being rendered now.
+  SyncFrame current_sync_frame() const { return static_cast<const SyncScheduler&>(*scheduler_).current_frame(); }
+  // Sync, replica: the front started this frame; the render threads take its jobs.
+  void start_replica_frame(const SyncFrame& frame) {
+    if (mode_ == Mode::sync && sync().start_replica_frame(frame)) controls_.wake();
+  }
 
   // --- rendering (the Engine's threads) ---
   // Renders one quantum as thread `thread`; returns the pixels rendered (0: nothing to do).
@@ -122,6 +132,7 @@ class View {
 
  private:
   const FramelessScheduler& frameless() const;
+  SyncScheduler& sync() { return static_cast<SyncScheduler&>(*scheduler_); }
 
   std::shared_ptr<const Scene> scene_;
   ViewConfig config_;

@@ -42,6 +42,9 @@ class ViewControls {
 
   // A View made by an Engine wakes the Engine's resting threads on every change.
   void set_signal(WorkSignal* signal) { signal_.store(signal, std::memory_order_release); }
+  // Wakes resting render threads for work that is not a change of these controls (an MPI
+  // replica's next sync frame).
+  void wake() { changed(); }
 
   void set_camera(const CameraState& camera);
   CameraState camera(uint64_t* version = nullptr) const { return camera_.load(version); }

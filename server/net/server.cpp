@@ -587,7 +587,9 @@ std::string Server::Impl::metrics_text() {
   live.render_threads_resting = uint64_t(engine.resting_threads());
   live.view_memory_bytes = budget.used();
   live.connections_open = slots.open();
-  return metrics.prometheus_text(live);
+  std::string text = metrics.prometheus_text(live);
+  if (options.extra_metrics) text += options.extra_metrics();
+  return text;
 }
 
 http::response<http::string_body> Server::Impl::respond(const http::request<http::string_body>& req) {

@@ -5,6 +5,7 @@
 // retired on a thread of their own (ViewBuilder).
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <string>
 
@@ -23,6 +24,8 @@ struct ServerOptions {
   SessionDefaults defaults;
   ServiceLimits limits;
   AccessPolicy access;  // its loopback_only is set from `bind` by listen()
+  // More Prometheus text for /metrics (an MPI job's front: its link to the other ranks); any thread.
+  std::function<std::string()> extra_metrics;
 };
 
 class Server {

@@ -76,10 +76,10 @@ def run(coroutine):
     return asyncio.run(asyncio.wait_for(coroutine, 240))
 
 
-@pytest.mark.parametrize("ranks", [2, 3])
-def test_01_the_picture_assembled_from_every_rank_equals_the_still_render(tmp_path, ranks):
+@pytest.mark.parametrize("ranks,mode", [(2, "frameless"), (3, "frameless"), (2, "sync"), (3, "sync")])
+def test_01_the_picture_assembled_from_every_rank_equals_the_still_render(tmp_path, ranks, mode):
     want = still_image(tmp_path)
-    job = MpiServer(ranks)
+    job = MpiServer(ranks, "--mode", mode)
     try:
         assert f"{ranks} render threads on {ranks} MPI ranks" in job.url_line, job.url_line
 
@@ -91,12 +91,21 @@ def test_01_the_picture_assembled_from_every_rank_equals_the_still_render(tmp_pa
             return equal, differing
         equal, differing = run(go())
         assert equal, f"{differing} of {W * H} pixels still differ from the still render after 60 s"
+        m = job.metrics()
+        share = (ranks - 1) / ranks * W * H
+        assert m["frameless_mpi_ranks"] == ranks
+        if mode == "frameless":  # each rank's chunks of the static partition, at least once
+            assert m["frameless_mpi_pixels_received_total"] >= 0.9 * share, m
+        else:  # the other ranks took jobs from the shared counter
+            assert m["frameless_mpi_pixels_received_total"] > 0, m
+        assert m["frameless_mpi_batches_dropped_total"] == 0, m
     finally:
         assert job.stop() == 0, job.process.stderr.read()
 
 
-def test_02_a_camera_change_reaches_every_rank(tmp_path):
-    job = MpiServer(3)
+@pytest.mark.parametrize("mode", ["frameless", "sync"])
+def test_02_a_camera_change_reaches_every_rank(tmp_path, mode):
+    job = MpiServer(3, "--mode", mode)
     try:
         async def go():
             v = await Viewer.open(job.ws)
@@ -161,6 +170,26 @@ def test_04_a_dead_rank_ends_the_job_with_one_clear_message():
         job.kill()
 
 
-def test_05_mpi_refuses_what_it_cannot_do(run_frameless):
-    r = run_frameless("serve", "--mpi", "--mode", "sync", "--port", "0")
-    assert r.returncode == 2 and "sync" in r.stderr, r.stderr
+def test_05_sync_frames_complete_with_every_ranks_jobs_and_keep_completing_while_the_camera_moves(tmp_path):
+    """Each frame's jobs come from one fetch-and-op counter every rank takes from: frames
+    complete (every job of each arrived), the front's stats count the other ranks' pixels, and a
+    steered session keeps finishing frames."""
+    job = MpiServer(3, "--mode", "sync")
+    try:
+        async def go():
+            v = await Viewer.open(job.ws)
+            c = v.hello["camera"]
+            for seq in range(1, 11):
+                await v.camera(seq, [c["eye"][0] + 0.05 * seq, c["eye"][1], c["eye"][2]])
+                assert await v.pump_until(lambda: v.deltas and v.deltas[-1].camera_sequence == seq, seconds=30), seq
+            await v.ws.close()
+        run(go())
+        m = job.metrics()
+        assert m["frameless_pixels_updated_total"] >= 11 * W * H, m["frameless_pixels_updated_total"]
+    finally:
+        assert job.stop() == 0
+
+
+def test_06_mpi_refuses_more_sessions_than_its_ticket_window(run_frameless):
+    r = run_frameless("serve", "--mpi", "--max-sessions", "5000", "--port", "0")
+    assert r.returncode == 2 and "--max-sessions is at most 2048" in r.stderr, r.stderr
