@@ -154,6 +154,15 @@ def print_table(result):
     print(f"connection failures: {t['connection_failures']}, close codes: {t['close_codes'] or 'none'}")
     if c["motion"] == "static":
         print("(a still camera sends no cameras: latency and oldest-camera columns need --motion orbit)")
+    s = result.get("server")
+    if s:
+        line = f"server: rendered {s['render_pixels_per_s'] / 1e6:.2f} M pixels/s"
+        if "mpi_ranks" in s:
+            per = s["mpi_bytes_per_received_pixel"]
+            line += (f" on {s['mpi_ranks']} MPI ranks; the front took in {s['mpi_bytes_per_s'] / 1e6:.1f} MB/s, "
+                     f"{s['mpi_pixels_received_per_s'] / 1e6:.2f} M pixels/s from the other ranks"
+                     f" ({per:.1f} bytes a pixel)" if per else "")
+        print(line)
 
 
 def write_csv(result, path):
@@ -196,12 +205,60 @@ def plot(results, path, seconds):
     fig.savefig(path, dpi=100)
 
 
+def read_metrics(url, token):
+    """The server's /metrics as {name: value}, or None when it cannot be read."""
+    import urllib.request
+    http = url.replace("wss://", "https://", 1).replace("ws://", "http://", 1).rsplit("/ws", 1)[0] + "/metrics"
+    request = urllib.request.Request(http, headers={"Authorization": f"Bearer {token}"} if token else {})
+    try:
+        with urllib.request.urlopen(request, timeout=10) as r:
+            values = {}
+            for line in r.read().decode().splitlines():
+                if line and not line.startswith("#"):
+                    name, value = line.rsplit(" ", 1)
+                    values[name] = float(value)
+            return values
+    except (OSError, ValueError):
+        return None
+
+
+def server_figures(before, after, seconds):
+    """What the server did in the measured window, from two reads of /metrics: its render rate
+    (every rank's, for an MPI job) and, for an MPI job, the bytes the front took in per pixel
+    another rank rendered."""
+    if not before or not after:
+        return None
+    delta = {k: after[k] - before.get(k, 0.0) for k in after}
+    out = {"render_pixels_per_s": delta.get("frameless_pixels_updated_total", 0.0) / seconds,
+           "rays_per_s": delta.get("frameless_rays_traced_total", 0.0) / seconds}
+    if "frameless_mpi_ranks" in after:
+        remote = delta.get("frameless_mpi_pixels_received_total", 0.0)
+        out.update(mpi_ranks=int(after["frameless_mpi_ranks"]),
+                   mpi_bytes_per_s=delta.get("frameless_mpi_bytes_received_total", 0.0) / seconds,
+                   mpi_pixels_received_per_s=remote / seconds,
+                   mpi_bytes_per_received_pixel=(delta.get("frameless_mpi_bytes_received_total", 0.0) / remote
+                                                 if remote else None))
+    return out
+
+
 async def run(args):
     results = []
     start = time.monotonic()
+    metrics = {}
+
+    async def read_server(at, key):
+        await asyncio.sleep(max(0.0, at - time.monotonic()))
+        metrics[key] = (time.monotonic(), await asyncio.to_thread(read_metrics, args.url, args.token))
+
+    reads = [asyncio.create_task(read_server(start + args.warmup, "before"))]
     await asyncio.gather(*(run_client(i, args, start, results) for i in range(args.clients)))
+    await reads[0]
+    await read_server(0, "after")
     # The measured window: from the end of the warm-up to the end of the run.
-    return sorted(results, key=lambda r: r["client"]), max(1e-3, time.monotonic() - start - args.warmup)
+    seconds = max(1e-3, time.monotonic() - start - args.warmup)
+    server = server_figures(metrics["before"][1], metrics["after"][1],
+                            max(1e-3, metrics["after"][0] - metrics["before"][0]))
+    return sorted(results, key=lambda r: r["client"]), seconds, server
 
 
 def main(argv=None) -> int:
@@ -235,8 +292,9 @@ def main(argv=None) -> int:
         parser.error("--rate must be in [0.1, 1000]")
     if not args.allow_remote and not is_loopback(args.url):
         parser.error(f"{args.url} is not a loopback address; pass --allow-remote to load a remote server")
-    results, seconds = asyncio.run(run(args))
+    results, seconds, server = asyncio.run(run(args))
     result = report(results, args, seconds)
+    result["server"] = server
     print_table(result)
     if args.json:
         with open(args.json, "w") as f:

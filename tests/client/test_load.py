@@ -49,6 +49,9 @@ def test_01_four_clients_for_five_seconds(server, tmp_path, mode):
     assert len(sessions) == (1 if mode == "shared" else 4)
     assert "total" in stdout and "connection failures: 0" in stdout
     assert (tmp_path / "load.png").stat().st_size > 1000
+    # The server's own figures over the window, from /metrics: it rendered while the clients orbited.
+    assert result["server"]["render_pixels_per_s"] > 0 and "mpi_ranks" not in result["server"], result["server"]
+    assert "server: rendered" in stdout
 
 
 VICTIM = """

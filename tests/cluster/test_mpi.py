@@ -14,7 +14,7 @@ import pytest
 from PIL import Image
 from websockets.asyncio.client import connect
 
-from conftest import BUILD
+from conftest import BUILD, ROOT
 from frameless_client import protocol as p
 from mpi_job import MpiServer
 
@@ -193,3 +193,21 @@ def test_05_sync_frames_complete_with_every_ranks_jobs_and_keep_completing_while
 def test_06_mpi_refuses_more_sessions_than_its_ticket_window(run_frameless):
     r = run_frameless("serve", "--mpi", "--max-sessions", "5000", "--port", "0")
     assert r.returncode == 2 and "--max-sessions is at most 2048" in r.stderr, r.stderr
+
+
+def test_07_the_load_tool_reports_every_ranks_render_rate_and_the_fronts_network_cost(tmp_path):
+    job = MpiServer(2)
+    try:
+        out = tmp_path / "load.json"
+        r = subprocess.run([str(ROOT / ".venv" / "bin" / "frameless-load"), job.ws, "--clients", "1",
+                            "--duration", "3", "--motion", "orbit", "--json", str(out)],
+                           capture_output=True, text=True, timeout=120)
+        assert r.returncode == 0, r.stdout + r.stderr
+        server = json.loads(out.read_text())["server"]
+        assert server["mpi_ranks"] == 2 and server["render_pixels_per_s"] > 0, server
+        assert server["mpi_pixels_received_per_s"] > 0, server
+        # Each pixel travels as its display word and its last sample (28 bytes), plus headers.
+        assert 28 <= server["mpi_bytes_per_received_pixel"] < 40, server
+        assert "on 2 MPI ranks" in r.stdout
+    finally:
+        assert job.stop() == 0
