@@ -11,6 +11,8 @@ namespace {
 constexpr size_t kBatchesInFlight = 4;
 constexpr size_t kBatchBytes = size_t(1) << 20;
 constexpr size_t kVersionsKept = engine::ViewControls::kCamerasKept;
+// As the delta streams' own poll (net/delta_stream.h: 8 ms), in finer steps.
+constexpr std::chrono::milliseconds kScanInterval{2};
 
 engine::ViewSettings replica_settings(engine::ViewSettings s) {
   s.reproject = false;  // the front warps, from every rank's samples
@@ -27,11 +29,17 @@ ReplicaLink::~ReplicaLink() {
 }
 
 void ReplicaLink::run(const std::atomic<bool>& stop_requested) {
+  auto next_scan = std::chrono::steady_clock::now();
   while (!stopped_ && !stop_requested.load(std::memory_order_relaxed)) {
     bool busy = receive_control();
-    busy |= send_jobs();
-    busy |= send_chunks();
-    if (!busy) std::this_thread::sleep_for(std::chrono::microseconds(500));
+    busy |= send_jobs();  // a sync job at once: the frame waits for it
+    // Chunks at most every kScanInterval: a chunk's latest pixels are what is sent, so scanning
+    // more often only adds batches (and takes a core from the render threads).
+    if (std::chrono::steady_clock::now() >= next_scan) {
+      next_scan = std::chrono::steady_clock::now() + kScanInterval;
+      send_chunks();
+    }
+    if (!busy) std::this_thread::sleep_for(std::chrono::microseconds(250));
   }
   sends_.drain(2.0);
 }
@@ -172,8 +180,9 @@ bool ReplicaLink::send_chunks() {
     ChunkBatch batch;
     batch.view = id;
     size_t bytes = 0;
+    const size_t start = r.next;  // round robin: a full batch leaves the rest for the next one
     for (size_t k = 0; k < r.chunks.size() && bytes < kBatchBytes; ++k) {
-      const size_t i = (r.next + k) % r.chunks.size();
+      const size_t i = (start + k) % r.chunks.size();
       const uint32_t c = r.chunks[i];
       const uint64_t version = fb.chunk_version(c);
       if (version == r.sent_version[i]) continue;
@@ -195,7 +204,7 @@ bool ReplicaLink::send_chunks() {
         }
       }
       bytes += chunk_wire_bytes(chunk.size);
-      r.next = i + 1;
+      r.next = (i + 1) % r.chunks.size();
     }
     if (batch.chunks.empty()) continue;
     const engine::ViewStats now = v.stats();

@@ -1,6 +1,6 @@
-"""`mpirun -n N frameless serve --mpi` on loopback, for the cluster tests: oversubscribed (ranks x
-threads may exceed the cores), Open MPI's shared-memory transport and its control channel on
-the loopback interface only."""
+"""`mpirun -n N frameless serve --mpi` on loopback, for the cluster tests and the scaling
+benchmark: oversubscribed (ranks x threads may exceed the cores), no core binding, Open MPI's
+shared-memory transport and its control channel on the loopback interface only."""
 import os
 import re
 import shutil
@@ -16,7 +16,10 @@ def mpirun_command(ranks):
     mpirun = shutil.which("mpirun")
     if not mpirun:
         raise AssertionError("mpirun missing: run deploy/install-deps.sh (openmpi-bin)")
-    return [mpirun, "-n", str(ranks), "--oversubscribe", "--mca", "btl", "self,vader",
+    # --bind-to none: Open MPI would pin each rank to one core, where its render threads, its
+    # network thread (rank 0) and its link thread then queue behind each other (measured: a
+    # client got 10 deltas a second instead of 96).
+    return [mpirun, "-n", str(ranks), "--oversubscribe", "--bind-to", "none", "--mca", "btl", "self,vader",
             "--mca", "oob_tcp_if_include", "lo", "--mca", "btl_tcp_if_include", "lo"]
 
 
