@@ -44,7 +44,7 @@ $(TSAN_BUILD)/build.ninja: CMakeLists.txt
 
 test-tsan: deps $(TSAN_BUILD)/build.ninja
 	cmake --build $(TSAN_BUILD) -j $(JOBS) --target frameless_tests
-	TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1 suppressions=$(CURDIR)/tests/tsan.supp" $(TSAN_BUILD)/bin/frameless_tests --gtest_filter='Engine*:Frameless*:Reprojection*:CameraMailbox*:SessionTest*:DeltaStream.Geometry*'
+	TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1 suppressions=$(CURDIR)/tests/tsan.supp" $(TSAN_BUILD)/bin/frameless_tests --gtest_filter='Engine*:Frameless*:Reprojection*:CameraMailbox*:SessionTest*:DeltaStream.Geometry*:RenderSlots*'
 
 # Every unit test again under AddressSanitizer, UndefinedBehaviorSanitizer and LeakSanitizer
 # (clang; make test runs this too), in the build that also holds the libFuzzer targets.
@@ -54,12 +54,12 @@ $(ASAN_BUILD)/build.ninja: CMakeLists.txt
 	CC=clang CXX=clang++ cmake -S . -B $(ASAN_BUILD) -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DFRAMELESS_SANITIZE=ON -DFRAMELESS_FUZZ=ON
 
 test-asan: deps $(ASAN_BUILD)/build.ninja
-	cmake --build $(ASAN_BUILD) -j $(JOBS) --target frameless_tests fuzz_client_message fuzz_delta fuzz_scene
+	cmake --build $(ASAN_BUILD) -j $(JOBS) --target frameless_tests fuzz_client_message fuzz_delta fuzz_scene fuzz_cluster_wire
 	ASAN_OPTIONS="detect_leaks=1" UBSAN_OPTIONS="halt_on_error=1 print_stacktrace=1" \
 	  LSAN_OPTIONS="suppressions=$(CURDIR)/tests/lsan.supp print_suppressions=0" \
 	  $(ASAN_BUILD)/bin/frameless_tests --gtest_brief=1
 
 # Each libFuzzer target for FUZZ_SECONDS from its seed corpus (tests/fuzz/corpus/).
 fuzz: deps $(ASAN_BUILD)/build.ninja
-	cmake --build $(ASAN_BUILD) -j $(JOBS) --target fuzz_client_message fuzz_delta fuzz_scene
+	cmake --build $(ASAN_BUILD) -j $(JOBS) --target fuzz_client_message fuzz_delta fuzz_scene fuzz_cluster_wire
 	tests/fuzz/run.sh $(ASAN_BUILD)/bin $(FUZZ_SECONDS)

@@ -125,6 +125,8 @@ add_executable(frameless_tests
   engine/camera_mailbox_test.cpp
   engine/reprojection_test.cpp
   engine/sample_priority_test.cpp
+  engine/render_slots_test.cpp
+  cluster/wire_test.cpp
   scene/dynamic_objects_test.cpp
   scene/spline_test.cpp
   scene/isosurface_test.cpp
@@ -148,7 +150,7 @@ gtest_discover_tests(frameless_tests DISCOVERY_TIMEOUT 60)
 
 # libFuzzer targets (make fuzz): each links the core with the fuzzer's main.
 if(FRAMELESS_FUZZ)
-  foreach(target fuzz_client_message fuzz_delta fuzz_scene)
+  foreach(target fuzz_client_message fuzz_delta fuzz_scene fuzz_cluster_wire)
     add_executable(${target} fuzz/${target}.cpp)
     target_link_libraries(${target} PRIVATE frameless_core frameless_warnings)
     target_link_options(${target} PRIVATE -fsanitize=fuzzer)

@@ -1,5 +1,7 @@
 #include "cluster/front_link.h"
 
+#include <pthread.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -66,6 +68,7 @@ std::shared_ptr<engine::View> FrontLink::find(uint64_t id) const {
 }
 
 void FrontLink::run() {
+  pthread_setname_np(pthread_self(), "mpi-front-link");
   while (!quit_.load(std::memory_order_relaxed)) {
     bool busy = track_views();
     busy |= tell_frames();

@@ -1,6 +1,9 @@
 #include "engine/engine.h"
 
+#include <pthread.h>
+
 #include <algorithm>
+#include <string>
 
 #include "util/check.h"
 
@@ -98,6 +101,8 @@ void Engine::park(int index, std::unique_lock<std::mutex>& lock) {
 }
 
 void Engine::run(int index) {
+  // Named for top -H and perf: which thread renders and which serves.
+  pthread_setname_np(pthread_self(), ("render-" + std::to_string(first_slot_ + index)).substr(0, 15).c_str());
   std::vector<std::shared_ptr<View>> views;
   uint64_t seen = UINT64_MAX;
   while (!quit_.load(std::memory_order_relaxed)) {

@@ -9,7 +9,7 @@ bin=${1:?BIN_DIR}
 seconds=${2:?SECONDS_PER_TARGET}
 shift 2
 targets=("$@")
-[ ${#targets[@]} -gt 0 ] || targets=(fuzz_client_message fuzz_delta fuzz_scene)
+[ ${#targets[@]} -gt 0 ] || targets=(fuzz_client_message fuzz_delta fuzz_scene fuzz_cluster_wire)
 here=$(cd "$(dirname "$0")" && pwd)
 artifacts=$(cd "$bin/.." && pwd)/fuzz-artifacts
 mkdir -p "$artifacts"
