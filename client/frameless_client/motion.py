@@ -17,7 +17,9 @@ at each tick (warp.py; it asks the server for geometry): the deltas it received 
 after the run and each tick's frame is warped to that tick's camera, as a GPU would at display
 time, so the warp's cost on this CPU does not slow the run itself. With `predict=true` besides,
 the client sends the camera of each tick extrapolated along the path's motion so far by the
-measured age of what it shows (camera_prediction.py), and still warps to the tick's own camera."""
+measured age of what it shows (camera_prediction.py), and still warps to the tick's own camera.
+Keys `serve.NAME=VALUE` start that variant's server with `--NAME VALUE` (e.g.
+`serve.chunk-size=64`, `serve.chunk-order=per-pass`)."""
 from __future__ import annotations
 
 import argparse
@@ -143,9 +145,9 @@ def process_cpu_seconds(pid: int) -> float:
 
 
 class Server:
-    def __init__(self, binary, mode, width, height, threads, scene):
+    def __init__(self, binary, mode, width, height, threads, scene, serve_options=()):
         args = [binary, "serve", "--port", "0", "--bind", "127.0.0.1", "--mode", mode, "--width", str(width),
-                "--height", str(height), "--threads", str(threads)]
+                "--height", str(height), "--threads", str(threads), *serve_options]
         if scene:
             args.append(scene)
         # Its log goes to a file: a pipe nobody reads could fill and stall the server.
@@ -226,8 +228,14 @@ class RunResult:
     strip: list           # (tick, displayed) kept for the picture
 
 
+def serve_options(variant: dict) -> list:
+    """A variant's `serve.NAME=VALUE` keys as `serve --NAME VALUE` options (what the server is
+    started with, e.g. serve.chunk-size=64); the other keys are client settings."""
+    return [a for k, v in variant.items() if k.startswith("serve.") for a in (f"--{k[6:]}", str(v))]
+
+
 async def run_once(binary, path: CameraPath, mode, variant, args, gold, scene_start, strip_ticks) -> RunResult:
-    server = Server(binary, mode, args.width, args.height, args.threads, path.scene)
+    server = Server(binary, mode, args.width, args.height, args.threads, path.scene, serve_options(variant))
     try:
         return await _drive(server, path, variant, args, gold, scene_start, strip_ticks)
     finally:
@@ -254,7 +262,7 @@ def replay_warped(recorded: list, ticks: list, path: CameraPath, moving: int, wi
 
 async def _drive(server, path, variant, args, gold, scene_start, strip_ticks) -> RunResult:
     moving = gold.shape[0] - 1 - args.hold_ticks
-    variant = dict(variant)
+    variant = {k: v for k, v in variant.items() if not k.startswith("serve.")}
     client_warp = bool(variant.pop("client_warp", False))
     # A client that predicts its camera (only a warping one should).
     predictor = camera_prediction.CameraPredictor() if variant.pop("predict", False) else None
@@ -350,7 +358,12 @@ def parse_variant(text: str) -> tuple[str, dict]:
     settings = {}
     for item in filter(None, members.split(",")):
         key, _, value = item.partition("=")
-        settings[key] = json.loads(value)
+        try:
+            settings[key] = json.loads(value)
+        except json.JSONDecodeError:
+            if not key.startswith("serve."):
+                raise
+            settings[key] = value  # a serve option's word, e.g. serve.chunk-order=per-pass
     return name, settings
 
 

@@ -135,6 +135,7 @@ std::string encode_control(const ControlMessage& m) {
       j["chunk_size"] = c.chunk_size;
       j["seed"] = c.seed;
       j["rest"] = c.rest_when_converged;
+      j["reshuffle"] = c.reshuffle_each_pass;
       j["clock"] = c.clock_start;
       j["settings"] = settings_json(c.settings);
       j["camera"] = camera_json(c.camera);
@@ -192,6 +193,7 @@ ControlMessage decode_control(std::string_view text) {
           throw WireError("control: size out of range");
         c.seed = j.at("seed").get<uint64_t>();
         c.rest_when_converged = j.at("rest").get<bool>();
+        c.reshuffle_each_pass = j.at("reshuffle").get<bool>();
         c.clock_start = j.at("clock").get<float>();
         c.settings = to_settings(j.at("settings"));
         c.camera = to_camera(j.at("camera"));

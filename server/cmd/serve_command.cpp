@@ -34,6 +34,8 @@ struct ServeArguments {
   int width = 0;   // 0: the scene's render size
   int height = 0;
   std::string mode = "frameless";
+  int chunk_size = 256;
+  std::string chunk_order = "static";
   std::string web_root = std::string(FRAMELESS_SOURCE_DIR) + "/client/web";
   std::string vendor_root = std::string(FRAMELESS_SOURCE_DIR) + "/node_modules";
   std::vector<std::string> allow_origins;
@@ -94,6 +96,8 @@ int run_serve(ServeArguments& a, cluster::MpiJob* job = nullptr, engine::RenderS
   options.web_root = a.web_root;
   options.vendor_root = a.vendor_root;
   options.defaults.mode = a.mode == "sync" ? engine::Mode::sync : engine::Mode::frameless;
+  options.defaults.chunk_size = a.chunk_size;
+  options.defaults.reshuffle_each_pass = a.chunk_order == "per-pass";
   options.limits = a.limits;
   options.limits.max_view_memory_bytes = a.max_view_memory_mib << 20;
   options.access.allowed_origins = a.allow_origins;
@@ -181,6 +185,14 @@ Action add_serve_command(CLI::App& app) {
       ->check(CLI::Range(net::kMinSize, net::kMaxHeight))
       ->default_str("");
   c->add_option("--mode", a->mode, "frameless or sync")->check(CLI::IsMember({"frameless", "sync"}));
+  c->add_option("--chunk-size", a->chunk_size,
+                "Frameless: pixels per chunk of the Hilbert curve (a power of 4 is a square tile: 64 is 8x8, 256 "
+                "16x16); deltas keep 16x16 tiles")
+      ->check(CLI::Range(16, 4096));
+  c->add_option("--chunk-order", a->chunk_order,
+                "Frameless: static (each thread's chunks in one random order forever) or per-pass (a fresh "
+                "random order every pass)")
+      ->check(CLI::IsMember({"static", "per-pass"}));
   add_shadow_options(c, a->overrides);
   c->add_option("--web-root", a->web_root, "Folder of the browser client");
   c->add_option("--vendor-root", a->vendor_root, "Folder of the npm packages the browser client imports");

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstring>
 #include <thread>
@@ -389,6 +390,50 @@ TEST(Frameless, ChunkVersionsTellWhatChanged) {
   }
   EXPECT_EQ(changed, 1u) << "64 pixels lie in the first chunk of its permutation";
   EXPECT_EQ(view.chunk_version(parts[0].chunks[0]), 1u);
+}
+
+}  // namespace
+}  // namespace frameless::engine
+
+namespace frameless::engine {
+namespace {
+
+// The chunks one thread's passes visit, in order, each pass as a list: a 64x64 View (16 whole
+// 16x16 chunks) rendered by hand one chunk a quantum (no Engine), the order read off the versions.
+std::vector<std::vector<uint32_t>> visit_orders(bool reshuffle, int passes) {
+  ViewConfig c = config(Mode::frameless, 64, 64);
+  c.rest_when_converged = false;
+  c.reshuffle_each_pass = reshuffle;
+  c.settings.camera_pickup_fraction = 1.0f;
+  View view(default_scene(), c, 1);
+  const uint32_t chunks = uint32_t(view.layout().chunks.size());
+  std::vector<std::vector<uint32_t>> orders(static_cast<size_t>(passes));
+  for (auto& order : orders)
+    for (uint32_t q = 0; q < chunks; ++q) {
+      std::vector<uint64_t> before(chunks);
+      for (uint32_t k = 0; k < chunks; ++k) before[k] = view.chunk_version(k);
+      view.render_quantum(0, 256);  // exactly one chunk
+      for (uint32_t k = 0; k < chunks; ++k)
+        if (view.chunk_version(k) != before[k]) order.push_back(k);
+    }
+  return orders;
+}
+
+TEST(Frameless, ChunksMayBeVisitedInAFreshRandomOrderEveryPass) {
+  const auto fixed = visit_orders(false, 3);
+  const auto fresh = visit_orders(true, 3);
+  for (const auto& orders : {fixed, fresh})
+    for (const auto& order : orders) {
+      std::vector<uint32_t> sorted = order;
+      std::sort(sorted.begin(), sorted.end());
+      ASSERT_EQ(std::adjacent_find(sorted.begin(), sorted.end()), sorted.end()) << "a chunk twice in one pass";
+      ASSERT_EQ(sorted.size(), 16u) << "every chunk once a pass, one a quantum";
+    }
+  EXPECT_EQ(fixed[0], fixed[1]) << "one permutation forever (the paper's)";
+  EXPECT_EQ(fixed[1], fixed[2]);
+  EXPECT_EQ(fresh[0], fixed[0]) << "the first pass is the static permutation";
+  EXPECT_NE(fresh[1], fresh[0]) << "a fresh order the next pass";
+  EXPECT_NE(fresh[2], fresh[1]);
 }
 
 }  // namespace

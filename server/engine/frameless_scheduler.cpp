@@ -35,10 +35,12 @@ size_t FramelessScheduler::bytes_per_pixel() {
 }
 
 FramelessScheduler::FramelessScheduler(const RenderTarget& target, int threads, uint64_t seed,
-                                       bool rest_when_converged, int first_local, int local_count)
+                                       bool rest_when_converged, int first_local, int local_count,
+                                       bool reshuffle_each_pass)
     : Scheduler(threads),
       target_(target),
       rest_when_converged_(rest_when_converged),
+      reshuffle_each_pass_(reshuffle_each_pass),
       workers_(size_t(threads)),
       points_(size_t(target.layout.width) * size_t(target.layout.height)),
       reprojector_(target.layout.width, target.layout.height),
@@ -59,6 +61,8 @@ FramelessScheduler::FramelessScheduler(const RenderTarget& target, int threads, 
     }
     w.span_begin.push_back(uint32_t(w.pixels.size()));
     w.span_oldest.assign(w.span_chunk.size(), 0);
+    for (uint32_t s = 0; s < w.span_chunk.size(); ++s) w.visit.push_back(s);
+    w.order_random.reseed(seed, t + 1);
     w.state.resize(w.pixels.size());
     w.slots.reserve(w.pixels.size());
     for (uint32_t p : w.pixels) w.slots.push_back(target.framebuffer.slot(p));
@@ -244,7 +248,13 @@ uint64_t FramelessScheduler::render_quantum(int thread, uint32_t max_pixels) {
     span_touched = true;
     if (w.cursor == span_end) {
       close_span(true);
-      if (++w.span + 1 == w.span_begin.size()) w.span = 0, w.cursor = 0;  // a pass is complete
+      if (++w.visit_index == w.visit.size()) {  // a pass is complete
+        w.visit_index = 0;
+        if (reshuffle_each_pass_)  // Fisher-Yates with the thread's own generator
+          for (size_t i = w.visit.size(); i > 1; --i) std::swap(w.visit[i - 1], w.visit[w.order_random.next() % i]);
+      }
+      w.span = w.visit[w.visit_index];
+      w.cursor = w.span_begin[w.span];
       w.pass_oldest = sequence;
     }
   }

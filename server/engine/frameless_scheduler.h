@@ -16,6 +16,7 @@
 #include "engine/reprojection.h"
 #include "engine/sample_priority.h"
 #include "engine/scheduler.h"
+#include "util/splitmix64.h"
 
 namespace frameless::engine {
 
@@ -50,7 +51,7 @@ class FramelessScheduler final : public Scheduler {
   // threads: the render slots the pixels are dealt to; pixel state is kept for the local_count
   // slots from first_local only (an MPI rank renders only its own; -1: all).
   FramelessScheduler(const RenderTarget& target, int threads, uint64_t seed, bool rest_when_converged = true,
-                     int first_local = 0, int local_count = -1);
+                     int first_local = 0, int local_count = -1, bool reshuffle_each_pass = false);
 
   uint64_t render_quantum(int thread, uint32_t max_pixels) override;
   bool resting(int thread) const override;
@@ -77,6 +78,9 @@ class FramelessScheduler final : public Scheduler {
     size_t hot_cursor = 0;  // the hot sweep's position in pixels
     uint64_t pixels_with_camera = 0;  // of its pass, traced since it last picked up a camera
     size_t span = 0;
+    std::vector<uint32_t> visit;  // the spans in the order this pass visits them
+    size_t visit_index = 0;       // span == visit[visit_index]
+    SplitMix64 order_random;      // the next pass's order (reshuffle_each_pass)
     uint32_t pass_oldest = 0;  // the oldest camera used so far in this pass over the current span
     uint64_t camera_version = UINT64_MAX, settings_version = UINT64_MAX;
     CameraState camera_state;
@@ -89,6 +93,7 @@ class FramelessScheduler final : public Scheduler {
 
   RenderTarget target_;
   bool rest_when_converged_;
+  bool reshuffle_each_pass_;
   std::vector<Worker> workers_;
   PointCache points_;
   Reprojector reprojector_;

@@ -18,7 +18,8 @@ View::View(std::shared_ptr<const Scene> scene, const ViewConfig& config, int thr
   const RenderTarget target{*scene_, controls_, framebuffer_, layout_};
   if (mode_ == Mode::frameless)
     scheduler_ = std::make_unique<FramelessScheduler>(target, threads, config.seed, config.rest_when_converged,
-                                                      first_local, local_count < 0 ? threads : local_count);
+                                                      first_local, local_count < 0 ? threads : local_count,
+                                                      config.reshuffle_each_pass);
   else
     scheduler_ = std::make_unique<SyncScheduler>(target, threads, config.camera, config.settings,
                                                  config.rest_when_converged, config.sync_cluster);

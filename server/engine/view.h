@@ -32,6 +32,9 @@ struct ViewConfig {
   int height = 512;
   int chunk_size = 256;  // pixels per chunk along the Hilbert curve (a 16x16 square on 2^k images)
   uint64_t seed = 1;     // of the chunk permutations
+  // Frameless: each thread visits its chunks in a fresh random order every pass, rather than in
+  // one permutation forever (section 2.2's order; the motion-quality issue's lever 3).
+  bool reshuffle_each_pass = false;
   // Stop rendering once the picture cannot change (until the controls do). Off for benchmarks,
   // which measure how fast the threads render, not what a still picture costs.
   bool rest_when_converged = true;

@@ -99,6 +99,8 @@ std::optional<std::string> Session::request_view(const ViewRequest& request) {
   config.height = request.height;
   config.settings = settings_;
   config.camera = camera_;
+  config.chunk_size = context_.defaults.chunk_size;
+  config.reshuffle_each_pass = context_.defaults.reshuffle_each_pass;
   ViewBuilder* builder = &context_.builder;
   builder->build(request.scene->scene, config,
                  [weak = weak_from_this(), builder, request](std::shared_ptr<engine::View> v) {

@@ -47,6 +47,9 @@ struct SessionDefaults {
   int width = 1280;
   int height = 720;
   engine::ViewSettings settings;
+  // Frameless pixel distribution (serve --chunk-size, --chunk-order).
+  int chunk_size = 256;
+  bool reshuffle_each_pass = false;
 };
 
 // Bytes that all Views may take together; sessions reserve before they build.

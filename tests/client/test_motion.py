@@ -99,3 +99,11 @@ def test_07_a_short_run_through_the_service_reports_every_figure(tmp_path):
         assert report["paths"]["rest"]["configurations"][key]["rms"]["p95"] == 0.0, key
     # A predicting client sends its real camera once the motion stops: the picture settles on it.
     assert orbit["configurations"]["frameless+predict"]["settle_s"] is not None, orbit["configurations"]["frameless+predict"]
+
+
+def test_08_a_variant_may_start_its_server_with_serve_options():
+    name, settings = motion.parse_variant("fresh:serve.chunk-order=per-pass,serve.chunk-size=64,client_warp=true")
+    assert name == "fresh" and settings == {"serve.chunk-order": "per-pass", "serve.chunk-size": 64, "client_warp": True}
+    assert motion.serve_options(settings) == ["--chunk-order", "per-pass", "--chunk-size", "64"]
+    with pytest.raises(ValueError):
+        motion.parse_variant("bad:alpha=half")  # a client setting must be JSON
