@@ -136,6 +136,7 @@ std::string encode_control(const ControlMessage& m) {
       j["seed"] = c.seed;
       j["rest"] = c.rest_when_converged;
       j["reshuffle"] = c.reshuffle_each_pass;
+      j["coarse"] = c.coarse_while_moving;
       j["clock"] = c.clock_start;
       j["settings"] = settings_json(c.settings);
       j["camera"] = camera_json(c.camera);
@@ -194,6 +195,7 @@ ControlMessage decode_control(std::string_view text) {
         c.seed = j.at("seed").get<uint64_t>();
         c.rest_when_converged = j.at("rest").get<bool>();
         c.reshuffle_each_pass = j.at("reshuffle").get<bool>();
+        c.coarse_while_moving = j.at("coarse").get<bool>();
         c.clock_start = j.at("clock").get<float>();
         c.settings = to_settings(j.at("settings"));
         c.camera = to_camera(j.at("camera"));

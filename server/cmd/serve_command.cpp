@@ -36,6 +36,7 @@ struct ServeArguments {
   std::string mode = "frameless";
   int chunk_size = 256;
   std::string chunk_order = "static";
+  bool coarse_while_moving = false;
   std::string web_root = std::string(FRAMELESS_SOURCE_DIR) + "/client/web";
   std::string vendor_root = std::string(FRAMELESS_SOURCE_DIR) + "/node_modules";
   std::vector<std::string> allow_origins;
@@ -98,6 +99,7 @@ int run_serve(ServeArguments& a, cluster::MpiJob* job = nullptr, engine::RenderS
   options.defaults.mode = a.mode == "sync" ? engine::Mode::sync : engine::Mode::frameless;
   options.defaults.chunk_size = a.chunk_size;
   options.defaults.reshuffle_each_pass = a.chunk_order == "per-pass";
+  options.defaults.coarse_while_moving = a.coarse_while_moving;
   options.limits = a.limits;
   options.limits.max_view_memory_bytes = a.max_view_memory_mib << 20;
   options.access.allowed_origins = a.allow_origins;
@@ -193,6 +195,9 @@ Action add_serve_command(CLI::App& app) {
                 "Frameless: static (each thread's chunks in one random order forever) or per-pass (a fresh "
                 "random order every pass)")
       ->check(CLI::IsMember({"static", "per-pass"}));
+  c->add_flag("--coarse-while-moving", a->coarse_while_moving,
+              "Frameless: while the camera moves, trace one pixel of each 2x2 block and show it on all four "
+              "(passes four times as fast), refining once the camera stands");
   add_shadow_options(c, a->overrides);
   c->add_option("--web-root", a->web_root, "Folder of the browser client");
   c->add_option("--vendor-root", a->vendor_root, "Folder of the npm packages the browser client imports");

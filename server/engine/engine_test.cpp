@@ -438,3 +438,59 @@ TEST(Frameless, ChunksMayBeVisitedInAFreshRandomOrderEveryPass) {
 
 }  // namespace
 }  // namespace frameless::engine
+
+namespace frameless::engine {
+namespace {
+
+// Renders the View by hand (one thread, no Engine) until it rests; false after `limit` quanta.
+bool render_until_rest(View& view, int limit = 100000) {
+  for (int i = 0; i < limit; ++i)
+    if (view.render_quantum(0, 256) == 0 && view.resting(0)) return true;
+  return false;
+}
+
+TEST(Frameless, CoarsePassesWhileTheCameraMovesThenEveryPixelRefinedBeforeRest) {
+  const int w = 63, h = 47;  // odd: blocks cut at the right and bottom edges
+  ViewConfig c = config(Mode::frameless, w, h);
+  c.coarse_while_moving = true;
+  c.settings.reproject = false;
+  View view(default_scene(), c, 1);
+  CameraSpec moved = default_scene()->camera;
+  moved.eye.x += 0.3f;
+  view.set_camera({moved, 1});
+  // A coarse pass: a quarter of the pixels traced, each shown on its 2x2 block.
+  uint64_t traced = 0;
+  while (traced < uint64_t((w + 1) / 2) * uint64_t((h + 1) / 2)) traced += view.render_quantum(0, 64);
+  EXPECT_EQ(view.stats().pixels, traced);
+  const std::vector<uint32_t> image = view.read_image();
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x)
+      ASSERT_EQ(image[size_t(y * w + x)], image[size_t((y & ~1) * w + (x & ~1))]) << x << "," << y;
+  // The camera now stands: it refines every pixel before it rests, to the still image exactly.
+  ASSERT_TRUE(render_until_rest(view));
+  EXPECT_EQ(count_differences(view.read_image(), still_rgba(moved, w, h)), 0u);
+}
+
+TEST(Frameless, AFreshOrderEveryPassStillRestsOnlyOnceEveryPixelShowsTheNewCamera) {
+  const int w = 64, h = 64;
+  ViewConfig c = config(Mode::frameless, w, h);
+  c.reshuffle_each_pass = true;
+  c.settings.reproject = false;
+  View view(default_scene(), c, 1);
+  ASSERT_TRUE(render_until_rest(view));
+  CameraSpec moved = default_scene()->camera;
+  for (int change = 1; change <= 6; change += 2) {
+    // A camera change in the middle of a pass (5 of its 16 chunks done with the camera before):
+    // the rest of that pass, then a pass in a new order, before every chunk shows this camera.
+    moved.eye.x += 0.2f;
+    view.set_camera({moved, uint32_t(change)});
+    for (int q = 0; q < 5; ++q) view.render_quantum(0, 256);
+    moved.eye.y += 0.1f;
+    view.set_camera({moved, uint32_t(change + 1)});
+    ASSERT_TRUE(render_until_rest(view));
+    EXPECT_EQ(count_differences(view.read_image(), still_rgba(moved, w, h)), 0u) << "change " << change;
+  }
+}
+
+}  // namespace
+}  // namespace frameless::engine

@@ -36,11 +36,12 @@ size_t FramelessScheduler::bytes_per_pixel() {
 
 FramelessScheduler::FramelessScheduler(const RenderTarget& target, int threads, uint64_t seed,
                                        bool rest_when_converged, int first_local, int local_count,
-                                       bool reshuffle_each_pass)
+                                       bool reshuffle_each_pass, bool coarse_while_moving)
     : Scheduler(threads),
       target_(target),
       rest_when_converged_(rest_when_converged),
       reshuffle_each_pass_(reshuffle_each_pass),
+      coarse_while_moving_(coarse_while_moving),
       workers_(size_t(threads)),
       points_(size_t(target.layout.width) * size_t(target.layout.height)),
       reprojector_(target.layout.width, target.layout.height),
@@ -119,6 +120,7 @@ uint64_t FramelessScheduler::render_quantum(int thread, uint32_t max_pixels) {
       !rest_when_converged_) {
     w.settings_version = settings_version;
     w.unchanged_pixels = 0;
+    if (reshuffle_each_pass_ || coarse_while_moving_) w.counting_from_boundary = false;
     w.resting.store(false, std::memory_order_relaxed);
   }
   const ViewSettings s = controls.settings();
@@ -226,6 +228,7 @@ uint64_t FramelessScheduler::render_quantum(int thread, uint32_t max_pixels) {
   };
 
   uint32_t done = 0;
+  uint32_t done_before_boundary = 0;  // of done, traced before the pass boundary counting started at
   bool span_touched = false;
   auto close_span = [&](bool whole) {
     const uint32_t oldest = std::min(w.pass_oldest, whole ? w.pass_oldest : w.span_oldest[w.span]);
@@ -238,12 +241,45 @@ uint64_t FramelessScheduler::render_quantum(int thread, uint32_t max_pixels) {
 
   uint32_t pos[kPacketSize];
   const size_t packet_pixels = s.jitter ? kPacketSize / 2 : kPacketSize;
-  while (done < budget) {
+  // Coarse while the camera has not stood for a quarter pass (one coarse pass): only the pixel
+  // at the even corner of each 2x2 block is traced, and shown (with its sample) on all four.
+  const bool coarse = coarse_while_moving_ && w.pixels_with_camera < w.pixels.size() / 4;
+  const uint32_t H = uint32_t(target_.layout.height);
+  auto splat = [&](const uint32_t* at, size_t group) {
+    for (size_t k = 0; k < group; ++k) {
+      const uint32_t p = w.pixels[at[k]], x = p % uint32_t(W), y = p / uint32_t(W);
+      const uint32_t rgba = fb.load(0, w.slots[at[k]]);
+      glm::vec3 point;
+      uint32_t kind = 0, sample = 0;
+      points_.load(p, point, kind, sample);
+      const uint32_t camera_version = points_.camera(p);
+      for (auto [dx, dy] : {std::pair{1u, 0u}, {0u, 1u}, {1u, 1u}}) {
+        if (x + dx >= uint32_t(W) || y + dy >= H) continue;
+        const uint32_t q = (y + dy) * uint32_t(W) + x + dx;  // in the same square chunk: this thread's
+        points_.store(q, point, kind, sample, camera_version);
+        fb.store_release(fb.slot(q), rgba);
+      }
+    }
+  };
+  uint32_t walked = 0;  // coarse: pixels passed over, so a quantum ends even where none is traced
+  while (done < budget && walked < budget * 4) {
     const size_t span_end = w.span_begin[w.span + 1];
-    const size_t group = std::min<size_t>(packet_pixels, span_end - w.cursor);
-    for (size_t k = 0; k < group; ++k) pos[k] = uint32_t(w.cursor + k);
-    trace_group(pos, group, false);
-    w.cursor += group;
+    size_t group = 0;
+    if (coarse) {
+      size_t c = w.cursor;
+      for (; c < span_end && group < packet_pixels; ++c) {
+        const uint32_t p = w.pixels[c];
+        if ((p % uint32_t(W)) % 2 == 0 && (p / uint32_t(W)) % 2 == 0) pos[group++] = uint32_t(c);
+      }
+      walked += uint32_t(c - w.cursor);
+      if (group) trace_group(pos, group, false), splat(pos, group);
+      w.cursor = c;
+    } else {
+      group = std::min<size_t>(packet_pixels, span_end - w.cursor);
+      for (size_t k = 0; k < group; ++k) pos[k] = uint32_t(w.cursor + k);
+      trace_group(pos, group, false);
+      w.cursor += group;
+    }
     done += uint32_t(group);
     span_touched = true;
     if (w.cursor == span_end) {
@@ -252,6 +288,11 @@ uint64_t FramelessScheduler::render_quantum(int thread, uint32_t max_pixels) {
         w.visit_index = 0;
         if (reshuffle_each_pass_)  // Fisher-Yates with the thread's own generator
           for (size_t i = w.visit.size(); i > 1; --i) std::swap(w.visit[i - 1], w.visit[w.order_random.next() % i]);
+        if (!w.counting_from_boundary && !coarse) {
+          w.counting_from_boundary = true;
+          w.unchanged_pixels = 0;
+          done_before_boundary = done;
+        }
       }
       w.span = w.visit[w.visit_index];
       w.cursor = w.span_begin[w.span];
@@ -302,7 +343,8 @@ uint64_t FramelessScheduler::render_quantum(int thread, uint32_t max_pixels) {
     flush();
     publish_hot_span();
   }
-  w.unchanged_pixels += done;
+  // Coarse traces never count toward convergence: every pixel must be traced itself.
+  if (w.counting_from_boundary && !coarse) w.unchanged_pixels += done - done_before_boundary;
   w.pixels_with_camera += done;
   count(thread, context.counts, done + hot_done);
   counters(thread).prioritized.fetch_add(hot_done, std::memory_order_relaxed);

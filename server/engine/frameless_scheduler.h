@@ -51,7 +51,8 @@ class FramelessScheduler final : public Scheduler {
   // threads: the render slots the pixels are dealt to; pixel state is kept for the local_count
   // slots from first_local only (an MPI rank renders only its own; -1: all).
   FramelessScheduler(const RenderTarget& target, int threads, uint64_t seed, bool rest_when_converged = true,
-                     int first_local = 0, int local_count = -1, bool reshuffle_each_pass = false);
+                     int first_local = 0, int local_count = -1, bool reshuffle_each_pass = false,
+                     bool coarse_while_moving = false);
 
   uint64_t render_quantum(int thread, uint32_t max_pixels) override;
   bool resting(int thread) const override;
@@ -86,6 +87,9 @@ class FramelessScheduler final : public Scheduler {
     CameraState camera_state;
     std::optional<Camera> camera;
     uint64_t unchanged_pixels = 0;  // traced since the controls last changed
+    // With a fresh order each pass or coarse passes, consecutive traces cover every pixel only
+    // from a pass's start: unchanged_pixels counts from the first pass boundary after a change.
+    bool counting_from_boundary = true;
     std::atomic<bool> resting{false};
   };
 
@@ -94,6 +98,7 @@ class FramelessScheduler final : public Scheduler {
   RenderTarget target_;
   bool rest_when_converged_;
   bool reshuffle_each_pass_;
+  bool coarse_while_moving_;  // square chunks only: a 2x2 block never leaves its chunk
   std::vector<Worker> workers_;
   PointCache points_;
   Reprojector reprojector_;

@@ -4,6 +4,13 @@
 
 namespace frameless::engine {
 
+namespace {
+bool is_power_of_4(int n) {
+  while (n > 1 && n % 4 == 0) n /= 4;
+  return n == 1;
+}
+}  // namespace
+
 const char* to_string(Mode mode) { return mode == Mode::frameless ? "frameless" : "sync"; }
 
 View::View(std::shared_ptr<const Scene> scene, const ViewConfig& config, int threads, int first_local, int local_count)
@@ -19,7 +26,8 @@ View::View(std::shared_ptr<const Scene> scene, const ViewConfig& config, int thr
   if (mode_ == Mode::frameless)
     scheduler_ = std::make_unique<FramelessScheduler>(target, threads, config.seed, config.rest_when_converged,
                                                       first_local, local_count < 0 ? threads : local_count,
-                                                      config.reshuffle_each_pass);
+                                                      config.reshuffle_each_pass,
+                                                      config.coarse_while_moving && is_power_of_4(config.chunk_size));
   else
     scheduler_ = std::make_unique<SyncScheduler>(target, threads, config.camera, config.settings,
                                                  config.rest_when_converged, config.sync_cluster);

@@ -35,6 +35,9 @@ struct ViewConfig {
   // Frameless: each thread visits its chunks in a fresh random order every pass, rather than in
   // one permutation forever (section 2.2's order; the motion-quality issue's lever 3).
   bool reshuffle_each_pass = false;
+  // Frameless, square chunks: while the camera has not stood for a pass, trace one pixel of each
+  // 2x2 block and show it on all four (a pass in a quarter of the time), then refine (lever 6).
+  bool coarse_while_moving = false;
   // Stop rendering once the picture cannot change (until the controls do). Off for benchmarks,
   // which measure how fast the threads render, not what a still picture costs.
   bool rest_when_converged = true;

@@ -101,6 +101,7 @@ std::optional<std::string> Session::request_view(const ViewRequest& request) {
   config.camera = camera_;
   config.chunk_size = context_.defaults.chunk_size;
   config.reshuffle_each_pass = context_.defaults.reshuffle_each_pass;
+  config.coarse_while_moving = context_.defaults.coarse_while_moving;
   ViewBuilder* builder = &context_.builder;
   builder->build(request.scene->scene, config,
                  [weak = weak_from_this(), builder, request](std::shared_ptr<engine::View> v) {

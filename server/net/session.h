@@ -50,6 +50,7 @@ struct SessionDefaults {
   // Frameless pixel distribution (serve --chunk-size, --chunk-order).
   int chunk_size = 256;
   bool reshuffle_each_pass = false;
+  bool coarse_while_moving = false;  // serve --coarse-while-moving
 };
 
 // Bytes that all Views may take together; sessions reserve before they build.
