@@ -231,7 +231,11 @@ class RunResult:
 def serve_options(variant: dict) -> list:
     """A variant's `serve.NAME=VALUE` keys as `serve --NAME VALUE` options (what the server is
     started with, e.g. serve.chunk-size=64); the other keys are client settings."""
-    return [a for k, v in variant.items() if k.startswith("serve.") for a in (f"--{k[6:]}", str(v))]
+    out = []
+    for k, v in variant.items():
+        if k.startswith("serve."):
+            out += [f"--{k[6:]}"] if v is True else [] if v is False else [f"--{k[6:]}", str(v)]  # true: a flag
+    return out
 
 
 async def run_once(binary, path: CameraPath, mode, variant, args, gold, scene_start, strip_ticks) -> RunResult:

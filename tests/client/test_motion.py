@@ -105,5 +105,7 @@ def test_08_a_variant_may_start_its_server_with_serve_options():
     name, settings = motion.parse_variant("fresh:serve.chunk-order=per-pass,serve.chunk-size=64,client_warp=true")
     assert name == "fresh" and settings == {"serve.chunk-order": "per-pass", "serve.chunk-size": 64, "client_warp": True}
     assert motion.serve_options(settings) == ["--chunk-order", "per-pass", "--chunk-size", "64"]
+    _, flags = motion.parse_variant("coarse:serve.coarse-while-moving=true,serve.other=false")
+    assert motion.serve_options(flags) == ["--coarse-while-moving"], "true is a flag, false leaves it out"
     with pytest.raises(ValueError):
         motion.parse_variant("bad:alpha=half")  # a client setting must be JSON
