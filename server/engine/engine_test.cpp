@@ -52,16 +52,7 @@ bool wait_for_passes(const View& view, uint64_t passes, std::chrono::seconds lim
 }
 
 std::vector<uint32_t> still_rgba(const CameraSpec& camera, int w, int h) {
-  Image image = render_still(*default_scene(), camera, {.width = w, .height = h, .threads = 1}).image;
-  std::vector<uint32_t> rgba(image.pixels.size());
-  for (size_t i = 0; i < rgba.size(); ++i) rgba[i] = pack_rgba8(image.pixels[i]);
-  return rgba;
-}
-
-size_t count_differences(const std::vector<uint32_t>& a, const std::vector<uint32_t>& b) {
-  size_t n = 0;
-  for (size_t i = 0; i < a.size(); ++i) n += a[i] != b[i];
-  return n;
+  return engine::still_rgba(*default_scene(), camera, w, h);
 }
 
 TEST(Engine, FramelessPassesOfAStillCameraEqualTheStillImage) {

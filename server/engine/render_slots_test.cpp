@@ -9,6 +9,7 @@
 #include <thread>
 
 #include "engine/engine.h"
+#include "engine/test_scenes.h"
 #include "render/still.h"
 #include "scene/scene_file.h"
 
@@ -38,16 +39,7 @@ bool wait_until(const std::function<bool()>& done, std::chrono::seconds limit = 
 }
 
 std::vector<uint32_t> still_rgba(const CameraSpec& camera, int w, int h) {
-  Image image = render_still(*scene(), camera, {.width = w, .height = h, .threads = 1}).image;
-  std::vector<uint32_t> rgba(image.pixels.size());
-  for (size_t i = 0; i < rgba.size(); ++i) rgba[i] = pack_rgba8(image.pixels[i]);
-  return rgba;
-}
-
-size_t count_differences(const std::vector<uint32_t>& a, const std::vector<uint32_t>& b) {
-  size_t n = 0;
-  for (size_t i = 0; i < a.size(); ++i) n += a[i] != b[i];
-  return n;
+  return engine::still_rgba(*scene(), camera, w, h);
 }
 
 TEST(RenderSlots, EachRankTracesOnlyItsSlotsAndTheirChunksCompleteTheFrontsPicture) {

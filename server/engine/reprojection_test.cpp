@@ -9,6 +9,7 @@
 #include <glm/trigonometric.hpp>
 
 #include "engine/engine.h"
+#include "engine/test_scenes.h"
 #include "render/still.h"
 #include "scene/scene_file.h"
 
@@ -31,13 +32,6 @@ std::shared_ptr<const Scene> marble_plane() {
     "objects": [{"type": "plane", "point": [0, 0, 0], "normal": [0, 1, 0], "size": 200, "material": "floor"}]})"),
                                                                                         "marble plane", "."));
   return scene;
-}
-
-std::vector<uint32_t> still_rgba(const Scene& scene, const CameraSpec& camera, int w, int h) {
-  Image image = render_still(scene, camera, {.width = w, .height = h, .threads = 1}).image;
-  std::vector<uint32_t> rgba(image.pixels.size());
-  for (size_t i = 0; i < rgba.size(); ++i) rgba[i] = pack_rgba8(image.pixels[i]);
-  return rgba;
 }
 
 double mean_abs_difference(uint32_t a, uint32_t b) {

@@ -1,10 +1,13 @@
 #pragma once
-// Scenes the engine's tests share.
+// Scenes and comparisons the engine's tests share.
 
+#include <cstdint>
 #include <memory>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
+#include "render/still.h"
 #include "scene/scene_file.h"
 
 namespace frameless::engine {
@@ -20,6 +23,21 @@ inline std::shared_ptr<const Scene> bouncing_ball_scene() {
       {"type": "sphere", "center": [0, 2.5, 0], "radius": 0.5, "material": "ball",
        "motion": {"type": "bounce", "floor": 0}}]})"), "bouncing", "."));
   return scene;
+}
+
+// The still renderer's picture of `camera` (one sample a pixel), as RGBA8 words: what a View's
+// pixels converge to.
+inline std::vector<uint32_t> still_rgba(const Scene& scene, const CameraSpec& camera, int w, int h) {
+  Image image = render_still(scene, camera, {.width = w, .height = h, .threads = 1}).image;
+  std::vector<uint32_t> rgba(image.pixels.size());
+  for (size_t i = 0; i < rgba.size(); ++i) rgba[i] = pack_rgba8(image.pixels[i]);
+  return rgba;
+}
+
+inline size_t count_differences(const std::vector<uint32_t>& a, const std::vector<uint32_t>& b) {
+  size_t n = 0;
+  for (size_t i = 0; i < a.size(); ++i) n += a[i] != b[i];
+  return n;
 }
 
 }  // namespace frameless::engine
