@@ -485,3 +485,26 @@ TEST(Frameless, AFreshOrderEveryPassStillRestsOnlyOnceEveryPixelShowsTheNewCamer
 
 }  // namespace
 }  // namespace frameless::engine
+
+namespace frameless::engine {
+namespace {
+
+TEST(Frameless, AtRestEveryChunkSaysItShowsTheCurrentCamera) {
+  View view(default_scene(), config(Mode::frameless, 64, 64), 1);
+  ASSERT_TRUE(render_until_rest(view));
+  CameraSpec moved = default_scene()->camera;
+  moved.eye.x += 0.2f;
+  view.set_camera({moved, 1});
+  view.render_quantum(0, 100);  // into the middle of a chunk
+  moved.eye.y += 0.1f;
+  view.set_camera({moved, 2});  // the pass goes on from there with camera 2, and ends there
+  ASSERT_TRUE(render_until_rest(view));
+  for (uint32_t c = 0; c < view.layout().chunks.size(); ++c) {
+    EXPECT_EQ(view.framebuffer().chunk_oldest_camera(c), 2u) << "chunk " << c;
+    EXPECT_EQ(view.framebuffer().chunk_newest_camera(c), 2u) << "chunk " << c;
+  }
+  EXPECT_EQ(count_differences(view.read_image(), still_rgba(moved, 64, 64)), 0u);
+}
+
+}  // namespace
+}  // namespace frameless::engine

@@ -62,6 +62,7 @@ FramelessScheduler::FramelessScheduler(const RenderTarget& target, int threads, 
     }
     w.span_begin.push_back(uint32_t(w.pixels.size()));
     w.span_oldest.assign(w.span_chunk.size(), 0);
+    w.span_published.assign(w.span_chunk.size(), 0);
     for (uint32_t s = 0; s < w.span_chunk.size(); ++s) w.visit.push_back(s);
     w.order_random.reseed(seed, t + 1);
     w.state.resize(w.pixels.size());
@@ -125,6 +126,16 @@ uint64_t FramelessScheduler::render_quantum(int thread, uint32_t max_pixels) {
   }
   const ViewSettings s = controls.settings();
   if (w.unchanged_pixels >= uint64_t(passes_to_converge(s)) * w.pixels.size()) {
+    // Converged: every pixel was traced with this camera since it last changed. A chunk whose
+    // pass was split across the change (its first part traced again at the end) was published
+    // with the older camera as its oldest; it says the truth now, so clients' oldest-camera
+    // figures end on the camera shown.
+    if (!w.resting.load(std::memory_order_relaxed))
+      for (size_t span = 0; span < w.span_chunk.size(); ++span)
+        if (w.span_published[span] != w.camera_state.sequence) {
+          w.span_oldest[span] = w.span_published[span] = w.camera_state.sequence;
+          target_.framebuffer.publish_chunk(w.span_chunk[span], w.camera_state.sequence, w.camera_state.sequence);
+        }
     w.resting.store(true, std::memory_order_relaxed);  // converged: the picture cannot change
     return 0;
   }
@@ -233,6 +244,7 @@ uint64_t FramelessScheduler::render_quantum(int thread, uint32_t max_pixels) {
   auto close_span = [&](bool whole) {
     const uint32_t oldest = std::min(w.pass_oldest, whole ? w.pass_oldest : w.span_oldest[w.span]);
     fb.publish_chunk(w.span_chunk[w.span], oldest, sequence);
+    w.span_published[w.span] = oldest;
     if (whole) w.span_oldest[w.span] = w.pass_oldest;
     span_touched = false;
   };
@@ -318,6 +330,7 @@ uint64_t FramelessScheduler::render_quantum(int thread, uint32_t max_pixels) {
       uint32_t oldest = w.span_oldest[hot_span];
       if (hot_span == w.span) oldest = std::min(oldest, w.pass_oldest);
       fb.publish_chunk(w.span_chunk[hot_span], std::min(oldest, sequence), sequence);
+      w.span_published[hot_span] = std::min(oldest, sequence);
     };
     auto flush = [&] {
       if (group == 0) return;

@@ -74,6 +74,7 @@ class FramelessScheduler final : public Scheduler {
     std::vector<uint32_t> span_chunk;    // chunk id of each span
     std::vector<uint32_t> span_begin;    // offset in pixels of each span, plus one past the end
     std::vector<uint32_t> span_oldest;   // the oldest camera among the span's pixels of its last whole pass
+    std::vector<uint32_t> span_published;  // the oldest camera its chunk was last published with
     std::vector<PixelState> state;       // parallel to pixels
     size_t cursor = 0;
     size_t hot_cursor = 0;  // the hot sweep's position in pixels

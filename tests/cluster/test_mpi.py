@@ -115,11 +115,16 @@ def test_02_a_camera_change_reaches_every_rank(tmp_path, mode):
             want = still_image(tmp_path, moved)
             await v.camera(1, moved["eye"])
             equal = await v.pump_until(lambda: np.array_equal(v.fb.pixels, want))
+            # Chunks whose old pixels looked alike may still be finishing: every chunk's last
+            # update says camera 1, so the deltas end on one all of whose tiles reflect it.
+            settled = await v.pump_until(lambda: v.deltas[-1].oldest_camera_sequence == 1)
             await v.ws.close()
-            return equal, v
-        equal, v = run(go())
+            return equal, settled, v, want
+        equal, settled, v, want = run(go())
         assert equal, "every rank's chunks show the new camera"
-        assert v.deltas[-1].camera_sequence == 1 and v.deltas[-1].oldest_camera_sequence == 1
+        assert settled and v.deltas[-1].camera_sequence == 1, v.deltas[-1]
+        assert np.array_equal(v.fb.pixels, want), "and nothing older came after"
+
     finally:
         assert job.stop() == 0
 
