@@ -57,7 +57,7 @@ std::string FrontLink::metrics_text() const {
   metric("frameless_mpi_batches_dropped_total", "counter", "Batches the front could not use (a View gone, a bad batch).",
          counters_.dropped_batches.load(std::memory_order_relaxed));
   metric("frameless_mpi_control_rounds_total", "counter", "Rounds in which the front told the ranks of changes.",
-         counters_.control_messages.load(std::memory_order_relaxed));
+         counters_.control_rounds.load(std::memory_order_relaxed));
   return out;
 }
 
@@ -133,7 +133,7 @@ bool FrontLink::track_views() {
     views_.push_back(t);
     changed = true;
   }
-  if (changed) counters_.control_messages.fetch_add(1, std::memory_order_relaxed);
+  if (changed) counters_.control_rounds.fetch_add(1, std::memory_order_relaxed);
   return changed;
 }
 
@@ -181,7 +181,7 @@ bool FrontLink::tell_ranks() {
       }
     }
   }
-  if (sent) counters_.control_messages.fetch_add(1, std::memory_order_relaxed);
+  if (sent) counters_.control_rounds.fetch_add(1, std::memory_order_relaxed);
   return sent;
 }
 

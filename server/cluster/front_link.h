@@ -24,7 +24,7 @@
 namespace frameless::cluster {
 
 struct LinkCounters {
-  std::atomic<uint64_t> batches{0}, batch_bytes{0}, remote_pixels{0}, control_messages{0}, dropped_batches{0};
+  std::atomic<uint64_t> batches{0}, batch_bytes{0}, remote_pixels{0}, control_rounds{0}, dropped_batches{0};
 };
 
 class FrontLink {

@@ -104,20 +104,23 @@ struct Reader {
   size_t left() const { return in.size() - at; }
 };
 
-void put_work(Writer& w, const WireWork& work) {
+// What chunk and job batches begin with: their kind, the View, the work done since the last.
+void put_header(Writer& w, uint32_t magic, uint64_t view, const WireWork& work) {
+  w.put(magic);
+  w.put(view);
   w.put(work.pixels);
   w.put(work.primary);
   w.put(work.shadow);
   w.put(work.secondary);
 }
 
-WireWork get_work(Reader& r) {
-  WireWork work;
+void get_header(Reader& r, uint32_t magic, const char* not_it, uint64_t& view, WireWork& work) {
+  if (r.get<uint32_t>() != magic) throw WireError(not_it);
+  view = r.get<uint64_t>();
   work.pixels = r.get<uint64_t>();
   work.primary = r.get<uint64_t>();
   work.shadow = r.get<uint64_t>();
   work.secondary = r.get<uint64_t>();
-  return work;
 }
 
 }  // namespace
@@ -233,9 +236,7 @@ std::vector<uint8_t> encode_batch(const ChunkBatch& b) {
   size_t bytes = 4 + 8 + 32 + 4;
   for (const ChunkBatch::Chunk& c : b.chunks) bytes += chunk_wire_bytes(c.pixels.size());
   w.out.reserve(bytes);
-  w.put(kChunkMagic);
-  w.put(b.view);
-  put_work(w, b.work);
+  put_header(w, kChunkMagic, b.view, b.work);
   w.put(uint32_t(b.chunks.size()));
   for (const ChunkBatch::Chunk& c : b.chunks) {
     w.put(c.index);
@@ -249,9 +250,7 @@ std::vector<uint8_t> encode_batch(const ChunkBatch& b) {
 
 std::vector<uint8_t> encode_batch(const JobBatch& b) {
   Writer w;
-  w.put(kJobMagic);
-  w.put(b.view);
-  put_work(w, b.work);
+  put_header(w, kJobMagic, b.view, b.work);
   w.put(b.frame);
   w.put(b.job);
   w.put(uint32_t(b.pixels.size()));
@@ -286,10 +285,8 @@ BatchKind batch_kind(std::span<const uint8_t> bytes) {
 
 ChunkBatch decode_chunk_batch(std::span<const uint8_t> bytes) {
   Reader r{bytes};
-  if (r.get<uint32_t>() != kChunkMagic) throw WireError("batch: not a chunk batch");
   ChunkBatch b;
-  b.view = r.get<uint64_t>();
-  b.work = get_work(r);
+  get_header(r, kChunkMagic, "batch: not a chunk batch", b.view, b.work);
   const uint32_t count = r.get<uint32_t>();
   if (count > r.left() / chunk_wire_bytes(0)) throw WireError("batch: more chunks than bytes");
   b.chunks.resize(count);
@@ -308,10 +305,8 @@ ChunkBatch decode_chunk_batch(std::span<const uint8_t> bytes) {
 
 JobBatch decode_job_batch(std::span<const uint8_t> bytes) {
   Reader r{bytes};
-  if (r.get<uint32_t>() != kJobMagic) throw WireError("batch: not a job batch");
   JobBatch b;
-  b.view = r.get<uint64_t>();
-  b.work = get_work(r);
+  get_header(r, kJobMagic, "batch: not a job batch", b.view, b.work);
   b.frame = r.get<uint64_t>();
   b.job = r.get<uint32_t>();
   const uint32_t n = r.get<uint32_t>();

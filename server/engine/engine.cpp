@@ -28,14 +28,9 @@ Engine::~Engine() {
 }
 
 std::shared_ptr<View> Engine::create_view(std::shared_ptr<const Scene> scene, const ViewConfig& config) {
-  std::shared_ptr<View> view;
-  if (config.mode == Mode::sync && !config.sync_cluster.tickets && make_tickets_) {
-    ViewConfig shared = config;
-    shared.sync_cluster.tickets = make_tickets_();
-    view = std::make_shared<View>(std::move(scene), shared, total_slots_, first_slot_, threads());
-  } else {
-    view = std::make_shared<View>(std::move(scene), config, total_slots_, first_slot_, threads());
-  }
+  ViewConfig c = config;
+  if (c.mode == Mode::sync && !c.sync_cluster.tickets && make_tickets_) c.sync_cluster.tickets = make_tickets_();
+  auto view = std::make_shared<View>(std::move(scene), c, total_slots_, first_slot_, threads());
   view->set_signal(&work_);
   {
     std::lock_guard lock(mutex_);
