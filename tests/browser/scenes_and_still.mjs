@@ -40,22 +40,36 @@ try {
     const s = document.getElementById('isovalue-0');
     return { min: Number(s.min), max: Number(s.max), value: Number(s.value), count: document.querySelectorAll('#isovalues input').length };
   });
-  await page.evaluate(() => {
+  // The move waits for the next frame to be sent; an echo of an older settings message (here the
+  // encoding menu's, answered with the old isovalue) lands meanwhile, and must not move it back.
+  const echoes = await page.evaluate(() => {
+    window.heldFrames = [];
+    window.realRequestAnimationFrame = window.requestAnimationFrame;
+    window.requestAnimationFrame = (f) => window.heldFrames.push(f);
     const s = document.getElementById('isovalue-0');
     s.value = 0.3;
     s.dispatchEvent(new Event('input'));
+    document.getElementById('encoding').dispatchEvent(new Event('change'));
+    return window.frameless.settingsEchoes;
+  });
+  await page.waitForFunction((n) => window.frameless.settingsEchoes > n, echoes, { timeout: 30000 });
+  const staleEcho = await page.evaluate(() => window.frameless.isovalues[0]);
+  const released = await page.evaluate(() => {
+    window.requestAnimationFrame = window.realRequestAnimationFrame;
+    for (const f of window.heldFrames) f(performance.now());
+    return window.frameless.settingsEchoes;
   });
   const sent = await page.evaluate(() => Number(document.getElementById('isovalue-0').value));
-  // The server's settings echo says the session took it; a still asked for after shows it.
-  await page.waitForFunction((v) => Math.fround((window.frameless.isovalues || [])[0]) === Math.fround(v), sent,
-                             { timeout: 30000 });
+  // The server's settings echo says what the session took; a still asked for after shows it.
+  await page.waitForFunction((n) => window.frameless.settingsEchoes > n, released, { timeout: 30000 });
+  const taken = await page.evaluate(() => window.frameless.isovalues[0]);
   await page.selectOption('#still-samples', '1');
   await page.waitForFunction(() => !document.getElementById('render-still').disabled, null, { timeout: 60000 });
   const [isoDownload] = await Promise.all([page.waitForEvent('download', { timeout: 60000 }), page.click('#render-still')]);
   await isoDownload.saveAs(`${outDir}/iso.png`);
   const isoStill = await page.evaluate(() => window.frameless.still);
   console.log(JSON.stringify({ pickerHidden, scenes, after, homeCamera, sceneCamera, suggested: download.suggestedFilename(),
-                               status, still, iso: { slider, sent, still: isoStill }, problems }));
+                               status, still, iso: { slider, staleEcho, sent, taken, still: isoStill }, problems }));
 } finally {
   await browser.close();
 }

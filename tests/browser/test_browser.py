@@ -312,6 +312,8 @@ def test_11_the_scene_picker_switches_scenes_and_render_still_saves_the_servers_
     iso = result["iso"]
     assert iso["slider"]["count"] == 1 and iso["slider"]["min"] < 0.01 and iso["slider"]["max"] > 0.99, iso
     assert iso["slider"]["value"] == 0.5, iso
+    # An older message's echo (0.5) came while the move waited for its frame: the move went out.
+    assert iso["staleEcho"] == 0.5 and iso["sent"] == 0.3 and abs(iso["taken"] - 0.3) < 1e-6, iso
     meta = iso["still"]["metadata"]
     assert meta["scene"] == "iso" and len(meta["isovalues"]) == 1 and abs(meta["isovalues"][0] - 0.3) < 1e-3, meta
     camera = {k: meta["camera"][k] for k in ("eye", "look_at", "up", "fov")}

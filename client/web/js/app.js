@@ -29,7 +29,7 @@ const predictor = new CameraPredictor();
 let sentCamera = null;
 
 // What tests and scripts can read: window.frameless.
-const state = { cameraSeq: 0, reflectedSeq: 0, deltas: 0, session: null, width: 0, height: 0, errors: [] };
+const state = { cameraSeq: 0, reflectedSeq: 0, deltas: 0, settingsEchoes: 0, session: null, width: 0, height: 0, errors: [] };
 window.frameless = state;
 
 // Connection feedback: once the stream was up, losing it dims the stale picture and says why and
@@ -112,8 +112,15 @@ client.onsettings = (s) => {
   $('reproject').checked = s.reproject !== false;
   $('shadows').checked = s.shadows;
   state.isovalues = s.isovalues || [];
+  state.settingsEchoes += 1;
+  // Echoes older than the isovalues this page sent last would move its sliders back (and a slider
+  // yet to be sent would send the old value): until the server's echo shows ours, ours stay.
+  const values = s.isovalues || [];
+  if (isovaluesSent && values.length === isovaluesSent.length &&
+      values.every((v, i) => Math.fround(v) === Math.fround(isovaluesSent[i]))) isovaluesSent = null;
+  if (isovaluesPending || isovaluesSent) return;
   // Another client's isovalues; a slider being dragged here keeps the user's.
-  (s.isovalues || []).forEach((v, i) => {
+  values.forEach((v, i) => {
     const slider = document.getElementById(`isovalue-${i}`);
     if (slider && document.activeElement !== slider) {
       slider.value = v;
@@ -125,9 +132,11 @@ client.onsettings = (s) => {
 // One slider per volume (hello.scene.volumes), over the values of its samples. Values go to the
 // server at most once per displayed frame, however fast the slider moves.
 const formatIsovalue = (v) => Number(v.toPrecision(4)).toString();
-let isovaluesPending = false;
+let isovaluesPending = false;  // a move of a slider waits for the next frame to be sent
+let isovaluesSent = null;  // the values sent last, until an echo shows them
 function showIsovalues(volumes, values) {
   const box = $('isovalues');
+  isovaluesSent = null;  // a hello's values are the session's
   box.hidden = volumes.length === 0;
   box.replaceChildren(...volumes.map((v, i) => {
     const label = document.createElement('label');
@@ -143,7 +152,8 @@ function showIsovalues(volumes, values) {
       requestAnimationFrame(() => {
         isovaluesPending = false;
         const sliders = [...box.querySelectorAll('input[type=range]')];
-        client.sendSettings({ isovalues: sliders.map((s) => Number(s.value)) });
+        isovaluesSent = sliders.map((s) => Number(s.value));
+        client.sendSettings({ isovalues: isovaluesSent });
       });
     });
     label.append(volumes.length > 1 ? `isovalue ${i + 1} ` : 'isovalue ', slider, shown);
@@ -304,6 +314,7 @@ client.onservererror = (m) => {
     stillStatus(m.message.replace(/^still: /, ''));
   }
   if (m.for === 'scene' && client.hello) $('scene').value = client.hello.scene.name;
+  if (m.for === 'settings' && m.field === 'isovalues') isovaluesSent = null;  // refused: the next echo is the session's
 };
 
 $('copy-camera').addEventListener('click', () => {
