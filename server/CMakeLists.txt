@@ -31,6 +31,7 @@ add_library(frameless_core STATIC
   scene/crack_spheres.cpp
   scene/scene_budget.cpp
   scene/dynamic_objects.cpp
+  scene/mesh_silhouette.cpp
   scene/penumbra_scene.cpp
   scene/bezier_patch.cpp
   scene/spline_geometry.cpp

@@ -26,7 +26,7 @@ float ShadowTester::visibility(glm::vec3 point, glm::vec3 normal, size_t light_i
     switch (scene_.shadows.method) {
       case ShadowMethod::hard: break;
       case ShadowMethod::beam: return beam(origin, light, scene_.beam(light_index), to_light, context);
-      case ShadowMethod::approximate: return approximate(origin, light, to_light, distance, context);
+      case ShadowMethod::approximate: return approximate(origin, light_index, to_light, distance, context);
       case ShadowMethod::stochastic: return stochastic(origin, light, to_light, distance, context);
     }
   }
@@ -91,10 +91,11 @@ float ShadowTester::stochastic(glm::vec3 origin, const Light& light, glm::vec3 t
   return scene_.occluded(origin, offset / length, 0.0f, length * (1.0f - 1e-5f), context.state) ? 0.0f : 1.0f;
 }
 
-float ShadowTester::approximate(glm::vec3 origin, const Light& light, glm::vec3 to_light, float distance,
+float ShadowTester::approximate(glm::vec3 origin, size_t light_index, glm::vec3 to_light, float distance,
                                 SampleContext& context) const {
+  const Light& light = scene_.lights[light_index];
   ++context.counts.shadow;
-  float s = scene_.penumbra()->visibility(origin, to_light, distance, light.radius, context.state);
+  float s = scene_.penumbra()->visibility(origin, to_light, distance, light_index, context.state);
   for (const BouncingSphere& ball : scene_.dynamic.spheres()) {
     if (s <= 0.0f) break;
     s = std::min(s, sphere_penumbra(origin, to_light, scene_.ray_epsilon(), distance, light.radius, ball.center_at(context.state.time),

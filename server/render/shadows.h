@@ -26,7 +26,7 @@ class ShadowTester {
              SampleContext& context) const;
   float stochastic(glm::vec3 origin, const Light& light, glm::vec3 to_light, float distance,
                    SampleContext& context) const;
-  float approximate(glm::vec3 origin, const Light& light, glm::vec3 to_light, float distance,
+  float approximate(glm::vec3 origin, size_t light_index, glm::vec3 to_light, float distance,
                     SampleContext& context) const;
 
   const Scene& scene_;

@@ -7,9 +7,11 @@
 #include <glm/geometric.hpp>
 
 #include "render/still.h"
+#include "scene/mesh_generators.h"
 #include "scene/penumbra_scene.h"
 #include "scene/scene_file.h"
 #include "embree/handles.h"
+#include "util/orthonormal_basis.h"
 #include "util/splitmix64.h"
 
 namespace frameless {
@@ -249,10 +251,10 @@ TEST(Penumbra, TheSegmentLevelsFindEveryOccluderABruteForceMinimumFinds) {
                          0.005f + 0.03f * rng.uniform());
   embree::Device device = embree::make_device();
   const float R = 1.5f, epsilon = 1e-4f;
-  PenumbraScene penumbra(device.get(), R, epsilon);
+  const glm::vec3 light(1.0f, 9.0f, -2.0f);
+  PenumbraScene penumbra(device.get(), {{light, R}}, epsilon);
   penumbra.add_spheres(spheres);
   penumbra.commit();
-  const glm::vec3 light(1.0f, 9.0f, -2.0f);
   int partial = 0;
   for (int i = 0; i < 4000; ++i) {
     const glm::vec3 p(4 * rng.uniform() - 2, 0.0f, 4 * rng.uniform() - 2);
@@ -261,11 +263,83 @@ TEST(Penumbra, TheSegmentLevelsFindEveryOccluderABruteForceMinimumFinds) {
     const glm::vec3 l = to / D;
     float brute = 1.0f;
     for (const glm::vec4& s : spheres) brute = std::min(brute, sphere_penumbra(p, l, epsilon, D, R, glm::vec3(s), s.w));
-    const float found = penumbra.visibility(p, l, D, R);
+    const float found = penumbra.visibility(p, l, D, 0);
     ASSERT_EQ(found, brute) << "point " << i << " at " << p.x << "," << p.z;
     partial += brute > 0.0f && brute < 1.0f;
   }
   EXPECT_GT(partial, 500) << "most probes should sit in some penumbra";
+}
+
+TEST(Penumbra, MeshTermsFromTheSilhouetteEdgesAreEveryTrianglesTerms) {
+  // A knot (1,440 triangles) and a small sheet above the floor under a big light: the scene's
+  // answer (a hard ray through the meshes, the silhouette edges in the levels) against every
+  // triangle's terms (mesh_silhouette.h's reference), with the silhouette found here by brute force.
+  TorusKnotRecipe recipe;
+  recipe.segments = 60;
+  recipe.sides = 12;
+  recipe.radius = 0.8f;
+  recipe.tube_radius = 0.2f;
+  TriangleMesh knot = make_torus_knot(recipe);
+  for (glm::vec3& v : knot.vertices) v = glm::vec3(v.x, v.z + 1.5f, v.y);
+  std::vector<glm::vec3> sheet = {{0.6f, 0.6f, 0.6f}, {1.4f, 0.6f, 0.6f}, {1.4f, 0.7f, 1.4f}, {0.6f, 0.7f, 1.4f}};
+  std::vector<glm::uvec3> sheet_faces = {{0, 1, 2}, {0, 2, 3}};
+  const std::vector<std::pair<std::vector<glm::vec3>, std::vector<glm::uvec3>>> meshes = {
+      {knot.vertices, knot.triangles}, {sheet, sheet_faces}};
+  const glm::vec3 light(1.0f, 9.0f, -2.0f);
+  const float R = 1.5f, epsilon = 1e-4f;
+  embree::Device device = embree::make_device();
+  PenumbraScene penumbra(device.get(), {{light, R}}, epsilon);
+  for (const auto& [v, t] : meshes) penumbra.add_triangles(v, t);
+  penumbra.commit();
+  // Per mesh, per face and edge: on the silhouette seen from the light's centre.
+  std::vector<std::vector<std::array<bool, 3>>> silhouette;
+  for (const auto& [v, t] : meshes) {
+    auto facing = [&](size_t f) {
+      return glm::dot(glm::cross(v[t[f].y] - v[t[f].x], v[t[f].z] - v[t[f].x]), light - v[t[f].x]) > 0.0f;
+    };
+    auto& flags = silhouette.emplace_back(t.size());
+    for (size_t f = 0; f < t.size(); ++f)
+      for (int k = 0; k < 3; ++k) {
+        const glm::vec3 a = v[t[f][k]], b = v[t[f][(k + 1) % 3]];
+        std::vector<size_t> others;
+        for (size_t g = 0; g < t.size(); ++g)
+          for (int j = 0; j < 3 && g != f; ++j)
+            if (v[t[g][j]] == b && v[t[g][(j + 1) % 3]] == a) others.push_back(g);
+        flags[f][size_t(k)] = others.size() != 1 || facing(others[0]) != facing(f);
+      }
+  }
+  SplitMix64 rng(11);
+  int partial = 0, umbra = 0, blocked_differs = 0;
+  const int probes = 3000;
+  for (int i = 0; i < probes; ++i) {
+    const glm::vec3 p(5 * rng.uniform() - 1.5f, 0.0f, 5 * rng.uniform() - 0.5f);
+    const glm::vec3 to = light - p;
+    const float D = glm::length(to);
+    const glm::vec3 l = to / D;
+    const Basis basis = orthonormal_basis(l);
+    float brute = 1.0f;
+    std::vector<SilhouetteTerms> terms(meshes.size());
+    for (size_t m = 0; m < meshes.size(); ++m) {
+      const auto& [v, t] = meshes[m];
+      for (size_t f = 0; f < t.size(); ++f)
+        add_triangle_terms(p, l, basis.u, basis.w, epsilon, D, R, {v[t[f].x], v[t[f].y], v[t[f].z]}, silhouette[m][f],
+                           terms[m]);
+      brute = std::min(brute, terms[m].visibility());
+    }
+    const float found = penumbra.visibility(p, l, D, 0);
+    if (std::abs(found - brute) > 1e-5f) {
+      // Only where the ray grazes an edge may the hard ray and the reference disagree on blocked.
+      ++blocked_differs;
+      ASSERT_LE(blocked_differs, 3) << "probe " << i << " at " << p.x << "," << p.z << ": " << found << " against " << brute;
+      continue;
+    }
+    partial += brute > 0.0f && brute < 1.0f;
+    umbra += brute == 0.0f;
+  }
+  EXPECT_GT(partial, 300) << "many probes should sit in some penumbra";
+  EXPECT_GT(umbra, 30) << "some in an umbra";
+  std::cout << "[ penumbra ] meshes: " << probes << " probes, " << partial << " in a penumbra, " << umbra
+            << " in an umbra, " << blocked_differs << " grazing an edge\n";
 }
 
 TEST(SoftShadows, PointLightsAndDisabledShadowsStayHard) {

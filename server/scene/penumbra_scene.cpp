@@ -2,11 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstring>
 #include <glm/geometric.hpp>
 #include <glm/vec2.hpp>
 #include <numbers>
-#include <unordered_map>
 
 #include "embree/single_ray.h"
 #include "util/check.h"
@@ -29,79 +27,14 @@ float sphere_penumbra(glm::vec3 p, glm::vec3 l, float t_min, float D, float R, g
   return penumbra_visibility(miss, R * t / D);
 }
 
-namespace {
-
-float cross2(float ax, float ay, float bx, float by) { return ax * by - ay * bx; }
-
-// Distance from the origin to segment a-b in the plane.
-float segment_distance(glm::vec2 a, glm::vec2 b) {
-  glm::vec2 e = b - a;
-  float len2 = glm::dot(e, e);
-  float s = len2 > 0.0f ? std::clamp(-glm::dot(a, e) / len2, 0.0f, 1.0f) : 0.0f;
-  return glm::length(a + s * e);
-}
-
-}  // namespace
-
-float triangle_penumbra(glm::vec3 p, glm::vec3 l, float t_min, float D, float R, const std::array<glm::vec3, 3>& v,
-                        const std::array<bool, 3>& silhouette) {
-  const auto [bu, bw] = orthonormal_basis(l);
-  SilhouetteTerms terms;
-  add_triangle_terms(p, l, bu, bw, t_min, D, R, v, silhouette, terms);
-  return terms.visibility();
-}
-
-float SilhouetteTerms::visibility() const {
-  if (blocked) return nearest < 1.0f ? disc_visible_fraction(-nearest) : 0.0f;
-  return nearest < 1.0f ? disc_visible_fraction(nearest) : 1.0f;
-}
-
-void add_triangle_terms(glm::vec3 p, glm::vec3 l, glm::vec3 bu, glm::vec3 bw, float t_min, float D, float R,
-                        const std::array<glm::vec3, 3>& v, const std::array<bool, 3>& silhouette, SilhouetteTerms& terms) {
-  float depth[3];
-  for (int i = 0; i < 3; ++i) depth[i] = glm::dot(v[size_t(i)] - p, l);
-  const float lo = std::min({depth[0], depth[1], depth[2]}), hi = std::max({depth[0], depth[1], depth[2]});
-  if (hi <= t_min || lo >= D) return;
-  // The triangle seen along the ray: 2D coordinates around the ray, which is the origin.
-  glm::vec2 q[3];
-  for (int i = 0; i < 3; ++i) q[i] = {glm::dot(v[size_t(i)] - p, bu), glm::dot(v[size_t(i)] - p, bw)};
-  const float area = cross2(q[1].x - q[0].x, q[1].y - q[0].y, q[2].x - q[0].x, q[2].y - q[0].y);
-  if (area == 0.0f) return;  // edge-on: its neighbours cover it
-  const float orient = area > 0.0f ? 1.0f : -1.0f;
-  bool inside = true;
-  for (int k = 0; k < 3; ++k) {
-    const glm::vec2 a = q[k], b = q[(k + 1) % 3], e = b - a;
-    const float len = glm::length(e);
-    if (len == 0.0f) continue;
-    if (orient * cross2(e.x, e.y, -a.x, -a.y) < 0.0f) inside = false;
-    if (!silhouette[size_t(k)]) continue;
-    // The edge's point nearest the ray, its depth there, and delta at that depth.
-    const float u = std::clamp(-glm::dot(a, e) / (len * len), 0.0f, 1.0f);
-    const float t = depth[k] + u * (depth[(k + 1) % 3] - depth[k]);
-    if (t <= t_min || t >= D) continue;  // behind the point, or past the light
-    const float delta = R * t / D;
-    const float distance = glm::length(a + u * e);
-    terms.nearest = std::min(terms.nearest, delta > 0.0f ? distance / delta : (distance > 0.0f ? HUGE_VALF : 0.0f));
-  }
-  if (!inside) return;
-  // Where the ray meets the triangle's plane: it blocks the light's centre when that is between.
-  const glm::vec3 n = glm::cross(v[1] - v[0], v[2] - v[0]);
-  const float denom = glm::dot(n, l);
-  float t = std::abs(denom) > 1e-12f * glm::length(n) ? glm::dot(v[0] - p, n) / denom : (lo + hi) / 2;
-  t = std::clamp(t, lo, hi);
-  if (t > t_min && t < D) terms.blocked = true;
-}
-
 struct PenumbraScene::Spheres {
   std::vector<glm::vec4> spheres;
 };
 
-struct PenumbraScene::Triangles {
-  size_t index = 0;  // among the scene's meshes
-  std::vector<glm::vec3> vertices;
-  std::vector<glm::uvec3> triangles;
-  std::vector<glm::vec3> normals;                    // per face, unnormalized
-  std::vector<std::array<int32_t, 3>> neighbours;    // per edge v0v1, v1v2, v2v0; -1: boundary
+// One mesh's silhouette as one light's centre sees it.
+struct PenumbraScene::Edges {
+  uint32_t slot;  // the mesh's terms in a query
+  std::vector<Segment> segments;
 };
 
 namespace {
@@ -124,7 +57,7 @@ const Group& group_of(const void* user) {
 }
 float grow_of(const void* user) { return static_cast<const PenumbraScene::LevelUser*>(user)->grow; }
 
-constexpr float kLevelRatio = 0.70710678f;  // between the ends of consecutive segments, 1/sqrt(2)
+constexpr float kLevelRatio = 0.5f;  // between the ends of consecutive segments
 
 void stop(const RTCOccludedFunctionNArguments* args, unsigned i) { RTCRayN_tfar(args->ray, args->N, i) = -HUGE_VALF; }
 
@@ -132,8 +65,10 @@ void ignore_intersect(const RTCIntersectFunctionNArguments*) {}
 
 }  // namespace
 
-PenumbraScene::PenumbraScene(RTCDevice device, float max_light_radius, float ray_epsilon)
-    : device_(device), grow_(max_light_radius), epsilon_(ray_epsilon) {}
+PenumbraScene::PenumbraScene(RTCDevice device, std::vector<Light> lights, float ray_epsilon)
+    : device_(device), lights_(std::move(lights)), grow_(0.0f), epsilon_(ray_epsilon) {
+  for (const Light& light : lights_) grow_ = std::max(grow_, light.radius);
+}
 
 PenumbraScene::~PenumbraScene() = default;
 
@@ -158,89 +93,65 @@ void PenumbraScene::add_spheres(std::vector<glm::vec4> spheres) {
           q->visible = std::min(q->visible, v);
           if (q->visible <= 0.0f) stop(args, i);
         }
-      });
+      },
+      -1);
   spheres_.push_back(std::move(group));
 }
 
-void PenumbraScene::add_triangles(std::vector<glm::vec3> vertex_list, std::vector<glm::uvec3> triangle_list) {
-  auto group = std::make_unique<Triangles>();
-  group->index = triangles_.size();
-  group->vertices = std::move(vertex_list);
-  group->triangles = std::move(triangle_list);
-  const std::vector<glm::vec3>& vertices = group->vertices;
-  const std::vector<glm::uvec3>& triangles = group->triangles;
-  // Edges are matched by vertex position, so meshes whose vertices are duplicated per face
-  // still know their neighbours.
-  struct PositionHash {
-    size_t operator()(const glm::vec3& v) const {
-      uint32_t b[3];
-      std::memcpy(b, &v, sizeof b);
-      return size_t(b[0]) * 73856093u ^ size_t(b[1]) * 19349663u ^ size_t(b[2]) * 83492791u;
-    }
-  };
-  std::unordered_map<glm::vec3, uint32_t, PositionHash> canonical;
-  std::vector<uint32_t> weld(vertices.size());
-  for (size_t i = 0; i < vertices.size(); ++i) weld[i] = canonical.emplace(vertices[i], uint32_t(i)).first->second;
-  std::unordered_map<uint64_t, std::vector<uint32_t>> faces_of_edge;
-  auto key = [&](uint32_t a, uint32_t b) {
-    a = weld[a], b = weld[b];
-    return a < b ? uint64_t(a) << 32 | b : uint64_t(b) << 32 | a;
-  };
-  group->normals.resize(triangles.size());
-  group->neighbours.assign(triangles.size(), {-1, -1, -1});
-  for (size_t f = 0; f < triangles.size(); ++f) {
-    const glm::uvec3& t = triangles[f];
-    group->normals[f] = glm::cross(vertices[t.y] - vertices[t.x], vertices[t.z] - vertices[t.x]);
-    for (int k = 0; k < 3; ++k) faces_of_edge[key(t[k], t[(k + 1) % 3])].push_back(uint32_t(f));
+void PenumbraScene::add_triangles(std::vector<glm::vec3> vertices, std::vector<glm::uvec3> triangles) {
+  const uint32_t slot = uint32_t(std::min(mesh_count_++, Query::kMeshSlots - 1));
+  // The triangles themselves, for the hard part: does the ray pass through the mesh. One scene
+  // per slot, so each answers at its first hit.
+  if (mesh_scenes_.size() <= slot) mesh_scenes_.emplace_back(rtcNewScene(device_));
+  {
+    embree::Geometry g(rtcNewGeometry(device_, RTC_GEOMETRY_TYPE_TRIANGLE));
+    auto* v = static_cast<glm::vec3*>(
+        rtcSetNewGeometryBuffer(g.get(), RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, sizeof(glm::vec3), vertices.size()));
+    auto* t = static_cast<glm::uvec3*>(rtcSetNewGeometryBuffer(g.get(), RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3,
+                                                               sizeof(glm::uvec3), triangles.size()));
+    std::copy(vertices.begin(), vertices.end(), v);
+    std::copy(triangles.begin(), triangles.end(), t);
+    rtcCommitGeometry(g.get());
+    rtcAttachGeometry(mesh_scenes_[slot].get(), g.get());
   }
-  for (size_t f = 0; f < triangles.size(); ++f) {
-    const glm::uvec3& t = triangles[f];
-    for (int k = 0; k < 3; ++k) {
-      const auto& faces = faces_of_edge[key(t[k], t[(k + 1) % 3])];
-      // Two faces: a manifold edge. One: the mesh's border. More: treated as a border.
-      if (faces.size() == 2) group->neighbours[f][size_t(k)] = int32_t(faces[0] == f ? faces[1] : faces[0]);
-    }
+  // The silhouette as each light's centre sees it; the levels grow boxes around its edges.
+  const std::vector<MeshEdge> edges = mesh_edges(vertices, triangles);
+  std::vector<float> sizes;
+  const size_t step = std::max<size_t>(1, edges.size() / 4096);
+  for (size_t i = 0; i < edges.size(); i += step) sizes.push_back(glm::length(vertices[edges[i].b] - vertices[edges[i].a]));
+  for (size_t light = 0; light < lights_.size(); ++light) {
+    if (!(lights_[light].radius > 0.0f)) continue;
+    auto group = std::make_unique<Edges>(Edges{slot, silhouette_segments(vertices, triangles, edges, lights_[light].centre)});
+    const size_t count = group->segments.size();
+    attach(
+        group.get(), count,
+        [](const RTCBoundsFunctionArguments* args) {
+          const Segment& e = group_of<Edges>(args->geometryUserPtr).segments[args->primID];
+          const float grow = grow_of(args->geometryUserPtr);
+          const glm::vec3 lo = glm::min(e[0], e[1]) - grow, hi = glm::max(e[0], e[1]) + grow;
+          *args->bounds_o = {lo.x, lo.y, lo.z, 0.0f, hi.x, hi.y, hi.z, 0.0f};
+        },
+        [](const RTCOccludedFunctionNArguments* args) {
+          auto* q = reinterpret_cast<Query*>(args->context);
+          const Edges& m = group_of<Edges>(args->geometryUserPtr);
+          const Segment& e = m.segments[args->primID];
+          q->meshes_touched = std::max(q->meshes_touched, m.slot + 1);
+          for (unsigned i = 0; i < args->N; ++i)
+            if (args->valid[i] != 0) add_edge_term(q->p, q->l, q->bu, q->bw, q->t_min, q->D, q->R, e[0], e[1], q->meshes[m.slot]);
+        },
+        int(light), sizes);
+    edges_.push_back(std::move(group));
   }
-
-  attach(
-      group.get(), triangles.size(),
-      [](const RTCBoundsFunctionArguments* args) {
-        const Triangles& m = group_of<Triangles>(args->geometryUserPtr);
-        const glm::uvec3& t = m.triangles[args->primID];
-        const float grow = grow_of(args->geometryUserPtr);
-        glm::vec3 lo = glm::min(m.vertices[t.x], glm::min(m.vertices[t.y], m.vertices[t.z])) - grow;
-        glm::vec3 hi = glm::max(m.vertices[t.x], glm::max(m.vertices[t.y], m.vertices[t.z])) + grow;
-        *args->bounds_o = {lo.x, lo.y, lo.z, 0.0f, hi.x, hi.y, hi.z, 0.0f};
-      },
-      [](const RTCOccludedFunctionNArguments* args) {
-        auto* q = reinterpret_cast<Query*>(args->context);
-        const Triangles& m = group_of<Triangles>(args->geometryUserPtr);
-        const uint32_t f = args->primID;
-        const glm::uvec3& t = m.triangles[f];
-        // Wholly behind the point or past the light: nothing to do (before the edges' work).
-        const float d0 = glm::dot(m.vertices[t.x] - q->p, q->l), d1 = glm::dot(m.vertices[t.y] - q->p, q->l),
-                    d2 = glm::dot(m.vertices[t.z] - q->p, q->l);
-        if (std::max({d0, d1, d2}) <= q->t_min || std::min({d0, d1, d2}) >= q->D) return;
-        // An edge is on the silhouette when the faces beside it face opposite ways along the ray.
-        const bool facing = glm::dot(m.normals[f], q->l) > 0.0f;
-        std::array<bool, 3> silhouette;
-        for (int k = 0; k < 3; ++k) {
-          int32_t other = m.neighbours[f][size_t(k)];
-          silhouette[size_t(k)] = other < 0 || (glm::dot(m.normals[size_t(other)], q->l) > 0.0f) != facing;
-        }
-        const size_t slot = std::min(m.index, Query::kMeshSlots - 1);
-        q->meshes_touched = std::max(q->meshes_touched, uint32_t(slot + 1));
-        for (unsigned i = 0; i < args->N; ++i) {
-          if (args->valid[i] == 0) continue;
-          add_triangle_terms(q->p, q->l, q->bu, q->bw, q->t_min, q->D, q->R,
-                             {m.vertices[t.x], m.vertices[t.y], m.vertices[t.z]}, silhouette, q->meshes[slot]);
-        }
-      });
-  triangles_.push_back(std::move(group));
 }
 
-void PenumbraScene::attach(const void* group, size_t count, RTCBoundsFunction bounds, RTCOccludedFunctionN occluded) {
-  pending_.push_back({group, count, bounds, occluded});
+void PenumbraScene::attach(const void* group, size_t count, RTCBoundsFunction bounds, RTCOccludedFunctionN occluded,
+                           int light, const std::vector<float>& sizes) {
+  if (count == 0) return;
+  pending_.push_back({group, count, bounds, occluded, light});
+  if (!sizes.empty()) {
+    sizes_.insert(sizes_.end(), sizes.begin(), sizes.end());
+    return;
+  }
   // A sample of the primitives' sizes, their boxes as the levels' callbacks make them ungrown.
   LevelUser ungrown{group, 0.0f};
   const size_t step = std::max<size_t>(1, count / 4096);
@@ -265,8 +176,14 @@ void PenumbraScene::commit() {
   while (fractions.back() * kLevelRatio >= smallest)
     fractions.push_back(fractions.back() * kLevelRatio);
   std::reverse(fractions.begin(), fractions.end());
+  levels_.resize(lights_.size());
   for (float fraction : fractions) {
-    Level& level = levels_.emplace_back(Level{fraction, embree::Scene(rtcNewScene(device_))});
+    std::vector<RTCScene> scenes(lights_.size(), nullptr);
+    for (size_t light = 0; light < lights_.size(); ++light) {
+      if (!(lights_[light].radius > 0.0f)) continue;
+      scenes[light] = levels_[light].emplace_back(Level{fraction, embree::Scene(rtcNewScene(device_))}).scene.get();
+    }
+    // A geometry of every light's (spheres) is one geometry in all their levels.
     for (const Pending& p : pending_) {
       level_users_.push_back(std::make_unique<LevelUser>(LevelUser{p.group, fraction * grow_}));
       embree::Geometry g(rtcNewGeometry(device_, RTC_GEOMETRY_TYPE_USER));
@@ -276,17 +193,22 @@ void PenumbraScene::commit() {
       rtcSetGeometryIntersectFunction(g.get(), ignore_intersect);  // only occlusion queries come here
       rtcSetGeometryOccludedFunction(g.get(), p.occluded);
       rtcCommitGeometry(g.get());
-      rtcAttachGeometry(level.scene.get(), g.get());
+      for (size_t light = 0; light < lights_.size(); ++light)
+        if (scenes[light] && (p.light < 0 || size_t(p.light) == light)) rtcAttachGeometry(scenes[light], g.get());
     }
-    // A hard occluder answers for the part of the ray it is asked about: each segment.
-    for (RTCGeometry g : hard_occluders_) rtcAttachGeometry(level.scene.get(), g);
-    rtcCommitScene(level.scene.get());
+    for (RTCScene scene : scenes) {
+      if (!scene) continue;
+      // A hard occluder answers for the part of the ray it is asked about: each segment.
+      for (RTCGeometry g : hard_occluders_) rtcAttachGeometry(scene, g);
+      rtcCommitScene(scene);
+    }
   }
+  for (const embree::Scene& scene : mesh_scenes_) rtcCommitScene(scene.get());
   pending_.clear();
   sizes_ = {};
 }
 
-float PenumbraScene::visibility(glm::vec3 p, glm::vec3 l, float D, float R, const SceneState& state) const {
+float PenumbraScene::visibility(glm::vec3 p, glm::vec3 l, float D, size_t light, const SceneState& state) const {
   Query q;
   q.context.state = &state;
   q.p = p;
@@ -295,21 +217,33 @@ float PenumbraScene::visibility(glm::vec3 p, glm::vec3 l, float D, float R, cons
   q.bu = basis.u;
   q.bw = basis.w;
   q.D = D;
-  q.R = R;
+  q.R = lights_[light].radius;
   q.t_min = epsilon_;
   q.visible = 1.0f;
   // Each segment against the level grown for it; every occluder's term is computed over the
   // whole ray, so one found in two segments counts once (the minimum).
   float t_begin = 0.0f;
-  for (const Level& level : levels_) {
+  for (const Level& level : levels_[light]) {
     const float t_end = level.fraction * D;
     RTCRay r = embree::single_ray(p, l, t_begin, t_end);
     rtcOccluded1(level.scene.get(), &q.context.rtc, &r);
     if (r.tfar < 0.0f || q.visible <= 0.0f) return 0.0f;
     t_begin = t_end;
   }
+  uint32_t blocked = 0;  // bit per slot: the ray passes through one of its meshes
+  for (size_t slot = 0; slot < mesh_scenes_.size(); ++slot) {
+    RTCRay r = embree::single_ray(p, l, q.t_min, D);
+    rtcOccluded1(mesh_scenes_[slot].get(), &q.context.rtc, &r);
+    if (r.tfar < 0.0f) blocked |= 1u << slot;
+  }
   float visible = q.visible;
-  for (uint32_t i = 0; i < q.meshes_touched; ++i) visible = std::min(visible, q.meshes[i].visibility());
+  for (uint32_t i = 0; i < Query::kMeshSlots; ++i) {
+    const bool touched = i < q.meshes_touched, hit = (blocked >> i) & 1u;
+    if (!touched && !hit) continue;
+    SilhouetteTerms terms = q.meshes[i];
+    terms.blocked = hit;
+    visible = std::min(visible, terms.visibility());
+  }
   return visible;
 }
 

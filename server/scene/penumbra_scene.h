@@ -6,20 +6,19 @@
 // grown by delta it is fully visible; between, the visible fraction is the part of the light's
 // disc not covered by the occluder's edge. The occluders sit in BVHs of their own whose boxes
 // are grown by the largest delta a ray can need there: the shadow ray is cut into segments
-// ending at fractions f of D a factor sqrt(2) apart (..., D/2, D/sqrt(2), D), and the segment
-// ending at f D is tested against a BVH whose boxes grow by f R, the most delta(t) can be in it.
+// ending at fractions f of D a factor 2 apart (..., D/4, D/2, D), and the segment ending at f D
+// is tested against a BVH whose boxes grow by f R, the most delta(t) can be in it. (A factor
+// sqrt(2) met fewer candidates but cost twice the traversals: slower on meshes, no faster on
+// spheres.)
 // Near the receiver, where occluders crowd, boxes are then barely grown (a single BVH grown by R,
 // the least that misses none for t up to D, made each ray meet every triangle within R of it).
 // The smallest f is where f R reaches the occluders' median size (growing boxes less than the
 // primitives themselves gains nothing, and each level costs a traversal), at least 1/1024: a
-// floor of two big triangles gets one level, a finely tessellated knot about a dozen.
+// floor of two big triangles gets one level, the 96k-triangle knot seven.
 //
-// Triangle meshes: a mesh is one occluder whose silhouette (as seen along the shadow ray) is made
-// of its edges between a face turned toward the light and one turned away, or on its border. A
-// ray the mesh blocks sees the light as far as the nearest silhouette edge within delta lets it
-// (the inner penumbra), one it misses as far as the nearest such edge takes it away (the outer);
-// an edge two triangles share that face the same way is inside the shadow, so no light leaks
-// along it, and the inner penumbra is as wide as delta, however fine the mesh.
+// Triangle meshes (mesh_silhouette.h): whether a mesh blocks the light's centre is one hard
+// shadow ray against its triangles; its penumbra comes from its silhouette edges as each light's
+// centre sees them, in the levels like every other occluder.
 
 #include <embree3/rtcore.h>
 
@@ -30,6 +29,7 @@
 #include <vector>
 
 #include "embree/handles.h"
+#include "scene/mesh_silhouette.h"
 #include "scene/scene_state.h"
 
 namespace frameless {
@@ -50,8 +50,13 @@ float sphere_penumbra(glm::vec3 p, glm::vec3 l, float t_min, float D, float R, g
 
 class PenumbraScene {
  public:
-  // max_light_radius: the largest R of any light, by which every box grows.
-  PenumbraScene(RTCDevice device, float max_light_radius, float ray_epsilon);
+  // The scene's lights (a light of radius 0 casts hard shadows and is never asked about here);
+  // every box grows by the largest radius.
+  struct Light {
+    glm::vec3 centre;
+    float radius;
+  };
+  PenumbraScene(RTCDevice device, std::vector<Light> lights, float ray_epsilon);
   ~PenumbraScene();
   PenumbraScene(const PenumbraScene&) = delete;
   PenumbraScene& operator=(const PenumbraScene&) = delete;
@@ -63,8 +68,8 @@ class PenumbraScene {
   void add_hard_occluder(RTCGeometry geometry);
   void commit();
 
-  // Visible fraction in [0, 1] of a spherical light of radius R at distance D along unit l from p.
-  float visibility(glm::vec3 p, glm::vec3 l, float D, float R, const SceneState& state = {}) const;
+  // Visible fraction in [0, 1] of light `light` seen from p: its centre at distance D along unit l.
+  float visibility(glm::vec3 p, glm::vec3 l, float D, size_t light, const SceneState& state = {}) const;
 
   // What a level's geometry points to (its group and the level's growth), for the callbacks.
   struct LevelUser {
@@ -74,48 +79,38 @@ class PenumbraScene {
 
  private:
   struct Spheres;
-  struct Triangles;
+  struct Edges;
   struct Level {
     float fraction;  // of D, where its segment ends
     embree::Scene scene;
   };
   // A user geometry over `count` primitives of `group`, answering occlusion queries only; made in
-  // every level by commit(), once the levels are known.
+  // the levels of every light (light < 0) or of one, by commit(), once the levels are known.
   struct Pending {
     const void* group;
     size_t count;
     RTCBoundsFunction bounds;
     RTCOccludedFunctionN occluded;
+    int light;
   };
-  void attach(const void* group, size_t count, RTCBoundsFunction bounds, RTCOccludedFunctionN occluded);
+  void attach(const void* group, size_t count, RTCBoundsFunction bounds, RTCOccludedFunctionN occluded, int light,
+              const std::vector<float>& sizes = {});
   std::vector<Pending> pending_;
   std::vector<RTCGeometry> hard_occluders_;
   std::vector<float> sizes_;  // a sample of the occluders' box diagonals
 
   RTCDevice device_;
+  std::vector<Light> lights_;
   float grow_;
   float epsilon_;
-  std::vector<Level> levels_;
+  std::vector<std::vector<Level>> levels_;  // per light; none for a light of radius 0
   std::vector<std::unique_ptr<LevelUser>> level_users_;
   std::vector<std::unique_ptr<Spheres>> spheres_;
-  std::vector<std::unique_ptr<Triangles>> triangles_;
+  std::vector<std::unique_ptr<Edges>> edges_;  // per mesh and light
+  // The meshes' triangles, a scene per slot of a query's terms, for whether a shadow ray passes
+  // through a mesh.
+  std::vector<embree::Scene> mesh_scenes_;
+  size_t mesh_count_ = 0;
 };
-
-// One triangle's penumbra term given its vertices and, per edge (v0v1, v1v2, v2v0), whether that
-// edge is on the mesh's silhouette for direction l. Exposed for the tests.
-float triangle_penumbra(glm::vec3 p, glm::vec3 l, float t_min, float D, float R, const std::array<glm::vec3, 3>& v,
-                        const std::array<bool, 3>& silhouette);
-
-// One mesh's terms for one shadow ray, gathered over its triangles near the ray: whether any
-// blocks the light's centre, and the nearest silhouette edge in units of delta at its depth.
-struct SilhouetteTerms {
-  bool blocked = false;
-  float nearest = HUGE_VALF;
-  float visibility() const;  // disc_visible_fraction(-nearest) when blocked, (+nearest) when not
-};
-// Adds one triangle (its silhouette edges per v0v1, v1v2, v2v0) to the terms; (bu, bw) an
-// orthonormal basis across l.
-void add_triangle_terms(glm::vec3 p, glm::vec3 l, glm::vec3 bu, glm::vec3 bw, float t_min, float D, float R,
-                        const std::array<glm::vec3, 3>& v, const std::array<bool, 3>& silhouette, SilhouetteTerms& terms);
 
 }  // namespace frameless

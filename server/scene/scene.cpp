@@ -213,9 +213,9 @@ Scene SceneBuilder::finish() {
     scene_.beams_.push_back(make_beam(light, scene_.bounds_, scene_.shadows.beam_rays));
   if (scene_.shadows.method == ShadowMethod::approximate) {
     FRAMELESS_CHECK(recorded_for_penumbra_);  // the method was set after objects were added
-    float max_radius = 0.0f;
-    for (const Light& light : scene_.lights) max_radius = std::max(max_radius, light.radius);
-    scene_.penumbra_ = std::make_unique<PenumbraScene>(scene_.device_.get(), max_radius, scene_.ray_epsilon_);
+    std::vector<PenumbraScene::Light> lights;
+    for (const Light& light : scene_.lights) lights.push_back({light.position, light.radius});
+    scene_.penumbra_ = std::make_unique<PenumbraScene>(scene_.device_.get(), std::move(lights), scene_.ray_epsilon_);
     for (auto& spheres : sphere_groups_) scene_.penumbra_->add_spheres(std::move(spheres));
     for (auto& [vertices, triangles] : triangle_groups_)
       scene_.penumbra_->add_triangles(std::move(vertices), std::move(triangles));
