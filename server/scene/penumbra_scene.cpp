@@ -5,6 +5,7 @@
 #include <glm/geometric.hpp>
 #include <glm/vec2.hpp>
 #include <numbers>
+#include <optional>
 
 #include "embree/single_ray.h"
 #include "util/check.h"
@@ -62,6 +63,23 @@ constexpr float kLevelRatio = 0.5f;  // between the ends of consecutive segments
 void stop(const RTCOccludedFunctionNArguments* args, unsigned i) { RTCRayN_tfar(args->ray, args->N, i) = -HUGE_VALF; }
 
 void ignore_intersect(const RTCIntersectFunctionNArguments*) {}
+
+// A group of at most this many primitives is boxed primitive by primitive (a floor's four border
+// edges), a larger one as one box.
+constexpr size_t kBoxedOneByOne = 8;
+
+// Whether p + t l for t in [t0, t1] meets the box; inverse = 1 / l.
+bool segment_meets(glm::vec3 p, glm::vec3 inverse, float t0, float t1, glm::vec3 lower, glm::vec3 upper) {
+  for (int a = 0; a < 3; ++a) {
+    float near = (lower[a] - p[a]) * inverse[a], far = (upper[a] - p[a]) * inverse[a];
+    if (near > far) std::swap(near, far);
+    // l[a] == 0: inf or nan; nan (p on a face) fails neither comparison below, so it meets.
+    if (near > t0) t0 = near;
+    if (far < t1) t1 = far;
+    if (t0 > t1) return false;
+  }
+  return true;
+}
 
 }  // namespace
 
@@ -177,6 +195,30 @@ void PenumbraScene::commit() {
     fractions.push_back(fractions.back() * kLevelRatio);
   std::reverse(fractions.begin(), fractions.end());
   levels_.resize(lights_.size());
+  // Each group's primitives' union, ungrown (grown by g it is the union of the boxes grown by g).
+  std::vector<Box> unions;
+  for (const Pending& p : pending_) {
+    Box u{glm::vec3(HUGE_VALF), glm::vec3(-HUGE_VALF)};
+    LevelUser ungrown{p.group, 0.0f};
+    for (size_t i = 0; i < p.count; ++i) {
+      RTCBounds b;
+      RTCBoundsFunctionArguments args{&ungrown, unsigned(i), 0, &b};
+      p.bounds(&args);
+      u.lower = glm::min(u.lower, glm::vec3(b.lower_x, b.lower_y, b.lower_z));
+      u.upper = glm::max(u.upper, glm::vec3(b.upper_x, b.upper_y, b.upper_z));
+    }
+    unions.push_back(u);
+  }
+  // The hard occluders (spline surfaces) answer for themselves, ungrown: their bounds as a scene's.
+  std::optional<Box> hard_box;
+  if (!hard_occluders_.empty()) {
+    embree::Scene hard(rtcNewScene(device_));
+    for (RTCGeometry g : hard_occluders_) rtcAttachGeometry(hard.get(), g);
+    rtcCommitScene(hard.get());
+    RTCBounds b;
+    rtcGetSceneBounds(hard.get(), &b);
+    hard_box = Box{{b.lower_x, b.lower_y, b.lower_z}, {b.upper_x, b.upper_y, b.upper_z}};
+  }
   for (float fraction : fractions) {
     std::vector<RTCScene> scenes(lights_.size(), nullptr);
     for (size_t light = 0; light < lights_.size(); ++light) {
@@ -184,8 +226,23 @@ void PenumbraScene::commit() {
       scenes[light] = levels_[light].emplace_back(Level{fraction, embree::Scene(rtcNewScene(device_))}).scene.get();
     }
     // A geometry of every light's (spheres) is one geometry in all their levels.
-    for (const Pending& p : pending_) {
+    for (size_t k = 0; k < pending_.size(); ++k) {
+      const Pending& p = pending_[k];
       level_users_.push_back(std::make_unique<LevelUser>(LevelUser{p.group, fraction * grow_}));
+      std::vector<Box> boxes;
+      if (p.count <= kBoxedOneByOne) {
+        for (size_t i = 0; i < p.count; ++i) {
+          RTCBounds b;
+          RTCBoundsFunctionArguments args{level_users_.back().get(), unsigned(i), 0, &b};
+          p.bounds(&args);
+          boxes.push_back({{b.lower_x, b.lower_y, b.lower_z}, {b.upper_x, b.upper_y, b.upper_z}});
+        }
+      } else {
+        boxes.push_back({unions[k].lower - fraction * grow_, unions[k].upper + fraction * grow_});
+      }
+      for (size_t light = 0; light < lights_.size(); ++light)
+        if (scenes[light] && (p.light < 0 || size_t(p.light) == light))
+          levels_[light].back().boxes.insert(levels_[light].back().boxes.end(), boxes.begin(), boxes.end());
       embree::Geometry g(rtcNewGeometry(device_, RTC_GEOMETRY_TYPE_USER));
       rtcSetGeometryUserPrimitiveCount(g.get(), unsigned(p.count));
       rtcSetGeometryUserData(g.get(), level_users_.back().get());
@@ -196,11 +253,12 @@ void PenumbraScene::commit() {
       for (size_t light = 0; light < lights_.size(); ++light)
         if (scenes[light] && (p.light < 0 || size_t(p.light) == light)) rtcAttachGeometry(scenes[light], g.get());
     }
-    for (RTCScene scene : scenes) {
-      if (!scene) continue;
+    for (size_t light = 0; light < lights_.size(); ++light) {
+      if (!scenes[light]) continue;
       // A hard occluder answers for the part of the ray it is asked about: each segment.
-      for (RTCGeometry g : hard_occluders_) rtcAttachGeometry(scene, g);
-      rtcCommitScene(scene);
+      for (RTCGeometry g : hard_occluders_) rtcAttachGeometry(scenes[light], g);
+      if (hard_box) levels_[light].back().boxes.push_back(*hard_box);
+      rtcCommitScene(scenes[light]);
     }
   }
   for (const embree::Scene& scene : mesh_scenes_) rtcCommitScene(scene.get());
@@ -222,12 +280,16 @@ float PenumbraScene::visibility(glm::vec3 p, glm::vec3 l, float D, size_t light,
   q.visible = 1.0f;
   // Each segment against the level grown for it; every occluder's term is computed over the
   // whole ray, so one found in two segments counts once (the minimum).
+  const glm::vec3 inverse = 1.0f / l;
   float t_begin = 0.0f;
   for (const Level& level : levels_[light]) {
     const float t_end = level.fraction * D;
-    RTCRay r = embree::single_ray(p, l, t_begin, t_end);
-    rtcOccluded1(level.scene.get(), &q.context.rtc, &r);
-    if (r.tfar < 0.0f || q.visible <= 0.0f) return 0.0f;
+    if (std::any_of(level.boxes.begin(), level.boxes.end(),
+                    [&](const Box& b) { return segment_meets(p, inverse, t_begin, t_end, b.lower, b.upper); })) {
+      RTCRay r = embree::single_ray(p, l, t_begin, t_end);
+      rtcOccluded1(level.scene.get(), &q.context.rtc, &r);
+      if (r.tfar < 0.0f || q.visible <= 0.0f) return 0.0f;
+    }
     t_begin = t_end;
   }
   uint32_t blocked = 0;  // bit per slot: the ray passes through one of its meshes

@@ -80,9 +80,15 @@ class PenumbraScene {
  private:
   struct Spheres;
   struct Edges;
+  struct Box {
+    glm::vec3 lower, upper;
+  };
   struct Level {
     float fraction;  // of D, where its segment ends
     embree::Scene scene;
+    // Its occluders in a few boxes: a segment that meets none skips the traversal (a shadow ray
+    // far from every occluder costs a slab test per level, not a traversal per level).
+    std::vector<Box> boxes;
   };
   // A user geometry over `count` primitives of `group`, answering occlusion queries only; made in
   // the levels of every light (light < 0) or of one, by commit(), once the levels are known.
