@@ -270,10 +270,26 @@ TEST(Penumbra, TheSegmentLevelsFindEveryOccluderABruteForceMinimumFinds) {
   EXPECT_GT(partial, 500) << "most probes should sit in some penumbra";
 }
 
+// Moller-Trumbore: whether o + t d, t in (t0, t1), passes through triangle abc.
+bool segment_hits_triangle(glm::vec3 o, glm::vec3 d, float t0, float t1, glm::vec3 a, glm::vec3 b, glm::vec3 c) {
+  const glm::vec3 e1 = b - a, e2 = c - a, h = glm::cross(d, e2);
+  const float det = glm::dot(e1, h);
+  if (std::abs(det) < 1e-12f) return false;
+  const glm::vec3 s = o - a;
+  const float u = glm::dot(s, h) / det;
+  if (u < 0.0f || u > 1.0f) return false;
+  const glm::vec3 q = glm::cross(s, e1);
+  const float w = glm::dot(d, q) / det;
+  if (w < 0.0f || u + w > 1.0f) return false;
+  const float t = glm::dot(e2, q) / det;
+  return t > t0 && t < t1;
+}
+
 TEST(Penumbra, MeshTermsFromTheSilhouetteEdgesAreEveryTrianglesTerms) {
   // A knot (1,440 triangles) and a small sheet above the floor under a big light: the scene's
-  // answer (a hard ray through the meshes, the silhouette edges in the levels) against every
-  // triangle's terms (mesh_silhouette.h's reference), with the silhouette found here by brute force.
+  // answer (a hard ray through the meshes, the silhouette edges in the levels, escape rays past
+  // a blocked ray's candidates) against every triangle's terms (mesh_silhouette.h's reference)
+  // and escape rays tested against every triangle, with the silhouette found here by brute force.
   TorusKnotRecipe recipe;
   recipe.segments = 60;
   recipe.sides = 12;
@@ -293,11 +309,14 @@ TEST(Penumbra, MeshTermsFromTheSilhouetteEdgesAreEveryTrianglesTerms) {
   penumbra.commit();
   // Per mesh, per face and edge: on the silhouette seen from the light's centre.
   std::vector<std::vector<std::array<bool, 3>>> silhouette;
+  std::vector<std::vector<std::array<bool, 3>>> first;  // this face is the first to name the edge
+
   for (const auto& [v, t] : meshes) {
     auto facing = [&](size_t f) {
       return glm::dot(glm::cross(v[t[f].y] - v[t[f].x], v[t[f].z] - v[t[f].x]), light - v[t[f].x]) > 0.0f;
     };
     auto& flags = silhouette.emplace_back(t.size());
+    auto& firsts = first.emplace_back(t.size());
     for (size_t f = 0; f < t.size(); ++f)
       for (int k = 0; k < 3; ++k) {
         const glm::vec3 a = v[t[f][k]], b = v[t[f][(k + 1) % 3]];
@@ -306,10 +325,11 @@ TEST(Penumbra, MeshTermsFromTheSilhouetteEdgesAreEveryTrianglesTerms) {
           for (int j = 0; j < 3 && g != f; ++j)
             if (v[t[g][j]] == b && v[t[g][(j + 1) % 3]] == a) others.push_back(g);
         flags[f][size_t(k)] = others.size() != 1 || facing(others[0]) != facing(f);
+        firsts[f][size_t(k)] = std::all_of(others.begin(), others.end(), [&](size_t g) { return g > f; });
       }
   }
   SplitMix64 rng(11);
-  int partial = 0, umbra = 0, blocked_differs = 0;
+  int partial = 0, umbra = 0, blocked_differs = 0, inner = 0;
   const int probes = 3000;
   for (int i = 0; i < probes; ++i) {
     const glm::vec3 p(5 * rng.uniform() - 1.5f, 0.0f, 5 * rng.uniform() - 0.5f);
@@ -324,22 +344,54 @@ TEST(Penumbra, MeshTermsFromTheSilhouetteEdgesAreEveryTrianglesTerms) {
       for (size_t f = 0; f < t.size(); ++f)
         add_triangle_terms(p, l, basis.u, basis.w, epsilon, D, R, {v[t[f].x], v[t[f].y], v[t[f].z]}, silhouette[m][f],
                            terms[m]);
+      if (terms[m].blocked && terms[m].nearest < 1.0f) {
+        // Blocked: the nearest silhouette edge within delta that a ray just past it gets by.
+        std::vector<SilhouetteTerms::Candidate> candidates;
+        for (size_t f = 0; f < t.size(); ++f)
+          for (int k = 0; k < 3; ++k) {
+            // Each edge once, as the first face to name it has it (as the scene's edge list).
+            if (!silhouette[m][f][size_t(k)] || !first[m][f][size_t(k)]) continue;
+            SilhouetteTerms one;
+            add_edge_term(p, l, basis.u, basis.w, epsilon, D, R, v[t[f][k]], v[t[f][(k + 1) % 3]], one);
+            if (one.candidate_count > 0) candidates.push_back(one.candidates[0]);
+          }
+        // The same point found twice (edges meeting at the vertex nearest the ray) is one
+        // candidate; at most kCandidates are tried, nearest first.
+        std::sort(candidates.begin(), candidates.end(), [](const auto& x, const auto& y) { return x.ratio < y.ratio; });
+        candidates.erase(std::unique(candidates.begin(), candidates.end(),
+                                     [](const auto& x, const auto& y) { return x.ratio == y.ratio && x.beyond == y.beyond; }),
+                         candidates.end());
+        if (candidates.size() > size_t(SilhouetteTerms::kCandidates)) candidates.resize(SilhouetteTerms::kCandidates);
+        terms[m].nearest = HUGE_VALF;
+        for (const auto& c : candidates) {
+          const EscapeRay escape = escape_ray(p, l, D, c.beyond);
+          bool hit = false;
+          for (size_t f = 0; f < t.size() && !hit; ++f)
+            hit = segment_hits_triangle(p, escape.direction, epsilon, escape.length, v[t[f].x], v[t[f].y], v[t[f].z]);
+          if (!hit) {
+            terms[m].nearest = c.ratio;
+            break;
+          }
+        }
+      }
       brute = std::min(brute, terms[m].visibility());
     }
     const float found = penumbra.visibility(p, l, D, 0);
     if (std::abs(found - brute) > 1e-5f) {
       // Only where the ray grazes an edge may the hard ray and the reference disagree on blocked.
       ++blocked_differs;
-      ASSERT_LE(blocked_differs, 3) << "probe " << i << " at " << p.x << "," << p.z << ": " << found << " against " << brute;
+      EXPECT_LE(blocked_differs, 3) << "probe " << i << " at " << p.x << "," << p.z << ": " << found << " against " << brute;
       continue;
     }
     partial += brute > 0.0f && brute < 1.0f;
     umbra += brute == 0.0f;
+    inner += brute > 0.0f && brute < 0.5f;
   }
   EXPECT_GT(partial, 300) << "many probes should sit in some penumbra";
   EXPECT_GT(umbra, 30) << "some in an umbra";
+  EXPECT_GT(inner, 30) << "some in an inner penumbra";
   std::cout << "[ penumbra ] meshes: " << probes << " probes, " << partial << " in a penumbra, " << umbra
-            << " in an umbra, " << blocked_differs << " grazing an edge\n";
+            << " in an umbra, " << inner << " in an inner penumbra, " << blocked_differs << " grazing an edge\n";
 }
 
 TEST(SoftShadows, PointLightsAndDisabledShadowsStayHard) {

@@ -9,6 +9,26 @@
 
 namespace frameless {
 
+void SilhouetteTerms::add(float ratio, glm::vec3 beyond) {
+  // The same point again (an edge met in two segments, edges meeting at the vertex nearest the
+  // ray) is the same candidate.
+  for (int i = 0; i < candidate_count; ++i)
+    if (candidates[size_t(i)].ratio == ratio && candidates[size_t(i)].beyond == beyond) return;
+  if (candidate_count < kCandidates) {
+    candidates[size_t(candidate_count++)] = {ratio, beyond};
+    return;
+  }
+  // Full: the farthest one gives way.
+  auto farthest = std::max_element(candidates.begin(), candidates.end(),
+                                   [](const Candidate& x, const Candidate& y) { return x.ratio < y.ratio; });
+  if (ratio < farthest->ratio) *farthest = {ratio, beyond};
+}
+
+void SilhouetteTerms::sort_candidates() {
+  std::sort(candidates.begin(), candidates.begin() + candidate_count,
+            [](const Candidate& x, const Candidate& y) { return x.ratio < y.ratio; });
+}
+
 float SilhouetteTerms::visibility() const {
   if (blocked) return nearest < 1.0f ? disc_visible_fraction(-nearest) : 0.0f;
   return nearest < 1.0f ? disc_visible_fraction(nearest) : 1.0f;
@@ -88,7 +108,7 @@ void add_triangle_terms(glm::vec3 p, glm::vec3 l, glm::vec3 bu, glm::vec3 bw, fl
   for (int k = 0; k < 3; ++k) {
     const glm::vec2 a = q[k], b = q[(k + 1) % 3], e = b - a;
     if (orient * cross2(e.x, e.y, -a.x, -a.y) < 0.0f) inside = false;
-    if (silhouette[size_t(k)]) add_projected_edge(a, b, depth[k], depth[(k + 1) % 3], t_min, D, R, terms);
+    if (silhouette[size_t(k)]) add_projected_edge(a, b, depth[k], depth[(k + 1) % 3], t_min, D, R, p, l, bu, bw, terms);
   }
   if (!inside) return;
   // Where the ray meets the triangle's plane: it blocks the light's centre when that is between.

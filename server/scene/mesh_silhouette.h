@@ -25,11 +25,29 @@ namespace frameless {
 
 // One mesh's terms for one shadow ray: whether the mesh blocks the light's centre, and its
 // nearest silhouette edge in units of delta at that edge's depth.
+//
+// A ray the mesh blocks gets light only past an edge of the mesh's outline: where the surface
+// folds (a bump, a tube in front of another), the fold's silhouette edge lies inside the
+// outline, with more of the mesh beyond it, and let light into the umbra. So the edges within
+// delta of a blocked ray are kept as candidates (the kCandidates nearest), and the nearest one a
+// ray passing just beyond it gets by (escape_ray) is the one that counts.
 struct SilhouetteTerms {
+  struct Candidate {
+    float ratio;        // distance / delta
+    glm::vec3 beyond;   // a point just past the edge's nearest point, away from the ray
+  };
+  static constexpr int kCandidates = 4;
   bool blocked = false;
   float nearest = HUGE_VALF;
+  std::array<Candidate, kCandidates> candidates;
+  int candidate_count = 0;
+  void add(float ratio, glm::vec3 beyond);
+  // The candidates, nearest first.
+  void sort_candidates();
   float visibility() const;  // disc_visible_fraction(-nearest) when blocked, (+nearest) when not
 };
+// How far past an edge's nearest point the escape ray passes, in units of delta.
+constexpr float kEscapeMargin = 0.01f;
 
 // Each edge of a mesh once (vertices welded by position, so meshes whose vertices are repeated
 // per face still know their neighbours), with the faces beside it: `right` -1 for an edge of the
@@ -49,8 +67,10 @@ std::vector<Segment> silhouette_segments(const std::vector<glm::vec3>& vertices,
 // Adds the edge a-b seen along the ray (2D, the ray at the origin), its ends at depths depth_a and
 // depth_b, to the terms of the shadow ray p + t l, t in (t_min, D), toward a light of radius R:
 // the edge's point nearest the ray, its depth t there and delta = R t / D: nearest = distance / delta.
+// Within delta, the edge is a candidate; `beyond` is then its 3D nearest point (as a + u (b - a))
+// moved past it, away from the ray: given the ray's frame p, l, bu, bw.
 inline void add_projected_edge(glm::vec2 a, glm::vec2 b, float depth_a, float depth_b, float t_min, float D, float R,
-                               SilhouetteTerms& terms) {
+                               glm::vec3 p, glm::vec3 l, glm::vec3 bu, glm::vec3 bw, SilhouetteTerms& terms) {
   const glm::vec2 e = b - a;
   const float len2 = glm::dot(e, e);
   if (len2 == 0.0f) return;
@@ -58,8 +78,15 @@ inline void add_projected_edge(glm::vec2 a, glm::vec2 b, float depth_a, float de
   const float t = depth_a + u * (depth_b - depth_a);
   if (t <= t_min || t >= D) return;  // behind the point, or past the light
   const float delta = R * t / D;
-  const float distance = glm::length(a + u * e);
-  terms.nearest = std::min(terms.nearest, delta > 0.0f ? distance / delta : (distance > 0.0f ? HUGE_VALF : 0.0f));
+  const glm::vec2 offset = a + u * e;
+  const float distance = glm::length(offset);
+  const float ratio = delta > 0.0f ? distance / delta : (distance > 0.0f ? HUGE_VALF : 0.0f);
+  terms.nearest = std::min(terms.nearest, ratio);
+  if (ratio < 1.0f) {
+    const glm::vec2 out = distance > 0.0f ? offset / distance : glm::vec2(1.0f, 0.0f);
+    const glm::vec2 past = offset + out * (kEscapeMargin * delta);
+    terms.add(ratio, p + t * l + past.x * bu + past.y * bw);
+  }
 }
 
 // The same for the edge a-b in space; (bu, bw) an orthonormal basis across l. Inline: the scene's
@@ -70,7 +97,20 @@ inline void add_edge_term(glm::vec3 p, glm::vec3 l, glm::vec3 bu, glm::vec3 bw, 
   const float depth_a = glm::dot(pa, l), depth_b = glm::dot(pb, l);
   if (std::max(depth_a, depth_b) <= t_min || std::min(depth_a, depth_b) >= D) return;  // no point of it between
   add_projected_edge({glm::dot(pa, bu), glm::dot(pa, bw)}, {glm::dot(pb, bu), glm::dot(pb, bw)}, depth_a, depth_b,
-                     t_min, D, R, terms);
+                     t_min, D, R, p, l, bu, bw, terms);
+}
+
+// The ray that tells whether a blocked ray's candidate lies on the outline: from p through the
+// candidate's `beyond` point, as far as the light (distance D along l).
+struct EscapeRay {
+  glm::vec3 direction;
+  float length;
+};
+inline EscapeRay escape_ray(glm::vec3 p, glm::vec3 l, float D, glm::vec3 beyond) {
+  const glm::vec3 d = beyond - p;
+  const float along = glm::dot(d, l);
+  const glm::vec3 direction = glm::normalize(d);
+  return {direction, along > 0.0f ? D / glm::dot(direction, l) : 0.0f};
 }
 
 // The reference the scene's edge BVHs are tested against: one triangle's terms, given which of

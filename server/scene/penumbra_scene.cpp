@@ -302,8 +302,23 @@ float PenumbraScene::visibility(glm::vec3 p, glm::vec3 l, float D, size_t light,
   for (uint32_t i = 0; i < Query::kMeshSlots; ++i) {
     const bool touched = i < q.meshes_touched, hit = (blocked >> i) & 1u;
     if (!touched && !hit) continue;
-    SilhouetteTerms terms = q.meshes[i];
+    SilhouetteTerms& terms = q.meshes[i];
     terms.blocked = hit;
+    if (hit && terms.nearest < 1.0f) {
+      // The nearest candidate on the mesh's outline: a ray just past it gets by the mesh.
+      terms.sort_candidates();
+      terms.nearest = HUGE_VALF;
+      for (int c = 0; c < terms.candidate_count; ++c) {
+        const EscapeRay escape = escape_ray(p, l, D, terms.candidates[size_t(c)].beyond);
+        if (!(escape.length > q.t_min)) continue;
+        RTCRay r = embree::single_ray(p, escape.direction, q.t_min, escape.length);
+        rtcOccluded1(mesh_scenes_[i].get(), &q.context.rtc, &r);
+        if (r.tfar >= 0.0f) {
+          terms.nearest = terms.candidates[size_t(c)].ratio;
+          break;
+        }
+      }
+    }
     visible = std::min(visible, terms.visibility());
   }
   return visible;
