@@ -223,6 +223,7 @@ class RunResult:
     mb_per_s: float
     render_cpu_cores: float
     render_mpixels_per_s: float
+    client_cpu_cores: float  # this benchmark's own CPU while moving (it shares the machine)
     late_ticks: int       # display ticks the client itself ran late for (> 4 ms)
     rest: dict | None
     strip: list           # (tick, displayed) kept for the picture
@@ -278,7 +279,10 @@ async def _drive(server, path, variant, args, gold, scene_start, strip_ticks) ->
         scene_time_at_hello = float(stream.hello.get("scene_time", 0.0))
         if client_warp:
             stream.recorded = []
-            # The points are rebuilt in the replay; a GPU client would not spend this CPU.
+            # The deltas are applied in the replay (their points rebuilt there): a GPU client would
+            # not spend this CPU, and here it would be taken from the server's render threads. (At
+            # rest the run waits on the picture itself.)
+            stream.apply_deltas = path.name == "rest"
             stream.keep_points = stream.framebuffer.keep_points = False
         receiver = asyncio.ensure_future(stream.receive())
         if variant:
@@ -302,6 +306,7 @@ async def _drive(server, path, variant, args, gold, scene_start, strip_ticks) ->
         while time.monotonic() < start:
             await asyncio.sleep(min(0.01, start - time.monotonic()))
         cpu0, pixels0 = server.cpu_seconds(), server.metric("frameless_pixels_updated_total")
+        client_cpu0 = time.process_time()
         deltas0, bytes0 = stream.stats.deltas, stream.stats.bytes
         displayed, late, ticks = [], 0, []
         moving_end = None
@@ -316,7 +321,7 @@ async def _drive(server, path, variant, args, gold, scene_start, strip_ticks) ->
                 displayed.append(stream.framebuffer.pixels.copy())  # what the display shows at tick k
             if k == moving:
                 moving_end = (time.monotonic(), server.cpu_seconds(), server.metric("frameless_pixels_updated_total"),
-                              stream.stats.deltas, stream.stats.bytes)
+                              stream.stats.deltas, stream.stats.bytes, time.process_time())
             if predictor is not None and path.kind != "still" and k <= moving + 1:
                 # The camera of this tick moved on by the age of what is shown (camera_prediction.py);
                 # one tick after the stop the motion is gone and the real camera goes out.
@@ -329,7 +334,7 @@ async def _drive(server, path, variant, args, gold, scene_start, strip_ticks) ->
             elif 0 < k <= moving and path.kind != "still":
                 c = tick_camera(path, k, moving)
                 await stream.send_camera(c["eye"], c["look_at"], c["up"], c["fov"])
-        t1, cpu1, pixels1, deltas1, bytes1 = moving_end
+        t1, cpu1, pixels1, deltas1, bytes1, client_cpu1 = moving_end
         seconds = t1 - start
         rest = None
         if path.name == "rest":
@@ -351,6 +356,7 @@ async def _drive(server, path, variant, args, gold, scene_start, strip_ticks) ->
         errors=errors, lags_ms=lags, settle_s=None if settled is None else settled / TICK_HZ,
         deltas_per_s=(deltas1 - deltas0) / seconds, mb_per_s=(bytes1 - bytes0) / seconds / 1e6,
         render_cpu_cores=(cpu1 - cpu0) / seconds, render_mpixels_per_s=(pixels1 - pixels0) / seconds / 1e6,
+        client_cpu_cores=(client_cpu1 - client_cpu0) / seconds,
         late_ticks=late, rest=rest, strip=[(k, displayed[k]) for k in strip_ticks if k < len(displayed)])
 
 
@@ -410,7 +416,7 @@ def aggregate(results: list[RunResult]) -> dict:
     settles = [r.settle_s for r in results]
     out["settle_s"] = None if any(s is None for s in settles) else round(float(np.median(settles)), 3)
     out["settle_s_per_run"] = settles
-    for key in ("deltas_per_s", "mb_per_s", "render_cpu_cores", "render_mpixels_per_s"):
+    for key in ("deltas_per_s", "mb_per_s", "render_cpu_cores", "render_mpixels_per_s", "client_cpu_cores"):
         out[key] = round(float(np.median([getattr(r, key) for r in results])), 3)
     out["late_ticks"] = sum(r.late_ticks for r in results)
     rests = [r.rest for r in results if r.rest]

@@ -107,8 +107,10 @@ def raw_payload_bytes(width: int, height: int, tile_size: int, tiles: list[int])
     return total
 
 
-def decode_delta(data: bytes) -> Delta:
-    """Parses a binary delta, decoding its payload back to raw RGB8 tiles."""
+def decode_delta(data: bytes, payload: bool = True) -> Delta:
+    """Parses a binary delta, decoding its payload back to raw RGB8 tiles; with payload False,
+    its header and tile list only (rgb empty, no geometry), for a client that keeps the bytes
+    to apply later."""
     if len(data) < HEADER.size:
         raise ProtocolError("delta shorter than its header")
     (magic, enc, flags, tile_size, seq, cam_seq, cam_time, server_time, oldest_seq, geometry_bytes, oldest_time,
@@ -133,6 +135,9 @@ def decode_delta(data: bytes) -> Delta:
     start = HEADER.size + 4 * n
     if geometry_bytes > len(data) - start:
         raise ProtocolError("geometry longer than the delta")
+    if not payload:
+        return Delta(ENCODINGS[enc], seq, cam_seq, cam_time, server_time, width, height, tile_size, tiles, b"",
+                     oldest_seq, oldest_time, None)
     geometry = _decode_geometry(data[start:start + geometry_bytes], raw_size // 3) if flags & HAS_GEOMETRY else None
     payload = data[start + geometry_bytes:]
     encoding = ENCODINGS[enc]

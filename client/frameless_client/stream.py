@@ -75,6 +75,9 @@ class Stream:
         self.on_still = lambda still: None  # a still asked for with request_still() arrived
         self.recorded: list | None = None  # when a list, every delta's bytes are kept in it
         self.keep_points = True  # False: the framebuffer ignores geometry (the recording keeps it)
+        # False (with a recording): deltas are only recorded and counted, to be applied later,
+        # so that receiving costs this machine's CPU as little as it would cost a GPU client's.
+        self.apply_deltas = True
         self._sent_cameras: dict[int, float] = {}
         self._last_delta_time: float | None = None
         self._ws = None
@@ -176,11 +179,14 @@ class Stream:
         return task.result()
 
     def _take_delta(self, data: bytes, lock):
-        delta = protocol.decode_delta(data)
+        deferred = self.recorded is not None and not self.apply_deltas
+        delta = protocol.decode_delta(data, payload=not deferred)
         if self.recorded is not None:
             self.recorded.append(data)
         now = self.clock()
-        if lock:
+        if deferred:
+            written = protocol.raw_payload_bytes(delta.width, delta.height, delta.tile_size, delta.tiles) // 3
+        elif lock:
             with lock:
                 written = self.framebuffer.apply(delta)
         else:

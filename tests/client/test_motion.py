@@ -85,8 +85,9 @@ def test_07_a_short_run_through_the_service_reports_every_figure(tmp_path):
                                             "sync+predict"}
     for figures in orbit["configurations"].values():
         assert figures["runs"] == 1 and figures["rms"]["p50"] >= 0 and figures["lag_ms"]["p50"] >= 0
-        for key in ("deltas_per_s", "mb_per_s", "render_cpu_cores", "render_mpixels_per_s"):
+        for key in ("deltas_per_s", "mb_per_s", "render_cpu_cores", "render_mpixels_per_s", "client_cpu_cores"):
             assert figures[key] >= 0, key
+        assert figures["client_cpu_cores"] > 0, figures
     assert orbit["ratio_frameless_to_sync_p50"] > 0
     assert (tmp_path / "orbit-strip.png").stat().st_size > 0
     # A still camera over a still scene: the displayed frames are the ideal one exactly.

@@ -34,6 +34,12 @@ def test_01_deltas_decode_to_what_they_describe(v):
                 "oldest_camera_client_time", "server_time_ms", "width",
                 "height", "tile_size", "tiles"):
         assert getattr(d, key) == v[key], key
+    # Its header alone (a client that applies the bytes later) says the same, and no more.
+    header = p.decode_delta((VECTORS / v["file"]).read_bytes(), payload=False)
+    for key in ("encoding", "sequence", "camera_sequence", "oldest_camera_sequence", "width", "height", "tile_size",
+                "tiles"):
+        assert getattr(header, key) == getattr(d, key), key
+    assert header.rgb == b"" and header.geometry is None
     want = expected_rgb(v)
     assert len(d.rgb) == len(want) == v["rgb_bytes"]
     if v["exact"]:
