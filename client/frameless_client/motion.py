@@ -18,6 +18,8 @@ after the run and each tick's frame is warped to that tick's camera, as a GPU wo
 time, so the warp's cost on this CPU does not slow the run itself. With `predict=true` besides,
 the client sends the camera of each tick extrapolated along the path's motion so far by the
 measured age of what it shows (camera_prediction.py), and still warps to the tick's own camera.
+A warping client only records its deltas while it runs (applying them costs a GPU client nothing,
+and here it would take CPU from the server); `apply_live=true` applies them as they come.
 Keys `serve.NAME=VALUE` start that variant's server with `--NAME VALUE` (e.g.
 `serve.chunk-size=64`, `serve.chunk-order=per-pass`)."""
 from __future__ import annotations
@@ -271,6 +273,8 @@ async def _drive(server, path, variant, args, gold, scene_start, strip_ticks) ->
     client_warp = bool(variant.pop("client_warp", False))
     # A client that predicts its camera (only a warping one should).
     predictor = camera_prediction.CameraPredictor() if variant.pop("predict", False) else None
+    # A warping client that applies its deltas as they come (on this machine's CPU) instead.
+    apply_live = bool(variant.pop("apply_live", False))
     sent = tick_camera(path, 0, moving)
     if client_warp:
         variant["geometry"] = True
@@ -282,7 +286,7 @@ async def _drive(server, path, variant, args, gold, scene_start, strip_ticks) ->
             # The deltas are applied in the replay (their points rebuilt there): a GPU client would
             # not spend this CPU, and here it would be taken from the server's render threads. (At
             # rest the run waits on the picture itself.)
-            stream.apply_deltas = path.name == "rest"
+            stream.apply_deltas = apply_live or path.name == "rest"
             stream.keep_points = stream.framebuffer.keep_points = False
         receiver = asyncio.ensure_future(stream.receive())
         if variant:

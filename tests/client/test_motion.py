@@ -75,14 +75,15 @@ def test_07_a_short_run_through_the_service_reports_every_figure(tmp_path):
          "--paths", "orbit,rest", "--repeats", "1", "--seconds", "0.5", "--hold", "0.3", "--warmup", "0.2",
          "--width", "64", "--height", "48", "--variant", "noreproject:reproject=false",
          "--variant", "warp:client_warp=true,reproject=false",
-         "--variant", "predict:client_warp=true,reproject=false,predict=true", "--out", str(tmp_path)],
+         "--variant", "predict:client_warp=true,reproject=false,predict=true",
+         "--variant", "live:client_warp=true,reproject=false,apply_live=true", "--out", str(tmp_path)],
         capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stderr
     report = json.loads((tmp_path / "motion.json").read_text())
     orbit = report["paths"]["orbit"]
     assert set(orbit["configurations"]) == {"frameless", "frameless+noreproject", "frameless+warp",
-                                            "frameless+predict", "sync", "sync+noreproject", "sync+warp",
-                                            "sync+predict"}
+                                            "frameless+predict", "frameless+live", "sync", "sync+noreproject",
+                                            "sync+warp", "sync+predict", "sync+live"}
     for figures in orbit["configurations"].values():
         assert figures["runs"] == 1 and figures["rms"]["p50"] >= 0 and figures["lag_ms"]["p50"] >= 0
         for key in ("deltas_per_s", "mb_per_s", "render_cpu_cores", "render_mpixels_per_s", "client_cpu_cores"):
@@ -96,8 +97,11 @@ def test_07_a_short_run_through_the_service_reports_every_figure(tmp_path):
     assert "rest" in rest and rest["rest"]["deltas"] == [0], rest
     # A client warping to the camera its pixels were traced with shows them exactly too (sync
     # sends no geometry: the warp then shows the framebuffer as it is).
-    for key in ("frameless+warp", "sync+warp", "frameless+predict"):
+    for key in ("frameless+warp", "sync+warp", "frameless+predict", "frameless+live"):
         assert report["paths"]["rest"]["configurations"][key]["rms"]["p95"] == 0.0, key
+    # Recorded for the replay, or applied as they came: both receive the stream.
+    assert orbit["configurations"]["frameless+warp"]["deltas_per_s"] > 0
+    assert orbit["configurations"]["frameless+live"]["deltas_per_s"] > 0
     # A predicting client sends its real camera once the motion stops: the picture settles on it.
     assert orbit["configurations"]["frameless+predict"]["settle_s"] is not None, orbit["configurations"]["frameless+predict"]
 
