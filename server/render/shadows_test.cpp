@@ -311,7 +311,9 @@ TEST(Penumbra, MeshTermsFromTheSilhouetteEdgesAreEveryTrianglesTerms) {
   std::vector<std::vector<std::array<bool, 3>>> silhouette;
   std::vector<std::vector<std::array<bool, 3>>> first;  // this face is the first to name the edge
 
-  for (const auto& [v, t] : meshes) {
+  for (const auto& mesh : meshes) {
+    const std::vector<glm::vec3>& v = mesh.first;  // not structured bindings: the lambdas below use them
+    const std::vector<glm::uvec3>& t = mesh.second;
     auto facing = [&](size_t f) {
       return glm::dot(glm::cross(v[t[f].y] - v[t[f].x], v[t[f].z] - v[t[f].x]), light - v[t[f].x]) > 0.0f;
     };
@@ -340,7 +342,8 @@ TEST(Penumbra, MeshTermsFromTheSilhouetteEdgesAreEveryTrianglesTerms) {
     float brute = 1.0f;
     std::vector<SilhouetteTerms> terms(meshes.size());
     for (size_t m = 0; m < meshes.size(); ++m) {
-      const auto& [v, t] = meshes[m];
+      const std::vector<glm::vec3>& v = meshes[m].first;
+      const std::vector<glm::uvec3>& t = meshes[m].second;
       for (size_t f = 0; f < t.size(); ++f)
         add_triangle_terms(p, l, basis.u, basis.w, epsilon, D, R, {v[t[f].x], v[t[f].y], v[t[f].z]}, silhouette[m][f],
                            terms[m]);
