@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <cstring>
+#include <limits>
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
@@ -18,12 +19,35 @@ constexpr const char* kOps[] = {"view", "remove", "camera", "settings", "clock",
 
 json vec(glm::vec3 v) { return json::array({v.x, v.y, v.z}); }
 
+// Numbers read as what they are written as: an integer member must be an integer JSON number in
+// T's range, a float member a number within float's (a conversion out of range is undefined).
+template <typename T>
+T integer(const json& j) {
+  if (j.is_number_unsigned()) {
+    const uint64_t v = j.get<uint64_t>();
+    if (v <= uint64_t(std::numeric_limits<T>::max())) return T(v);
+  } else if (j.is_number_integer()) {
+    const int64_t v = j.get<int64_t>();
+    if (std::numeric_limits<T>::is_signed && v >= int64_t(std::numeric_limits<T>::min()) &&
+        v <= int64_t(std::numeric_limits<T>::max()))
+      return T(v);
+  }
+  throw WireError("control: an integer out of range, or not an integer");
+}
+
+float real(const json& j) {
+  if (!j.is_number()) throw WireError("control: not a number");
+  const double v = j.get<double>();
+  if (!(std::abs(v) <= double(std::numeric_limits<float>::max()))) throw WireError("control: a number out of range");
+  return float(v);
+}
+
 glm::vec3 to_vec(const json& j, const char* what) {
   if (!j.is_array() || j.size() != 3) throw WireError(fmt::format("{}: not 3 numbers", what));
   glm::vec3 v;
   for (int i = 0; i < 3; ++i) {
     if (!j[size_t(i)].is_number()) throw WireError(fmt::format("{}: not 3 numbers", what));
-    v[i] = j[size_t(i)].get<float>();
+    v[i] = real(j[size_t(i)]);
   }
   return v;
 }
@@ -38,8 +62,8 @@ engine::CameraState to_camera(const json& j) {
   c.spec.eye = to_vec(j.at("eye"), "eye");
   c.spec.look_at = to_vec(j.at("look_at"), "look_at");
   c.spec.up = to_vec(j.at("up"), "up");
-  c.spec.fov_degrees = j.at("fov").get<float>();
-  c.sequence = j.at("sequence").get<uint32_t>();
+  c.spec.fov_degrees = real(j.at("fov"));
+  c.sequence = integer<uint32_t>(j.at("sequence"));
   if (find_camera_problem(c.spec)) throw WireError("camera: not a valid camera");
   return c;
 }
@@ -54,17 +78,17 @@ json settings_json(const engine::ViewSettings& s) {
 
 engine::ViewSettings to_settings(const json& j) {
   engine::ViewSettings s;
-  s.blend_alpha = j.at("alpha").get<float>();
+  s.blend_alpha = real(j.at("alpha"));
   s.jitter = j.at("jitter").get<bool>();
   s.shadows = j.at("shadows").get<bool>();
   const std::string shading = j.at("shading").get<std::string>();
   if (shading != "full" && shading != "eyelight") throw WireError("settings: unknown shading");
   s.shading = shading == "full" ? Shading::full : Shading::eyelight;
-  s.camera_pickup_fraction = j.at("pickup").get<float>();
+  s.camera_pickup_fraction = real(j.at("pickup"));
   s.reproject = j.at("reproject").get<bool>();
   const json& iso = j.at("isovalues");
   if (!iso.is_array() || iso.size() != s.isovalues.size()) throw WireError("settings: isovalues");
-  for (size_t i = 0; i < s.isovalues.size(); ++i) s.isovalues[i] = iso[i].is_null() ? NAN : iso[i].get<float>();
+  for (size_t i = 0; i < s.isovalues.size(); ++i) s.isovalues[i] = iso[i].is_null() ? NAN : real(iso[i]);
   if (!(s.blend_alpha > 0.0f && s.blend_alpha <= 1.0f) ||
       !(s.camera_pickup_fraction > 0.0f && s.camera_pickup_fraction <= 1.0f))
     throw WireError("settings: out of range");
@@ -176,48 +200,48 @@ ControlMessage decode_control(std::string_view text) {
     while (i < std::size(kOps) && op != kOps[i]) ++i;
     if (i == std::size(kOps)) throw WireError("control: unknown op " + op);
     m.op = ControlOp(i);
-    m.view = j.at("view").get<uint64_t>();
+    m.view = integer<uint64_t>(j.at("view"));
     auto pinned = [&] {
       const json& p = j.at("pinned");
-      if (!p.is_null()) m.pinned_time = p.get<float>();
+      if (!p.is_null()) m.pinned_time = real(p);
     };
     switch (m.op) {
       case ControlOp::view: {
         engine::ViewConfig& c = m.config;
-        m.scene_index = j.at("scene").get<uint32_t>();
+        m.scene_index = integer<uint32_t>(j.at("scene"));
         m.scene_name = j.at("scene_name").get<std::string>();
         const std::string mode = j.at("mode").get<std::string>();
         if (mode != "frameless" && mode != "sync") throw WireError("control: unknown mode " + mode);
         c.mode = mode == "sync" ? engine::Mode::sync : engine::Mode::frameless;
-        c.width = j.at("width").get<int>();
-        c.height = j.at("height").get<int>();
-        c.chunk_size = j.at("chunk_size").get<int>();
+        c.width = integer<int>(j.at("width"));
+        c.height = integer<int>(j.at("height"));
+        c.chunk_size = integer<int>(j.at("chunk_size"));
         if (c.width < 1 || c.height < 1 || c.width > 16384 || c.height > 16384 || c.chunk_size < 1 ||
             c.chunk_size > 65536)
           throw WireError("control: size out of range");
-        c.seed = j.at("seed").get<uint64_t>();
+        c.seed = integer<uint64_t>(j.at("seed"));
         c.rest_when_converged = j.at("rest").get<bool>();
         c.reshuffle_each_pass = j.at("reshuffle").get<bool>();
         c.coarse_while_moving = j.at("coarse").get<bool>();
-        c.clock_start = j.at("clock").get<float>();
+        c.clock_start = real(j.at("clock"));
         c.settings = to_settings(j.at("settings"));
         c.camera = to_camera(j.at("camera"));
-        m.camera_version = j.at("camera_version").get<uint64_t>();
+        m.camera_version = integer<uint64_t>(j.at("camera_version"));
         pinned();
-        m.ticket_slot = j.at("tickets").get<uint32_t>();
+        m.ticket_slot = integer<uint32_t>(j.at("tickets"));
         break;
       }
       case ControlOp::camera:
         m.config.camera = to_camera(j.at("camera"));
-        m.camera_version = j.at("camera_version").get<uint64_t>();
+        m.camera_version = integer<uint64_t>(j.at("camera_version"));
         break;
       case ControlOp::settings: m.config.settings = to_settings(j.at("settings")); break;
       case ControlOp::clock: pinned(); break;
       case ControlOp::frame:
-        m.frame = j.at("frame").get<uint64_t>();
-        m.frame_time = j.at("time").get<float>();
+        m.frame = integer<uint64_t>(j.at("frame"));
+        m.frame_time = real(j.at("time"));
         m.config.camera = to_camera(j.at("camera"));
-        m.camera_version = j.at("camera_version").get<uint64_t>();
+        m.camera_version = integer<uint64_t>(j.at("camera_version"));
         m.config.settings = to_settings(j.at("settings"));
         break;
       case ControlOp::remove:

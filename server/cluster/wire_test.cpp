@@ -92,7 +92,12 @@ TEST(ClusterWire, BadControlMessagesAreWireErrors) {
   for (const char* text : {"", "{", "[]", "{\"op\": \"view\"}", "{\"op\": \"dance\", \"view\": 1}",
                            "{\"op\": \"camera\", \"view\": 1, \"camera\": {\"eye\": [0,0,0], \"look_at\": [0,0,0], "
                            "\"up\": [0,1,0], \"fov\": 45, \"sequence\": 1}, \"camera_version\": 2}",
-                           "{\"op\": \"camera\", \"view\": -1}"})
+                           "{\"op\": \"camera\", \"view\": -1}",
+                           // Numbers out of their members' ranges (the fuzzer's find: a double
+                           // past uint64_t was converted, which is undefined), or not integers.
+                           "{\"op\": \"view\", \"view\": 7777777777777777777777777777777777777777770}",
+                           "{\"op\": \"remove\", \"view\": 1.5}",
+                           "{\"op\": \"clock\", \"view\": 1, \"pinned\": 1e300}"})
     EXPECT_THROW(decode_control(text), WireError) << text;
   std::string text = encode_control(view_message());
   const std::string wide = std::string(text).replace(text.find("\"width\":321"), 11, "\"width\":99999");
