@@ -79,7 +79,11 @@ inline void add_projected_edge(glm::vec2 a, glm::vec2 b, float depth_a, float de
   if (t <= t_min || t >= D) return;  // behind the point, or past the light
   const float delta = R * t / D;
   const glm::vec2 offset = a + u * e;
-  const float distance = glm::length(offset);
+  // Most edges a ray meets are neither within delta nor nearer than one met before: those are
+  // told from the squared distance, before the square root and the division.
+  const float distance2 = glm::dot(offset, offset), bound = std::max(1.0f, terms.nearest) * delta;
+  if (distance2 >= bound * bound && delta > 0.0f) return;
+  const float distance = std::sqrt(distance2);
   const float ratio = delta > 0.0f ? distance / delta : (distance > 0.0f ? HUGE_VALF : 0.0f);
   terms.nearest = std::min(terms.nearest, ratio);
   if (ratio < 1.0f) {

@@ -68,18 +68,22 @@ void ignore_intersect(const RTCIntersectFunctionNArguments*) {}
 // edges), a larger one as one box.
 constexpr size_t kBoxedOneByOne = 8;
 
-// Whether p + t l for t in [t0, t1] meets the box; inverse = 1 / l.
-bool segment_meets(glm::vec3 p, glm::vec3 inverse, float t0, float t1, glm::vec3 lower, glm::vec3 upper) {
-  for (int a = 0; a < 3; ++a) {
-    float near = (lower[a] - p[a]) * inverse[a], far = (upper[a] - p[a]) * inverse[a];
-    if (near > far) std::swap(near, far);
-    // l[a] == 0: inf or nan; nan (p on a face) fails neither comparison below, so it meets.
-    if (near > t0) t0 = near;
-    if (far < t1) t1 = far;
-    if (t0 > t1) return false;
+// Whether p + t l for t in [t0, t1] meets the box; inverse = 1 / l. Branchless: it runs for
+// every box and level of every shadow ray. Where l[a] == 0 and p lies on a face, a slab's ends
+// are nan, and min and max as written keep the other operand: that slab does not cut.
+inline bool segment_meets(glm::vec3 p, glm::vec3 inverse, float t0, float t1, glm::vec3 lower, glm::vec3 upper) {
+  const glm::vec3 a = (lower - p) * inverse, b = (upper - p) * inverse;
+  for (int k = 0; k < 3; ++k) {
+    const float near = b[k] < a[k] ? b[k] : a[k], far = a[k] < b[k] ? b[k] : a[k];
+    t0 = t0 < near ? near : t0;
+    t1 = far < t1 ? far : t1;
   }
-  return true;
+  return t0 <= t1;
 }
+
+// At most this many of a light's boxes are kept per ray (those the whole ray meets at the top
+// level's growth); past it every box is tried at every level.
+constexpr size_t kNearBoxes = 32;
 
 }  // namespace
 
@@ -120,7 +124,15 @@ void PenumbraScene::add_triangles(std::vector<glm::vec3> vertices, std::vector<g
   const uint32_t slot = uint32_t(std::min(mesh_count_++, Query::kMeshSlots - 1));
   // The triangles themselves, for the hard part: does the ray pass through the mesh. One scene
   // per slot, so each answers at its first hit.
-  if (mesh_scenes_.size() <= slot) mesh_scenes_.emplace_back(rtcNewScene(device_));
+  if (mesh_scenes_.size() <= slot) {
+    mesh_scenes_.emplace_back(rtcNewScene(device_));
+    mesh_boxes_.push_back({glm::vec3(HUGE_VALF), glm::vec3(-HUGE_VALF)});
+  }
+  for (const glm::uvec3& t : triangles)
+    for (int k = 0; k < 3; ++k) {
+      mesh_boxes_[slot].lower = glm::min(mesh_boxes_[slot].lower, vertices[t[k]]);
+      mesh_boxes_[slot].upper = glm::max(mesh_boxes_[slot].upper, vertices[t[k]]);
+    }
   {
     embree::Geometry g(rtcNewGeometry(device_, RTC_GEOMETRY_TYPE_TRIANGLE));
     auto* v = static_cast<glm::vec3*>(
@@ -219,6 +231,28 @@ void PenumbraScene::commit() {
     rtcGetSceneBounds(hard.get(), &b);
     hard_box = Box{{b.lower_x, b.lower_y, b.lower_z}, {b.upper_x, b.upper_y, b.upper_z}};
   }
+  reaches_.assign(lights_.size(), {});
+  for (size_t k = 0; k < pending_.size(); ++k) {
+    const Pending& p = pending_[k];
+    std::vector<Box> boxes;
+    if (p.count <= kBoxedOneByOne) {
+      LevelUser ungrown{p.group, 0.0f};
+      for (size_t i = 0; i < p.count; ++i) {
+        RTCBounds b;
+        RTCBoundsFunctionArguments args{&ungrown, unsigned(i), 0, &b};
+        p.bounds(&args);
+        boxes.push_back({{b.lower_x, b.lower_y, b.lower_z}, {b.upper_x, b.upper_y, b.upper_z}});
+      }
+    } else {
+      boxes.push_back(unions[k]);
+    }
+    for (size_t light = 0; light < lights_.size(); ++light)
+      if (lights_[light].radius > 0.0f && (p.light < 0 || size_t(p.light) == light))
+        for (const Box& b : boxes) reaches_[light].push_back({b, true});
+  }
+  if (hard_box)
+    for (size_t light = 0; light < lights_.size(); ++light)
+      if (lights_[light].radius > 0.0f) reaches_[light].push_back({*hard_box, false});
   for (float fraction : fractions) {
     std::vector<RTCScene> scenes(lights_.size(), nullptr);
     for (size_t light = 0; light < lights_.size(); ++light) {
@@ -229,20 +263,6 @@ void PenumbraScene::commit() {
     for (size_t k = 0; k < pending_.size(); ++k) {
       const Pending& p = pending_[k];
       level_users_.push_back(std::make_unique<LevelUser>(LevelUser{p.group, fraction * grow_}));
-      std::vector<Box> boxes;
-      if (p.count <= kBoxedOneByOne) {
-        for (size_t i = 0; i < p.count; ++i) {
-          RTCBounds b;
-          RTCBoundsFunctionArguments args{level_users_.back().get(), unsigned(i), 0, &b};
-          p.bounds(&args);
-          boxes.push_back({{b.lower_x, b.lower_y, b.lower_z}, {b.upper_x, b.upper_y, b.upper_z}});
-        }
-      } else {
-        boxes.push_back({unions[k].lower - fraction * grow_, unions[k].upper + fraction * grow_});
-      }
-      for (size_t light = 0; light < lights_.size(); ++light)
-        if (scenes[light] && (p.light < 0 || size_t(p.light) == light))
-          levels_[light].back().boxes.insert(levels_[light].back().boxes.end(), boxes.begin(), boxes.end());
       embree::Geometry g(rtcNewGeometry(device_, RTC_GEOMETRY_TYPE_USER));
       rtcSetGeometryUserPrimitiveCount(g.get(), unsigned(p.count));
       rtcSetGeometryUserData(g.get(), level_users_.back().get());
@@ -257,7 +277,6 @@ void PenumbraScene::commit() {
       if (!scenes[light]) continue;
       // A hard occluder answers for the part of the ray it is asked about: each segment.
       for (RTCGeometry g : hard_occluders_) rtcAttachGeometry(scenes[light], g);
-      if (hard_box) levels_[light].back().boxes.push_back(*hard_box);
       rtcCommitScene(scenes[light]);
     }
   }
@@ -281,11 +300,33 @@ float PenumbraScene::visibility(glm::vec3 p, glm::vec3 l, float D, size_t light,
   // Each segment against the level grown for it; every occluder's term is computed over the
   // whole ray, so one found in two segments counts once (the minimum).
   const glm::vec3 inverse = 1.0f / l;
+  // The boxes the whole ray meets grown the most: only those can meet one of its segments.
+  const std::vector<Reach>& reaches = reaches_[light];
+  std::array<const Reach*, kNearBoxes> near;
+  size_t near_count = 0;
+  bool every_box = false;
+  for (const Reach& reach : reaches) {
+    const float g = reach.grows ? grow_ : 0.0f;
+    if (!segment_meets(p, inverse, 0.0f, D, reach.box.lower - g, reach.box.upper + g)) continue;
+    if (near_count == kNearBoxes) {
+      every_box = true;
+      break;
+    }
+    near[near_count++] = &reach;
+  }
+  auto segment_meets_a_box = [&](float t_begin, float t_end, float fraction) {
+    const auto meets = [&](const Reach& reach) {
+      const float g = reach.grows ? fraction * grow_ : 0.0f;
+      return segment_meets(p, inverse, t_begin, t_end, reach.box.lower - g, reach.box.upper + g);
+    };
+    if (every_box) return std::any_of(reaches.begin(), reaches.end(), meets);
+    return std::any_of(near.begin(), near.begin() + ptrdiff_t(near_count), [&](const Reach* r) { return meets(*r); });
+  };
   float t_begin = 0.0f;
   for (const Level& level : levels_[light]) {
+    if (near_count == 0 && !every_box) break;
     const float t_end = level.fraction * D;
-    if (std::any_of(level.boxes.begin(), level.boxes.end(),
-                    [&](const Box& b) { return segment_meets(p, inverse, t_begin, t_end, b.lower, b.upper); })) {
+    if (segment_meets_a_box(t_begin, t_end, level.fraction)) {
       RTCRay r = embree::single_ray(p, l, t_begin, t_end);
       rtcOccluded1(level.scene.get(), &q.context.rtc, &r);
       if (r.tfar < 0.0f || q.visible <= 0.0f) return 0.0f;
@@ -294,6 +335,8 @@ float PenumbraScene::visibility(glm::vec3 p, glm::vec3 l, float D, size_t light,
   }
   uint32_t blocked = 0;  // bit per slot: the ray passes through one of its meshes
   for (size_t slot = 0; slot < mesh_scenes_.size(); ++slot) {
+    const Box& box = mesh_boxes_[slot];
+    if (!segment_meets(p, inverse, q.t_min, D, box.lower, box.upper)) continue;
     RTCRay r = embree::single_ray(p, l, q.t_min, D);
     rtcOccluded1(mesh_scenes_[slot].get(), &q.context.rtc, &r);
     if (r.tfar < 0.0f) blocked |= 1u << slot;

@@ -86,10 +86,15 @@ class PenumbraScene {
   struct Level {
     float fraction;  // of D, where its segment ends
     embree::Scene scene;
-    // Its occluders in a few boxes: a segment that meets none skips the traversal (a shadow ray
-    // far from every occluder costs a slab test per level, not a traversal per level).
-    std::vector<Box> boxes;
   };
+  // A light's occluders in a few boxes, ungrown; each level's are these grown by its growth (the
+  // spline surfaces' are not grown). A segment that meets none skips its traversal: a shadow ray
+  // far from every occluder costs a few slab tests, not a traversal per level.
+  struct Reach {
+    Box box;
+    bool grows;
+  };
+  std::vector<std::vector<Reach>> reaches_;  // per light
   // A user geometry over `count` primitives of `group`, answering occlusion queries only; made in
   // the levels of every light (light < 0) or of one, by commit(), once the levels are known.
   struct Pending {
@@ -116,6 +121,9 @@ class PenumbraScene {
   // The meshes' triangles, a scene per slot of a query's terms, for whether a shadow ray passes
   // through a mesh.
   std::vector<embree::Scene> mesh_scenes_;
+  // Each slot's triangles' bounds: a shadow ray that misses a slot's box skips its traversal
+  // (the floor under the object its light shines on, every ray of every receiver).
+  std::vector<Box> mesh_boxes_;
   size_t mesh_count_ = 0;
 };
 
