@@ -327,6 +327,16 @@ TEST(Penumbra, MeshTermsFromTheSilhouetteEdgesAreEveryTrianglesTerms) {
           for (int j = 0; j < 3 && g != f; ++j)
             if (v[t[g][j]] == b && v[t[g][(j + 1) % 3]] == a) others.push_back(g);
         flags[f][size_t(k)] = others.size() != 1 || facing(others[0]) != facing(f);
+        // Less the edges the mesh hides from the light's centre, told by every triangle.
+        std::vector<Segment> one = {Segment{a, b}};
+        drop_hidden_segments(one, light, [&](glm::vec3 from, glm::vec3 to) {
+          const float length = glm::length(to - from);
+          for (size_t g = 0; g < t.size(); ++g)
+            if (segment_hits_triangle(from, (to - from) / length, 0.0f, length * 0.999f, v[t[g].x], v[t[g].y], v[t[g].z]))
+              return true;
+          return false;
+        });
+        flags[f][size_t(k)] = flags[f][size_t(k)] && !one.empty();
         firsts[f][size_t(k)] = std::all_of(others.begin(), others.end(), [&](size_t g) { return g > f; });
       }
   }

@@ -10,18 +10,20 @@
 namespace frameless {
 
 void SilhouetteTerms::add(float ratio, glm::vec3 beyond) {
+  if (candidate_count == kCandidates && !(ratio < candidates[size_t(farthest)].ratio)) return;
   // The same point again (an edge met in two segments, edges meeting at the vertex nearest the
   // ray) is the same candidate.
   for (int i = 0; i < candidate_count; ++i)
     if (candidates[size_t(i)].ratio == ratio && candidates[size_t(i)].beyond == beyond) return;
   if (candidate_count < kCandidates) {
     candidates[size_t(candidate_count++)] = {ratio, beyond};
-    return;
+    if (candidate_count < kCandidates) return;
+  } else {
+    candidates[size_t(farthest)] = {ratio, beyond};  // the farthest gives way
   }
-  // Full: the farthest one gives way.
-  auto farthest = std::max_element(candidates.begin(), candidates.end(),
-                                   [](const Candidate& x, const Candidate& y) { return x.ratio < y.ratio; });
-  if (ratio < farthest->ratio) *farthest = {ratio, beyond};
+  farthest = int(std::max_element(candidates.begin(), candidates.end(),
+                                  [](const Candidate& x, const Candidate& y) { return x.ratio < y.ratio; }) -
+                 candidates.begin());
 }
 
 void SilhouetteTerms::sort_candidates() {

@@ -36,11 +36,14 @@ struct SilhouetteTerms {
     float ratio;        // distance / delta
     glm::vec3 beyond;   // a point just past the edge's nearest point, away from the ray
   };
-  static constexpr int kCandidates = 4;
+  // Near a dense mesh's outline dozens of silhouette edges lie within delta of a ray, most of
+  // them folds (50 to 135 where the bunny meets its floor): the outline may be the tenth nearest.
+  static constexpr int kCandidates = 16;
   bool blocked = false;
   float nearest = HUGE_VALF;
   std::array<Candidate, kCandidates> candidates;
   int candidate_count = 0;
+  int farthest = 0;  // once full: the candidate the next nearer one replaces
   void add(float ratio, glm::vec3 beyond);
   // The candidates, nearest first.
   void sort_candidates();
@@ -63,6 +66,20 @@ std::vector<MeshEdge> mesh_edges(const std::vector<glm::vec3>& vertices, const s
 using Segment = std::array<glm::vec3, 2>;
 std::vector<Segment> silhouette_segments(const std::vector<glm::vec3>& vertices, const std::vector<glm::uvec3>& triangles,
                                          const std::vector<MeshEdge>& edges, glm::vec3 centre);
+
+// Drops the silhouette edges the mesh itself hides from `centre` (points at kHiddenSamples along
+// the edge, each hidden: hides(centre, point) says the mesh lies between them). They are folds
+// behind the mesh's nearer parts as the light sees it (more than half the bunny's silhouette):
+// a ray passing one passes the part hiding it too, so they only filled the candidates with
+// edges whose escape rays fail and cost every shadow ray near them a callback.
+constexpr std::array<float, 3> kHiddenSamples = {0.1f, 0.5f, 0.9f};
+template <typename Hides>
+void drop_hidden_segments(std::vector<Segment>& segments, glm::vec3 centre, Hides&& hides) {
+  std::erase_if(segments, [&](const Segment& e) {
+    return std::all_of(kHiddenSamples.begin(), kHiddenSamples.end(),
+                       [&](float u) { return hides(centre, e[0] + u * (e[1] - e[0])); });
+  });
+}
 
 // Adds the edge a-b seen along the ray (2D, the ray at the origin), its ends at depths depth_a and
 // depth_b, to the terms of the shadow ray p + t l, t in (t_min, D), toward a light of radius R:

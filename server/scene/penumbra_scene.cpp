@@ -60,6 +60,9 @@ float grow_of(const void* user) { return static_cast<const PenumbraScene::LevelU
 
 constexpr float kLevelRatio = 0.5f;  // between the ends of consecutive segments
 
+// How far toward a point the ray that asks whether a mesh hides it goes, of the way.
+constexpr float kHiddenRayLength = 0.999f;
+
 void stop(const RTCOccludedFunctionNArguments* args, unsigned i) { RTCRayN_tfar(args->ray, args->N, i) = -HUGE_VALF; }
 
 void ignore_intersect(const RTCIntersectFunctionNArguments*) {}
@@ -133,6 +136,7 @@ void PenumbraScene::add_triangles(std::vector<glm::vec3> vertices, std::vector<g
       mesh_boxes_[slot].lower = glm::min(mesh_boxes_[slot].lower, vertices[t[k]]);
       mesh_boxes_[slot].upper = glm::max(mesh_boxes_[slot].upper, vertices[t[k]]);
     }
+  embree::Scene own;  // this mesh alone
   {
     embree::Geometry g(rtcNewGeometry(device_, RTC_GEOMETRY_TYPE_TRIANGLE));
     auto* v = static_cast<glm::vec3*>(
@@ -143,7 +147,22 @@ void PenumbraScene::add_triangles(std::vector<glm::vec3> vertices, std::vector<g
     std::copy(triangles.begin(), triangles.end(), t);
     rtcCommitGeometry(g.get());
     rtcAttachGeometry(mesh_scenes_[slot].get(), g.get());
+    own = embree::Scene(rtcNewScene(device_));
+    rtcAttachGeometry(own.get(), g.get());
+    rtcCommitScene(own.get());
   }
+  // Whether this mesh (its slot may hold others too) hides a point from a light's centre; the
+  // ray stops short of the point, whose own faces it would meet.
+  auto hides = [&](glm::vec3 centre, glm::vec3 point) {
+    const glm::vec3 d = point - centre;
+    const float length = glm::length(d);
+    if (!(length > 0.0f)) return false;
+    RTCIntersectContext context;
+    rtcInitIntersectContext(&context);
+    RTCRay r = embree::single_ray(centre, d / length, 0.0f, length * kHiddenRayLength);
+    rtcOccluded1(own.get(), &context, &r);
+    return r.tfar < 0.0f;
+  };
   // The silhouette as each light's centre sees it; the levels grow boxes around its edges.
   const std::vector<MeshEdge> edges = mesh_edges(vertices, triangles);
   std::vector<float> sizes;
@@ -151,7 +170,9 @@ void PenumbraScene::add_triangles(std::vector<glm::vec3> vertices, std::vector<g
   for (size_t i = 0; i < edges.size(); i += step) sizes.push_back(glm::length(vertices[edges[i].b] - vertices[edges[i].a]));
   for (size_t light = 0; light < lights_.size(); ++light) {
     if (!(lights_[light].radius > 0.0f)) continue;
-    auto group = std::make_unique<Edges>(Edges{slot, silhouette_segments(vertices, triangles, edges, lights_[light].centre)});
+    std::vector<Segment> outline = silhouette_segments(vertices, triangles, edges, lights_[light].centre);
+    drop_hidden_segments(outline, lights_[light].centre, hides);
+    auto group = std::make_unique<Edges>(Edges{slot, std::move(outline)});
     const size_t count = group->segments.size();
     attach(
         group.get(), count,
