@@ -65,6 +65,10 @@ CrackSpheres generate_crack_spheres(const CrackRecipe& r) {
   // from r = 0.5 (bin 0 and below) to r = 0.02 (the last bin and above), whatever the count.
   const float stress_low = 1.0f / std::sqrt(2.0f * kPi * 0.5f), stress_high = 1.0f / std::sqrt(2.0f * kPi * 0.02f);
   const float log_range = std::log(stress_high / stress_low);
+  // Bin k >= 1 starts at stress_low exp(k log_range / bins): a particle's bin is the count of
+  // thresholds below its stress (no logarithm per particle).
+  std::vector<float> thresholds;
+  for (int k = 1; k < r.bins; ++k) thresholds.push_back(stress_low * std::exp(float(k) * log_range / float(r.bins)));
   const uint64_t total = uint64_t(out.lattice.x) * uint64_t(out.lattice.y) * uint64_t(out.lattice.z);
   progress::Task task("generating the crack's particles", total, "spheres");
   std::atomic<uint64_t> done{0};
@@ -92,15 +96,19 @@ CrackSpheres generate_crack_spheres(const CrackRecipe& r) {
                      glm::vec3(2 * rng.uniform() - 1, 2 * rng.uniform() - 1, 2 * rng.uniform() - 1);
                 // Stress from where the particle sits in the uncut block, relative to the front.
                 const float dx = p.x - front, dy = p.y - middle_y;
-                const float distance = std::max(std::sqrt(dx * dx + dy * dy), out.spacing) / extent.y;
-                const float theta = std::atan2(dy, dx);
-                const float shape =
-                    std::cos(0.5f * theta) * (1.0f + std::sin(0.5f * theta) * std::sin(1.5f * theta));
+                const float length = std::sqrt(dx * dx + dy * dy);
+                const float distance = std::max(length, out.spacing) / extent.y;
+                // The angle theta around the front from its cosine, by the half-angle identities
+                // (theta in (-pi, pi]: cos(theta/2) >= 0, sin(theta/2) has the sign of dy):
+                // no atan2, cos or sin per particle.
+                const float cos_theta = length > 0.0f ? dx / length : 1.0f;
+                const float cos_half = std::sqrt(std::max(0.0f, 0.5f * (1.0f + cos_theta)));
+                const float sin_half = std::copysign(std::sqrt(std::max(0.0f, 0.5f * (1.0f - cos_theta))), dy);
+                const float sin_three_halves = sin_half * (3.0f - 4.0f * sin_half * sin_half);
+                const float shape = cos_half * (1.0f + sin_half * sin_three_halves);
                 const float stress = shape / std::sqrt(2.0f * kPi * distance);
-                const int bin =
-                    stress > stress_low
-                        ? std::min(int(float(r.bins) * std::log(stress / stress_low) / log_range), r.bins - 1)
-                        : 0;
+                int bin = 0;
+                for (float threshold : thresholds) bin += stress >= threshold;
                 // The faces open: material moves away from the plane, most at the plane itself.
                 const float opening = crack_half_opening(r, p.x, p.z);
                 if (opening > 0.0f)
@@ -120,19 +128,29 @@ CrackSpheres generate_crack_spheres(const CrackRecipe& r) {
       workers.emplace_back(layers, bricks.z * t / threads, bricks.z * (t + 1) / threads,
                            std::ref(parts[size_t(t)]));
   }
+  // Joined bin by bin, the bins shared among the threads (the copy is half a second of one core
+  // for a crack of 35 million).
   out.bins.assign(size_t(r.bins), {});
-  for (size_t b = 0; b < size_t(r.bins); ++b) {
+  auto join = [&](size_t b) {
     size_t n = 0;
     for (const auto& part : parts) n += part[b].size();
     if (threads == 1) {
       out.bins[b] = std::move(parts[0][b]);
-      continue;
+      return;
     }
     out.bins[b].reserve(n);
     for (auto& part : parts) {
       out.bins[b].insert(out.bins[b].end(), part[b].begin(), part[b].end());
       std::vector<glm::vec4>().swap(part[b]);
     }
+  };
+  {
+    std::atomic<size_t> next{0};
+    std::vector<std::jthread> workers;
+    for (int t = 0; t < threads; ++t)
+      workers.emplace_back([&] {
+        for (size_t b; (b = next.fetch_add(1)) < size_t(r.bins);) join(b);
+      });
   }
   return out;
 }

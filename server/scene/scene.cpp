@@ -44,6 +44,8 @@ float Bounds::diagonal() const { return empty() ? 0.0f : glm::length(upper - low
 
 namespace {
 
+constexpr size_t kCompactFrom = 10'000'000;  // primitives: a scene this big builds its BVH compact
+
 // Embree returns NULL buffers (and leaves an error) when it cannot allocate: the scene is too big
 // for this machine, which the user can change, so it is a one-line user error, not a crash.
 [[noreturn]] void throw_embree_error(RTCError e, const std::string& what) {
@@ -59,24 +61,31 @@ SceneBuilder::SceneBuilder() {
   rtcSetSceneBuildQuality(scene_.rtc_scene_.get(), RTC_BUILD_QUALITY_HIGH);
 }
 
-uint32_t SceneBuilder::add_spheres(const std::vector<glm::vec4>& spheres, uint32_t material) {
+uint32_t SceneBuilder::add_spheres(std::vector<glm::vec4> spheres, uint32_t material) {
   FRAMELESS_CHECK(!spheres.empty());
   embree::Geometry geometry(rtcNewGeometry(scene_.device_.get(), RTC_GEOMETRY_TYPE_SPHERE_POINT));
-  auto* points = static_cast<glm::vec4*>(rtcSetNewGeometryBuffer(
-      geometry.get(), RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT4, sizeof(glm::vec4), spheres.size()));
-  if (!points) throw_embree_error(rtcGetDeviceError(scene_.device_.get()), fmt::format("{} spheres", spheres.size()));
-  std::memcpy(points, spheres.data(), spheres.size() * sizeof(glm::vec4));
+  // Branch-free, so it vectorises: 35 million spheres pass here.
+  glm::vec4 lower(HUGE_VALF), upper(-HUGE_VALF);
   for (const glm::vec4& s : spheres) {
-    scene_.bounds_.extend(glm::vec3(s) - glm::vec3(s.w));
-    scene_.bounds_.extend(glm::vec3(s) + glm::vec3(s.w));
+    const glm::vec4 r(s.w, s.w, s.w, 0.0f);
+    lower = glm::min(lower, s - r);
+    upper = glm::max(upper, s + r);
   }
+  scene_.bounds_.extend(glm::vec3(lower));
+  scene_.bounds_.extend(glm::vec3(upper));
+  if (scene_.shadows.method == ShadowMethod::approximate) sphere_groups_.push_back(spheres);
+  const size_t count = spheres.size();
+  const glm::vec4* points = scene_.sphere_buffers_.emplace_back(std::move(spheres)).data();
+  rtcSetSharedGeometryBuffer(geometry.get(), RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT4, points, 0, sizeof(glm::vec4),
+                             count);
+  if (RTCError e = rtcGetDeviceError(scene_.device_.get()); e != RTC_ERROR_NONE)
+    throw_embree_error(e, fmt::format("{} spheres", count));
   rtcCommitGeometry(geometry.get());
   uint32_t id = rtcAttachGeometry(scene_.rtc_scene_.get(), geometry.get());
   FRAMELESS_CHECK(id == scene_.geometries_.size());
   uint32_t object = uint32_t(scene_.object_count_++);
   scene_.geometries_.push_back({.kind = Scene::GeometryRecord::Kind::spheres, .material = material, .object = object});
-  scene_.primitive_count_ += spheres.size();
-  if (scene_.shadows.method == ShadowMethod::approximate) sphere_groups_.push_back(spheres);
+  scene_.primitive_count_ += count;
   recorded_for_penumbra_ = recorded_for_penumbra_ && scene_.shadows.method == ShadowMethod::approximate;
   return object;
 }
@@ -194,6 +203,9 @@ bool report_build(void* task, double fraction) {
 
 Scene SceneBuilder::finish() {
   {
+    // Embree's compact layout builds a crack's 35 million spheres in 6.0 s instead of 6.4, and
+    // traces them as fast; below this size neither is measurable.
+    if (scene_.primitive_count_ >= kCompactFrom) rtcSetSceneFlags(scene_.rtc_scene_.get(), RTC_SCENE_FLAG_COMPACT);
     progress::Task task(fmt::format("BVH of {} primitives", scene_.primitive_count_), 1000, "");
     rtcSetSceneProgressMonitorFunction(scene_.rtc_scene_.get(), report_build, &task);
     rtcCommitScene(scene_.rtc_scene_.get());

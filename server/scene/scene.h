@@ -151,6 +151,9 @@ class Scene {
     bool textured = false;              // its material has a texture: hits need their uv
   };
 
+  // The spheres' centres and radii, which Embree reads in place (shared buffers, no copy of a
+  // crack's 560 MB); declared first so they outlive the device and scene.
+  std::vector<std::vector<glm::vec4>> sphere_buffers_;
   embree::Device device_;
   embree::Scene rtc_scene_;
   std::vector<GeometryRecord> geometries_;  // indexed by Embree geometry id
@@ -173,7 +176,7 @@ class SceneBuilder {
   Scene& scene() { return scene_; }
 
   // Spheres as (center, radius); all share one material and object id. Returns the object id.
-  uint32_t add_spheres(const std::vector<glm::vec4>& spheres, uint32_t material);
+  uint32_t add_spheres(std::vector<glm::vec4> spheres, uint32_t material);
   // A triangle mesh; normals and uvs empty or one per vertex. Returns the object id.
   uint32_t add_triangles(const std::vector<glm::vec3>& vertices, const std::vector<glm::uvec3>& triangles,
                          const std::vector<glm::vec3>& normals, uint32_t material,

@@ -424,7 +424,7 @@ class Loader {
                        fmt::format("{} spheres", recipe.count));
         spheres = generate_sphere_set(recipe);
       }
-      builder_.add_spheres(spheres, material);
+      builder_.add_spheres(std::move(spheres), material);
     }
   }
 
@@ -674,8 +674,7 @@ class Loader {
                    fmt::format("{} spheres ({} x {} x {})", points, lattice.x, lattice.y, lattice.z));
     CrackSpheres crack = generate_crack_spheres(recipe);
     for (size_t i = 0; i < crack.bins.size(); ++i) {
-      if (!crack.bins[i].empty()) builder_.add_spheres(crack.bins[i], materials[i]);
-      std::vector<glm::vec4>().swap(crack.bins[i]);  // given to Embree: free it before the next
+      if (!crack.bins[i].empty()) builder_.add_spheres(std::move(crack.bins[i]), materials[i]);
     }
   }
 
