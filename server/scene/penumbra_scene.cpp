@@ -8,7 +8,6 @@
 #include <optional>
 
 #include "embree/single_ray.h"
-#include "util/check.h"
 #include "util/orthonormal_basis.h"
 
 namespace frameless {
@@ -360,7 +359,11 @@ float PenumbraScene::visibility(glm::vec3 p, glm::vec3 l, float D, size_t light,
     if (!segment_meets(p, inverse, q.t_min, D, box.lower, box.upper)) continue;
     RTCRay r = embree::single_ray(p, l, q.t_min, D);
     rtcOccluded1(mesh_scenes_[slot].get(), &q.context.rtc, &r);
-    if (r.tfar < 0.0f) blocked |= 1u << slot;
+    if (r.tfar < 0.0f) {
+      // Blocked with no silhouette edge within delta: an umbra, whatever the other meshes.
+      if (!(q.meshes[slot].nearest < 1.0f)) return 0.0f;
+      blocked |= 1u << slot;
+    }
   }
   float visible = q.visible;
   for (uint32_t i = 0; i < Query::kMeshSlots; ++i) {
@@ -384,6 +387,7 @@ float PenumbraScene::visibility(glm::vec3 p, glm::vec3 l, float D, size_t light,
       }
     }
     visible = std::min(visible, terms.visibility());
+    if (visible <= 0.0f) return 0.0f;  // no later slot's escape rays can change that
   }
   return visible;
 }
