@@ -332,7 +332,8 @@ TEST(Penumbra, MeshTermsFromTheSilhouetteEdgesAreEveryTrianglesTerms) {
         drop_hidden_segments(one, light, [&](glm::vec3 from, glm::vec3 to) {
           const float length = glm::length(to - from);
           for (size_t g = 0; g < t.size(); ++g)
-            if (segment_hits_triangle(from, (to - from) / length, 0.0f, length * 0.999f, v[t[g].x], v[t[g].y], v[t[g].z]))
+            if (segment_hits_triangle(from, (to - from) / length, 0.0f, length * kHiddenRayLength, v[t[g].x], v[t[g].y],
+                                      v[t[g].z]))
               return true;
           return false;
         });

@@ -73,6 +73,9 @@ std::vector<Segment> silhouette_segments(const std::vector<glm::vec3>& vertices,
 // a ray passing one passes the part hiding it too, so they only filled the candidates with
 // edges whose escape rays fail and cost every shadow ray near them a callback.
 constexpr std::array<float, 3> kHiddenSamples = {0.1f, 0.5f, 0.9f};
+// How far toward a sample the ray that asks whether the mesh hides it goes, of the way (short of
+// the edge's own faces).
+constexpr float kHiddenRayLength = 0.999f;
 template <typename Hides>
 void drop_hidden_segments(std::vector<Segment>& segments, glm::vec3 centre, Hides&& hides) {
   std::erase_if(segments, [&](const Segment& e) {

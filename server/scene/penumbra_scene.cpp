@@ -59,9 +59,6 @@ float grow_of(const void* user) { return static_cast<const PenumbraScene::LevelU
 
 constexpr float kLevelRatio = 0.5f;  // between the ends of consecutive segments
 
-// How far toward a point the ray that asks whether a mesh hides it goes, of the way.
-constexpr float kHiddenRayLength = 0.999f;
-
 void stop(const RTCOccludedFunctionNArguments* args, unsigned i) { RTCRayN_tfar(args->ray, args->N, i) = -HUGE_VALF; }
 
 void ignore_intersect(const RTCIntersectFunctionNArguments*) {}
