@@ -128,8 +128,8 @@ CrackSpheres generate_crack_spheres(const CrackRecipe& r) {
       workers.emplace_back(layers, bricks.z * t / threads, bricks.z * (t + 1) / threads,
                            std::ref(parts[size_t(t)]));
   }
-  // Joined bin by bin, the bins shared among the threads (the copy is half a second of one core
-  // for a crack of 35 million).
+  // Joined bin by bin, the bins shared among the threads: the join copies every sphere once (560
+  // MB for a crack of 35 million), which one thread did alone.
   out.bins.assign(size_t(r.bins), {});
   auto join = [&](size_t b) {
     size_t n = 0;
