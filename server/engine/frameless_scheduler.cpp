@@ -30,7 +30,7 @@ uint32_t passes_to_converge(const ViewSettings& s) {
 }
 
 size_t FramelessScheduler::bytes_per_pixel() {
-  return sizeof(uint32_t) * 2 + sizeof(PixelState) + PointCache::kBytesPerPixel + Reprojector::kBytesPerPixel +
+  return sizeof(uint32_t) * 3 + sizeof(PixelState) + sizeof(JitterSamples) + PointCache::kBytesPerPixel + Reprojector::kBytesPerPixel +
          SamplePriority::kBytesPerPixel;
 }
 
@@ -47,6 +47,7 @@ FramelessScheduler::FramelessScheduler(const RenderTarget& target, int threads, 
       reprojector_(target.layout.width, target.layout.height),
       priority_(target.layout.width, target.layout.height) {
   reprojected_version_.store(target.controls.camera_version(), std::memory_order_relaxed);
+  FRAMELESS_CHECK(target.layout.width < 65536 && target.layout.height < 65536);  // Worker::coords
   std::vector<ThreadChunks> parts = partition_chunks(target.layout, threads, seed);
   if (local_count < 0) local_count = threads;
   for (size_t t = 0; t < parts.size(); ++t) {
@@ -66,8 +67,14 @@ FramelessScheduler::FramelessScheduler(const RenderTarget& target, int threads, 
     for (uint32_t s = 0; s < w.span_chunk.size(); ++s) w.visit.push_back(s);
     w.order_random.reseed(seed, t + 1);
     w.state.resize(w.pixels.size());
+    w.jitter.resize(w.pixels.size());
     w.slots.reserve(w.pixels.size());
-    for (uint32_t p : w.pixels) w.slots.push_back(target.framebuffer.slot(p));
+    w.coords.reserve(w.pixels.size());
+    const uint32_t width = uint32_t(target.layout.width);
+    for (uint32_t p : w.pixels) {
+      w.slots.push_back(target.framebuffer.slot(p));
+      w.coords.push_back(p % width | (p / width) << 16);
+    }
   }
 }
 
@@ -169,8 +176,8 @@ uint64_t FramelessScheduler::render_quantum(int thread, uint32_t max_pixels) {
   auto trace_group = [&](const uint32_t* pos, size_t group, bool hot_sweep) {
     int rays_in_packet = 0;
     for (size_t k = 0; k < group; ++k) {
-      uint32_t p = w.pixels[pos[k]];
-      float x = float(p % uint32_t(W)), y = float(p / uint32_t(W));
+      const uint32_t xy = w.coords[pos[k]];
+      const float x = float(xy & 0xffffu), y = float(xy >> 16);
       if (s.jitter) {
         int first = (w.state[pos[k]].visits & 1) ? 1 : 0;  // pairs {0, 3}, then {1, 2}
         for (int j : {first, 3 - first})
@@ -179,6 +186,8 @@ uint64_t FramelessScheduler::render_quantum(int thread, uint32_t max_pixels) {
         ray[rays_in_packet++] = camera.ray(x + 0.5f, y + 0.5f);
       }
     }
+    // The point cache's lines arrive while Embree traces the packet.
+    for (size_t k = 0; k < group; ++k) points_.prefetch_for_store(w.pixels[pos[k]]);
     context.random.reseed(w.pixels[pos[0]], w.state[pos[0]].visits);
     packets.trace(ray, rays_in_packet, s.shading, sample, context);
     for (size_t k = 0; k < group; ++k) {
@@ -192,8 +201,9 @@ uint64_t FramelessScheduler::render_quantum(int thread, uint32_t max_pixels) {
       // Motion-aware history: start over where the pixel now shows another surface.
       const float tolerance = background ? 2.0f * footprint : 1.5f * footprint * hit.depth;
       const int pair = s.jitter ? first : 0;
+      const glm::vec3 moved = point - ps.point[pair];
       if (ps.visits > 0 && ps.object_of[pair] != kNotSeen &&
-          (hit.object != ps.object_of[pair] || glm::length(point - ps.point[pair]) > tolerance))
+          (hit.object != ps.object_of[pair] || glm::dot(moved, moved) > tolerance * tolerance))
         ps.visits = 0;
       if (ps.visits == 0) ps.object_of[1 - pair] = kNotSeen;  // the other position's history is gone too
       ps.point[pair] = point;
@@ -202,10 +212,11 @@ uint64_t FramelessScheduler::render_quantum(int thread, uint32_t max_pixels) {
       if (s.jitter) {
         const PrimarySample& a = sample[2 * k];
         const PrimarySample& b = sample[2 * k + 1];
-        ps.sub[first] = a.color;
-        ps.sub[3 - first] = b.color;
-        if (ps.visits == 0) ps.sub[1 - first] = a.color, ps.sub[2 + first] = b.color;  // no black half on a first visit
-        value = (ps.sub[0] + ps.sub[1] + ps.sub[2] + ps.sub[3]) * 0.25f;
+        glm::vec3* sub = w.jitter[pos[k]].sub;
+        sub[first] = a.color;
+        sub[3 - first] = b.color;
+        if (ps.visits == 0) sub[1 - first] = a.color, sub[2 + first] = b.color;  // no black half on a first visit
+        value = (sub[0] + sub[1] + sub[2] + sub[3]) * 0.25f;
       } else {
         value = hit.color;
       }

@@ -24,10 +24,11 @@ namespace frameless::engine {
 // pairs {0, 3} and {1, 2}.
 inline constexpr float kJitterPositions[4][2] = {{0.375f, 0.125f}, {0.875f, 0.375f}, {0.125f, 0.625f}, {0.625f, 0.875f}};
 
-// What a render thread keeps for each of its pixels; no other thread touches it.
+// What a render thread keeps for each of its pixels; no other thread touches it. The jitter
+// sub-samples are kept apart (JitterSamples), so a pass without jitter streams 68 bytes a pixel
+// through the cache, not 116.
 struct PixelState {
   glm::vec3 mean{0.0f};   // the running (exponentially weighted) mean: what is displayed
-  glm::vec3 sub[4] = {};  // jitter sub-samples
   // The world point (for the background, the direction) and object the last sample at each
   // jitter pair's position hit ([0] without jitter): the next sample there is compared with it.
   glm::vec3 point[2] = {};
@@ -38,6 +39,11 @@ struct PixelState {
   float last_update = 0.0f;  // seconds since the View was made
   uint32_t visits = 0;       // since the history last started over
   uint32_t traces = 0;       // ever, hot re-traces included (0: mean and object are no sample's yet)
+};
+
+// A pixel's samples at the four jitter positions, the latest of each.
+struct JitterSamples {
+  glm::vec3 sub[4] = {};
 };
 
 // Passes over its pixels a thread makes with unchanged controls before its picture can no
@@ -71,11 +77,13 @@ class FramelessScheduler final : public Scheduler {
   struct alignas(64) Worker {
     std::vector<uint32_t> pixels;        // pixel indices in visit order, chunk after chunk
     std::vector<uint32_t> slots;         // their display slots
+    std::vector<uint32_t> coords;        // their x | y << 16 (no division per traced pixel)
     std::vector<uint32_t> span_chunk;    // chunk id of each span
     std::vector<uint32_t> span_begin;    // offset in pixels of each span, plus one past the end
     std::vector<uint32_t> span_oldest;   // the oldest camera among the span's pixels of its last whole pass
     std::vector<uint32_t> span_published;  // the oldest camera its chunk was last published with
     std::vector<PixelState> state;       // parallel to pixels
+    std::vector<JitterSamples> jitter;   // parallel to pixels
     size_t cursor = 0;
     size_t hot_cursor = 0;  // the hot sweep's position in pixels
     uint64_t pixels_with_camera = 0;  // of its pass, traced since it last picked up a camera

@@ -31,6 +31,13 @@ class PointCache {
   // stores the sample before the pixel's display word (release), so a warp that read the word
   // (acquire) sees the sample's camera too.
   void store(uint32_t pixel, glm::vec3 point_or_direction, uint32_t kind, uint32_t rgba, uint32_t camera);
+  // Asks for the pixel's words ahead of a store: render threads walk a chunk along its Hilbert
+  // curve, which jumps between rows of this row-major cache where no hardware prefetcher follows.
+  void prefetch_for_store(uint32_t pixel) const {
+    const std::atomic<uint32_t>* w = &words_[size_t(pixel) * kWords];
+    __builtin_prefetch(w, 1);
+    __builtin_prefetch(w + kWords - 1, 1);  // 24 bytes may end in the next line
+  }
   // False when the pixel holds no sample yet.
   bool load(uint32_t pixel, glm::vec3& point_or_direction, uint32_t& kind, uint32_t& rgba) const;
   uint32_t camera(uint32_t pixel) const { return words_[size_t(pixel) * kWords + 5].load(std::memory_order_relaxed); }

@@ -48,10 +48,6 @@ Camera::Camera(const CameraSpec& spec, int width, int height) : spec_(spec), wid
   top_left_ = forward_ - right_ * (0.5f * float(width)) - down_ * (0.5f * float(height));
 }
 
-Ray Camera::ray(float x, float y) const {
-  return {spec_.eye, glm::normalize(top_left_ + x * right_ + y * down_)};
-}
-
 bool Camera::project(glm::vec3 p, float& x, float& y, float& forward_distance) const {
   const glm::vec3 d = p - spec_.eye;
   forward_distance = glm::dot(d, forward_);

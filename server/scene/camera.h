@@ -2,6 +2,7 @@
 // A pinhole camera: eye, look_at, up and a vertical field of view; the aspect ratio follows the
 // image. CameraSpec is what users and clients send; Camera turns pixel positions into rays.
 
+#include <glm/geometric.hpp>
 #include <glm/vec3.hpp>
 #include <optional>
 #include <string>
@@ -37,7 +38,8 @@ class Camera {
 
   // The ray through image position (x, y) in pixels: (0, 0) is the top-left corner of the
   // image, (width, height) the bottom-right one; pixel (i, j) has its centre at (i+.5, j+.5).
-  Ray ray(float x, float y) const;
+  // Inline: render threads make one per traced pixel.
+  Ray ray(float x, float y) const { return {spec_.eye, glm::normalize(top_left_ + x * right_ + y * down_)}; }
   // Where world point p appears: its image position (x, y) and its distance along the view
   // direction, or false when it is not in front of the eye. The inverse of ray().
   bool project(glm::vec3 p, float& x, float& y, float& forward_distance) const;
