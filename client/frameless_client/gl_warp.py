@@ -1,7 +1,11 @@
-"""The desktop viewer's warp on the GPU (moderngl): warp.py's three steps, splat, cracks, holes,
-as two passes. The splat draws one point per framebuffer pixel into an offscreen target, the
-point's key as its depth (LESS: the nearest wins, and among equal keys the first drawn, which
-is the first in row-major order); the fill pass reads that target and the framebuffer.
+"""The desktop viewer's warp on the GPU (moderngl): warp.py's three steps, splat, cracks, holes.
+The splat draws one point per framebuffer pixel into an offscreen target, the point's key as
+its depth (LESS: the nearest wins, and among equal keys the first drawn, which is the first in
+row-major order); the crack pass reads that target and writes the known pixels (colour, 1) and
+the others (0, 0) as float texels, the pyramid's level 0; push passes sum 2x2 blocks level by
+level up to 1x1, pull passes take each level's means from the top down, and the last pass puts
+the known pixels, the holes' means and (where nothing is known) the framebuffer together.
+Every pyramid texture holds image row y at texel row y, so its 2x2 blocks are the reference's.
 tests/client/test_gl_warp.py checks it against warp.warp."""
 from __future__ import annotations
 
@@ -53,15 +57,15 @@ FILL_VERTEX = """#version 330
 in vec2 corner;
 void main() { gl_Position = vec4(corner, 0.0, 1.0); }"""
 
-FILL_FRAGMENT = """#version 330
-uniform sampler2D splat_colour, splat_key, shown;
+CRACK_FRAGMENT = """#version 330
+uniform sampler2D splat_colour, splat_key;
 uniform vec2 size;
 uniform int min_neighbours;
 out vec4 result;
 void main() {
-    // Window row 0 is the image's bottom row: flip to image rows (row 0 at the top).
-    ivec2 p = ivec2(int(gl_FragCoord.x), int(size.y) - 1 - int(gl_FragCoord.y));
-    ivec2 t = ivec2(p.x, int(size.y) - 1 - p.y);  // the splat target is drawn in window rows
+    // Drawn in image rows (texel row y is image row y); the splat target is in window rows.
+    ivec2 p = ivec2(gl_FragCoord.xy);
+    ivec2 t = ivec2(p.x, int(size.y) - 1 - p.y);
     if (texelFetch(splat_key, t, 0).r < 1.0) { result = vec4(texelFetch(splat_colour, t, 0).rgb, 1.0); return; }
     int neighbours = 0;
     float best = -1.0;
@@ -76,7 +80,39 @@ void main() {
             ++neighbours;
             if (k > best) { best = k; colour = texelFetch(splat_colour, nt, 0).rgb; }
         }
-    result = vec4(neighbours >= min_neighbours ? colour : texelFetch(shown, p, 0).rgb, 1.0);
+    result = neighbours >= min_neighbours ? vec4(colour, 1.0) : vec4(0.0);
+}"""
+
+PUSH_FRAGMENT = """#version 330
+uniform sampler2D finer;  // (colour x known, known) sums, one level down
+out vec4 result;
+vec4 at(ivec2 q, ivec2 n) { return q.x < n.x && q.y < n.y ? texelFetch(finer, q, 0) : vec4(0.0); }
+void main() {
+    ivec2 n = textureSize(finer, 0), q = 2 * ivec2(gl_FragCoord.xy);
+    result = (at(q, n) + at(q + ivec2(1, 0), n)) + (at(q + ivec2(0, 1), n) + at(q + ivec2(1, 1), n));
+}"""
+
+PULL_FRAGMENT = """#version 330
+uniform sampler2D sums;    // this level's (colour x known, known)
+uniform sampler2D parent;  // the means one level up (alpha 1: defined)
+uniform int top;
+out vec4 result;
+void main() {
+    ivec2 p = ivec2(gl_FragCoord.xy);
+    vec4 s = texelFetch(sums, p, 0);
+    if (s.a > 0.0) result = vec4(s.rgb / s.a, 1.0);
+    else result = top != 0 ? vec4(0.0) : texelFetch(parent, p / 2, 0);
+}"""
+
+COMPOSE_FRAGMENT = """#version 330
+uniform sampler2D known, means, shown;  // all in image rows
+uniform vec2 size;
+out vec4 result;
+void main() {
+    // Window row 0 is the image's bottom row.
+    ivec2 p = ivec2(int(gl_FragCoord.x), int(size.y) - 1 - int(gl_FragCoord.y));
+    vec4 k = texelFetch(known, p, 0), m = texelFetch(means, p, 0);
+    result = vec4(k.a > 0.0 ? k.rgb : m.a > 0.0 ? m.rgb : texelFetch(shown, p, 0).rgb, 1.0);
 }"""
 
 
@@ -98,16 +134,34 @@ class GLWarp:
         self.output = ctx.texture((width, height), 4)
         self.output.filter = (moderngl.LINEAR, moderngl.LINEAR)
         self.output_target = ctx.framebuffer([self.output])
+        # The push-pull pyramid: level 0 the image, each next ceil(half) of it, down to 1x1.
+        sizes = [(width, height)]
+        while sizes[-1] != (1, 1):
+            sizes.append(((sizes[-1][0] + 1) // 2, (sizes[-1][1] + 1) // 2))
+        self.sums = [ctx.texture(size, 4, dtype="f4") for size in sizes]
+        self.means = [ctx.texture(size, 4, dtype="f4") for size in sizes]
+        for t in self.sums + self.means:
+            t.filter = (moderngl.NEAREST, moderngl.NEAREST)
+        self.sum_targets = [ctx.framebuffer([t]) for t in self.sums]
+        self.mean_targets = [ctx.framebuffer([t]) for t in self.means]
         self.splat = ctx.program(vertex_shader=SPLAT_VERTEX, fragment_shader=SPLAT_FRAGMENT)
-        self.fill = ctx.program(vertex_shader=FILL_VERTEX, fragment_shader=FILL_FRAGMENT)
+        self.crack = ctx.program(vertex_shader=FILL_VERTEX, fragment_shader=CRACK_FRAGMENT)
+        self.push = ctx.program(vertex_shader=FILL_VERTEX, fragment_shader=PUSH_FRAGMENT)
+        self.pull = ctx.program(vertex_shader=FILL_VERTEX, fragment_shader=PULL_FRAGMENT)
+        self.compose = ctx.program(vertex_shader=FILL_VERTEX, fragment_shader=COMPOSE_FRAGMENT)
         self.splat["points"], self.splat["colours"] = 0, 1
-        self.fill["splat_colour"], self.fill["splat_key"], self.fill["shown"] = 0, 1, 2
-        self.splat["size"] = self.fill["size"] = (float(width), float(height))
+        self.crack["splat_colour"], self.crack["splat_key"] = 0, 1
+        self.push["finer"] = 0
+        self.pull["sums"], self.pull["parent"] = 0, 1
+        self.compose["known"], self.compose["means"], self.compose["shown"] = 0, 1, 2
+        self.splat["size"] = self.crack["size"] = self.compose["size"] = (float(width), float(height))
         self.splat["background_key"] = float(warp.BACKGROUND_KEY)
-        self.fill["min_neighbours"] = warp.MIN_CRACK_NEIGHBOURS
+        self.crack["min_neighbours"] = warp.MIN_CRACK_NEIGHBOURS
         self.points_vao = ctx.vertex_array(self.splat, [])
-        quad = ctx.buffer(np.array([-1, -1, 1, -1, -1, 1, 1, 1], dtype="f4").tobytes())
-        self.quad_vao = ctx.vertex_array(self.fill, [(quad, "2f", "corner")])
+        self.quad = ctx.buffer(np.array([-1, -1, 1, -1, -1, 1, 1, 1], dtype="f4").tobytes())
+        self.quads = {name: ctx.vertex_array(program, [(self.quad, "2f", "corner")])
+                      for name, program in (("crack", self.crack), ("push", self.push), ("pull", self.pull),
+                                            ("compose", self.compose))}
 
     def write(self, pixels: np.ndarray, points: np.ndarray):
         """The whole framebuffer: pixels (h, w, 3) uint8 and points (h, w, 4) float32, row 0 at
@@ -130,12 +184,30 @@ class GLWarp:
         self.colours.use(1)
         self.points_vao.render(moderngl.POINTS, vertices=self.width * self.height)
         ctx.disable(moderngl.DEPTH_TEST)
-        self.output_target.use()
+        self.sum_targets[0].use()
         ctx.viewport = (0, 0, self.width, self.height)
         self.splat_colour.use(0)
         self.splat_key.use(1)
+        self.quads["crack"].render(moderngl.TRIANGLE_STRIP)
+        for level in range(1, len(self.sums)):
+            self.sum_targets[level].use()
+            ctx.viewport = (0, 0, *self.sums[level].size)
+            self.sums[level - 1].use(0)
+            self.quads["push"].render(moderngl.TRIANGLE_STRIP)
+        for level in reversed(range(len(self.sums))):
+            self.mean_targets[level].use()
+            ctx.viewport = (0, 0, *self.means[level].size)
+            self.pull["top"] = int(level == len(self.sums) - 1)
+            self.sums[level].use(0)
+            # The top has no parent (and must not read its own target): any other texture.
+            (self.means[level + 1] if level + 1 < len(self.means) else self.sums[level]).use(1)
+            self.quads["pull"].render(moderngl.TRIANGLE_STRIP)
+        self.output_target.use()
+        ctx.viewport = (0, 0, self.width, self.height)
+        self.sums[0].use(0)
+        self.means[0].use(1)
         self.colours.use(2)
-        self.quad_vao.render(moderngl.TRIANGLE_STRIP)
+        self.quads["compose"].render(moderngl.TRIANGLE_STRIP)
 
     def read(self) -> np.ndarray:
         """The last output as (h, w, 3) uint8, row 0 at the top."""
@@ -144,5 +216,6 @@ class GLWarp:
 
     def release(self):
         for o in (self.colours, self.points, self.splat_colour, self.splat_key, self.splat_target, self.output,
-                  self.output_target, self.splat, self.fill, self.points_vao, self.quad_vao):
+                  self.output_target, self.splat, self.crack, self.push, self.pull, self.compose, self.points_vao,
+                  self.quad, *self.quads.values(), *self.sums, *self.means, *self.sum_targets, *self.mean_targets):
             o.release()

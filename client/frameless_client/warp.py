@@ -15,7 +15,17 @@ This is the reference: the desktop viewer's GL warp (viewer_warp.py) and the bro
 2. Cracks: a pixel no point reached, with at least 3 of its 8 neighbours reached, takes the
    colour of its reached neighbour with the largest key (first in the order dy, dx = -1..1):
    where a front surface's edge uncovers what lies behind, that is the one behind.
-3. Holes: a pixel neither reached nor filled keeps the colour the framebuffer has there.
+3. Holes: a pixel neither reached nor filled takes the colour of its surroundings, by push-pull
+   over the known pixels (reached or filled): a pyramid whose level l+1 sums level l's 2x2
+   blocks (level sizes ceil(w / 2), ceil(h / 2) down to 1x1; texels outside a level count 0),
+   of colour (0..1, the 8-bit value / 255) times known and of known itself; then from the top
+   down, a texel's mean is its sum / its count where the count is not 0, else its parent's mean
+   (texel (x // 2, y // 2) one level up). A hole shows round(255 mean) of level 0. Where
+   nothing is known at all, holes keep the colour the framebuffer has there.
+   Why: the framebuffer's tiles were traced for different cameras, and warped they leave whole
+   tiles that no point reaches (a third of the picture at 1280x720 while orbiting); the
+   framebuffer's colour there is another view's, displaced, where the surroundings are this
+   view's (the motion benchmark: orbit 1280x720 RMS p50 10.44 -> 9.30, the same deltas).
 
 All arithmetic is float32, as on a GPU."""
 from __future__ import annotations
@@ -78,8 +88,36 @@ def splat(pixels: np.ndarray, points: np.ndarray, camera: dict):
     return colour.reshape(h, w, 3), keys.reshape(h, w)
 
 
+def pyramid_sums(values: np.ndarray) -> np.ndarray:
+    """One push-pull level up: (h, w, c) float32 -> (ceil(h / 2), ceil(w / 2), c), each texel
+    (a + b) + (c + d) of its 2x2 block (a, b its top row), texels outside the level 0."""
+    h, w = values.shape[:2]
+    padded = np.zeros((h + h % 2, w + w % 2, values.shape[2]), dtype=np.float32)
+    padded[:h, :w] = values
+    return (padded[0::2, 0::2] + padded[0::2, 1::2]) + (padded[1::2, 0::2] + padded[1::2, 1::2])
+
+
+def push_pull(colour: np.ndarray, known: np.ndarray):
+    """Step 3's means: (h, w, 3) float32 (0..1) for every pixel, from the known pixels' colours
+    (uint8), or None where no pixel is known."""
+    levels = [np.concatenate([colour.astype(np.float32) / np.float32(255.0) * known[..., None],
+                              known[..., None].astype(np.float32)], axis=2)]
+    while levels[-1].shape[0] > 1 or levels[-1].shape[1] > 1:
+        levels.append(pyramid_sums(levels[-1]))
+    if not levels[-1][0, 0, 3] > 0:
+        return None
+    mean = levels[-1][..., :3] / levels[-1][..., 3:]
+    for level in reversed(levels[:-1]):
+        h, w = level.shape[:2]
+        parent = np.repeat(np.repeat(mean, 2, axis=0), 2, axis=1)[:h, :w]
+        count = level[..., 3:]
+        mean = np.where(count > 0, level[..., :3] / np.where(count > 0, count, np.float32(1.0)), parent)
+    return mean.astype(np.float32)
+
+
 def fill(shown: np.ndarray, colour: np.ndarray, keys: np.ndarray) -> np.ndarray:
-    """Steps 2 and 3: cracks from their farthest reached neighbour, holes from `shown`."""
+    """Steps 2 and 3: cracks from their farthest reached neighbour, holes by push-pull over the
+    known pixels (from `shown` where none is known)."""
     h, w = keys.shape
     reached = np.isfinite(keys)
     padded_keys = np.pad(keys, 1, constant_values=np.inf)
@@ -99,8 +137,11 @@ def fill(shown: np.ndarray, colour: np.ndarray, keys: np.ndarray) -> np.ndarray:
             best_key = np.where(better, k, best_key)
             best_colour = np.where(better[..., None], c, best_colour)
     crack = ~reached & (neighbours >= MIN_CRACK_NEIGHBOURS)
-    out = np.where(reached[..., None], colour, shown)
-    return np.where(crack[..., None], best_colour, out)
+    known = reached | crack
+    out = np.where(crack[..., None], best_colour, colour)
+    mean = push_pull(out, known)
+    holes = shown if mean is None else np.floor(mean * np.float32(255.0) + np.float32(0.5)).clip(0, 255).astype(np.uint8)
+    return np.where(known[..., None], out, holes)
 
 
 def warp(pixels: np.ndarray, points: np.ndarray, camera: dict) -> np.ndarray:

@@ -160,7 +160,7 @@ def test_03_the_page_passes_the_servers_token_on(chromium):
 def test_05_the_pages_webgl2_warp_equals_the_reference(chromium, tmp_path):
     """js/warp.js in the page, on SwiftShader, gives what warp.py gives (PROTOCOL.md, "Warping"):
     exactly at the camera the points were traced with; elsewhere but for float rounding at pixel
-    boundaries."""
+    boundaries, and the holes' push-pull means within one 8-bit step."""
     import base64
     import sys
     sys.path.insert(0, str(ROOT / "tests" / "client"))
@@ -184,12 +184,15 @@ def test_05_the_pages_webgl2_warp_equals_the_reference(chromium, tmp_path):
     assert r.returncode == 0, r.stderr
     result = json.loads((tmp_path / "out.json").read_text())
     assert not result["problems"], result["problems"]
+    assert result["pushPull"], "SwiftShader renders to float textures (EXT_color_buffer_float): step 3 as the reference"
     for camera, encoded in zip(cameras, result["outputs"]):
         got = np.frombuffer(base64.b64decode(encoded), dtype=np.uint8).reshape(h, w, 3)
         want = warp.warp(colour, points, camera)
         differs = np.any(got != want, axis=2)
         assert differs.mean() <= 0.005, f"{camera['eye']}: {differs.sum()} of {w * h} pixels differ, " \
                                         f"e.g. at {np.argwhere(differs)[:5].tolist()}"
+        holes = ~np.isfinite(warp.splat(colour, points, camera)[1])
+        assert np.abs(got.astype(int) - want)[holes].max(initial=0) <= 1, "the holes' push-pull means"
         if camera == cameras[0]:
             assert not differs.any(), "at the traced camera the warp gives the image back exactly"
 

@@ -97,7 +97,29 @@ def test_03_splat_keeps_the_nearest_and_cracks_take_the_farthest_neighbour():
     assert tuple(colour[1, 1]) == (20, 0, 0)
     out = warp.fill(pixels, colour, keys)
     assert tuple(out[1, 2]) == (40, 0, 0)
-    assert tuple(out[3, 0]) == (77, 77, 77)
+    # A hole with too few neighbours takes its surroundings (step 3), not what the framebuffer
+    # showed there: no known pixel in its 2x2 block nor in the next level's, so the mean of
+    # all four known ones (30, 20, 40 and the crack's 40): 32.5.
+    assert tuple(out[3, 0]) in ((32, 0, 0), (33, 0, 0)), tuple(out[3, 0])
+    assert tuple(out[0, 0]) == (25, 0, 0), "its 2x2 block's known pixels (30, 20)"
+
+
+def test_03b_holes_take_the_means_of_the_pyramid_level_that_knows_them():
+    # 5 x 3 (odd sizes: levels 3 x 2, 2 x 1, 1 x 1). Known: (x 0, y 0) grey 10, (4, 2) grey 250.
+    shown = np.full((3, 5, 3), 77, dtype=np.uint8)
+    colour = np.zeros((3, 5, 3), dtype=np.uint8)
+    keys = np.full((3, 5), np.inf, dtype=np.float32)
+    colour[0, 0], keys[0, 0] = 10, 0.5
+    colour[2, 4], keys[2, 4] = 250, 0.5
+    out = warp.fill(shown, colour, keys)[..., 0]
+    # Level 1 knows its texels (0, 0) (mean 10) and (2, 1) (250); level 2's (0, 0) covers level
+    # 1's first two columns (10), its (1, 0) the third (250). Every pixel takes the finest.
+    want = np.array([[10, 10, 10, 10, 250],
+                     [10, 10, 10, 10, 250],
+                     [10, 10, 10, 10, 250]])
+    assert np.array_equal(out, want), out
+    # Nothing known at all: the holes keep what the framebuffer shows.
+    assert np.array_equal(warp.fill(shown, colour, np.full((3, 5), np.inf, dtype=np.float32)), shown)
 
 
 @pytest.fixture(scope="module")
@@ -122,7 +144,13 @@ def test_04_the_gl_warp_equals_the_reference(gl, degrees):
         g.release()
     want = warp.warp(colour, points, camera)
     differs = np.any(got != want, axis=2)
-    # Only float rounding at a pixel boundary may send a point to its neighbour.
+    # Only float rounding may send a point to its neighbour pixel, or a hole's mean to the next
+    # 8-bit value.
     assert differs.mean() <= 0.005, f"{differs.sum()} of {W * H} pixels differ, e.g. at {np.argwhere(differs)[:5].tolist()}"
+    _, keys = warp.splat(colour, points, camera)
+    holes = ~np.isfinite(keys)
+    assert np.abs(got.astype(int) - want)[holes].max(initial=0) <= 1, "the holes' push-pull means"
+    if degrees:
+        assert holes.sum() > 200, "the test must have holes for step 3 to be checked"
     if degrees == 0:
         assert not differs.any()

@@ -2,7 +2,10 @@
 // frame, so the picture follows the mouse at the display's rate while new pixels arrive. The
 // three steps of client/frameless_client/warp.py (the reference; PROTOCOL.md, "Warping"): splat
 // every pixel's point nearest first, fill cracks from the farthest of >= 3 reached neighbours,
-// keep the framebuffer's colour elsewhere. tests/browser checks it against the reference.
+// fill the holes left by push-pull over the known pixels (a pyramid of 2x2 sums, then means from
+// the top down), as gl_warp.py does. The pyramid renders into float textures
+// (EXT_color_buffer_float); without that extension holes keep the framebuffer's colour.
+// tests/browser checks it against the reference.
 
 export const BACKGROUND_KEY = 1 - 2 ** -20;
 export const MIN_CRACK_NEIGHBOURS = 3;
@@ -52,18 +55,18 @@ const FILL_VERTEX = `#version 300 es
 in vec2 corner;
 void main() { gl_Position = vec4(corner, 0.0, 1.0); }`;
 
-const FILL_FRAGMENT = `#version 300 es
+const CRACK_FRAGMENT = `#version 300 es
 precision highp float;
 precision highp int;
-uniform highp sampler2D splatColour, splatKey, shown;
+uniform highp sampler2D splatColour, splatKey;
 uniform vec2 size;
 uniform int minNeighbours;
 out vec4 result;
 void main() {
   int h = int(size.y);
-  // Window rows count from the bottom; p is in image rows (row 0 at the top), and so is the
-  // splat target's content drawn upside down in window rows: t = (x, h - 1 - y).
-  ivec2 p = ivec2(int(gl_FragCoord.x), h - 1 - int(gl_FragCoord.y));
+  // Drawn in image rows (texel row y is image row y, so the pyramid's 2x2 blocks are the
+  // reference's); the splat target is in window rows: t = (x, h - 1 - y).
+  ivec2 p = ivec2(gl_FragCoord.xy);
   ivec2 t = ivec2(p.x, h - 1 - p.y);
   if (texelFetch(splatKey, t, 0).r < 1.0) { result = vec4(texelFetch(splatColour, t, 0).rgb, 1.0); return; }
   int neighbours = 0;
@@ -79,7 +82,46 @@ void main() {
       ++neighbours;
       if (k > best) { best = k; colour = texelFetch(splatColour, nt, 0).rgb; }
     }
-  result = vec4(neighbours >= minNeighbours ? colour : texelFetch(shown, p, 0).rgb, 1.0);
+  result = neighbours >= minNeighbours ? vec4(colour, 1.0) : vec4(0.0);
+}`;
+
+const PUSH_FRAGMENT = `#version 300 es
+precision highp float;
+precision highp int;
+uniform highp sampler2D finer;  // (colour x known, known) sums, one level down
+out vec4 result;
+vec4 at(ivec2 q, ivec2 n) { return q.x < n.x && q.y < n.y ? texelFetch(finer, q, 0) : vec4(0.0); }
+void main() {
+  ivec2 n = textureSize(finer, 0), q = 2 * ivec2(gl_FragCoord.xy);
+  result = (at(q, n) + at(q + ivec2(1, 0), n)) + (at(q + ivec2(0, 1), n) + at(q + ivec2(1, 1), n));
+}`;
+
+const PULL_FRAGMENT = `#version 300 es
+precision highp float;
+precision highp int;
+uniform highp sampler2D sums;    // this level's (colour x known, known)
+uniform highp sampler2D parent;  // the means one level up (alpha 1: defined)
+uniform int top;
+out vec4 result;
+void main() {
+  ivec2 p = ivec2(gl_FragCoord.xy);
+  vec4 s = texelFetch(sums, p, 0);
+  if (s.a > 0.0) result = vec4(s.rgb / s.a, 1.0);
+  else result = top != 0 ? vec4(0.0) : texelFetch(parent, p / 2, 0);
+}`;
+
+const COMPOSE_FRAGMENT = `#version 300 es
+precision highp float;
+precision highp int;
+uniform highp sampler2D known, means, shown;  // all in image rows
+uniform vec2 size;
+uniform int pushPull;
+out vec4 result;
+void main() {
+  // Window row 0 is the image's bottom row.
+  ivec2 p = ivec2(int(gl_FragCoord.x), int(size.y) - 1 - int(gl_FragCoord.y));
+  vec4 k = texelFetch(known, p, 0), m = pushPull != 0 ? texelFetch(means, p, 0) : vec4(0.0);
+  result = vec4(k.a > 0.0 ? k.rgb : m.a > 0.0 ? m.rgb : texelFetch(shown, p, 0).rgb, 1.0);
 }`;
 
 function compile(gl, type, source) {
@@ -94,6 +136,7 @@ function link(gl, vertex, fragment) {
   const program = gl.createProgram();
   gl.attachShader(program, compile(gl, gl.VERTEX_SHADER, vertex));
   gl.attachShader(program, compile(gl, gl.FRAGMENT_SHADER, fragment));
+  gl.bindAttribLocation(program, 0, 'corner');  // one quad vertex array serves every pass
   gl.linkProgram(program);
   if (!gl.getProgramParameter(program, gl.LINK_STATUS)) throw new Error(gl.getProgramInfoLog(program));
   return program;
@@ -106,6 +149,14 @@ function texture(gl, internal, format, type, width, height) {
   for (const [k, v] of [[gl.TEXTURE_MIN_FILTER, gl.NEAREST], [gl.TEXTURE_MAG_FILTER, gl.NEAREST],
     [gl.TEXTURE_WRAP_S, gl.CLAMP_TO_EDGE], [gl.TEXTURE_WRAP_T, gl.CLAMP_TO_EDGE]]) gl.texParameteri(gl.TEXTURE_2D, k, v);
   return t;
+}
+
+function target(gl, colour) {
+  const framebuffer = gl.createFramebuffer();
+  gl.bindFramebuffer(gl.FRAMEBUFFER, framebuffer);
+  gl.framebufferTexture2D(gl.FRAMEBUFFER, gl.COLOR_ATTACHMENT0, gl.TEXTURE_2D, colour, 0);
+  gl.bindFramebuffer(gl.FRAMEBUFFER, null);
+  return framebuffer;
 }
 
 // eye, forward (unit), right and down (one pixel each), as the server's Camera builds them.
@@ -135,20 +186,31 @@ export class Warp {
     gl.framebufferTexture2D(gl.FRAMEBUFFER, gl.COLOR_ATTACHMENT0, gl.TEXTURE_2D, this.splatColour, 0);
     gl.framebufferTexture2D(gl.FRAMEBUFFER, gl.DEPTH_ATTACHMENT, gl.TEXTURE_2D, this.splatKey, 0);
     this.output = texture(gl, gl.RGBA8, gl.RGBA, gl.UNSIGNED_BYTE, width, height);
-    this.outputTarget = gl.createFramebuffer();
-    gl.bindFramebuffer(gl.FRAMEBUFFER, this.outputTarget);
-    gl.framebufferTexture2D(gl.FRAMEBUFFER, gl.COLOR_ATTACHMENT0, gl.TEXTURE_2D, this.output, 0);
-    gl.bindFramebuffer(gl.FRAMEBUFFER, null);
+    this.outputTarget = target(gl, this.output);
+    // Step 3's pyramid: level 0 the image, each next ceil(half) of it, down to 1x1; without float
+    // render targets, level 0 alone (the known pixels) in RGBA8 and no means.
+    this.pushPull = !!gl.getExtension('EXT_color_buffer_float');
+    this.sizes = [[width, height]];
+    while (this.pushPull && (this.sizes.at(-1)[0] > 1 || this.sizes.at(-1)[1] > 1))
+      this.sizes.push([Math.ceil(this.sizes.at(-1)[0] / 2), Math.ceil(this.sizes.at(-1)[1] / 2)]);
+    const level = ([w, h]) => (this.pushPull ? texture(gl, gl.RGBA32F, gl.RGBA, gl.FLOAT, w, h)
+      : texture(gl, gl.RGBA8, gl.RGBA, gl.UNSIGNED_BYTE, w, h));
+    this.sums = this.sizes.map(level);
+    this.means = this.pushPull ? this.sizes.map(level) : [this.output];  // no means: never read
+    this.sumTargets = this.sums.map((t) => target(gl, t));
+    this.meanTargets = this.pushPull ? this.means.map((t) => target(gl, t)) : [];
     this.splat = link(gl, SPLAT_VERTEX, SPLAT_FRAGMENT);
-    this.fill = link(gl, FILL_VERTEX, FILL_FRAGMENT);
+    this.crack = link(gl, FILL_VERTEX, CRACK_FRAGMENT);
+    this.push = link(gl, FILL_VERTEX, PUSH_FRAGMENT);
+    this.pull = link(gl, FILL_VERTEX, PULL_FRAGMENT);
+    this.compose = link(gl, FILL_VERTEX, COMPOSE_FRAGMENT);
     this.empty = gl.createVertexArray();
     this.quad = gl.createVertexArray();
     gl.bindVertexArray(this.quad);
     gl.bindBuffer(gl.ARRAY_BUFFER, gl.createBuffer());
     gl.bufferData(gl.ARRAY_BUFFER, new Float32Array([-1, -1, 1, -1, -1, 1, 1, 1]), gl.STATIC_DRAW);
-    const corner = gl.getAttribLocation(this.fill, 'corner');
-    gl.enableVertexAttribArray(corner);
-    gl.vertexAttribPointer(corner, 2, gl.FLOAT, false, 0, 0);
+    gl.enableVertexAttribArray(0);  // `corner`, bound to location 0 in every program (link)
+    gl.vertexAttribPointer(0, 2, gl.FLOAT, false, 0, 0);
     gl.bindVertexArray(null);
   }
 
@@ -191,22 +253,35 @@ export class Warp {
     gl.drawArrays(gl.POINTS, 0, this.width * this.height);
     gl.disable(gl.DEPTH_TEST);
 
-    gl.bindFramebuffer(gl.FRAMEBUFFER, this.outputTarget);
-    gl.useProgram(this.fill);
-    const f = (name) => gl.getUniformLocation(this.fill, name);
-    gl.uniform2f(f('size'), this.width, this.height);
-    gl.uniform1i(f('minNeighbours'), MIN_CRACK_NEIGHBOURS);
-    gl.uniform1i(f('splatColour'), 0);
-    gl.uniform1i(f('splatKey'), 1);
-    gl.uniform1i(f('shown'), 2);
-    gl.activeTexture(gl.TEXTURE0);
-    gl.bindTexture(gl.TEXTURE_2D, this.splatColour);
-    gl.activeTexture(gl.TEXTURE1);
-    gl.bindTexture(gl.TEXTURE_2D, this.splatKey);
-    gl.activeTexture(gl.TEXTURE2);
-    gl.bindTexture(gl.TEXTURE_2D, this.colours);
-    gl.bindVertexArray(this.quad);
-    gl.drawArrays(gl.TRIANGLE_STRIP, 0, 4);
+    const quad = (program, framebuffer, [w, h], textures, uniforms = {}) => {
+      gl.bindFramebuffer(gl.FRAMEBUFFER, framebuffer);
+      gl.viewport(0, 0, w, h);
+      gl.useProgram(program);
+      textures.forEach(([name, t], unit) => {
+        gl.uniform1i(gl.getUniformLocation(program, name), unit);
+        gl.activeTexture(gl.TEXTURE0 + unit);
+        gl.bindTexture(gl.TEXTURE_2D, t);
+      });
+      for (const [name, [kind, ...v]] of Object.entries(uniforms)) gl[kind](gl.getUniformLocation(program, name), ...v);
+      gl.bindVertexArray(this.quad);
+      gl.drawArrays(gl.TRIANGLE_STRIP, 0, 4);
+    };
+    const size = [this.width, this.height];
+    quad(this.crack, this.sumTargets[0], size, [['splatColour', this.splatColour], ['splatKey', this.splatKey]],
+      { size: ['uniform2f', this.width, this.height], minNeighbours: ['uniform1i', MIN_CRACK_NEIGHBOURS] });
+    for (let l = 1; l < this.sums.length; l++)
+      quad(this.push, this.sumTargets[l], this.sizes[l], [['finer', this.sums[l - 1]]]);
+    for (let l = this.pushPull ? this.sums.length - 1 : -1; l >= 0; l--) {
+      const top = l === this.sums.length - 1;
+      // The top has no parent (and must not read its own target): any other texture.
+      quad(this.pull, this.meanTargets[l], this.sizes[l],
+        [['sums', this.sums[l]], ['parent', top ? this.sums[l] : this.means[l + 1]]], { top: ['uniform1i', top ? 1 : 0] });
+    }
+    // Without the pyramid the means are never read (pushPull 0), but the unit must not hold
+    // the target: level 0's sums stand in.
+    quad(this.compose, this.outputTarget, size,
+      [['known', this.sums[0]], ['means', this.pushPull ? this.means[0] : this.sums[0]], ['shown', this.colours]],
+      { size: ['uniform2f', this.width, this.height], pushPull: ['uniform1i', this.pushPull ? 1 : 0] });
     gl.bindVertexArray(null);
     gl.activeTexture(gl.TEXTURE0);
     gl.bindFramebuffer(gl.FRAMEBUFFER, null);
