@@ -4,7 +4,7 @@ splats them all into the camera the user has now, nearest first, fills cracks, a
 was shown where no point lands. So the picture follows the camera at the display rate while the
 server's pixels catch up, instead of one delivery late.
 
-This is the reference: the desktop viewer's GL warp (viewer_warp.py) and the browser's
+This is the reference: the desktop viewer's GL warp (gl_warp.py) and the browser's
 (web/js/warp.js) implement the same three steps and are tested against it.
 
 1. Splat: a pixel's point p (homogeneous: w 1 a surface, w 0 the background's direction) is

@@ -34,9 +34,11 @@ try {
       for (let i = 0; i < rgb.length; i += 8192) s += String.fromCharCode(...rgb.subarray(i, i + 8192));
       return btoa(s);
     });
+    const pushPull = warp.pushPull;
+    warp.release();  // as the page does on a resize
     const error = gl.getError();
     if (error !== gl.NO_ERROR) throw new Error(`WebGL error ${error}`);
-    return { outputs, pushPull: warp.pushPull };
+    return { outputs, pushPull };
   }, input);
   writeFileSync(outputFile, JSON.stringify({ outputs, pushPull, problems }));
 } finally {

@@ -82,6 +82,7 @@ export class Display {
     this.points = new Float32Array(width * height * 4);
     this.dirtyPoints = null;
     this.hasGeometry = false;
+    this.warp?.release();  // a resize: the old size's textures go
     this.warp = new Warp(gl, this.texture, width, height);
   }
 

@@ -207,7 +207,8 @@ export class Warp {
     this.empty = gl.createVertexArray();
     this.quad = gl.createVertexArray();
     gl.bindVertexArray(this.quad);
-    gl.bindBuffer(gl.ARRAY_BUFFER, gl.createBuffer());
+    this.quadBuffer = gl.createBuffer();
+    gl.bindBuffer(gl.ARRAY_BUFFER, this.quadBuffer);
     gl.bufferData(gl.ARRAY_BUFFER, new Float32Array([-1, -1, 1, -1, -1, 1, 1, 1]), gl.STATIC_DRAW);
     gl.enableVertexAttribArray(0);  // `corner`, bound to location 0 in every program (link)
     gl.vertexAttribPointer(0, 2, gl.FLOAT, false, 0, 0);
@@ -285,6 +286,18 @@ export class Warp {
     gl.bindVertexArray(null);
     gl.activeTexture(gl.TEXTURE0);
     gl.bindFramebuffer(gl.FRAMEBUFFER, null);
+  }
+
+  // Frees what the warp holds on the GPU (its float pyramid is tens of MB at 1280x720); the
+  // caller's colour texture stays.
+  release() {
+    const gl = this.gl;
+    for (const t of [this.points, this.splatColour, this.splatKey, this.output, ...this.sums,
+      ...(this.pushPull ? this.means : [])]) gl.deleteTexture(t);
+    for (const f of [this.splatTarget, this.outputTarget, ...this.sumTargets, ...this.meanTargets]) gl.deleteFramebuffer(f);
+    for (const p of [this.splat, this.crack, this.push, this.pull, this.compose]) gl.deleteProgram(p);
+    for (const v of [this.empty, this.quad]) gl.deleteVertexArray(v);
+    gl.deleteBuffer(this.quadBuffer);
   }
 
   // The last output, RGB8, row 0 at the top (tests).
