@@ -11,8 +11,8 @@ namespace frameless {
 void PacketTracer::trace(const Ray* rays, int count, Shading shading, PrimarySample* out, SampleContext& context,
                          SampleChannels* channels) const {
   FRAMELESS_CHECK(count > 0 && count <= kPacketSize);
-  alignas(32) int valid[kPacketSize];
-  RTCRayHit8 packet;
+  alignas(64) int valid[kPacketSize];
+  RTCRayHit16 packet;
   for (int i = 0; i < kPacketSize; ++i) {
     const Ray& r = rays[i < count ? i : 0];
     valid[i] = i < count ? -1 : 0;
@@ -33,7 +33,7 @@ void PacketTracer::trace(const Ray* rays, int count, Shading shading, PrimarySam
   }
   TraceContext coherent(&context.state);
   coherent.rtc.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
-  rtcIntersect8(valid, scene_.rtc(), &coherent.rtc, &packet);
+  rtcIntersect16(valid, scene_.rtc(), &coherent.rtc, &packet);
   context.counts.primary += uint64_t(count);
 
   for (int i = 0; i < count; ++i) {

@@ -1,6 +1,8 @@
 #pragma once
-// Primary rays eight at a time through Embree's packet interface (rtcIntersect8 with the
-// coherent flag: about 1.9x single rays here on coherent pixel groups), then per-ray shading.
+// Primary rays sixteen at a time through Embree's packet interface (rtcIntersect16 with the
+// coherent flag), then per-ray shading. Sixteen, not eight: this machine's AVX-512 traces them
+// in one packet, and the frameless engine's eyelight on 1,024 crack spheres gained about 10%
+// (six alternated pairs; 3-5% at a million spheres, 1% with full shading).
 // The still renderer and both interactive engines trace every pixel through this one path, so
 // their images agree bit for bit.
 
@@ -20,7 +22,7 @@ enum class Shading {
 
 inline const char* to_string(Shading s) { return s == Shading::eyelight ? "eyelight" : "full"; }
 
-inline constexpr int kPacketSize = 8;
+inline constexpr int kPacketSize = 16;
 
 class PacketTracer {
  public:
