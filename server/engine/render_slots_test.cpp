@@ -137,8 +137,9 @@ TEST(RenderSlots, SyncRanksTakeJobsFromOneCounterAndTheFrontShowsWholeFrames) {
   CameraSpec moved = scene()->camera;
   for (int i = 1; i <= 5; ++i) {
     moved.eye.x += 0.1f;
-    fv->set_camera({moved, uint32_t(i)});
+    // Counted before the camera goes in: the new camera's frame may be done before the next line.
     const uint64_t done = fv->frames_completed();
+    fv->set_camera({moved, uint32_t(i)});
     ASSERT_TRUE(wait_until([&] { return fv->frames_completed() > done; })) << "a frame after camera " << i;
   }
   ASSERT_TRUE(wait_until([&] { return front.resting_threads() == 1; }));

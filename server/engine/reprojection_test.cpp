@@ -185,8 +185,8 @@ TEST(Frameless, ReprojectionWhileTheCameraMovesIsRaceFree) {
   for (uint32_t k = 1; k <= 200 && view->stats().reprojected == 0; ++k) {
     CameraSpec moved = scene->camera;
     moved.eye.x += 0.01f * float(k);
+    auto until = view->stats().pixels + 500;  // before the camera: its pass may end before the next line
     view->set_camera({moved, k});
-    auto until = view->stats().pixels + 500;
     auto deadline = std::chrono::steady_clock::now() + 30s;
     while (view->stats().pixels < until && std::chrono::steady_clock::now() < deadline) std::this_thread::yield();
     (void)view->read_image();
