@@ -1,7 +1,7 @@
 """Warping what a client shows to its newest camera (the render cache of Walter, Drettakis and
 Parker, 1999, on the client): every pixel with geometry is a world point; each display frame
-splats them all into the camera the user has now, nearest first, fills cracks, and keeps what
-was shown where no point lands. So the picture follows the camera at the display rate while the
+splats them all into the camera the user has now, nearest first, fills cracks, and fills what
+no point reaches from its surroundings. So the picture follows the camera at the display rate while the
 server's pixels catch up, instead of one delivery late.
 
 This is the reference: the desktop viewer's GL warp (gl_warp.py) and the browser's

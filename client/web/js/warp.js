@@ -196,9 +196,9 @@ export class Warp {
     const level = ([w, h]) => (this.pushPull ? texture(gl, gl.RGBA32F, gl.RGBA, gl.FLOAT, w, h)
       : texture(gl, gl.RGBA8, gl.RGBA, gl.UNSIGNED_BYTE, w, h));
     this.sums = this.sizes.map(level);
-    this.means = this.pushPull ? this.sizes.map(level) : [this.output];  // no means: never read
+    this.means = this.pushPull ? this.sizes.map(level) : [];
     this.sumTargets = this.sums.map((t) => target(gl, t));
-    this.meanTargets = this.pushPull ? this.means.map((t) => target(gl, t)) : [];
+    this.meanTargets = this.means.map((t) => target(gl, t));
     this.splat = link(gl, SPLAT_VERTEX, SPLAT_FRAGMENT);
     this.crack = link(gl, FILL_VERTEX, CRACK_FRAGMENT);
     this.push = link(gl, FILL_VERTEX, PUSH_FRAGMENT);
@@ -293,7 +293,7 @@ export class Warp {
   release() {
     const gl = this.gl;
     for (const t of [this.points, this.splatColour, this.splatKey, this.output, ...this.sums,
-      ...(this.pushPull ? this.means : [])]) gl.deleteTexture(t);
+      ...this.means]) gl.deleteTexture(t);
     for (const f of [this.splatTarget, this.outputTarget, ...this.sumTargets, ...this.meanTargets]) gl.deleteFramebuffer(f);
     for (const p of [this.splat, this.crack, this.push, this.pull, this.compose]) gl.deleteProgram(p);
     for (const v of [this.empty, this.quad]) gl.deleteVertexArray(v);
