@@ -287,9 +287,9 @@ bool segment_hits_triangle(glm::vec3 o, glm::vec3 d, float t0, float t1, glm::ve
 
 TEST(Penumbra, MeshTermsFromTheSilhouetteEdgesAreEveryTrianglesTerms) {
   // A knot (1,440 triangles) and a small sheet above the floor under a big light: the scene's
-  // answer (a hard ray through the meshes, the silhouette edges in the levels, escape rays past
-  // a blocked ray's candidates) against every triangle's terms (mesh_silhouette.h's reference)
-  // and escape rays tested against every triangle, with the silhouette found here by brute force.
+  // answer (a hard ray through the meshes, the silhouette edges' terms summed over the levels'
+  // segments) against every triangle's terms (mesh_silhouette.h's reference), with the silhouette
+  // found here by brute force and each of its edges added once, whole.
   TorusKnotRecipe recipe;
   recipe.segments = 60;
   recipe.sides = 12;
@@ -327,17 +327,6 @@ TEST(Penumbra, MeshTermsFromTheSilhouetteEdgesAreEveryTrianglesTerms) {
           for (int j = 0; j < 3 && g != f; ++j)
             if (v[t[g][j]] == b && v[t[g][(j + 1) % 3]] == a) others.push_back(g);
         flags[f][size_t(k)] = others.size() != 1 || facing(others[0]) != facing(f);
-        // Less the edges the mesh hides from the light's centre, told by every triangle.
-        std::vector<Segment> one = {Segment{a, b}};
-        drop_hidden_segments(one, light, [&](glm::vec3 from, glm::vec3 to) {
-          const float length = glm::length(to - from);
-          for (size_t g = 0; g < t.size(); ++g)
-            if (segment_hits_triangle(from, (to - from) / length, 0.0f, length * kHiddenRayLength, v[t[g].x], v[t[g].y],
-                                      v[t[g].z]))
-              return true;
-          return false;
-        });
-        flags[f][size_t(k)] = flags[f][size_t(k)] && !one.empty();
         firsts[f][size_t(k)] = std::all_of(others.begin(), others.end(), [&](size_t g) { return g > f; });
       }
   }
@@ -355,38 +344,11 @@ TEST(Penumbra, MeshTermsFromTheSilhouetteEdgesAreEveryTrianglesTerms) {
     for (size_t m = 0; m < meshes.size(); ++m) {
       const std::vector<glm::vec3>& v = meshes[m].first;
       const std::vector<glm::uvec3>& t = meshes[m].second;
-      for (size_t f = 0; f < t.size(); ++f)
-        add_triangle_terms(p, l, basis.u, basis.w, epsilon, D, R, {v[t[f].x], v[t[f].y], v[t[f].z]}, silhouette[m][f],
-                           terms[m]);
-      if (terms[m].blocked && terms[m].nearest < 1.0f) {
-        // Blocked: the nearest silhouette edge within delta that a ray just past it gets by.
-        std::vector<SilhouetteTerms::Candidate> candidates;
-        for (size_t f = 0; f < t.size(); ++f)
-          for (int k = 0; k < 3; ++k) {
-            // Each edge once, as the first face to name it has it (as the scene's edge list).
-            if (!silhouette[m][f][size_t(k)] || !first[m][f][size_t(k)]) continue;
-            SilhouetteTerms one;
-            add_edge_term(p, l, basis.u, basis.w, epsilon, D, R, v[t[f][k]], v[t[f][(k + 1) % 3]], one);
-            if (one.candidate_count > 0) candidates.push_back(one.candidates[0]);
-          }
-        // The same point found twice (edges meeting at the vertex nearest the ray) is one
-        // candidate; at most kCandidates are tried, nearest first.
-        std::sort(candidates.begin(), candidates.end(), [](const auto& x, const auto& y) { return x.ratio < y.ratio; });
-        candidates.erase(std::unique(candidates.begin(), candidates.end(),
-                                     [](const auto& x, const auto& y) { return x.ratio == y.ratio && x.beyond == y.beyond; }),
-                         candidates.end());
-        if (candidates.size() > size_t(SilhouetteTerms::kCandidates)) candidates.resize(SilhouetteTerms::kCandidates);
-        terms[m].nearest = HUGE_VALF;
-        for (const auto& c : candidates) {
-          const EscapeRay escape = escape_ray(p, l, D, c.beyond);
-          bool hit = false;
-          for (size_t f = 0; f < t.size() && !hit; ++f)
-            hit = segment_hits_triangle(p, escape.direction, epsilon, escape.length, v[t[f].x], v[t[f].y], v[t[f].z]);
-          if (!hit) {
-            terms[m].nearest = c.ratio;
-            break;
-          }
-        }
+      // Each silhouette edge once, by the first face to name it (as the scene's edge list).
+      for (size_t f = 0; f < t.size(); ++f) {
+        std::array<bool, 3> edges;
+        for (size_t k = 0; k < 3; ++k) edges[k] = silhouette[m][f][k] && first[m][f][k];
+        add_triangle_terms(p, l, basis.u, basis.w, epsilon, D, R, {v[t[f].x], v[t[f].y], v[t[f].z]}, edges, terms[m]);
       }
       brute = std::min(brute, terms[m].visibility());
     }

@@ -2,39 +2,12 @@
 
 #include <algorithm>
 #include <cstring>
+#include <numbers>
 #include <unordered_map>
 
-#include "scene/penumbra_scene.h"
 #include "util/orthonormal_basis.h"
 
 namespace frameless {
-
-void SilhouetteTerms::add(float ratio, glm::vec3 beyond) {
-  if (candidate_count == kCandidates && !(ratio < candidates[size_t(farthest)].ratio)) return;
-  // The same point again (an edge met in two segments, edges meeting at the vertex nearest the
-  // ray) is the same candidate.
-  for (int i = 0; i < candidate_count; ++i)
-    if (candidates[size_t(i)].ratio == ratio && candidates[size_t(i)].beyond == beyond) return;
-  if (candidate_count < kCandidates) {
-    candidates[size_t(candidate_count++)] = {ratio, beyond};
-    if (candidate_count < kCandidates) return;
-  } else {
-    candidates[size_t(farthest)] = {ratio, beyond};  // the farthest gives way
-  }
-  farthest = int(std::max_element(candidates.begin(), candidates.end(),
-                                  [](const Candidate& x, const Candidate& y) { return x.ratio < y.ratio; }) -
-                 candidates.begin());
-}
-
-void SilhouetteTerms::sort_candidates() {
-  std::sort(candidates.begin(), candidates.begin() + candidate_count,
-            [](const Candidate& x, const Candidate& y) { return x.ratio < y.ratio; });
-}
-
-float SilhouetteTerms::visibility() const {
-  if (blocked) return nearest < 1.0f ? disc_visible_fraction(-nearest) : 0.0f;
-  return nearest < 1.0f ? disc_visible_fraction(nearest) : 1.0f;
-}
 
 std::vector<MeshEdge> mesh_edges(const std::vector<glm::vec3>& vertices, const std::vector<glm::uvec3>& triangles) {
   struct PositionHash {
@@ -58,9 +31,11 @@ std::vector<MeshEdge> mesh_edges(const std::vector<glm::vec3>& vertices, const s
   order.reserve(triangles.size() * 3 / 2 + 1);
   for (size_t f = 0; f < triangles.size(); ++f) {
     const glm::uvec3& t = triangles[f];
+    // A face with two corners in one place (a tessellated sphere's poles) has no area and no
+    // side: it would name its one real edge twice and make it look like a border.
+    if (weld[t.x] == weld[t.y] || weld[t.y] == weld[t.z] || weld[t.z] == weld[t.x]) continue;
     for (int k = 0; k < 3; ++k) {
       const uint32_t a = weld[t[k]], b = weld[t[(k + 1) % 3]];
-      if (a == b) continue;  // a degenerate face's collapsed edge
       const uint64_t key = a < b ? uint64_t(a) << 32 | b : uint64_t(b) << 32 | a;
       auto [it, inserted] = faces_of_edge.try_emplace(key, Faces{a, b, int32_t(f), -1, 0});
       if (inserted) order.push_back(key);
@@ -84,8 +59,22 @@ std::vector<Segment> silhouette_segments(const std::vector<glm::vec3>& vertices,
     return glm::dot(n, centre - vertices[t.x]) > 0.0f;
   };
   std::vector<Segment> out;
-  for (const MeshEdge& e : edges)
-    if (e.right < 0 || facing(e.left) != facing(e.right)) out.push_back({vertices[e.a], vertices[e.b]});
+  for (const MeshEdge& e : edges) {
+    if (e.right >= 0 && facing(e.left) == facing(e.right)) continue;
+    const glm::vec3 a = vertices[e.a], b = vertices[e.b];
+    // Which side of the plane through the centre and the edge the mesh is on: told by the face
+    // whose third vertex lies farthest from that plane (both lie on the same side).
+    const glm::vec3 n = glm::cross(a - centre, b - centre);
+    float side = 0.0f;
+    for (int32_t f : {e.left, e.right}) {
+      if (f < 0) continue;
+      for (int k = 0; k < 3; ++k) {
+        const float s = glm::dot(n, vertices[triangles[size_t(f)][k]] - centre);
+        if (std::abs(s) > std::abs(side)) side = s;
+      }
+    }
+    out.push_back(side >= 0.0f ? Segment{a, b} : Segment{b, a});
+  }
   return out;
 }
 
@@ -96,29 +85,49 @@ float cross2(float ax, float ay, float bx, float by) { return ax * by - ay * bx;
 }  // namespace
 
 void add_triangle_terms(glm::vec3 p, glm::vec3 l, glm::vec3 bu, glm::vec3 bw, float t_min, float D, float R,
-                        const std::array<glm::vec3, 3>& v, const std::array<bool, 3>& silhouette, SilhouetteTerms& terms) {
+                        const std::array<glm::vec3, 3>& v, const std::array<bool, 3>& edges, SilhouetteTerms& terms) {
   float depth[3];
   for (int i = 0; i < 3; ++i) depth[i] = glm::dot(v[size_t(i)] - p, l);
   const float lo = std::min({depth[0], depth[1], depth[2]}), hi = std::max({depth[0], depth[1], depth[2]});
   if (hi <= t_min || lo >= D) return;
+  const glm::vec3 centre = p + D * l;
+  for (int k = 0; k < 3; ++k) {
+    if (!edges[size_t(k)]) continue;
+    const glm::vec3 a = v[size_t(k)], b = v[size_t((k + 1) % 3)], third = v[size_t((k + 2) % 3)];
+    const bool forward = glm::dot(glm::cross(a - centre, b - centre), third - centre) >= 0.0f;
+    add_edge_term(p, l, bu, bw, t_min, D, D, R, forward ? a : b, forward ? b : a, terms);
+  }
   glm::vec2 q[3];
   for (int i = 0; i < 3; ++i) q[i] = {glm::dot(v[size_t(i)] - p, bu), glm::dot(v[size_t(i)] - p, bw)};
   const float area = cross2(q[1].x - q[0].x, q[1].y - q[0].y, q[2].x - q[0].x, q[2].y - q[0].y);
   if (area == 0.0f) return;  // edge-on: its neighbours cover it
   const float orient = area > 0.0f ? 1.0f : -1.0f;
-  bool inside = true;
   for (int k = 0; k < 3; ++k) {
     const glm::vec2 a = q[k], b = q[(k + 1) % 3], e = b - a;
-    if (orient * cross2(e.x, e.y, -a.x, -a.y) < 0.0f) inside = false;
-    if (silhouette[size_t(k)]) add_projected_edge(a, b, depth[k], depth[(k + 1) % 3], t_min, D, R, p, l, bu, bw, terms);
+    if (orient * cross2(e.x, e.y, -a.x, -a.y) < 0.0f) return;
   }
-  if (!inside) return;
   // Where the ray meets the triangle's plane: it blocks the light's centre when that is between.
   const glm::vec3 n = glm::cross(v[1] - v[0], v[2] - v[0]);
   const float denom = glm::dot(n, l);
   float t = std::abs(denom) > 1e-12f * glm::length(n) ? glm::dot(v[0] - p, n) / denom : (lo + hi) / 2;
   t = std::clamp(t, lo, hi);
-  if (t > t_min && t < D) terms.blocked = true;
+  if (!(t > t_min && t < D)) return;
+  // Turned toward the centre: the centre in front of its plane.
+  if (glm::dot(n, centre - v[0]) > 0.0f)
+    ++terms.front;
+  else
+    ++terms.back;
+}
+
+DiscSamples make_disc_samples() {
+  DiscSamples s;
+  const float golden = std::numbers::pi_v<float> * (3.0f - std::sqrt(5.0f));
+  for (int j = 0; j < kDiscSamples; ++j) {
+    const float r = std::sqrt((float(j) + 0.5f) / float(kDiscSamples)), angle = golden * float(j);
+    s.x[size_t(j)] = r * std::cos(angle);
+    s.y[size_t(j)] = r * std::sin(angle);
+  }
+  return s;
 }
 
 float triangle_penumbra(glm::vec3 p, glm::vec3 l, float t_min, float D, float R, const std::array<glm::vec3, 3>& v,

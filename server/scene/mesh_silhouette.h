@@ -1,16 +1,25 @@
 #pragma once
 // A triangle mesh as one occluder of a spherical light (the approximate soft shadows of
-// penumbra_scene.h): its silhouette is made of its edges between a face turned toward the light
-// and one turned away, and of its border. A shadow ray the mesh blocks sees the light as far as
-// the nearest silhouette edge within delta lets it (the inner penumbra), one it misses as far as
-// the nearest such edge takes it away (the outer); an edge two faces share that face the same way
-// is inside the shadow, so no light leaks along it, however fine the mesh.
+// penumbra_scene.h). Seen from a receiver p, the light is a disc of radius R around its centre c,
+// across the shadow ray; the mesh covers the part of it inside the mesh's outline projected from
+// p onto the disc's plane. That area is an integral around the outline (Green's theorem), so it is
+// a sum over the outline's edges, and only the edges whose projection crosses the disc add to it
+// beyond what the centre's own ray says (the idea of soft shadow volumes, Assarsson and
+// Akenine-Moller 2003):
 //
-// Every shadow ray of a light ends at the light's centre, so each face turns toward that centre
-// or away from it whatever the receiver: the silhouette is the mesh's edges between faces on
-// different sides of the centre (plane tests), found once per light when the scene is built.
-// A shadow ray then meets only those edges (a knot of 96k triangles has a few thousand), where
-// testing every triangle near it met thousands of candidates per ray.
+//   covered = [the mesh blocks the ray to c] + sum over edges crossing the disc of their term,
+//   an edge's term = (the signed area of the triangle c P Q - that of the sector c P Q) / (pi R^2),
+//
+// P, Q the ends of the edge's projection inside the disc, the edge directed with the mesh on its
+// left. A straight edge gives the paper's disc_visible_fraction; a bend, a corner, a notch or a
+// second part of the mesh behind the first each adds what it covers, which the paper's nearest
+// edge cannot tell.
+//
+// The outline is taken as the light's centre sees it, once per light when the scene is built
+// (every shadow ray of a light ends at its centre, so a face turns toward the centre or away
+// whatever the receiver): the mesh's edges between faces on different sides of the centre (plane
+// tests) and its border. A knot of 96k triangles has a few thousand; an edge two faces share that
+// face the same way is inside the shadow, so no light leaks along it, however fine the mesh.
 
 #include <algorithm>
 #include <array>
@@ -19,38 +28,53 @@
 #include <glm/geometric.hpp>
 #include <glm/vec2.hpp>
 #include <glm/vec3.hpp>
+#include <numbers>
 #include <vector>
 
 namespace frameless {
 
-// One mesh's terms for one shadow ray: whether the mesh blocks the light's centre, and its
-// nearest silhouette edge in units of delta at that edge's depth.
-//
-// A ray the mesh blocks gets light only past an edge of the mesh's outline: where the surface
-// folds (a bump, a tube in front of another), the fold's silhouette edge lies inside the
-// outline, with more of the mesh beyond it, and let light into the umbra. So the edges within
-// delta of a blocked ray are kept as candidates (the kCandidates nearest), and the nearest one a
-// ray passing just beyond it gets by (escape_ray) is the one that counts.
-struct SilhouetteTerms {
-  struct Candidate {
-    float ratio;        // distance / delta
-    glm::vec3 beyond;   // a point just past the edge's nearest point, away from the ray
-  };
-  // Near a dense mesh's outline dozens of silhouette edges lie within delta of a ray, most of
-  // them folds (50 to 135 where the bunny meets its floor): the outline may be the tenth nearest.
-  static constexpr int kCandidates = 16;
-  bool blocked = false;
-  float nearest = HUGE_VALF;
-  std::array<Candidate, kCandidates> candidates;
-  int candidate_count = 0;
-  int farthest = 0;  // once full: the candidate the next nearer one replaces
-  void add(float ratio, glm::vec3 beyond);
-  // The candidates, nearest first.
-  void sort_candidates();
-  float visibility() const;  // disc_visible_fraction(-nearest) when blocked, (+nearest) when not
+// Points spread evenly over the unit disc (a Fibonacci spiral): where parts of a mesh overlap as
+// seen from the receiver, the edge terms count the overlap once per part, and these points tell
+// how much of the disc is covered twice or more.
+constexpr int kDiscSamples = 32;
+struct DiscSamples {
+  std::array<float, kDiscSamples> x, y;
 };
-// How far past an edge's nearest point the escape ray passes, in units of delta.
-constexpr float kEscapeMargin = 0.01f;
+DiscSamples make_disc_samples();
+inline const DiscSamples kDiscSamplePoints = make_disc_samples();
+
+// One mesh's terms for one shadow ray.
+//
+// The edge terms add up to the integral over the disc of the mesh's layer count k (how many
+// times the ray toward that point of the light passes through the mesh): the count on the ray to
+// the centre (`layers`) plus each edge's term. The light a point gets is the part of the disc
+// where k is 0, so where parts overlap (k >= 2) the integral counts too much: the integral of
+// min(k, 1) is that of k less that of max(k - 1, 0) (and where silhouettes seen from the centre
+// and from the receiver disagree, plus that of max(-k, 0)), and these last two are estimated at
+// the disc samples, whose counts are the centre's plus the edges crossed on the way out to them.
+struct SilhouetteTerms {
+  int front = 0, back = 0;  // faces the ray to the centre passes turned toward the centre, away
+  bool near = false;        // an edge's projection crosses the light's disc
+  float covered = 0.0f;     // the edges' terms so far, in units of the disc's area
+  // Per sample, once `near`: the edges crossed on the way out from the centre, signed.
+  std::array<float, kDiscSamples> crossed;
+  // A closed surface is passed through once per layer, a face toward the centre and one away; a
+  // sheet (a border) once: so many layers as the more of the two.
+  int layers() const { return std::max(front, back); }
+  bool blocked() const { return front > 0 || back > 0; }
+  // The visible fraction of the light.
+  float visibility() const {
+    const float centre = float(layers());
+    float excess = 0.0f;
+    if (near)
+      for (size_t j = 0; j < size_t(kDiscSamples); ++j) {
+        const float k = centre + crossed[j];
+        excess += std::max(k - 1.0f, 0.0f) - std::max(-k, 0.0f);
+      }
+    const float coverage = float(centre) + covered - excess / float(kDiscSamples);
+    return 1.0f - std::clamp(coverage, 0.0f, 1.0f);
+  }
+};
 
 // Each edge of a mesh once (vertices welded by position, so meshes whose vertices are repeated
 // per face still know their neighbours), with the faces beside it: `right` -1 for an edge of the
@@ -61,87 +85,104 @@ struct MeshEdge {
 };
 std::vector<MeshEdge> mesh_edges(const std::vector<glm::vec3>& vertices, const std::vector<glm::uvec3>& triangles);
 
-// The silhouette seen from `centre`: its edges as segments. A face turns toward the centre when
-// the centre lies strictly in front of its plane (counter-clockwise winding).
+// The silhouette seen from `centre`: its edges as segments, each directed so that the mesh lies
+// on the positive side of the plane through it and the centre (its normal (a - c) x (b - c));
+// both faces of a silhouette edge lie on that side. A face turns toward the centre when the centre
+// lies strictly in front of its plane (counter-clockwise winding).
 using Segment = std::array<glm::vec3, 2>;
 std::vector<Segment> silhouette_segments(const std::vector<glm::vec3>& vertices, const std::vector<glm::uvec3>& triangles,
                                          const std::vector<MeshEdge>& edges, glm::vec3 centre);
 
-// Drops the silhouette edges the mesh itself hides from `centre` (points at kHiddenSamples along
-// the edge, each hidden: hides(centre, point) says the mesh lies between them). They are folds
-// behind the mesh's nearer parts as the light sees it (more than half the bunny's silhouette):
-// a ray passing one passes the part hiding it too, so they only filled the candidates with
-// edges whose escape rays fail and cost every shadow ray near them a callback.
-constexpr std::array<float, 3> kHiddenSamples = {0.1f, 0.5f, 0.9f};
-// How far toward a sample the ray that asks whether the mesh hides it goes, of the way (short of
-// the edge's own faces).
-constexpr float kHiddenRayLength = 0.999f;
-template <typename Hides>
-void drop_hidden_segments(std::vector<Segment>& segments, glm::vec3 centre, Hides&& hides) {
-  std::erase_if(segments, [&](const Segment& e) {
-    return std::all_of(kHiddenSamples.begin(), kHiddenSamples.end(),
-                       [&](float u) { return hides(centre, e[0] + u * (e[1] - e[0])); });
-  });
-}
-
-// Adds the edge a-b seen along the ray (2D, the ray at the origin), its ends at depths depth_a and
-// depth_b, to the terms of the shadow ray p + t l, t in (t_min, D), toward a light of radius R:
-// the edge's point nearest the ray, its depth t there and delta = R t / D: nearest = distance / delta.
-// Within delta, the edge is a candidate; `beyond` is then its 3D nearest point (as a + u (b - a))
-// moved past it, away from the ray: given the ray's frame p, l, bu, bw.
-inline void add_projected_edge(glm::vec2 a, glm::vec2 b, float depth_a, float depth_b, float t_min, float D, float R,
-                               glm::vec3 p, glm::vec3 l, glm::vec3 bu, glm::vec3 bw, SilhouetteTerms& terms) {
+// Adds the directed edge A -> B (the mesh on its left) against the unit disc at the origin, both
+// in the disc's units: for its part P -> Q inside the disc, its term ((the signed area of the
+// triangle O P Q - that of the sector O P Q) / pi) and, per disc sample the part separates from
+// the centre, +1 when the way out to the sample enters the mesh there, -1 when it leaves.
+inline void add_disc_edge(glm::vec2 a, glm::vec2 b, SilhouetteTerms& terms) {
   const glm::vec2 e = b - a;
-  const float len2 = glm::dot(e, e);
-  if (len2 == 0.0f) return;
-  const float u = std::clamp(-glm::dot(a, e) / len2, 0.0f, 1.0f);
-  const float t = depth_a + u * (depth_b - depth_a);
-  if (t <= t_min || t >= D) return;  // behind the point, or past the light
-  const float delta = R * t / D;
-  const glm::vec2 offset = a + u * e;
-  // Most edges a ray meets are neither within delta nor nearer than one met before: those are
-  // told from the squared distance, before the square root and the division.
-  const float distance2 = glm::dot(offset, offset), bound = std::max(1.0f, terms.nearest) * delta;
-  if (distance2 >= bound * bound && delta > 0.0f) return;
-  const float distance = std::sqrt(distance2);
-  const float ratio = delta > 0.0f ? distance / delta : (distance > 0.0f ? HUGE_VALF : 0.0f);
-  terms.nearest = std::min(terms.nearest, ratio);
-  if (ratio < 1.0f) {
-    const glm::vec2 out = distance > 0.0f ? offset / distance : glm::vec2(1.0f, 0.0f);
-    const glm::vec2 past = offset + out * (kEscapeMargin * delta);
-    terms.add(ratio, p + t * l + past.x * bu + past.y * bw);
+  const float ee = glm::dot(e, e), ae = glm::dot(a, e);
+  if (!(ee > 0.0f)) return;
+  const float discriminant = ae * ae - ee * (glm::dot(a, a) - 1.0f);
+  if (!(discriminant > 0.0f)) return;
+  const float root = std::sqrt(discriminant);
+  const float s0 = std::max((-ae - root) / ee, 0.0f), s1 = std::min((-ae + root) / ee, 1.0f);
+  if (!(s0 < s1)) return;
+  const glm::vec2 p = a + s0 * e, q = a + s1 * e;
+  const float cross = p.x * q.y - p.y * q.x;
+  terms.covered += (cross - std::atan2(cross, glm::dot(p, q))) / (2.0f * std::numbers::pi_v<float>);
+  // The centre is on the mesh's side (left of P -> Q) when O P Q turns counter-clockwise; the
+  // samples' counts start once an edge crosses the disc (a query's slots stay untouched else).
+  const bool centre_left = cross > 0.0f;
+  const float step = centre_left ? -1.0f : 1.0f;
+  if (!terms.near) terms.crossed.fill(0.0f);
+  terms.near = true;
+  const glm::vec2 d = q - p;
+  const DiscSamples& samples = kDiscSamplePoints;
+  // Branch-free, so that it runs four or more samples at a time.
+  for (size_t j = 0; j < size_t(kDiscSamples); ++j) {
+    const float sx = samples.x[j], sy = samples.y[j];
+    // The sample on the other side of the line P Q from the centre, and P, Q on either side of
+    // the way out to it.
+    const float side = d.x * (sy - p.y) - d.y * (sx - p.x);
+    const float at_p = sx * p.y - sy * p.x, at_q = sx * q.y - sy * q.x;
+    const bool crosses = ((side > 0.0f) != centre_left) & ((at_p > 0.0f) != (at_q > 0.0f));
+    terms.crossed[j] += crosses ? step : 0.0f;
   }
 }
 
-// The same for the edge a-b in space; (bu, bw) an orthonormal basis across l. Inline: the scene's
-// edge callbacks run it for every edge near every shadow ray.
-inline void add_edge_term(glm::vec3 p, glm::vec3 l, glm::vec3 bu, glm::vec3 bw, float t_min, float D, float R,
+// Adds the directed silhouette edge a -> b's term for the shadow ray p + t l toward a light of
+// radius R at distance D, (bu, bw) an orthonormal basis across l: the part of the edge at depths
+// t in [t0, t1] (within (t_min, D)), projected from p onto the light's plane. The scene's levels
+// each ask for their own depths, so an edge met by two of them counts once in all. Inline: the
+// scene's edge callbacks run it for every edge near every shadow ray.
+inline void add_edge_term(glm::vec3 p, glm::vec3 l, glm::vec3 bu, glm::vec3 bw, float t0, float t1, float D, float R,
                           glm::vec3 a, glm::vec3 b, SilhouetteTerms& terms) {
   const glm::vec3 pa = a - p, pb = b - p;
   const float depth_a = glm::dot(pa, l), depth_b = glm::dot(pb, l);
-  if (std::max(depth_a, depth_b) <= t_min || std::min(depth_a, depth_b) >= D) return;  // no point of it between
-  add_projected_edge({glm::dot(pa, bu), glm::dot(pa, bw)}, {glm::dot(pb, bu), glm::dot(pb, bw)}, depth_a, depth_b,
-                     t_min, D, R, p, l, bu, bw, terms);
-}
-
-// The ray that tells whether a blocked ray's candidate lies on the outline: from p through the
-// candidate's `beyond` point, as far as the light (distance D along l).
-struct EscapeRay {
-  glm::vec3 direction;
-  float length;
-};
-inline EscapeRay escape_ray(glm::vec3 p, glm::vec3 l, float D, glm::vec3 beyond) {
-  const glm::vec3 d = beyond - p;
-  const float along = glm::dot(d, l);
-  const glm::vec3 direction = glm::normalize(d);
-  return {direction, along > 0.0f ? D / glm::dot(direction, l) : 0.0f};
+  if (std::max(depth_a, depth_b) <= t0 || std::min(depth_a, depth_b) >= t1) return;  // no point of it between
+  // Across the ray (the ray at the origin): linear along the edge, as the depth is.
+  const glm::vec2 a2(glm::dot(pa, bu), glm::dot(pa, bw)), b2(glm::dot(pb, bu), glm::dot(pb, bw));
+  const glm::vec2 e = b2 - a2;
+  // Most edges a ray's levels meet pass outside the cone from p to the light's disc: the edge's
+  // least distance from the ray against the cone's widest radius over its depths tells them,
+  // before the clipping and the projection's divisions.
+  {
+    const float ee = glm::dot(e, e);
+    const float u = ee > 0.0f ? std::clamp(-glm::dot(a2, e) / ee, 0.0f, 1.0f) : 0.0f;
+    const glm::vec2 nearest = a2 + u * e;
+    const float widest = R * std::min(std::max(depth_a, depth_b), t1) / D;
+    if (glm::dot(nearest, nearest) >= widest * widest) return;
+  }
+  // The edge's part between the depths t0 and t1.
+  float s0 = 0.0f, s1 = 1.0f;
+  const float change = depth_b - depth_a;
+  if (change != 0.0f) {
+    const float at0 = (t0 - depth_a) / change, at1 = (t1 - depth_a) / change;
+    s0 = std::max(s0, std::min(at0, at1));
+    s1 = std::min(s1, std::max(at0, at1));
+    if (!(s0 < s1)) return;
+  }
+  // Projected onto the light's plane, in units of R.
+  const float depth_from = depth_a + s0 * change, depth_to = depth_a + s1 * change;
+  const glm::vec2 A = (D / (R * depth_from)) * (a2 + s0 * e), B = (D / (R * depth_to)) * (a2 + s1 * e);
+  // The mesh lies on the negative side of the plane through p and the edge (normal pa x pb) as
+  // seen from p, since it lies on the positive side of the plane through the centre and the edge
+  // as seen from the centre: on the light's plane, against this normal's part across l.
+  const glm::vec3 n = glm::cross(pa, pb);
+  const glm::vec2 outward(glm::dot(n, bu), glm::dot(n, bw));
+  const glm::vec2 d = B - A;
+  if (d.y * outward.x - d.x * outward.y > 0.0f)
+    add_disc_edge(A, B, terms);
+  else
+    add_disc_edge(B, A, terms);
 }
 
 // The reference the scene's edge BVHs are tested against: one triangle's terms, given which of
-// its edges (v0v1, v1v2, v2v0) are on the silhouette: its silhouette edges' terms, and blocked
-// when the ray passes through it between t_min and D.
+// its edges (v0v1, v1v2, v2v0) to add (its silhouette edges, each edge of the mesh by one of its
+// faces only): those edges' terms, directed by the triangle's third vertex as the light's centre
+// (p + D l) sees it, and a front or back layer when the ray passes through it between t_min and D.
 void add_triangle_terms(glm::vec3 p, glm::vec3 l, glm::vec3 bu, glm::vec3 bw, float t_min, float D, float R,
-                        const std::array<glm::vec3, 3>& v, const std::array<bool, 3>& silhouette, SilhouetteTerms& terms);
+                        const std::array<glm::vec3, 3>& v, const std::array<bool, 3>& edges, SilhouetteTerms& terms);
+// One triangle alone: its visible fraction given which of its edges are on the silhouette.
 float triangle_penumbra(glm::vec3 p, glm::vec3 l, float t_min, float D, float R, const std::array<glm::vec3, 3>& v,
                         const std::array<bool, 3>& silhouette);
 

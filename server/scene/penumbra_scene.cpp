@@ -31,6 +31,12 @@ struct PenumbraScene::Spheres {
   std::vector<glm::vec4> spheres;
 };
 
+// One mesh's faces: per light, whether each is turned toward the light's centre.
+struct PenumbraScene::Faces {
+  uint32_t slot;
+  std::vector<std::vector<bool>> toward;
+};
+
 // One mesh's silhouette as one light's centre sees it.
 struct PenumbraScene::Edges {
   uint32_t slot;  // the mesh's terms in a query
@@ -44,11 +50,12 @@ struct Query {
   glm::vec3 p, l;
   glm::vec3 bu, bw;  // an orthonormal basis across l
   float D, R, t_min;
+  float t_begin, t_end;  // the segment of the ray the level being traversed answers for
+  size_t light;
   float visible;  // the minimum over spheres so far
   // Per mesh (the last slot shared by meshes past it): its silhouette terms so far.
   static constexpr size_t kMeshSlots = 16;
   std::array<SilhouetteTerms, kMeshSlots> meshes;
-  uint32_t meshes_touched = 0;  // slots in use: [0, meshes_touched)
 };
 
 template <typename Group>
@@ -121,8 +128,9 @@ void PenumbraScene::add_spheres(std::vector<glm::vec4> spheres) {
 
 void PenumbraScene::add_triangles(std::vector<glm::vec3> vertices, std::vector<glm::uvec3> triangles) {
   const uint32_t slot = uint32_t(std::min(mesh_count_++, Query::kMeshSlots - 1));
-  // The triangles themselves, for the hard part: does the ray pass through the mesh. One scene
-  // per slot, so each answers at its first hit.
+  // The triangles themselves, for the layers the ray to the centre passes: one scene per slot,
+  // each of its geometries counting every face the ray meets, per light turned toward the
+  // light's centre or away.
   if (mesh_scenes_.size() <= slot) {
     mesh_scenes_.emplace_back(rtcNewScene(device_));
     mesh_boxes_.push_back({glm::vec3(HUGE_VALF), glm::vec3(-HUGE_VALF)});
@@ -132,7 +140,20 @@ void PenumbraScene::add_triangles(std::vector<glm::vec3> vertices, std::vector<g
       mesh_boxes_[slot].lower = glm::min(mesh_boxes_[slot].lower, vertices[t[k]]);
       mesh_boxes_[slot].upper = glm::max(mesh_boxes_[slot].upper, vertices[t[k]]);
     }
-  embree::Scene own;  // this mesh alone
+  auto faces = std::make_unique<Faces>();
+  faces->slot = slot;
+  faces->toward.resize(lights_.size());
+  for (size_t light = 0; light < lights_.size(); ++light) {
+    if (!(lights_[light].radius > 0.0f)) continue;
+    std::vector<bool>& toward = faces->toward[light];
+    toward.resize(triangles.size());
+    const glm::vec3 centre = lights_[light].centre;
+    for (size_t f = 0; f < triangles.size(); ++f) {
+      const glm::uvec3& t = triangles[f];
+      const glm::vec3 n = glm::cross(vertices[t.y] - vertices[t.x], vertices[t.z] - vertices[t.x]);
+      toward[f] = glm::dot(n, centre - vertices[t.x]) > 0.0f;
+    }
+  }
   {
     embree::Geometry g(rtcNewGeometry(device_, RTC_GEOMETRY_TYPE_TRIANGLE));
     auto* v = static_cast<glm::vec3*>(
@@ -141,24 +162,25 @@ void PenumbraScene::add_triangles(std::vector<glm::vec3> vertices, std::vector<g
                                                                sizeof(glm::uvec3), triangles.size()));
     std::copy(vertices.begin(), vertices.end(), v);
     std::copy(triangles.begin(), triangles.end(), t);
+    rtcSetGeometryUserData(g.get(), faces.get());
+    rtcSetGeometryOccludedFilterFunction(g.get(), [](const RTCFilterFunctionNArguments* args) {
+      auto* q = reinterpret_cast<Query*>(args->context);
+      const Faces& m = *static_cast<const Faces*>(args->geometryUserPtr);
+      const std::vector<bool>& toward = m.toward[q->light];
+      SilhouetteTerms& terms = q->meshes[m.slot];
+      for (unsigned i = 0; i < args->N; ++i) {
+        if (args->valid[i] == 0) continue;
+        if (toward[RTCHitN_primID(args->hit, args->N, i)])
+          ++terms.front;
+        else
+          ++terms.back;
+        args->valid[i] = 0;  // go on to the next face
+      }
+    });
     rtcCommitGeometry(g.get());
     rtcAttachGeometry(mesh_scenes_[slot].get(), g.get());
-    own = embree::Scene(rtcNewScene(device_));
-    rtcAttachGeometry(own.get(), g.get());
-    rtcCommitScene(own.get());
   }
-  // Whether this mesh (its slot may hold others too) hides a point from a light's centre; the
-  // ray stops short of the point, whose own faces it would meet.
-  auto hides = [&](glm::vec3 centre, glm::vec3 point) {
-    const glm::vec3 d = point - centre;
-    const float length = glm::length(d);
-    if (!(length > 0.0f)) return false;
-    RTCIntersectContext context;
-    rtcInitIntersectContext(&context);
-    RTCRay r = embree::single_ray(centre, d / length, 0.0f, length * kHiddenRayLength);
-    rtcOccluded1(own.get(), &context, &r);
-    return r.tfar < 0.0f;
-  };
+  faces_.push_back(std::move(faces));
   // The silhouette as each light's centre sees it; the levels grow boxes around its edges.
   const std::vector<MeshEdge> edges = mesh_edges(vertices, triangles);
   std::vector<float> sizes;
@@ -166,9 +188,7 @@ void PenumbraScene::add_triangles(std::vector<glm::vec3> vertices, std::vector<g
   for (size_t i = 0; i < edges.size(); i += step) sizes.push_back(glm::length(vertices[edges[i].b] - vertices[edges[i].a]));
   for (size_t light = 0; light < lights_.size(); ++light) {
     if (!(lights_[light].radius > 0.0f)) continue;
-    std::vector<Segment> outline = silhouette_segments(vertices, triangles, edges, lights_[light].centre);
-    drop_hidden_segments(outline, lights_[light].centre, hides);
-    auto group = std::make_unique<Edges>(Edges{slot, std::move(outline)});
+    auto group = std::make_unique<Edges>(Edges{slot, silhouette_segments(vertices, triangles, edges, lights_[light].centre)});
     const size_t count = group->segments.size();
     attach(
         group.get(), count,
@@ -182,9 +202,10 @@ void PenumbraScene::add_triangles(std::vector<glm::vec3> vertices, std::vector<g
           auto* q = reinterpret_cast<Query*>(args->context);
           const Edges& m = group_of<Edges>(args->geometryUserPtr);
           const Segment& e = m.segments[args->primID];
-          q->meshes_touched = std::max(q->meshes_touched, m.slot + 1);
           for (unsigned i = 0; i < args->N; ++i)
-            if (args->valid[i] != 0) add_edge_term(q->p, q->l, q->bu, q->bw, q->t_min, q->D, q->R, e[0], e[1], q->meshes[m.slot]);
+            if (args->valid[i] != 0)
+              add_edge_term(q->p, q->l, q->bu, q->bw, std::max(q->t_begin, q->t_min), std::min(q->t_end, q->D), q->D, q->R,
+                            e[0], e[1], q->meshes[m.slot]);
         },
         int(light), sizes);
     edges_.push_back(std::move(group));
@@ -312,10 +333,12 @@ float PenumbraScene::visibility(glm::vec3 p, glm::vec3 l, float D, size_t light,
   q.bw = basis.w;
   q.D = D;
   q.R = lights_[light].radius;
+  q.light = light;
   q.t_min = epsilon_;
   q.visible = 1.0f;
-  // Each segment against the level grown for it; every occluder's term is computed over the
-  // whole ray, so one found in two segments counts once (the minimum).
+  // Each segment against the level grown for it. A sphere's term is computed over the whole ray,
+  // so one found in two segments counts once (the minimum); an edge's over the segment's depths
+  // only, so the parts of an edge found in two segments add up to the edge.
   const glm::vec3 inverse = 1.0f / l;
   // The boxes the whole ray meets grown the most: only those can meet one of its segments.
   const std::vector<Reach>& reaches = reaches_[light];
@@ -344,48 +367,24 @@ float PenumbraScene::visibility(glm::vec3 p, glm::vec3 l, float D, size_t light,
     if (near_count == 0 && !every_box) break;
     const float t_end = level.fraction * D;
     if (segment_meets_a_box(t_begin, t_end, level.fraction)) {
+      q.t_begin = t_begin;
+      q.t_end = t_end;
       RTCRay r = embree::single_ray(p, l, t_begin, t_end);
       rtcOccluded1(level.scene.get(), &q.context.rtc, &r);
       if (r.tfar < 0.0f || q.visible <= 0.0f) return 0.0f;
     }
     t_begin = t_end;
   }
-  uint32_t blocked = 0;  // bit per slot: the ray passes through one of its meshes
   for (size_t slot = 0; slot < mesh_scenes_.size(); ++slot) {
     const Box& box = mesh_boxes_[slot];
     if (!segment_meets(p, inverse, q.t_min, D, box.lower, box.upper)) continue;
     RTCRay r = embree::single_ray(p, l, q.t_min, D);
     rtcOccluded1(mesh_scenes_[slot].get(), &q.context.rtc, &r);
-    if (r.tfar < 0.0f) {
-      // Blocked with no silhouette edge within delta: an umbra, whatever the other meshes.
-      if (!(q.meshes[slot].nearest < 1.0f)) return 0.0f;
-      blocked |= 1u << slot;
-    }
+    // Blocked with no silhouette edge across the light: an umbra, whatever the other meshes.
+    if (q.meshes[slot].blocked() && !q.meshes[slot].near) return 0.0f;
   }
   float visible = q.visible;
-  for (uint32_t i = 0; i < Query::kMeshSlots; ++i) {
-    const bool touched = i < q.meshes_touched, hit = (blocked >> i) & 1u;
-    if (!touched && !hit) continue;
-    SilhouetteTerms& terms = q.meshes[i];
-    terms.blocked = hit;
-    if (hit && terms.nearest < 1.0f) {
-      // The nearest candidate on the mesh's outline: a ray just past it gets by the mesh.
-      terms.sort_candidates();
-      terms.nearest = HUGE_VALF;
-      for (int c = 0; c < terms.candidate_count; ++c) {
-        const EscapeRay escape = escape_ray(p, l, D, terms.candidates[size_t(c)].beyond);
-        if (!(escape.length > q.t_min)) continue;
-        RTCRay r = embree::single_ray(p, escape.direction, q.t_min, escape.length);
-        rtcOccluded1(mesh_scenes_[i].get(), &q.context.rtc, &r);
-        if (r.tfar >= 0.0f) {
-          terms.nearest = terms.candidates[size_t(c)].ratio;
-          break;
-        }
-      }
-    }
-    visible = std::min(visible, terms.visibility());
-    if (visible <= 0.0f) return 0.0f;  // no later slot's escape rays can change that
-  }
+  for (uint32_t i = 0; i < Query::kMeshSlots; ++i) visible = std::min(visible, q.meshes[i].visibility());
   return visible;
 }
 

@@ -17,8 +17,10 @@
 // floor of two big triangles gets one level, the 96k-triangle knot seven.
 //
 // Triangle meshes (mesh_silhouette.h): whether a mesh blocks the light's centre is one hard
-// shadow ray against its triangles; its penumbra comes from its silhouette edges as each light's
-// centre sees them, in the levels like every other occluder.
+// shadow ray against its triangles; the part of the light's disc it covers is that plus the terms
+// of its silhouette edges (as each light's centre sees them) whose projection crosses the disc,
+// found in the levels like every other occluder, each level adding the edges' parts in its own
+// segment of the ray.
 
 #include <embree3/rtcore.h>
 
@@ -79,6 +81,7 @@ class PenumbraScene {
 
  private:
   struct Spheres;
+  struct Faces;
   struct Edges;
   struct Box {
     glm::vec3 lower, upper;
@@ -117,9 +120,10 @@ class PenumbraScene {
   std::vector<std::vector<Level>> levels_;  // per light; none for a light of radius 0
   std::vector<std::unique_ptr<LevelUser>> level_users_;
   std::vector<std::unique_ptr<Spheres>> spheres_;
+  std::vector<std::unique_ptr<Faces>> faces_;  // per mesh
   std::vector<std::unique_ptr<Edges>> edges_;  // per mesh and light
-  // The meshes' triangles, a scene per slot of a query's terms, for whether a shadow ray passes
-  // through a mesh.
+  // The meshes' triangles, a scene per slot of a query's terms, for the layers a shadow ray
+  // passes through.
   std::vector<embree::Scene> mesh_scenes_;
   // Each slot's triangles' bounds: a shadow ray that misses a slot's box skips its traversal
   // (the floor under the object its light shines on, every ray of every receiver).
