@@ -241,6 +241,64 @@ TEST(SoftShadows, TheApproximationOnAMeshAgreesWithTheConvergedStochasticShadowA
   std::cout << "[ shadows ] approximate against stochastic at 1024 spp: " << report << "\n";
 }
 
+TEST(SoftShadows, TheApproximationWhereAMeshsPartsOverlapAgreesWithTheConvergedStochasticShadow) {
+  // A torus knot over the floor: seen from most of its shadow, two or three turns of its tube lie
+  // across the light one behind the other, the case the nearest-edge rule could not tell (a part
+  // behind the first one covering what that one's edge lets through) and a sum of edge terms
+  // counts twice.
+  const std::string knot = R"(, {"type": "mesh", "material": "white",
+      "generate": {"shape": "torus_knot", "p": 2, "q": 3, "radius": 0.8, "tube_radius": 0.2, "segments": 120, "sides": 16},
+      "transform": {"rotate": {"axis": [1, 0, 0], "degrees": -80}, "translate": [0, 1.5, 0]}})";
+  auto scene = [&](const std::string& method, const std::string& objects) {
+    return floor_scene(method, objects, 16, {-8.0f, 10.0f, 0.0f}, 2.0f);
+  };
+  const std::string sphere = sphere_at(1.5f, 0.5f);
+  const double sphere_error =
+      mean_error(render_floor(scene("approximate", sphere), 4), render_floor(scene("stochastic", sphere), 1024));
+  const Image reference = render_floor(scene("stochastic", knot), 1024);
+  const double knot_error = mean_error(render_floor(scene("approximate", knot), 4), reference);
+  const double hard_error = mean_error(render_floor(scene("hard", knot), 4), reference);
+  const std::string report = fmt::format("knot {:.4f} sphere {:.4f} hard {:.4f}", knot_error, sphere_error, hard_error);
+  EXPECT_LT(knot_error, 0.2 * hard_error) << report;
+  EXPECT_LT(knot_error, 1.5 * sphere_error + 0.002) << "the knot's agreement should be the sphere's: " << report;
+  std::cout << "[ shadows ] approximate against stochastic at 1024 spp: " << report << "\n";
+}
+
+TEST(Penumbra, PartsOfAMeshThatOverlapAcrossTheLightCountOnce) {
+  // One straight edge 0.3 disc radii above the centre, the mesh below it: exactly the paper's
+  // straight-edge fraction, whatever the samples.
+  SilhouetteTerms one;
+  one.front = 1;
+  add_disc_edge({1.5f, 0.3f}, {-1.5f, 0.3f}, one);
+  const float truth = disc_visible_fraction(-0.3f);
+  EXPECT_NEAR(one.visibility(), truth, 1e-5f);
+  // Two parts with that edge, one behind the other: the edge terms' sum counts the overlap twice
+  // (what 1 - the integral of k would say), the samples take it off to within their spacing.
+  SilhouetteTerms two;
+  two.front = 2;
+  add_disc_edge({1.5f, 0.3f}, {-1.5f, 0.3f}, two);
+  add_disc_edge({1.5f, 0.3f}, {-1.5f, 0.3f}, two);
+  const float integral_only = 1.0f - std::clamp(2.0f + two.covered, 0.0f, 1.0f);
+  EXPECT_GT(std::abs(integral_only - truth), 0.05f) << "the overlap should matter here: the test can fail";
+  EXPECT_NEAR(two.visibility(), truth, 1.5f / float(kDiscSamples)) << "the sum alone says " << integral_only;
+  // A part beside the first (x > 0.5) and one behind both (all of the disc but y > 0.8): the
+  // light is what none of them covers (the corner y > 0.8, x < 0.5), within the samples' error
+  // over the regions covered twice and three times (32 samples: 2.5 of them).
+  SilhouetteTerms three;
+  three.front = 2;
+  add_disc_edge({1.5f, 0.3f}, {-1.5f, 0.3f}, three);  // below y = 0.3
+  add_disc_edge({0.5f, 1.5f}, {0.5f, -1.5f}, three);  // right of x = 0.5
+  add_disc_edge({1.5f, 0.8f}, {-1.5f, 0.8f}, three);  // below y = 0.8
+  int visible = 0, count = 0;
+  for (float y = -1.0f; y <= 1.0f; y += 0.002f)
+    for (float x = -1.0f; x <= 1.0f; x += 0.002f)
+      if (x * x + y * y < 1.0f) {
+        ++count;
+        visible += y > 0.8f && x < 0.5f;
+      }
+  EXPECT_NEAR(three.visibility(), float(visible) / float(count), 2.5f / float(kDiscSamples));
+}
+
 TEST(Penumbra, TheSegmentLevelsFindEveryOccluderABruteForceMinimumFinds) {
   // 3,000 small spheres in a slab under a big light: the levels (each segment of the shadow ray
   // against boxes grown for it) must give exactly the minimum over every sphere's term.

@@ -7,13 +7,14 @@
 // beyond what the centre's own ray says (the idea of soft shadow volumes, Assarsson and
 // Akenine-Moller 2003):
 //
-//   covered = [the mesh blocks the ray to c] + sum over edges crossing the disc of their term,
+//   covered = the layers the ray to c passes + sum over edges crossing the disc of their term,
 //   an edge's term = (the signed area of the triangle c P Q - that of the sector c P Q) / (pi R^2),
 //
 // P, Q the ends of the edge's projection inside the disc, the edge directed with the mesh on its
 // left. A straight edge gives the paper's disc_visible_fraction; a bend, a corner, a notch or a
-// second part of the mesh behind the first each adds what it covers, which the paper's nearest
-// edge cannot tell.
+// second part of the mesh beside the first each adds what it covers, which the paper's nearest
+// edge cannot tell. Where parts overlap, the sum counts the overlap once per part: SilhouetteTerms
+// takes that excess off, estimated at fixed points of the disc.
 //
 // The outline is taken as the light's centre sees it, once per light when the scene is built
 // (every shadow ray of a light ends at its centre, so a face turns toward the centre or away
@@ -71,7 +72,7 @@ struct SilhouetteTerms {
         const float k = centre + crossed[j];
         excess += std::max(k - 1.0f, 0.0f) - std::max(-k, 0.0f);
       }
-    const float coverage = float(centre) + covered - excess / float(kDiscSamples);
+    const float coverage = centre + covered - excess / float(kDiscSamples);
     return 1.0f - std::clamp(coverage, 0.0f, 1.0f);
   }
 };

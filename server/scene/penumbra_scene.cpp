@@ -52,6 +52,7 @@ struct Query {
   float D, R, t_min;
   float t_begin, t_end;  // the segment of the ray the level being traversed answers for
   size_t light;
+  bool counting = false;  // the meshes' faces count the layers the ray passes, not stop it
   float visible;  // the minimum over spheres so far
   // Per mesh (the last slot shared by meshes past it): its silhouette terms so far.
   static constexpr size_t kMeshSlots = 16;
@@ -165,6 +166,7 @@ void PenumbraScene::add_triangles(std::vector<glm::vec3> vertices, std::vector<g
     rtcSetGeometryUserData(g.get(), faces.get());
     rtcSetGeometryOccludedFilterFunction(g.get(), [](const RTCFilterFunctionNArguments* args) {
       auto* q = reinterpret_cast<Query*>(args->context);
+      if (!q->counting) return;  // the first face met ends the traversal
       const Faces& m = *static_cast<const Faces*>(args->geometryUserPtr);
       const std::vector<bool>& toward = m.toward[q->light];
       SilhouetteTerms& terms = q->meshes[m.slot];
@@ -378,10 +380,18 @@ float PenumbraScene::visibility(glm::vec3 p, glm::vec3 l, float D, size_t light,
   for (size_t slot = 0; slot < mesh_scenes_.size(); ++slot) {
     const Box& box = mesh_boxes_[slot];
     if (!segment_meets(p, inverse, q.t_min, D, box.lower, box.upper)) continue;
+    // Whether the mesh blocks the centre at all (its first face ends the traversal); the layers
+    // count only where an edge crosses the light too (an unblocked ray passes none).
     RTCRay r = embree::single_ray(p, l, q.t_min, D);
     rtcOccluded1(mesh_scenes_[slot].get(), &q.context.rtc, &r);
+    if (!(r.tfar < 0.0f)) continue;
+    SilhouetteTerms& terms = q.meshes[slot];
     // Blocked with no silhouette edge across the light: an umbra, whatever the other meshes.
-    if (q.meshes[slot].blocked() && !q.meshes[slot].near) return 0.0f;
+    if (!terms.near) return 0.0f;
+    q.counting = true;
+    r = embree::single_ray(p, l, q.t_min, D);
+    rtcOccluded1(mesh_scenes_[slot].get(), &q.context.rtc, &r);
+    q.counting = false;
   }
   float visible = q.visible;
   for (uint32_t i = 0; i < Query::kMeshSlots; ++i) visible = std::min(visible, q.meshes[i].visibility());
