@@ -147,11 +147,16 @@ inline void add_edge_term(glm::vec3 p, glm::vec3 l, glm::vec3 bu, glm::vec3 bw, 
   // least distance from the ray against the cone's widest radius over its depths tells them,
   // before the clipping and the projection's divisions.
   {
-    const float ee = glm::dot(e, e);
-    const float u = ee > 0.0f ? std::clamp(-glm::dot(a2, e) / ee, 0.0f, 1.0f) : 0.0f;
-    const glm::vec2 nearest = a2 + u * e;
-    const float widest = R * std::min(std::max(depth_a, depth_b), t1) / D;
-    if (glm::dot(nearest, nearest) >= widest * widest) return;
+    const float widest = R * std::min(std::max(depth_a, depth_b), t1) / D, widest2 = widest * widest;
+    const float ae = glm::dot(a2, e), be = glm::dot(b2, e);
+    if (ae >= 0.0f) {  // a is the nearest point
+      if (glm::dot(a2, a2) >= widest2) return;
+    } else if (be <= 0.0f) {  // b is
+      if (glm::dot(b2, b2) >= widest2) return;
+    } else {  // a point between: its squared distance is (a x e)^2 / e.e
+      const float c = a2.x * e.y - a2.y * e.x;
+      if (c * c >= widest2 * glm::dot(e, e)) return;
+    }
   }
   // The edge's part between the depths t0 and t1.
   float s0 = 0.0f, s1 = 1.0f;

@@ -380,18 +380,15 @@ float PenumbraScene::visibility(glm::vec3 p, glm::vec3 l, float D, size_t light,
   for (size_t slot = 0; slot < mesh_scenes_.size(); ++slot) {
     const Box& box = mesh_boxes_[slot];
     if (!segment_meets(p, inverse, q.t_min, D, box.lower, box.upper)) continue;
-    // Whether the mesh blocks the centre at all (its first face ends the traversal); the layers
-    // count only where an edge crosses the light too (an unblocked ray passes none).
+    // Where an edge crosses the light, the layers the ray to the centre passes; elsewhere only
+    // whether it passes one (the first face met ends the traversal): blocked with no silhouette
+    // edge across the light is an umbra, whatever the other meshes.
+    SilhouetteTerms& terms = q.meshes[slot];
+    q.counting = terms.near;
     RTCRay r = embree::single_ray(p, l, q.t_min, D);
     rtcOccluded1(mesh_scenes_[slot].get(), &q.context.rtc, &r);
-    if (!(r.tfar < 0.0f)) continue;
-    SilhouetteTerms& terms = q.meshes[slot];
-    // Blocked with no silhouette edge across the light: an umbra, whatever the other meshes.
-    if (!terms.near) return 0.0f;
-    q.counting = true;
-    r = embree::single_ray(p, l, q.t_min, D);
-    rtcOccluded1(mesh_scenes_[slot].get(), &q.context.rtc, &r);
     q.counting = false;
+    if (r.tfar < 0.0f) return 0.0f;
   }
   float visible = q.visible;
   for (uint32_t i = 0; i < Query::kMeshSlots; ++i) visible = std::min(visible, q.meshes[i].visibility());
