@@ -1,6 +1,7 @@
 #include "scene/penumbra_scene.h"
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <glm/geometric.hpp>
 #include <glm/vec2.hpp>
@@ -57,6 +58,7 @@ struct Query {
   // Per mesh (the last slot shared by meshes past it): its silhouette terms so far.
   static constexpr size_t kMeshSlots = 16;
   std::array<SilhouetteTerms, kMeshSlots> meshes;
+  uint32_t near_slots = 0;  // bit per slot: an edge of its meshes crosses the light's disc
 };
 
 template <typename Group>
@@ -204,10 +206,12 @@ void PenumbraScene::add_triangles(std::vector<glm::vec3> vertices, std::vector<g
           auto* q = reinterpret_cast<Query*>(args->context);
           const Edges& m = group_of<Edges>(args->geometryUserPtr);
           const Segment& e = m.segments[args->primID];
+          SilhouetteTerms& terms = q->meshes[m.slot];
           for (unsigned i = 0; i < args->N; ++i)
             if (args->valid[i] != 0)
               add_edge_term(q->p, q->l, q->bu, q->bw, std::max(q->t_begin, q->t_min), std::min(q->t_end, q->D), q->D, q->R,
-                            e[0], e[1], q->meshes[m.slot]);
+                            e[0], e[1], terms);
+          if (terms.near) q->near_slots |= 1u << m.slot;
         },
         int(light), sizes);
     edges_.push_back(std::move(group));
@@ -390,8 +394,11 @@ float PenumbraScene::visibility(glm::vec3 p, glm::vec3 l, float D, size_t light,
     q.counting = false;
     if (r.tfar < 0.0f) return 0.0f;
   }
+  // Only a slot with an edge across the light can hide part of it now (one that blocks the
+  // centre with none returned 0 above).
   float visible = q.visible;
-  for (uint32_t i = 0; i < Query::kMeshSlots; ++i) visible = std::min(visible, q.meshes[i].visibility());
+  for (uint32_t slots = q.near_slots; slots != 0; slots &= slots - 1)
+    visible = std::min(visible, q.meshes[size_t(std::countr_zero(slots))].visibility());
   return visible;
 }
 
