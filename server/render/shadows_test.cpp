@@ -264,6 +264,41 @@ TEST(SoftShadows, TheApproximationWhereAMeshsPartsOverlapAgreesWithTheConvergedS
   std::cout << "[ shadows ] approximate against stochastic at 1024 spp: " << report << "\n";
 }
 
+TEST(Penumbra, AnEdgesBoxGrownLessAlongTheLightStillHoldsEveryShadowRayPassingNearIt) {
+  // Random edges, light centres and receivers: where a ray from the receiver to the centre passes
+  // a point x of the edge at distance rho across it (at x's depth), the ray's point there lies
+  // in the edge's box grown by edge_growth(e, centre, g) for any g >= rho; and the growth is less
+  // than g along some axis in most cases (else the test would show nothing).
+  SplitMix64 rng(5);
+  auto random_point = [&](float size) {
+    return glm::vec3(size * (2 * rng.uniform() - 1), size * (2 * rng.uniform() - 1), size * (2 * rng.uniform() - 1));
+  };
+  int checked = 0, tighter = 0;
+  for (int i = 0; i < 20000; ++i) {
+    const Segment e = {random_point(1.0f), random_point(1.0f)};
+    const glm::vec3 centre = random_point(1.0f) + glm::vec3(0, 4, 0) + random_point(3.0f) * (rng.uniform() < 0.1f ? 1.0f : 0.0f);
+    const float u = rng.uniform();
+    const glm::vec3 x = e[0] + u * (e[1] - e[0]);
+    // A receiver beyond the edge from the centre, its ray passing near x.
+    const glm::vec3 toward = glm::normalize(centre - x);
+    const glm::vec3 p = x - (0.2f + 3 * rng.uniform()) * toward + random_point(0.3f);
+    const glm::vec3 l = glm::normalize(centre - p);
+    const float t = glm::dot(x - p, l);
+    if (!(t > 0.0f && t < glm::length(centre - p))) continue;
+    const glm::vec3 r = p + t * l;
+    const float rho = glm::length(x - r);
+    const float g = rho * (1.0f + 1e-4f) + 1e-6f;
+    const glm::vec3 grow = edge_growth(e, centre, g);
+    const glm::vec3 lo = glm::min(e[0], e[1]) - grow, hi = glm::max(e[0], e[1]) + grow;
+    ++checked;
+    tighter += grow.x < g || grow.y < g || grow.z < g;
+    const bool inside = glm::all(glm::greaterThanEqual(r, lo)) && glm::all(glm::lessThanEqual(r, hi));
+    ASSERT_TRUE(inside) << "case " << i << ": rho " << rho << ", growth " << grow.x << " " << grow.y << " " << grow.z;
+  }
+  EXPECT_GT(checked, 15000);
+  EXPECT_GT(tighter, checked / 2) << "the growth should be less than g along some axis mostly";
+}
+
 TEST(Penumbra, PartsOfAMeshThatOverlapAcrossTheLightCountOnce) {
   // One straight edge 0.3 disc radii above the centre, the mesh below it: exactly the paper's
   // straight-edge fraction, whatever the samples.

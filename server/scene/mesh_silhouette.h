@@ -94,6 +94,31 @@ using Segment = std::array<glm::vec3, 2>;
 std::vector<Segment> silhouette_segments(const std::vector<glm::vec3>& vertices, const std::vector<glm::uvec3>& triangles,
                                          const std::vector<MeshEdge>& edges, glm::vec3 centre);
 
+// How far a segment level's box around the silhouette edge e grows along each axis, for the
+// level's growth g (the most delta can be in its segment of the ray). A shadow ray passing within
+// delta of a point x of the edge meets the box at the ray's point at x's depth, which lies within
+// delta of x across the ray; the ray runs toward the light's centre, so within the angle
+// asin(delta / |centre - x|) of x's own direction to the centre, and across it an axis i takes at
+// most delta sqrt(1 - l_i^2). Along the edge that direction turns by at most asin(|e| / L) (L the
+// centre's distance from the edge): so each axis grows by g (sqrt(1 - w_i^2) + (|e| + g) / L) at
+// most g, w the direction from either end to the centre. A light overhead grows the boxes of the
+// edges below it little upward, where they were grown by g as much as across.
+inline glm::vec3 edge_growth(const std::array<glm::vec3, 2>& e, glm::vec3 centre, float g) {
+  if (!(g > 0.0f)) return glm::vec3(0.0f);
+  const glm::vec3 d = e[1] - e[0];
+  const float dd = glm::dot(d, d);
+  const float u = dd > 0.0f ? std::clamp(glm::dot(centre - e[0], d) / dd, 0.0f, 1.0f) : 0.0f;
+  const float L = glm::length(centre - (e[0] + u * d));
+  if (!(L > 0.0f)) return glm::vec3(g);
+  const float turn = (std::sqrt(dd) + g) / L;
+  glm::vec3 across(0.0f);
+  for (const glm::vec3& x : e) {
+    const glm::vec3 w = glm::normalize(centre - x);
+    across = glm::max(across, glm::sqrt(glm::max(glm::vec3(0.0f), 1.0f - w * w)));
+  }
+  return g * glm::min(glm::vec3(1.0f), across + turn);
+}
+
 // Adds the directed edge A -> B (the mesh on its left) against the unit disc at the origin, both
 // in the disc's units: for its part P -> Q inside the disc, its term ((the signed area of the
 // triangle O P Q - that of the sector O P Q) / pi) and, per disc sample the part separates from

@@ -42,6 +42,7 @@ struct PenumbraScene::Faces {
 struct PenumbraScene::Edges {
   uint32_t slot;  // the mesh's terms in a query
   std::vector<Segment> segments;
+  glm::vec3 centre;  // the light's
 };
 
 namespace {
@@ -192,13 +193,15 @@ void PenumbraScene::add_triangles(std::vector<glm::vec3> vertices, std::vector<g
   for (size_t i = 0; i < edges.size(); i += step) sizes.push_back(glm::length(vertices[edges[i].b] - vertices[edges[i].a]));
   for (size_t light = 0; light < lights_.size(); ++light) {
     if (!(lights_[light].radius > 0.0f)) continue;
-    auto group = std::make_unique<Edges>(Edges{slot, silhouette_segments(vertices, triangles, edges, lights_[light].centre)});
+    auto group = std::make_unique<Edges>(
+        Edges{slot, silhouette_segments(vertices, triangles, edges, lights_[light].centre), lights_[light].centre});
     const size_t count = group->segments.size();
     attach(
         group.get(), count,
         [](const RTCBoundsFunctionArguments* args) {
-          const Segment& e = group_of<Edges>(args->geometryUserPtr).segments[args->primID];
-          const float grow = grow_of(args->geometryUserPtr);
+          const Edges& m = group_of<Edges>(args->geometryUserPtr);
+          const Segment& e = m.segments[args->primID];
+          const glm::vec3 grow = edge_growth(e, m.centre, grow_of(args->geometryUserPtr));
           const glm::vec3 lo = glm::min(e[0], e[1]) - grow, hi = glm::max(e[0], e[1]) + grow;
           *args->bounds_o = {lo.x, lo.y, lo.z, 0.0f, hi.x, hi.y, hi.z, 0.0f};
         },
