@@ -219,25 +219,33 @@ TEST(SoftShadows, ApproximateAndBeamAgreeWithTheConvergedStochasticShadow) {
   std::cout << "[ shadows ] mean error against stochastic at 1024 spp: " << report << "\n";
 }
 
+// Mean errors over the floor under a large light, at 4 spp against the stochastic shadow at
+// 1024: `objects`' approximate and hard shadows against their own, and the analytic sphere's
+// approximate against its own (the agreement a mesh's should match).
+struct Agreement {
+  double approximate, hard, sphere;
+};
+Agreement agreement_with_stochastic(const std::string& objects) {
+  auto scene = [&](const std::string& method, const std::string& what) {
+    return floor_scene(method, what, 16, {-8.0f, 10.0f, 0.0f}, 2.0f);
+  };
+  const std::string sphere = sphere_at(1.5f, 0.5f);
+  const Image reference = render_floor(scene("stochastic", objects), 1024);
+  return {mean_error(render_floor(scene("approximate", objects), 4), reference),
+          mean_error(render_floor(scene("hard", objects), 4), reference),
+          mean_error(render_floor(scene("approximate", sphere), 4), render_floor(scene("stochastic", sphere), 1024))};
+}
+
 TEST(SoftShadows, TheApproximationOnAMeshAgreesWithTheConvergedStochasticShadowAsOnASphere) {
   // The ball of the test above as 1,152 triangles (a NURBS sphere tessellated): its approximate
   // shadow (silhouette edges, the penumbra levels) against its own converged stochastic one.
-  const std::string mesh_ball =
+  const Agreement e = agreement_with_stochastic(
       R"(, {"type": "nurbs", "generate": {"shape": "sphere", "center": [0, 1.5, 0], "radius": 0.5}, "tessellate": 12,
-            "material": "white"})";
-  auto scene = [&](const std::string& method, const std::string& ball) {
-    return floor_scene(method, ball, 16, {-8.0f, 10.0f, 0.0f}, 2.0f);
-  };
-  const std::string sphere = sphere_at(1.5f, 0.5f);
-  const double sphere_error =
-      mean_error(render_floor(scene("approximate", sphere), 4), render_floor(scene("stochastic", sphere), 1024));
-  const Image reference = render_floor(scene("stochastic", mesh_ball), 1024);
-  const double mesh_error = mean_error(render_floor(scene("approximate", mesh_ball), 4), reference);
-  const double hard_error = mean_error(render_floor(scene("hard", mesh_ball), 4), reference);
-  const std::string report = fmt::format("mesh {:.4f} sphere {:.4f} hard {:.4f}", mesh_error, sphere_error, hard_error);
-  EXPECT_LT(mesh_error, 0.015) << report;
-  EXPECT_LT(mesh_error, hard_error) << report;
-  EXPECT_LT(mesh_error, 1.5 * sphere_error + 0.002) << "the mesh's agreement should be the sphere's: " << report;
+            "material": "white"})");
+  const std::string report = fmt::format("mesh {:.4f} sphere {:.4f} hard {:.4f}", e.approximate, e.sphere, e.hard);
+  EXPECT_LT(e.approximate, 0.015) << report;
+  EXPECT_LT(e.approximate, e.hard) << report;
+  EXPECT_LT(e.approximate, 1.5 * e.sphere + 0.002) << "the mesh's agreement should be the sphere's: " << report;
   std::cout << "[ shadows ] approximate against stochastic at 1024 spp: " << report << "\n";
 }
 
@@ -246,21 +254,12 @@ TEST(SoftShadows, TheApproximationWhereAMeshsPartsOverlapAgreesWithTheConvergedS
   // across the light one behind the other, the case the nearest-edge rule could not tell (a part
   // behind the first one covering what that one's edge lets through) and a sum of edge terms
   // counts twice.
-  const std::string knot = R"(, {"type": "mesh", "material": "white",
+  const Agreement e = agreement_with_stochastic(R"(, {"type": "mesh", "material": "white",
       "generate": {"shape": "torus_knot", "p": 2, "q": 3, "radius": 0.8, "tube_radius": 0.2, "segments": 120, "sides": 16},
-      "transform": {"rotate": {"axis": [1, 0, 0], "degrees": -80}, "translate": [0, 1.5, 0]}})";
-  auto scene = [&](const std::string& method, const std::string& objects) {
-    return floor_scene(method, objects, 16, {-8.0f, 10.0f, 0.0f}, 2.0f);
-  };
-  const std::string sphere = sphere_at(1.5f, 0.5f);
-  const double sphere_error =
-      mean_error(render_floor(scene("approximate", sphere), 4), render_floor(scene("stochastic", sphere), 1024));
-  const Image reference = render_floor(scene("stochastic", knot), 1024);
-  const double knot_error = mean_error(render_floor(scene("approximate", knot), 4), reference);
-  const double hard_error = mean_error(render_floor(scene("hard", knot), 4), reference);
-  const std::string report = fmt::format("knot {:.4f} sphere {:.4f} hard {:.4f}", knot_error, sphere_error, hard_error);
-  EXPECT_LT(knot_error, 0.2 * hard_error) << report;
-  EXPECT_LT(knot_error, 1.5 * sphere_error + 0.002) << "the knot's agreement should be the sphere's: " << report;
+      "transform": {"rotate": {"axis": [1, 0, 0], "degrees": -80}, "translate": [0, 1.5, 0]}})");
+  const std::string report = fmt::format("knot {:.4f} sphere {:.4f} hard {:.4f}", e.approximate, e.sphere, e.hard);
+  EXPECT_LT(e.approximate, 0.2 * e.hard) << report;
+  EXPECT_LT(e.approximate, 1.5 * e.sphere + 0.002) << "the knot's agreement should be the sphere's: " << report;
   std::cout << "[ shadows ] approximate against stochastic at 1024 spp: " << report << "\n";
 }
 
