@@ -51,16 +51,23 @@ std::vector<MeshEdge> mesh_edges(const std::vector<glm::vec3>& vertices, const s
   return edges;
 }
 
-std::vector<Segment> silhouette_segments(const std::vector<glm::vec3>& vertices, const std::vector<glm::uvec3>& triangles,
-                                         const std::vector<MeshEdge>& edges, glm::vec3 centre) {
-  auto facing = [&](int32_t f) {
-    const glm::uvec3& t = triangles[size_t(f)];
+std::vector<bool> faces_toward(const std::vector<glm::vec3>& vertices, const std::vector<glm::uvec3>& triangles,
+                               glm::vec3 centre) {
+  std::vector<bool> toward(triangles.size());
+  for (size_t f = 0; f < triangles.size(); ++f) {
+    const glm::uvec3& t = triangles[f];
     const glm::vec3 n = glm::cross(vertices[t.y] - vertices[t.x], vertices[t.z] - vertices[t.x]);
-    return glm::dot(n, centre - vertices[t.x]) > 0.0f;
-  };
+    toward[f] = glm::dot(n, centre - vertices[t.x]) > 0.0f;
+  }
+  return toward;
+}
+
+std::vector<Segment> silhouette_segments(const std::vector<glm::vec3>& vertices, const std::vector<glm::uvec3>& triangles,
+                                         const std::vector<MeshEdge>& edges, glm::vec3 centre,
+                                         const std::vector<bool>& toward) {
   std::vector<Segment> out;
   for (const MeshEdge& e : edges) {
-    if (e.right >= 0 && facing(e.left) == facing(e.right)) continue;
+    if (e.right >= 0 && toward[size_t(e.left)] == toward[size_t(e.right)]) continue;
     const glm::vec3 a = vertices[e.a], b = vertices[e.b];
     // Which side of the plane through the centre and the edge the mesh is on: told by the face
     // whose third vertex lies farthest from that plane (both lie on the same side).

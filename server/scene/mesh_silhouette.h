@@ -62,7 +62,6 @@ struct SilhouetteTerms {
   // A closed surface is passed through once per layer, a face toward the centre and one away; a
   // sheet (a border) once: so many layers as the more of the two.
   int layers() const { return std::max(front, back); }
-  bool blocked() const { return front > 0 || back > 0; }
   // The visible fraction of the light.
   float visibility() const {
     const float centre = float(layers());
@@ -92,7 +91,11 @@ std::vector<MeshEdge> mesh_edges(const std::vector<glm::vec3>& vertices, const s
 // lies strictly in front of its plane (counter-clockwise winding).
 using Segment = std::array<glm::vec3, 2>;
 std::vector<Segment> silhouette_segments(const std::vector<glm::vec3>& vertices, const std::vector<glm::uvec3>& triangles,
-                                         const std::vector<MeshEdge>& edges, glm::vec3 centre);
+                                         const std::vector<MeshEdge>& edges, glm::vec3 centre,
+                                         const std::vector<bool>& toward);
+// Per face: turned toward `centre` (the silhouette's test, and the layer counts' front faces).
+std::vector<bool> faces_toward(const std::vector<glm::vec3>& vertices, const std::vector<glm::uvec3>& triangles,
+                               glm::vec3 centre);
 
 // How far a segment level's box around the silhouette edge e grows along each axis, for the
 // level's growth g (the most delta can be in its segment of the ray). A shadow ray passing within

@@ -147,17 +147,8 @@ void PenumbraScene::add_triangles(std::vector<glm::vec3> vertices, std::vector<g
   auto faces = std::make_unique<Faces>();
   faces->slot = slot;
   faces->toward.resize(lights_.size());
-  for (size_t light = 0; light < lights_.size(); ++light) {
-    if (!(lights_[light].radius > 0.0f)) continue;
-    std::vector<bool>& toward = faces->toward[light];
-    toward.resize(triangles.size());
-    const glm::vec3 centre = lights_[light].centre;
-    for (size_t f = 0; f < triangles.size(); ++f) {
-      const glm::uvec3& t = triangles[f];
-      const glm::vec3 n = glm::cross(vertices[t.y] - vertices[t.x], vertices[t.z] - vertices[t.x]);
-      toward[f] = glm::dot(n, centre - vertices[t.x]) > 0.0f;
-    }
-  }
+  for (size_t light = 0; light < lights_.size(); ++light)
+    if (lights_[light].radius > 0.0f) faces->toward[light] = faces_toward(vertices, triangles, lights_[light].centre);
   {
     embree::Geometry g(rtcNewGeometry(device_, RTC_GEOMETRY_TYPE_TRIANGLE));
     auto* v = static_cast<glm::vec3*>(
@@ -194,7 +185,8 @@ void PenumbraScene::add_triangles(std::vector<glm::vec3> vertices, std::vector<g
   for (size_t light = 0; light < lights_.size(); ++light) {
     if (!(lights_[light].radius > 0.0f)) continue;
     auto group = std::make_unique<Edges>(
-        Edges{slot, silhouette_segments(vertices, triangles, edges, lights_[light].centre), lights_[light].centre});
+        Edges{slot, silhouette_segments(vertices, triangles, edges, lights_[light].centre, faces_.back()->toward[light]),
+              lights_[light].centre});
     const size_t count = group->segments.size();
     attach(
         group.get(), count,
