@@ -22,7 +22,7 @@ constexpr float kJitterOfSpacing = 0.12f;  // each lattice point moves up to thi
 
 uint64_t CrackSpheres::count() const {
   uint64_t n = 0;
-  for (const auto& b : bins) n += b.size();
+  for (const Run& run : runs) n += run.spheres.size();
   return n;
 }
 
@@ -49,8 +49,8 @@ glm::ivec3 crack_lattice(const CrackRecipe& r) {
   return lattice;
 }
 
-CrackSpheres generate_crack_spheres(const CrackRecipe& r) {
-  FRAMELESS_CHECK(r.count >= 1 && r.bins >= 1);
+CrackSpheres generate_crack_spheres(const CrackRecipe& r, int threads) {
+  FRAMELESS_CHECK(r.count >= 1 && r.bins >= 1 && r.bins <= CrackSpheres::kMaxBins);
   const glm::vec3 extent = r.upper - r.lower;
   FRAMELESS_CHECK(extent.x > 0.0f && extent.y > 0.0f && extent.z > 0.0f);
   CrackSpheres out;
@@ -73,14 +73,26 @@ CrackSpheres generate_crack_spheres(const CrackRecipe& r) {
   progress::Task task("generating the crack's particles", total, "spheres");
   std::atomic<uint64_t> done{0};
   // Bricks of 8^3 lattice points, each from its own seed, so the spheres do not depend on how
-  // many threads made them. Spheres are stored brick by brick, so neighbours in space are near
-  // in memory along every axis (the BVH's leaves then share cache lines). Each thread takes a run
-  // of brick layers (8 z-layers) and the runs are joined in order.
+  // many threads made them. A run is a fixed range of brick layers (8 z-layers each), whose
+  // sphere count is known before it is made: each thread writes its runs in place, once.
   constexpr int kBrick = 8;
   const glm::ivec3 bricks = (out.lattice + kBrick - 1) / kBrick;
-  auto layers = [&](int brick_z_begin, int brick_z_end, std::vector<std::vector<glm::vec4>>& bins) {
-    bins.assign(size_t(r.bins), {});
-    for (int bz = brick_z_begin; bz < brick_z_end; ++bz) {
+  const int runs = std::min(CrackSpheres::kMaxRuns, bricks.z);
+  auto brick_z_begin = [&](int run) { return bricks.z * run / runs; };
+  auto points_in = [&](int run) {
+    return size_t(out.lattice.x) * size_t(out.lattice.y) *
+           size_t(std::min(brick_z_begin(run + 1) * kBrick, out.lattice.z) - brick_z_begin(run) * kBrick);
+  };
+  out.runs.resize(size_t(runs));
+  // Reserved here, not in the workers: running out of memory throws on this thread (one line
+  // for the user), and the workers' writes never reallocate.
+  for (int run = 0; run < runs; ++run) {
+    out.runs[size_t(run)].spheres.reserve(points_in(run));
+    out.runs[size_t(run)].bins.reserve(points_in(run));
+  }
+  auto make_run = [&](int run) {
+    CrackSpheres::Run& o = out.runs[size_t(run)];
+    for (int bz = brick_z_begin(run); bz < brick_z_begin(run + 1); ++bz) {
       uint64_t made = 0;
       for (int by = 0; by < bricks.y; ++by)
         for (int bx = 0; bx < bricks.x; ++bx) {
@@ -113,45 +125,24 @@ CrackSpheres generate_crack_spheres(const CrackRecipe& r) {
                 const float opening = crack_half_opening(r, p.x, p.z);
                 if (opening > 0.0f)
                   p.y += (dy >= 0.0f ? 1.0f : -1.0f) * opening * std::exp(-std::abs(dy) / decay);
-                bins[size_t(bin)].emplace_back(p, radius);
+                o.spheres.emplace_back(p, radius);
+                o.bins.push_back(uint8_t(bin));
               }
           }
         }
       task.set(done.fetch_add(made) + made);
     }
+    FRAMELESS_CHECK(o.spheres.size() == points_in(run));
   };
-  const int threads = std::clamp(int(std::thread::hardware_concurrency()), 1, std::min(8, bricks.z));
-  std::vector<std::vector<std::vector<glm::vec4>>> parts(static_cast<size_t>(threads));
-  {
-    std::vector<std::jthread> workers;
-    for (int t = 0; t < threads; ++t)
-      workers.emplace_back(layers, bricks.z * t / threads, bricks.z * (t + 1) / threads,
-                           std::ref(parts[size_t(t)]));
-  }
-  // Joined bin by bin, the bins shared among the threads: the join copies every sphere once (560
-  // MB for a crack of 35 million), which one thread did alone.
-  out.bins.assign(size_t(r.bins), {});
-  auto join = [&](size_t b) {
-    size_t n = 0;
-    for (const auto& part : parts) n += part[b].size();
-    if (threads == 1) {
-      out.bins[b] = std::move(parts[0][b]);
-      return;
-    }
-    out.bins[b].reserve(n);
-    for (auto& part : parts) {
-      out.bins[b].insert(out.bins[b].end(), part[b].begin(), part[b].end());
-      std::vector<glm::vec4>().swap(part[b]);
-    }
-  };
-  {
-    std::atomic<size_t> next{0};
-    std::vector<std::jthread> workers;
-    for (int t = 0; t < threads; ++t)
-      workers.emplace_back([&] {
-        for (size_t b; (b = next.fetch_add(1)) < size_t(r.bins);) join(b);
-      });
-  }
+  if (threads <= 0) threads = int(std::thread::hardware_concurrency());
+  threads = std::clamp(threads, 1, runs);
+  std::atomic<int> next{0};
+  std::vector<std::jthread> workers;
+  for (int t = 0; t < threads; ++t)
+    workers.emplace_back([&] {
+      for (int run; (run = next.fetch_add(1)) < runs;) make_run(run);
+    });
+  workers.clear();  // joins them
   return out;
 }
 

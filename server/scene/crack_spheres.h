@@ -4,8 +4,8 @@
 // lattice, cut by a planar crack whose faces open as the square root of the distance behind its
 // front (the near-tip shape of linear elastic fracture), the front curved across the block.
 // Each particle is coloured by the mode-I stress it would carry, K / sqrt(2 pi r) f(theta) with r
-// its distance from the front in block heights, in log-spaced bins: one sphere group per bin,
-// each with its own material. Seeded: the same recipe gives the same spheres everywhere.
+// its distance from the front in block heights, in log-spaced bins: one material per bin.
+// Seeded: the same recipe gives the same spheres everywhere, on any number of cores.
 
 #include <cstdint>
 #include <glm/vec3.hpp>
@@ -23,16 +23,28 @@ struct CrackRecipe {
   int bins = 8;           // stress bins (materials), low to high
 };
 
+// Particles in brick order: bricks of 8^3 lattice points, x fastest, then y, then z, and within
+// a brick the points x fastest too. So neighbours in space are near in memory along every axis,
+// whatever their stress (the BVH's build and its leaves then read few cache lines).
 struct CrackSpheres {
-  std::vector<std::vector<glm::vec4>> bins;  // spheres (centre, radius) by stress bin, low to high
-  glm::ivec3 lattice{0};                     // particles per axis before the crack removed none
-  float spacing = 0.0f;                      // between lattice points
+  // A run of brick layers, filled in place by one thread: its spheres (centre, radius) and each
+  // one's stress bin, 0 (low) to bins - 1.
+  struct Run {
+    std::vector<glm::vec4> spheres;
+    std::vector<uint8_t> bins;
+  };
+  static constexpr int kMaxBins = 256;
+  static constexpr int kMaxRuns = 8;  // the runs do not depend on the cores that made them
+  std::vector<Run> runs;
+  glm::ivec3 lattice{0};  // particles per axis; the crack moves particles, it removes none
+  float spacing = 0.0f;   // between lattice points
   uint64_t count() const;
 };
 
 // The lattice nearest to `count` equally spaced points in the block: its points per axis.
 glm::ivec3 crack_lattice(const CrackRecipe& recipe);
-CrackSpheres generate_crack_spheres(const CrackRecipe& recipe);
+// On `threads` cores (0: all of them, at most kMaxRuns); the spheres are the same on any.
+CrackSpheres generate_crack_spheres(const CrackRecipe& recipe, int threads = 0);
 
 // The crack front's x at depth z, and the half-opening of the crack at (x, z) (0 ahead of the
 // front), for tests.

@@ -13,6 +13,19 @@
 namespace frameless {
 namespace {
 
+// The spheres of each stress bin, in the order they are stored.
+std::vector<std::vector<glm::vec4>> by_bin(const CrackSpheres& c, int bins) {
+  std::vector<std::vector<glm::vec4>> out(static_cast<size_t>(bins));
+  for (const CrackSpheres::Run& run : c.runs) {
+    EXPECT_EQ(run.bins.size(), run.spheres.size());
+    for (size_t i = 0; i < run.spheres.size(); ++i) {
+      EXPECT_LT(int(run.bins[i]), bins);
+      out.at(run.bins[i]).push_back(run.spheres[i]);
+    }
+  }
+  return out;
+}
+
 CrackRecipe small_block() {
   CrackRecipe r;
   r.count = 40000;
@@ -31,9 +44,8 @@ TEST(CrackSpheres, ALatticeOfAboutTheCountFillsTheBlock) {
   const double points = double(l.x) * l.y * l.z;
   EXPECT_NEAR(points / double(r.count), 1.0, 0.1) << l.x << "x" << l.y << "x" << l.z;
   EXPECT_EQ(c.count(), uint64_t(points)) << "the crack moves particles, it removes none";
-  ASSERT_EQ(c.bins.size(), 6u);
   const float slack = 0.2f * c.spacing;
-  for (const auto& bin : c.bins)
+  for (const auto& bin : by_bin(c, 6))
     for (const glm::vec4& s : bin) {
       ASSERT_GT(s.w, 0.4f * c.spacing);
       ASSERT_LT(s.w, 0.5f * c.spacing) << "particles do not overlap their neighbours' centres";
@@ -49,7 +61,7 @@ TEST(CrackSpheres, TheCrackIsOpenBehindItsFrontAndClosedAhead) {
   CrackRecipe r = small_block();
   CrackSpheres c = generate_crack_spheres(r);
   int near_plane_ahead = 0;
-  for (const auto& bin : c.bins)
+  for (const auto& bin : by_bin(c, r.bins))
     for (const glm::vec4& s : bin) {
       const float u = crack_half_opening(r, s.x, s.z);
       if (u > 2.0f * c.spacing) {
@@ -72,7 +84,8 @@ TEST(CrackSpheres, StressBinsRiseTowardTheFront) {
   CrackRecipe r = small_block();
   CrackSpheres c = generate_crack_spheres(r);
   std::vector<double> mean_distance;
-  for (const auto& bin : c.bins) {
+  const auto bins = by_bin(c, r.bins);
+  for (const auto& bin : bins) {
     ASSERT_FALSE(bin.empty());
     double sum = 0;
     for (const glm::vec4& s : bin) sum += std::hypot(s.x - crack_front_x(r, s.z), double(s.y));
@@ -80,7 +93,7 @@ TEST(CrackSpheres, StressBinsRiseTowardTheFront) {
   }
   for (size_t i = 1; i < mean_distance.size(); ++i)
     EXPECT_LT(mean_distance[i], mean_distance[i - 1]) << "bin " << i << " is no nearer the front than bin " << i - 1;
-  EXPECT_GT(c.bins[0].size(), c.bins.back().size()) << "most of the block is at the far-field stress";
+  EXPECT_GT(bins[0].size(), bins.back().size()) << "most of the block is at the far-field stress";
 }
 
 TEST(CrackSpheres, TheSameSeedGivesTheSameSpheres) {
@@ -89,9 +102,44 @@ TEST(CrackSpheres, TheSameSeedGivesTheSameSpheres) {
   CrackSpheres a = generate_crack_spheres(r), b = generate_crack_spheres(r);
   r.seed = 2;
   CrackSpheres d = generate_crack_spheres(r);
-  ASSERT_EQ(a.bins.size(), b.bins.size());
-  for (size_t i = 0; i < a.bins.size(); ++i) EXPECT_EQ(a.bins[i], b.bins[i]);
-  EXPECT_NE(a.bins[0], d.bins[0]);
+  ASSERT_EQ(a.runs.size(), b.runs.size());
+  for (size_t i = 0; i < a.runs.size(); ++i) {
+    EXPECT_EQ(a.runs[i].spheres, b.runs[i].spheres);
+    EXPECT_EQ(a.runs[i].bins, b.runs[i].bins);
+  }
+  EXPECT_NE(a.runs[0].spheres, d.runs[0].spheres);
+}
+
+TEST(CrackSpheres, TheSameSpheresInTheSameRunsOnAnyNumberOfCores) {
+  CrackRecipe r = small_block();
+  const CrackSpheres one = generate_crack_spheres(r, 1), three = generate_crack_spheres(r, 3);
+  ASSERT_GT(one.runs.size(), 1u) << "the test needs several runs";
+  ASSERT_EQ(one.runs.size(), three.runs.size());
+  for (size_t i = 0; i < one.runs.size(); ++i) {
+    EXPECT_EQ(one.runs[i].spheres, three.runs[i].spheres) << "run " << i;
+    EXPECT_EQ(one.runs[i].bins, three.runs[i].bins) << "run " << i;
+  }
+}
+
+TEST(CrackSpheres, NeighboursInMemoryAreNeighboursInSpaceAlongEveryAxis) {
+  // Stored brick by brick (8^3 lattice points): 512 spheres in a row lie within two bricks'
+  // width along x and z (the crack's opening moves them along y) except where a row of bricks
+  // ends; in a row-major order nearly every 512 would run across the whole block in x.
+  CrackRecipe r = small_block();
+  const CrackSpheres c = generate_crack_spheres(r);
+  const float bound = 2.0f * 8.0f * c.spacing + 0.3f * c.spacing;
+  int windows = 0, wide = 0;
+  for (const CrackSpheres::Run& run : c.runs)
+    for (size_t begin = 0; begin + 512 <= run.spheres.size(); begin += 31, ++windows) {
+      glm::vec3 lo(HUGE_VALF), hi(-HUGE_VALF);
+      for (size_t i = begin; i < begin + 512; ++i) {
+        lo = glm::min(lo, glm::vec3(run.spheres[i]));
+        hi = glm::max(hi, glm::vec3(run.spheres[i]));
+      }
+      wide += hi.x - lo.x > bound || hi.z - lo.z > bound;
+    }
+  ASSERT_GT(windows, 1000);
+  EXPECT_LT(wide, windows / 2) << wide << " of " << windows << " runs of 512 spheres span more than two bricks";
 }
 
 std::string load_error(const std::string& object) {
@@ -110,7 +158,8 @@ std::string load_error(const std::string& object) {
 TEST(CrackSpheres, TheSceneObjectTakesOneMaterialPerBin) {
   EXPECT_EQ(load_error(R"({"type": "sphere_set", "materials": ["cool", "hot"],
       "generate": {"shape": "crack", "count": 1000, "min": [-1, -1, -1], "max": [1, 1, 1]}})"),
-            "(loaded 2 objects of 1000 primitives)");
+            "(loaded 1 objects of 1000 primitives)")
+      << "the crack is one object, its bins its materials";
   EXPECT_NE(load_error(R"({"type": "sphere_set", "material": "cool",
       "generate": {"shape": "crack", "count": 1000, "min": [-1, -1, -1], "max": [1, 1, 1]}})")
                 .find("/objects/0/material: a crack's spheres take \"materials\""),

@@ -62,30 +62,47 @@ SceneBuilder::SceneBuilder() {
 }
 
 uint32_t SceneBuilder::add_spheres(std::vector<glm::vec4> spheres, uint32_t material) {
-  FRAMELESS_CHECK(!spheres.empty());
-  embree::Geometry geometry(rtcNewGeometry(scene_.device_.get(), RTC_GEOMETRY_TYPE_SPHERE_POINT));
-  // Branch-free, so it vectorises: 35 million spheres pass here.
-  glm::vec4 lower(HUGE_VALF), upper(-HUGE_VALF);
-  for (const glm::vec4& s : spheres) {
-    const glm::vec4 r(s.w, s.w, s.w, 0.0f);
-    lower = glm::min(lower, s - r);
-    upper = glm::max(upper, s + r);
+  std::vector<SphereRun> runs;
+  runs.push_back({std::move(spheres), {}});
+  return add_spheres(std::move(runs), {material});
+}
+
+uint32_t SceneBuilder::add_spheres(std::vector<SphereRun> runs, const std::vector<uint32_t>& materials) {
+  FRAMELESS_CHECK(!runs.empty() && !materials.empty() && materials.size() <= 256);
+  const uint32_t object = uint32_t(scene_.object_count_++);
+  for (SphereRun& run : runs) {
+    std::vector<glm::vec4>& spheres = run.spheres;
+    FRAMELESS_CHECK(!spheres.empty());
+    FRAMELESS_CHECK(run.material_index.empty() || run.material_index.size() == spheres.size());
+    embree::Geometry geometry(rtcNewGeometry(scene_.device_.get(), RTC_GEOMETRY_TYPE_SPHERE_POINT));
+    // Branch-free, so it vectorises: 35 million spheres pass here.
+    glm::vec4 lower(HUGE_VALF), upper(-HUGE_VALF);
+    for (const glm::vec4& s : spheres) {
+      const glm::vec4 r(s.w, s.w, s.w, 0.0f);
+      lower = glm::min(lower, s - r);
+      upper = glm::max(upper, s + r);
+    }
+    scene_.bounds_.extend(glm::vec3(lower));
+    scene_.bounds_.extend(glm::vec3(upper));
+    if (scene_.shadows.method == ShadowMethod::approximate) sphere_groups_.push_back(spheres);
+    const size_t count = spheres.size();
+    const glm::vec4* points = scene_.sphere_buffers_.emplace_back(std::move(spheres)).data();
+    rtcSetSharedGeometryBuffer(geometry.get(), RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT4, points, 0,
+                               sizeof(glm::vec4), count);
+    if (RTCError e = rtcGetDeviceError(scene_.device_.get()); e != RTC_ERROR_NONE)
+      throw_embree_error(e, fmt::format("{} spheres", count));
+    rtcCommitGeometry(geometry.get());
+    uint32_t id = rtcAttachGeometry(scene_.rtc_scene_.get(), geometry.get());
+    FRAMELESS_CHECK(id == scene_.geometries_.size());
+    Scene::GeometryRecord record{.kind = Scene::GeometryRecord::Kind::spheres, .material = materials[0], .object = object};
+    if (!run.material_index.empty()) {
+      for (uint8_t m : run.material_index) FRAMELESS_CHECK(m < materials.size());
+      record.material_index = std::move(run.material_index);
+      record.material_table = materials;
+    }
+    scene_.geometries_.push_back(std::move(record));
+    scene_.primitive_count_ += count;
   }
-  scene_.bounds_.extend(glm::vec3(lower));
-  scene_.bounds_.extend(glm::vec3(upper));
-  if (scene_.shadows.method == ShadowMethod::approximate) sphere_groups_.push_back(spheres);
-  const size_t count = spheres.size();
-  const glm::vec4* points = scene_.sphere_buffers_.emplace_back(std::move(spheres)).data();
-  rtcSetSharedGeometryBuffer(geometry.get(), RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT4, points, 0, sizeof(glm::vec4),
-                             count);
-  if (RTCError e = rtcGetDeviceError(scene_.device_.get()); e != RTC_ERROR_NONE)
-    throw_embree_error(e, fmt::format("{} spheres", count));
-  rtcCommitGeometry(geometry.get());
-  uint32_t id = rtcAttachGeometry(scene_.rtc_scene_.get(), geometry.get());
-  FRAMELESS_CHECK(id == scene_.geometries_.size());
-  uint32_t object = uint32_t(scene_.object_count_++);
-  scene_.geometries_.push_back({.kind = Scene::GeometryRecord::Kind::spheres, .material = material, .object = object});
-  scene_.primitive_count_ += count;
   recorded_for_penumbra_ = recorded_for_penumbra_ && scene_.shadows.method == ShadowMethod::approximate;
   return object;
 }
@@ -212,8 +229,12 @@ Scene SceneBuilder::finish() {
     rtcSetSceneProgressMonitorFunction(scene_.rtc_scene_.get(), nullptr, nullptr);
   }
   if (RTCError e = rtcGetDeviceError(scene_.device_.get()); e != RTC_ERROR_NONE) throw_embree_error(e, "the scene's BVH");
-  for (Scene::GeometryRecord& g : scene_.geometries_)
-    g.textured = std::visit([](const auto& m) { return m.texture >= 0; }, scene_.materials.at(g.material));
+  for (Scene::GeometryRecord& g : scene_.geometries_) {
+    auto textured = [&](uint32_t material) {
+      return std::visit([](const auto& m) { return m.texture >= 0; }, scene_.materials.at(material));
+    };
+    g.textured = std::ranges::any_of(g.material_table, textured) || textured(g.material);
+  }
   float extent = scene_.bounds_.empty() ? 1.0f : scene_.bounds_.diagonal();
   float magnitude = scene_.bounds_.empty()
                         ? 1.0f
@@ -294,7 +315,7 @@ void Scene::complete_hit(const Ray& ray, const RTCHit& rtc_hit, float t, Surface
       hit.shading_normal = glm::dot(n, hit.geometric_normal) < 0.0f ? -n : n;
     }
   }
-  hit.material = g.material;
+  hit.material = g.material_index.empty() ? g.material : g.material_table[g.material_index[rtc_hit.primID]];
   hit.object = g.object;
 }
 

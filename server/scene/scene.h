@@ -145,6 +145,10 @@ class Scene {
     enum class Kind { spheres, triangles, user } kind = Kind::triangles;
     uint32_t material = 0;
     uint32_t object = 0;
+    // Spheres whose material changes sphere by sphere: primitive i takes
+    // material_table[material_index[i]]. Empty: every primitive takes `material`.
+    std::vector<uint8_t> material_index;
+    std::vector<uint32_t> material_table;
     std::vector<glm::uvec3> triangles;  // only for meshes with vertex normals
     std::vector<glm::vec3> normals;     // per vertex; empty: flat shading
     std::vector<glm::vec2> uvs;         // per vertex; empty: none
@@ -177,6 +181,14 @@ class SceneBuilder {
 
   // Spheres as (center, radius); all share one material and object id. Returns the object id.
   uint32_t add_spheres(std::vector<glm::vec4> spheres, uint32_t material);
+  // Spheres made in runs (each filled in place by its own thread, Embree reads each where it
+  // lies), one object; sphere i of a run takes materials[run.material_index[i]], or materials[0]
+  // where material_index is empty. Returns the object id.
+  struct SphereRun {
+    std::vector<glm::vec4> spheres;
+    std::vector<uint8_t> material_index;
+  };
+  uint32_t add_spheres(std::vector<SphereRun> runs, const std::vector<uint32_t>& materials);
   // A triangle mesh; normals and uvs empty or one per vertex. Returns the object id.
   uint32_t add_triangles(const std::vector<glm::vec3>& vertices, const std::vector<glm::uvec3>& triangles,
                          const std::vector<glm::vec3>& normals, uint32_t material,

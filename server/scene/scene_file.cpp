@@ -647,7 +647,7 @@ class Loader {
     return k;
   }
 
-  // The crack generator's particles: one sphere group per stress bin, each its own material.
+  // The crack generator's particles, one object: each stress bin its own material.
   void read_crack(const JsonReader& r) {
     if (r.has("material")) r.at("material").fail("a crack's spheres take \"materials\", one per stress bin");
     const JsonReader names = r.at("materials");
@@ -673,9 +673,9 @@ class Loader {
     budget_.charge(points, SceneBudget::kBytesPerSphere, g.location(),
                    fmt::format("{} spheres ({} x {} x {})", points, lattice.x, lattice.y, lattice.z));
     CrackSpheres crack = generate_crack_spheres(recipe);
-    for (size_t i = 0; i < crack.bins.size(); ++i) {
-      if (!crack.bins[i].empty()) builder_.add_spheres(std::move(crack.bins[i]), materials[i]);
-    }
+    std::vector<SceneBuilder::SphereRun> runs;
+    for (CrackSpheres::Run& run : crack.runs) runs.push_back({std::move(run.spheres), std::move(run.bins)});
+    builder_.add_spheres(std::move(runs), materials);
   }
 
   SphereSetRecipe read_recipe(const JsonReader& r) {

@@ -58,6 +58,26 @@ TEST(SphereHit, RespectsTheRayInterval) {
   EXPECT_FALSE(s.intersect({{0, 0, 0}, {0, 0, 1}}, 0, HUGE_VALF, hit)) << "behind the origin";
 }
 
+TEST(SphereHit, SpheresAddedInRunsAreOneObjectEachSphereWithItsOwnMaterial) {
+  SceneBuilder b;
+  for (int i = 0; i < 4; ++i) b.scene().materials.push_back(shading::Diffuse{});
+  std::vector<SceneBuilder::SphereRun> runs;
+  // Spheres along x at z = -5; the runs' material indices pick from {3, 1, 2}.
+  runs.push_back({{glm::vec4(0, 0, -5, 0.4f), glm::vec4(1, 0, -5, 0.4f)}, {2, 0}});
+  runs.push_back({{glm::vec4(2, 0, -5, 0.4f), glm::vec4(3, 0, -5, 0.4f), glm::vec4(4, 0, -5, 0.4f)}, {1, 1, 2}});
+  const uint32_t lone = b.add_spheres({glm::vec4(5, 0, -5, 0.4f)}, 3);
+  const uint32_t crowd = b.add_spheres(std::move(runs), {3, 1, 2});
+  Scene s = b.finish();
+  EXPECT_EQ(s.object_count(), 2u);
+  const uint32_t expected[] = {2, 3, 1, 1, 2, 3};
+  for (int i = 0; i < 6; ++i) {
+    SurfaceHit hit;
+    ASSERT_TRUE(s.intersect({{float(i), 0, 0}, {0, 0, -1}}, 0, HUGE_VALF, hit)) << "sphere " << i;
+    EXPECT_EQ(hit.material, expected[i]) << "sphere " << i;
+    EXPECT_EQ(hit.object, i < 5 ? crowd : lone) << "sphere " << i;
+  }
+}
+
 TEST(TriangleHit, InsideHitsWithTheCounterClockwiseNormal) {
   Scene s = triangle_scene();
   SurfaceHit hit;
