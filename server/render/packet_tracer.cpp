@@ -35,6 +35,8 @@ void PacketTracer::trace(const Ray* rays, int count, Shading shading, PrimarySam
   coherent.rtc.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
   rtcIntersect16(valid, scene_.rtc(), &coherent.rtc, &packet);
   context.counts.primary += uint64_t(count);
+  for (int i = 0; i < count; ++i)
+    if (packet.hit.geomID[i] != RTC_INVALID_GEOMETRY_ID) scene_.prefetch_hit(packet.hit.geomID[i], packet.hit.primID[i]);
 
   for (int i = 0; i < count; ++i) {
     const Ray& ray = rays[i];

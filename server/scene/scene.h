@@ -119,6 +119,12 @@ class Scene {
   bool occluded(glm::vec3 origin, glm::vec3 direction, float t_min, float t_max, const SceneState& state = {}) const;
   // Completes a hit from Embree's record (normals, point, material), for packet tracers.
   void complete_hit(const Ray& ray, const RTCHit& rtc_hit, float t, SurfaceHit& hit) const;
+  // Starts loading what complete_hit will read that Embree did not (a sphere's material index),
+  // so a packet's hits wait for their cache misses together, not one after another.
+  void prefetch_hit(uint32_t geometry, uint32_t primitive) const {
+    const GeometryRecord& g = geometries_[geometry];
+    if (!g.material_index.empty()) __builtin_prefetch(g.material_index.data() + primitive);
+  }
   // Completes a hit on a dynamic object.
   void complete_dynamic_hit(const Ray& ray, const DynamicHit& dynamic_hit, SurfaceHit& hit) const;
 
