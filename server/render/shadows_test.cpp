@@ -362,21 +362,6 @@ TEST(Penumbra, TheSegmentLevelsFindEveryOccluderABruteForceMinimumFinds) {
   EXPECT_GT(partial, 500) << "most probes should sit in some penumbra";
 }
 
-// Moller-Trumbore: whether o + t d, t in (t0, t1), passes through triangle abc.
-bool segment_hits_triangle(glm::vec3 o, glm::vec3 d, float t0, float t1, glm::vec3 a, glm::vec3 b, glm::vec3 c) {
-  const glm::vec3 e1 = b - a, e2 = c - a, h = glm::cross(d, e2);
-  const float det = glm::dot(e1, h);
-  if (std::abs(det) < 1e-12f) return false;
-  const glm::vec3 s = o - a;
-  const float u = glm::dot(s, h) / det;
-  if (u < 0.0f || u > 1.0f) return false;
-  const glm::vec3 q = glm::cross(s, e1);
-  const float w = glm::dot(d, q) / det;
-  if (w < 0.0f || u + w > 1.0f) return false;
-  const float t = glm::dot(e2, q) / det;
-  return t > t0 && t < t1;
-}
-
 TEST(Penumbra, MeshTermsFromTheSilhouetteEdgesAreEveryTrianglesTerms) {
   // A knot (1,440 triangles) and a small sheet above the floor under a big light: the scene's
   // answer (a hard ray through the meshes, the silhouette edges' terms summed over the levels'
