@@ -75,10 +75,14 @@ double raw_primary_rays_per_s(const Scene& scene, int width, int height, int thr
 }
 
 nlohmann::json run_bench(std::shared_ptr<const Scene> scene, const BenchOptions& o) {
-  // The ceiling first, on idle threads; a fraction of the engine's time is plenty for a steady rate.
-  const double raw_seconds = std::clamp(o.seconds / 4.0, 0.25, 2.0);
-  double raw_single = raw_primary_rays_per_s(*scene, o.width, o.height, o.threads, raw_seconds, false);
-  double raw_packets = raw_primary_rays_per_s(*scene, o.width, o.height, o.threads, raw_seconds, true);
+  // The ceiling, on idle threads, before the engine's window and again after it, in mirrored
+  // order: this machine's speed drifts (other tenants), and a drift over the run cancels in the
+  // mean of the two. A fraction of the engine's time is plenty for a steady rate.
+  const double raw_seconds = std::clamp(o.seconds / 8.0, 0.125, 1.0);
+  auto raw = [&](bool packets) {
+    return raw_primary_rays_per_s(*scene, o.width, o.height, o.threads, raw_seconds, packets);
+  };
+  const double single_before = raw(false), packets_before = raw(true);
 
   engine::Engine pool(o.threads);
   engine::ViewConfig config;
@@ -99,6 +103,8 @@ nlohmann::json run_bench(std::shared_ptr<const Scene> scene, const BenchOptions&
   engine::ViewStats after = view->stats();
   double elapsed = seconds_since(start);
   pool.remove_view(view);
+  const double packets_after = raw(true), single_after = raw(false);
+  const double raw_single = 0.5 * (single_before + single_after), raw_packets = 0.5 * (packets_before + packets_after);
 
   auto rate = [&](uint64_t a, uint64_t b) { return double(b - a) / elapsed; };
   nlohmann::json thread_pixels = nlohmann::json::array();
@@ -125,6 +131,7 @@ nlohmann::json run_bench(std::shared_ptr<const Scene> scene, const BenchOptions&
         {"secondary", rate(before.rays.secondary, after.rays.secondary)}}},
       {"thread_pixels", thread_pixels},
       {"raw_primary_rays_per_s", raw_single},
+      {"raw_primary_rays_per_s_before_after", {single_before, single_after}},
       {"raw_primary_packet_rays_per_s", raw_packets},
       {"pixels_per_raw_primary_ray", rate(before.pixels, after.pixels) / raw_single},
   };

@@ -21,7 +21,8 @@ struct BenchOptions {
   bool jitter = false;
 };
 
-// Runs the raw primary-ray loop, then the engine, and returns the figures as one JSON object.
+// Runs the raw primary-ray loop, the engine, and the raw loop again (its rate the mean of the
+// two), and returns the figures as one JSON object.
 nlohmann::json run_bench(std::shared_ptr<const Scene> scene, const BenchOptions& options);
 
 // The plain Embree loop: every pixel's primary ray through rtcIntersect1 (or rtcIntersect8 with
