@@ -3,7 +3,8 @@
 `frameless bench scenes/full-scale/crack.json --sphere-count N` at 512x512 on 2 threads, eyelight
 and full shading, for N from a thousand to 35 million, beside the raw Embree loop on the same
 camera. Writes docs/crack-scaling.png and docs/crack-scaling.json and prints a table. Bounded:
-one bench run per count and shading (each loads the scene, renders `--seconds`, then the raw loop).
+one bench run per count and shading (each loads the scene, runs the raw loop, renders `--seconds`,
+then runs the raw loop again: its rate is the mean of the two).
 
     .venv/bin/python docs/make_crack_scaling.py [--seconds 4] [--counts 1000,...]"""
 import argparse

@@ -7,31 +7,94 @@
 #include <glm/geometric.hpp>
 #include <numbers>
 
+#include "util/check.h"
 #include "util/orthonormal_basis.h"
 
 namespace frameless {
 
+ShadowTester::CentreRay ShadowTester::centre_ray(glm::vec3 point, glm::vec3 normal, const Light& light) const {
+  CentreRay r;
+  r.origin = point + normal * scene_.ray_epsilon();
+  const glm::vec3 offset = light.position - r.origin;
+  r.distance = glm::length(offset);
+  r.to_light = normal;
+  r.decided = -1.0f;
+  if (!(r.distance > 0.0f)) {
+    r.decided = 1.0f;
+    return r;
+  }
+  r.to_light = offset / r.distance;
+  if (glm::dot(r.to_light, normal) <= 0.0f)
+    r.decided = 0.0f;
+  else if (!enabled_)
+    r.decided = 1.0f;
+  return r;
+}
+
 float ShadowTester::visibility(glm::vec3 point, glm::vec3 normal, size_t light_index, glm::vec3& to_light,
                                SampleContext& context) const {
   const Light& light = scene_.lights[light_index];
-  glm::vec3 origin = point + normal * scene_.ray_epsilon();
-  glm::vec3 offset = light.position - origin;
-  float distance = glm::length(offset);
-  to_light = normal;
-  if (!(distance > 0.0f)) return 1.0f;
-  to_light = offset / distance;
-  if (glm::dot(to_light, normal) <= 0.0f) return 0.0f;
-  if (!enabled_) return 1.0f;
-  if (light.radius > 0.0f && distance > light.radius) {
+  const CentreRay r = centre_ray(point, normal, light);
+  to_light = r.to_light;
+  if (r.decided >= 0.0f) return r.decided;
+  if (light.radius > 0.0f && r.distance > light.radius) {
     switch (scene_.shadows.method) {
       case ShadowMethod::hard: break;
-      case ShadowMethod::beam: return beam(origin, light, scene_.beam(light_index), to_light, context);
-      case ShadowMethod::approximate: return approximate(origin, light_index, to_light, distance, context);
-      case ShadowMethod::stochastic: return stochastic(origin, light, to_light, distance, context);
+      case ShadowMethod::beam: return beam(r.origin, light, scene_.beam(light_index), to_light, context);
+      case ShadowMethod::approximate: return approximate(r.origin, light_index, to_light, r.distance, context);
+      case ShadowMethod::stochastic: return stochastic(r.origin, light, to_light, r.distance, context);
     }
   }
   ++context.counts.shadow;
-  return scene_.occluded(origin, to_light, 0.0f, distance * (1.0f - 1e-5f), context.state) ? 0.0f : 1.0f;
+  return scene_.occluded(r.origin, to_light, 0.0f, r.distance * (1.0f - 1e-5f), context.state) ? 0.0f : 1.0f;
+}
+
+bool ShadowTester::hard_rays_only(size_t light) const {
+  return !(scene_.lights[light].radius > 0.0f) || scene_.shadows.method == ShadowMethod::hard;
+}
+
+void ShadowTester::hard_visibility(const glm::vec3* points, const glm::vec3* normals, const bool* active, int count,
+                                   size_t light_index, float* s, glm::vec3* to_light, SampleContext& context) const {
+  FRAMELESS_CHECK(count <= 16 && hard_rays_only(light_index));
+  const Light& light = scene_.lights[light_index];
+  alignas(64) int valid[16];
+  RTCRay16 packet;
+  CentreRay rays[16];
+  bool any = false;
+  for (int i = 0; i < 16; ++i) {
+    valid[i] = 0;
+    if (i >= count || !active[i]) continue;
+    const CentreRay& r = rays[i] = centre_ray(points[i], normals[i], light);
+    to_light[i] = r.to_light;
+    if (r.decided >= 0.0f) {
+      s[i] = r.decided;
+      continue;
+    }
+    packet.org_x[i] = r.origin.x, packet.org_y[i] = r.origin.y, packet.org_z[i] = r.origin.z;
+    packet.dir_x[i] = r.to_light.x, packet.dir_y[i] = r.to_light.y, packet.dir_z[i] = r.to_light.z;
+    packet.tnear[i] = 0.0f;
+    packet.tfar[i] = r.distance * (1.0f - 1e-5f);
+    packet.time[i] = 0.0f;
+    packet.mask[i] = ~0u;
+    packet.id[i] = unsigned(i);
+    packet.flags[i] = 0;
+    valid[i] = -1;
+    any = true;
+  }
+  if (!any) return;
+  TraceContext trace_context(&context.state);
+  trace_context.rtc.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+  rtcOccluded16(valid, scene_.rtc(), &trace_context.rtc, &packet);
+  for (int i = 0; i < count; ++i) {
+    if (!valid[i]) continue;
+    ++context.counts.shadow;
+    // As Scene::occluded: the BVH's answer, or a moving object's.
+    const bool blocked = packet.tfar[i] < 0.0f ||
+                         (!scene_.dynamic.empty() && scene_.dynamic.occluded(rays[i].origin, rays[i].to_light, 0.0f,
+                                                                             rays[i].distance * (1.0f - 1e-5f),
+                                                                             context.state.time));
+    s[i] = blocked ? 0.0f : 1.0f;
+  }
 }
 
 float ShadowTester::beam(glm::vec3 origin, const Light& light, const LightBeam& beam, glm::vec3 to_light,

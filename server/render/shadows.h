@@ -21,7 +21,25 @@ class ShadowTester {
   // the viewer), and the unit direction toward the light's centre. 0 when the light is behind.
   float visibility(glm::vec3 point, glm::vec3 normal, size_t light, glm::vec3& to_light, SampleContext& context) const;
 
+  // Whether visibility() answers `light` with at most one hard ray at every point (a point
+  // light, or hard shadows), so that hard_visibility can answer many points at once.
+  bool hard_rays_only(size_t light) const;
+  // visibility() at points[i] with normals[i], for the i < count (count <= 16) where active[i],
+  // for a light that hard_rays_only: the rays go through rtcOccluded16 together (rays from
+  // neighbouring pixels toward one point run through the same nodes). The same answers as
+  // visibility(), point by point.
+  void hard_visibility(const glm::vec3* points, const glm::vec3* normals, const bool* active, int count,
+                       size_t light, float* s, glm::vec3* to_light, SampleContext& context) const;
+
  private:
+  // The segment from just off the surface toward the light's centre, or the answer that needs
+  // no ray (decided >= 0: the light is behind the surface or at the point, or shadows are off).
+  struct CentreRay {
+    glm::vec3 origin, to_light;
+    float distance;
+    float decided;
+  };
+  CentreRay centre_ray(glm::vec3 point, glm::vec3 normal, const Light& light) const;
   float beam(glm::vec3 origin, const Light& light, const LightBeam& beam, glm::vec3 to_light,
              SampleContext& context) const;
   float stochastic(glm::vec3 origin, const Light& light, glm::vec3 to_light, float distance,

@@ -447,6 +447,71 @@ TEST(Penumbra, MeshTermsFromTheSilhouetteEdgesAreEveryTrianglesTerms) {
             << " in an umbra, " << inner << " in an inner penumbra, " << blocked_differs << " grazing an edge\n";
 }
 
+// The bouncing balls' scene (moving spheres, a box, a plane) with hard shadows and three lights:
+// a point light, a sphere light (hard rays to its centre), and one under the floor.
+std::shared_ptr<const Scene> bouncing_with_lights(const std::string& method) {
+  std::ifstream in(std::string(FRAMELESS_SOURCE_DIR) + "/scenes/bouncing.json");
+  nlohmann::json doc = nlohmann::json::parse(in);
+  doc["shadows"] = {{"method", method}};
+  doc["lights"].push_back({{"type", "point"}, {"position", {2.5, 6, 3}}, {"color", {0.5, 0.5, 0.5}}});
+  doc["lights"].push_back({{"type", "point"}, {"position", {0, -3, 0}}, {"color", {0.5, 0.5, 0.5}}});
+  return std::make_shared<const Scene>(load_scene_json(doc, "bouncing with lights", "."));
+}
+
+TEST(HardShadows, SixteenRaysAtOnceAnswerAsOneAtATime) {
+  const auto scene = bouncing_with_lights("hard");
+  SplitMix64 random(7);
+  auto uniform = [&](float lo, float hi) { return lo + (hi - lo) * float(random.uniform()); };
+  int blocked = 0, open = 0, decided = 0;
+  for (bool enabled : {true, false}) {
+    ShadowTester tester(*scene, enabled);
+    for (int packet = 0; packet < 400; ++packet) {
+      const int count = 1 + packet % 16;
+      glm::vec3 points[16], normals[16];
+      bool active[16];
+      for (int i = 0; i < count; ++i) {
+        // Near the floor and the balls, some below the floor; normals every way, often up.
+        points[i] = {uniform(-4, 4), uniform(-0.2f, 3.5f), uniform(-3, 3)};
+        normals[i] = glm::normalize(glm::vec3(uniform(-1, 1), uniform(-0.5f, 1.5f), uniform(-1, 1)));
+        active[i] = random.uniform() < 0.9;
+      }
+      for (size_t light = 0; light < scene->lights.size(); ++light) {
+        ASSERT_TRUE(tester.hard_rays_only(light));
+        SampleContext together, alone;
+        together.state.time = alone.state.time = 0.05f * float(packet % 20);  // the balls move
+        float s[16];
+        glm::vec3 to_light[16];
+        for (int i = 0; i < 16; ++i) s[i] = -7.0f;  // marks what was not written
+        tester.hard_visibility(points, normals, active, count, light, s, to_light, together);
+        for (int i = 0; i < count; ++i) {
+          if (!active[i]) {
+            EXPECT_EQ(s[i], -7.0f) << "an inactive point was answered";
+            continue;
+          }
+          glm::vec3 l;
+          const float want = tester.visibility(points[i], normals[i], light, l, alone);
+          ASSERT_EQ(s[i], want) << "packet " << packet << " point " << i << " light " << light;
+          ASSERT_EQ(to_light[i], l) << "packet " << packet << " point " << i << " light " << light;
+          blocked += enabled && want == 0.0f && glm::dot(l, normals[i]) > 0.0f;
+          open += want == 1.0f;
+          decided += glm::dot(l, normals[i]) <= 0.0f;
+        }
+        ASSERT_EQ(together.counts.shadow, alone.counts.shadow) << "the same rays traced";
+      }
+    }
+  }
+  EXPECT_GT(blocked, 200) << "the test needs shadowed points";
+  EXPECT_GT(open, 200);
+  EXPECT_GT(decided, 200) << "and lights behind the surface";
+}
+
+TEST(HardShadows, OnlyLightsAnsweredByOneHardRayTraceTogether) {
+  const auto scene = bouncing_with_lights("approximate");
+  ShadowTester tester(*scene, true);
+  EXPECT_FALSE(tester.hard_rays_only(0)) << "a sphere light with approximate soft shadows";
+  EXPECT_TRUE(tester.hard_rays_only(1)) << "a point light";
+}
+
 TEST(SoftShadows, PointLightsAndDisabledShadowsStayHard) {
   Scene scene = floor_scene("stochastic", sphere_at(1.2f, 0.5f));
   ShadowTester off(scene, false);

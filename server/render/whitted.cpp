@@ -7,6 +7,7 @@
 
 #include "shading/fresnel.h"
 #include "shading/polished.h"
+#include "util/check.h"
 
 namespace frameless {
 namespace {
@@ -32,8 +33,47 @@ PrimarySample WhittedTracer::trace_primary(const Ray& ray, SampleContext& contex
   return hit_sample(ray, hit, shade_primary_hit(ray, hit, context));
 }
 
-glm::vec3 WhittedTracer::shade_primary_hit(const Ray& ray, const SurfaceHit& hit, SampleContext& context) const {
-  return shade(ray, hit, 0, 1.0f, context);
+glm::vec3 WhittedTracer::shade_primary_hit(const Ray& ray, const SurfaceHit& hit, SampleContext& context,
+                                           const LightVisibility* known) const {
+  return shade(ray, hit, 0, 1.0f, context, known);
+}
+
+namespace {
+
+// Whether shade() asks for the lights' shadow terms at a hit with this material: all but the
+// inside of a dielectric (light there arrives only through its surface).
+bool shades_with_lights(const shading::Material& material, bool front) {
+  return front || !std::holds_alternative<shading::Dielectric>(material);
+}
+
+}  // namespace
+
+bool WhittedTracer::primary_visibility(const Ray* rays, const SurfaceHit* hits, const bool* active, int count,
+                                       LightVisibility (*known)[kPacketLights], SampleContext& context) const {
+  const size_t lights = scene_.lights.size();
+  if (lights > kPacketLights) return false;
+  for (size_t l = 0; l < lights; ++l)
+    if (!shadows_.hard_rays_only(l)) return false;
+  FRAMELESS_CHECK(count <= 16);
+  glm::vec3 points[16], normals[16];
+  bool needed[16];
+  for (int i = 0; i < count; ++i) {
+    needed[i] = false;
+    if (!active[i]) continue;
+    // As shade() finds them: the geometric normal facing the ray.
+    const bool front = glm::dot(rays[i].direction, hits[i].geometric_normal) < 0.0f;
+    needed[i] = shades_with_lights(scene_.materials[hits[i].material], front);
+    points[i] = hits[i].point;
+    normals[i] = front ? hits[i].geometric_normal : -hits[i].geometric_normal;
+  }
+  float s[16];
+  glm::vec3 to_light[16];
+  for (size_t l = 0; l < lights; ++l) {
+    shadows_.hard_visibility(points, normals, needed, count, l, s, to_light, context);
+    for (int i = 0; i < count; ++i)
+      if (needed[i]) known[i][l] = {s[i], to_light[i]};
+  }
+  return true;
 }
 
 PrimarySample WhittedTracer::background_sample(const Ray& ray, SampleChannels* channels) const {
@@ -51,7 +91,7 @@ glm::vec3 WhittedTracer::trace(const Ray& ray, int depth, float weight, SampleCo
 }
 
 glm::vec3 WhittedTracer::shade(const Ray& ray, const SurfaceHit& hit, int depth, float weight,
-                               SampleContext& context) const {
+                               SampleContext& context, const LightVisibility* known) const {
   const bool front = glm::dot(ray.direction, hit.geometric_normal) < 0.0f;
   const glm::vec3 n = front ? hit.shading_normal : -hit.shading_normal;  // facing the viewer
   const glm::vec3 ng = front ? hit.geometric_normal : -hit.geometric_normal;
@@ -70,7 +110,8 @@ glm::vec3 WhittedTracer::shade(const Ray& ray, const SurfaceHit& hit, int depth,
     glm::vec3 L(0.0f);
     for (size_t i = 0; i < scene_.lights.size(); ++i) {
       glm::vec3 l;
-      float s = shadows_.visibility(p, ng, i, l, context);
+      float s = known ? known[i].s : shadows_.visibility(p, ng, i, l, context);
+      if (known) l = known[i].to_light;
       if (s > 0.0f) L += s * term(scene_.lights[i], l);
     }
     return L;

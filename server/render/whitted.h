@@ -37,9 +37,23 @@ class WhittedTracer {
 
   PrimarySample trace_primary(const Ray& ray, SampleContext& context) const;
 
+  // A light's shadow term s and direction at a hit, found before shading it.
+  struct LightVisibility {
+    float s;
+    glm::vec3 to_light;
+  };
+  // Up to this many lights, a packet's primary hits trace their shadow rays together.
+  static constexpr size_t kPacketLights = 4;
+  // The shadow terms that shade_primary_hit will ask for at hits[i] (i < count <= 16, where
+  // active[i]), each light's rays for all the hits traced at once (ShadowTester::hard_visibility).
+  // False, filling nothing, where the lights are more than kPacketLights or one would trace its
+  // shadows otherwise than by one hard ray: then shade_primary_hit traces its own.
+  bool primary_visibility(const Ray* rays, const SurfaceHit* hits, const bool* active, int count,
+                          LightVisibility (*known)[kPacketLights], SampleContext& context) const;
   // Shades a primary hit found elsewhere (a packet tracer), counting only what it traces: its
-  // linear radiance, unclamped.
-  glm::vec3 shade_primary_hit(const Ray& ray, const SurfaceHit& hit, SampleContext& context) const;
+  // linear radiance, unclamped. known: the hit's primary_visibility, when it was found.
+  glm::vec3 shade_primary_hit(const Ray& ray, const SurfaceHit& hit, SampleContext& context,
+                              const LightVisibility* known = nullptr) const;
   // A primary ray that hit nothing: its sample, and its channels when asked for.
   PrimarySample background_sample(const Ray& ray, SampleChannels* channels = nullptr) const;
   // A primary ray that hit `hit` with this radiance: likewise.
@@ -59,7 +73,9 @@ class WhittedTracer {
   const Scene& scene() const { return scene_; }
 
  private:
-  glm::vec3 shade(const Ray& ray, const SurfaceHit& hit, int depth, float weight, SampleContext& context) const;
+  // known: the lights' shadow terms at this hit, when they were traced beforehand.
+  glm::vec3 shade(const Ray& ray, const SurfaceHit& hit, int depth, float weight, SampleContext& context,
+                  const LightVisibility* known = nullptr) const;
   // A material's colour: its own, or its texture's at the hit.
   glm::vec3 material_color(int texture, glm::vec3 color, const SurfaceHit& hit) const;
 

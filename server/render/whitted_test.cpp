@@ -2,9 +2,12 @@
 
 #include <gtest/gtest.h>
 
+#include <fstream>
 #include <glm/geometric.hpp>
 
+#include "render/packet_tracer.h"
 #include "render/still.h"
+#include "scene/scene_file.h"
 
 namespace frameless {
 namespace {
@@ -16,6 +19,51 @@ Scene one_sphere(shading::Material m, glm::vec3 light, float radius = 1.0f) {
   b.scene().lights.push_back({.position = light, .color = glm::vec3(1.0f)});
   b.add_spheres({glm::vec4(0, 0, 0, radius)}, 0);
   return b.finish();
+}
+
+TEST(PacketTracer, FullShadingInPacketsIsEachRayTracedAlone) {
+  // The packet tracer traces a packet's shadow rays toward each light together where they are
+  // hard (WhittedTracer::primary_visibility; HardShadows.* check those against single rays):
+  // each ray alone in its packet must get the same sample and trace as many rays. (Not against
+  // trace_primary: Embree's single and packet kernels differ in a hit's last bits.) Scenes:
+  // glass (hits inside a dielectric ask no light), moving spheres under three lights with hard
+  // shadows, and with soft shadows (traced hit by hit).
+  for (const std::string& method : {"", "hard", "approximate"}) {
+    std::ifstream in(std::string(FRAMELESS_SOURCE_DIR) + (method.empty() ? "/scenes/materials.json" : "/scenes/bouncing.json"));
+    nlohmann::json doc = nlohmann::json::parse(in);
+    if (!method.empty()) {
+      doc["shadows"] = {{"method", method}};
+      doc["lights"].push_back({{"type", "point"}, {"position", {2.5, 6, 3}}, {"color", {0.5, 0.5, 0.5}}});
+      doc["lights"].push_back({{"type", "point"}, {"position", {0, -3, 0}}, {"color", {0.5, 0.5, 0.5}}});
+    }
+    const Scene scene = load_scene_json(doc, "scene", std::string(FRAMELESS_SOURCE_DIR) + "/scenes");
+    WhittedTracer tracer(scene);
+    PacketTracer packets(scene, tracer);
+    const int w = 64, h = 40;
+    Camera camera(scene.camera, w, h);
+    SampleContext together, alone;
+    together.state.time = alone.state.time = 0.3f;
+    int hits = 0;
+    for (int first = 0; first < w * h; first += kPacketSize) {
+      Ray rays[kPacketSize];
+      PrimarySample samples[kPacketSize];
+      const int count = std::min(kPacketSize, w * h - first);
+      for (int i = 0; i < count; ++i) rays[i] = camera.ray(float((first + i) % w) + 0.5f, float((first + i) / w) + 0.5f);
+      packets.trace(rays, count, Shading::full, samples, together);
+      for (int i = 0; i < count; ++i) {
+        PrimarySample want;
+        packets.trace(&rays[i], 1, Shading::full, &want, alone);
+        ASSERT_EQ(samples[i].color, want.color) << method << " pixel " << first + i;
+        ASSERT_EQ(samples[i].depth, want.depth) << method << " pixel " << first + i;
+        ASSERT_EQ(samples[i].object, want.object) << method << " pixel " << first + i;
+        hits += want.object != UINT32_MAX;
+      }
+    }
+    EXPECT_GT(hits, w * h / 2) << method;
+    EXPECT_EQ(together.counts.shadow, alone.counts.shadow) << method;
+    EXPECT_EQ(together.counts.secondary, alone.counts.secondary) << method;
+    EXPECT_GT(together.counts.shadow, uint64_t(w * h / 2)) << method;
+  }
 }
 
 TEST(Whitted, DiffuseSphereFollowsLambertsCosineLawAndIsBlackPastTheTerminator) {
