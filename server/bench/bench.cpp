@@ -2,6 +2,7 @@
 
 #include <embree3/rtcore.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <thread>
@@ -75,14 +76,17 @@ double raw_primary_rays_per_s(const Scene& scene, int width, int height, int thr
 }
 
 nlohmann::json run_bench(std::shared_ptr<const Scene> scene, const BenchOptions& o) {
-  // The ceiling, on idle threads, before the engine's window and again after it, in mirrored
-  // order: this machine's speed drifts (other tenants), and a drift over the run cancels in the
-  // mean of the two. A fraction of the engine's time is plenty for a steady rate.
-  const double raw_seconds = std::clamp(o.seconds / 8.0, 0.125, 1.0);
+  // The engine's window in slices, the raw loop (the ceiling, on idle threads) before the first
+  // and after each: this machine's speed drifts and dips (other tenants), so each slice is set
+  // against the raw rate around it and the ratio reported is the median slice's; a dip within
+  // one slice moves one ratio, not the figure. A fraction of the engine's time is plenty for a
+  // steady raw rate.
+  constexpr int kSlices = 4;
+  const double raw_seconds = std::clamp(o.seconds / 16.0, 0.05, 0.5);
   auto raw = [&](bool packets) {
     return raw_primary_rays_per_s(*scene, o.width, o.height, o.threads, raw_seconds, packets);
   };
-  const double single_before = raw(false), packets_before = raw(true);
+  std::vector<double> raw_single{raw(false)}, raw_packets{raw(true)};
 
   engine::Engine pool(o.threads);
   engine::ViewConfig config;
@@ -94,23 +98,51 @@ nlohmann::json run_bench(std::shared_ptr<const Scene> scene, const BenchOptions&
   config.settings.blend_alpha = o.blend_alpha;
   config.settings.jitter = o.jitter;
   config.camera = {scene->camera, 0};
-  auto view = pool.create_view(scene, config);
-  // Warm up (first touches of the buffers, Embree's lazy setup), then measure a window.
-  std::this_thread::sleep_for(std::chrono::milliseconds(200));
-  engine::ViewStats before = view->stats();
-  auto start = Clock::now();
-  std::this_thread::sleep_for(std::chrono::duration<double>(o.seconds));
-  engine::ViewStats after = view->stats();
-  double elapsed = seconds_since(start);
-  pool.remove_view(view);
-  const double packets_after = raw(true), single_after = raw(false);
-  const double raw_single = 0.5 * (single_before + single_after), raw_packets = 0.5 * (packets_before + packets_after);
+  engine::ViewStats total;
+  total.thread_pixels.assign(size_t(o.threads), 0);
+  double elapsed = 0.0;
+  nlohmann::json slices = nlohmann::json::array();
+  std::vector<double> ratios;
+  for (int k = 0; k < kSlices; ++k) {
+    auto view = pool.create_view(scene, config);
+    // Warm up (first touches of the buffers, Embree's lazy setup), then measure a window.
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    engine::ViewStats before = view->stats();
+    auto start = Clock::now();
+    std::this_thread::sleep_for(std::chrono::duration<double>(o.seconds / kSlices));
+    engine::ViewStats after = view->stats();
+    const double seconds = seconds_since(start);
+    pool.remove_view(view);
+    raw_single.push_back(raw(false));
+    raw_packets.push_back(raw(true));
+    elapsed += seconds;
+    total.pixels += after.pixels - before.pixels;
+    total.rays.primary += after.rays.primary - before.rays.primary;
+    total.rays.shadow += after.rays.shadow - before.rays.shadow;
+    total.rays.secondary += after.rays.secondary - before.rays.secondary;
+    total.frames += after.frames - before.frames;
+    total.busy_seconds += after.busy_seconds - before.busy_seconds;
+    for (size_t t = 0; t < after.thread_pixels.size() && t < total.thread_pixels.size(); ++t)
+      total.thread_pixels[t] += after.thread_pixels[t] - before.thread_pixels[t];
+    const double pixels_per_s = double(after.pixels - before.pixels) / seconds;
+    const double around = 0.5 * (raw_single[size_t(k)] + raw_single[size_t(k) + 1]);
+    ratios.push_back(pixels_per_s / around);
+    slices.push_back({{"seconds", seconds},
+                      {"pixels_per_s", pixels_per_s},
+                      {"raw_primary_rays_per_s", around},
+                      {"pixels_per_raw_primary_ray", ratios.back()}});
+  }
+  auto mean = [](const std::vector<double>& v) {
+    double sum = 0.0;
+    for (double x : v) sum += x;
+    return sum / double(v.size());
+  };
+  std::vector<double> sorted = ratios;
+  std::sort(sorted.begin(), sorted.end());
+  const double median_ratio = 0.5 * (sorted[kSlices / 2 - 1] + sorted[kSlices / 2]);
 
-  auto rate = [&](uint64_t a, uint64_t b) { return double(b - a) / elapsed; };
-  nlohmann::json thread_pixels = nlohmann::json::array();
-  for (size_t t = 0; t < after.thread_pixels.size(); ++t)
-    thread_pixels.push_back(after.thread_pixels[t] - before.thread_pixels[t]);
-  uint64_t rays_before = before.rays.total(), rays_after = after.rays.total();
+  auto rate = [&](uint64_t n) { return double(n) / elapsed; };
+  const uint64_t rays = total.rays.total();
   nlohmann::json j = {
       {"scene", scene->name},
       {"shadow_method", to_string(scene->shadows.method)},
@@ -123,25 +155,24 @@ nlohmann::json run_bench(std::shared_ptr<const Scene> scene, const BenchOptions&
       {"blend_alpha", o.blend_alpha},
       {"jitter", o.jitter},
       {"seconds", elapsed},
-      {"pixels_per_s", rate(before.pixels, after.pixels)},
-      {"rays_per_s", rate(rays_before, rays_after)},
+      {"pixels_per_s", rate(total.pixels)},
+      {"rays_per_s", rate(rays)},
       {"rays_per_s_split",
-       {{"primary", rate(before.rays.primary, after.rays.primary)},
-        {"shadow", rate(before.rays.shadow, after.rays.shadow)},
-        {"secondary", rate(before.rays.secondary, after.rays.secondary)}}},
-      {"thread_pixels", thread_pixels},
-      {"raw_primary_rays_per_s", raw_single},
-      {"raw_primary_rays_per_s_before_after", {single_before, single_after}},
-      {"raw_primary_packet_rays_per_s", raw_packets},
-      {"pixels_per_raw_primary_ray", rate(before.pixels, after.pixels) / raw_single},
+       {{"primary", rate(total.rays.primary)},
+        {"shadow", rate(total.rays.shadow)},
+        {"secondary", rate(total.rays.secondary)}}},
+      {"thread_pixels", total.thread_pixels},
+      {"raw_primary_rays_per_s", mean(raw_single)},
+      {"raw_primary_packet_rays_per_s", mean(raw_packets)},
+      {"raw_primary_rays_per_s_runs", raw_single},
+      {"slices", slices},
+      {"pixels_per_raw_primary_ray", median_ratio},
   };
   if (o.mode == engine::Mode::sync) {
-    double frames = double(after.frames - before.frames);
-    double busy = after.busy_seconds - before.busy_seconds;
-    j["frames_per_s"] = frames / elapsed;
-    j["frames"] = after.frames - before.frames;
+    j["frames_per_s"] = double(total.frames) / elapsed;
+    j["frames"] = total.frames;
     // Time not spent tracing inside jobs: taking jobs, waiting at the frame's end, swapping.
-    j["dispatch_overhead"] = 1.0 - busy / (double(o.threads) * elapsed);
+    j["dispatch_overhead"] = 1.0 - total.busy_seconds / (double(o.threads) * elapsed);
   }
   return j;
 }

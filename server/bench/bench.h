@@ -21,8 +21,9 @@ struct BenchOptions {
   bool jitter = false;
 };
 
-// Runs the raw primary-ray loop, the engine, and the raw loop again (its rate the mean of the
-// two), and returns the figures as one JSON object.
+// Runs the engine in four slices of `seconds` with the raw primary-ray loop before, between and
+// after them (pixels per raw ray: the median slice's, each against the raw rate around it), and
+// returns the figures as one JSON object.
 nlohmann::json run_bench(std::shared_ptr<const Scene> scene, const BenchOptions& options);
 
 // The plain Embree loop: every pixel's primary ray through rtcIntersect1 (or rtcIntersect8 with

@@ -36,9 +36,13 @@ void print_table(const nlohmann::json& j) {
              j["rays_per_s_split"]["shadow"].get<double>(), j["rays_per_s_split"]["secondary"].get<double>());
   fmt::print("  raw primary rays/s    {:12.0f}  (rtcIntersect1; packets of 8: {:.0f})\n",
              j["raw_primary_rays_per_s"].get<double>(), j["raw_primary_packet_rays_per_s"].get<double>());
-  fmt::print("  raw before / after    {:12.0f} / {:.0f}\n", j["raw_primary_rays_per_s_before_after"][0].get<double>(),
-             j["raw_primary_rays_per_s_before_after"][1].get<double>());
-  fmt::print("  pixels per raw ray    {:12.3f}\n", j["pixels_per_raw_primary_ray"].get<double>());
+  std::string slices;
+  for (const auto& slice : j["slices"]) slices += fmt::format(" {:.3f}", slice["pixels_per_raw_primary_ray"].get<double>());
+  std::string runs;
+  for (const auto& r : j["raw_primary_rays_per_s_runs"]) runs += fmt::format(" {:.0f}", r.get<double>());
+  fmt::print("  raw rays/s, each run {}\n", runs);
+  fmt::print("  per slice            {}  (pixels per raw ray around it)\n", slices);
+  fmt::print("  pixels per raw ray    {:12.3f}  (the median slice's)\n", j["pixels_per_raw_primary_ray"].get<double>());
   if (j.contains("frames_per_s"))
     fmt::print("  frames/s              {:12.2f}  (dispatch and barrier overhead {:.2f}%)\n",
                j["frames_per_s"].get<double>(), 100.0 * j["dispatch_overhead"].get<double>());

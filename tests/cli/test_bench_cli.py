@@ -24,11 +24,20 @@ def test_01_reports_every_figure(run_frameless, mode, shading):
     assert j["seconds"] >= 0.3
     for key in ("pixels_per_s", "rays_per_s", "raw_primary_rays_per_s", "raw_primary_packet_rays_per_s"):
         assert j[key] > 0, key
-    # The raw loop runs before the engine and after it; its rate is the mean of the two.
-    before, after = j["raw_primary_rays_per_s_before_after"]
-    assert before > 0 and after > 0
-    assert j["raw_primary_rays_per_s"] == pytest.approx(0.5 * (before + after), rel=1e-9)
-    assert j["pixels_per_raw_primary_ray"] == pytest.approx(j["pixels_per_s"] / j["raw_primary_rays_per_s"], rel=1e-9)
+    # The engine runs in four slices, the raw loop before, between and after them: its rate is the
+    # mean of the five runs, pixels per raw ray the median of the slices' (each against the mean of
+    # the runs around it).
+    runs = j["raw_primary_rays_per_s_runs"]
+    assert len(runs) == 5 and all(r > 0 for r in runs)
+    assert j["raw_primary_rays_per_s"] == pytest.approx(sum(runs) / 5, rel=1e-9)
+    slices = j["slices"]
+    assert len(slices) == 4
+    for k, s in enumerate(slices):
+        assert s["raw_primary_rays_per_s"] == pytest.approx(0.5 * (runs[k] + runs[k + 1]), rel=1e-9)
+        assert s["pixels_per_raw_primary_ray"] == pytest.approx(s["pixels_per_s"] / s["raw_primary_rays_per_s"], rel=1e-9)
+    ratios = sorted(s["pixels_per_raw_primary_ray"] for s in slices)
+    assert j["pixels_per_raw_primary_ray"] == pytest.approx(0.5 * (ratios[1] + ratios[2]), rel=1e-9)
+    assert j["seconds"] == pytest.approx(sum(s["seconds"] for s in slices), rel=1e-9)
     split = j["rays_per_s_split"]
     assert split["primary"] > 0
     assert abs(split["primary"] + split["shadow"] + split["secondary"] - j["rays_per_s"]) <= 1e-6 * j["rays_per_s"] + 1
