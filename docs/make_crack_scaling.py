@@ -4,7 +4,8 @@
 and full shading, for N from a thousand to 35 million, beside the raw Embree loop on the same
 camera. Writes docs/crack-scaling.png and docs/crack-scaling.json and prints a table. Bounded:
 one bench run per count and shading (each loads the scene, runs the raw loop, renders `--seconds`,
-then runs the raw loop again: its rate is the mean of the two).
+with the raw loop before, between and after its four slices: pixels per raw ray is the median
+slice's).
 
     .venv/bin/python docs/make_crack_scaling.py [--seconds 4] [--counts 1000,...]"""
 import argparse
@@ -40,9 +41,11 @@ def main():
             rows.append({"count": count, "spheres": r["primitives"], "shading": shading,
                          "pixels_per_s": r["pixels_per_s"], "raw_rays_per_s": r["raw_primary_rays_per_s"],
                          "raw_packet_rays_per_s": r["raw_primary_packet_rays_per_s"],
+                         "pixels_per_raw_ray": r["pixels_per_raw_primary_ray"],
                          "fps": r["pixels_per_s"] / (r["width"] * r["height"])})
             print(f"{r['primitives']:>10} {shading:8} {r['pixels_per_s'] / 1e6:6.2f} M px/s "
-                  f"({rows[-1]['fps']:5.1f} fps), raw {r['raw_primary_rays_per_s'] / 1e6:6.2f} M rays/s", flush=True)
+                  f"({rows[-1]['fps']:5.1f} fps), raw {r['raw_primary_rays_per_s'] / 1e6:6.2f} M rays/s, "
+                  f"{r['pixels_per_raw_primary_ray']:.2f} pixels per raw ray (median slice)", flush=True)
     (ROOT / "docs" / "crack-scaling.json").write_text(json.dumps(rows, indent=1) + "\n")
 
     import matplotlib
