@@ -2,7 +2,9 @@
 // Primary rays sixteen at a time through Embree's packet interface (rtcIntersect16 with the
 // coherent flag), then per-ray shading. Sixteen, not eight: this machine's AVX-512 traces them
 // in one packet, and the frameless engine's eyelight on 1,024 crack spheres gained about 10%
-// (six alternated pairs; 3-5% at a million spheres, 1% with full shading).
+// (six alternated pairs; 3-5% at a million spheres, 1% with full shading). With full shading the
+// packet's hard shadow rays toward each light go together too (WhittedTracer::primary_visibility),
+// then each hit is shaded.
 // The still renderer and both interactive engines trace every pixel through this one path, so
 // their images agree bit for bit.
 

@@ -96,7 +96,8 @@ uint32_t SceneBuilder::add_spheres(std::vector<SphereRun> runs, const std::vecto
     FRAMELESS_CHECK(id == scene_.geometries_.size());
     Scene::GeometryRecord record{.kind = Scene::GeometryRecord::Kind::spheres, .material = materials[0], .object = object};
     if (!run.material_index.empty()) {
-      for (uint8_t m : run.material_index) FRAMELESS_CHECK(m < materials.size());
+      // One pass that vectorises (35 million bytes for a crack), one check.
+      FRAMELESS_CHECK(*std::max_element(run.material_index.begin(), run.material_index.end()) < materials.size());
       record.material_index = std::move(run.material_index);
       record.material_table = materials;
     }
