@@ -28,7 +28,8 @@ TEST(PacketTracer, FullShadingInPacketsIsEachRayTracedAlone) {
   // trace_primary: Embree's single and packet kernels differ in a hit's last bits.) Scenes:
   // glass (hits inside a dielectric ask no light), moving spheres under three lights with hard
   // shadows, and with soft shadows (traced hit by hit).
-  for (const std::string& method : {"", "hard", "approximate"}) {
+  for (const char* shadows : {"", "hard", "approximate"}) {
+    const std::string method = shadows;
     std::ifstream in(std::string(FRAMELESS_SOURCE_DIR) + (method.empty() ? "/scenes/materials.json" : "/scenes/bouncing.json"));
     nlohmann::json doc = nlohmann::json::parse(in);
     if (!method.empty()) {
