@@ -54,10 +54,12 @@ $(ASAN_BUILD)/build.ninja: CMakeLists.txt
 	CC=clang CXX=clang++ cmake -S . -B $(ASAN_BUILD) -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DFRAMELESS_SANITIZE=ON -DFRAMELESS_FUZZ=ON
 
 test-asan: deps $(ASAN_BUILD)/build.ninja
-	cmake --build $(ASAN_BUILD) -j $(JOBS) --target frameless_tests fuzz_client_message fuzz_delta fuzz_scene fuzz_cluster_wire
-	ASAN_OPTIONS="detect_leaks=1" UBSAN_OPTIONS="halt_on_error=1 print_stacktrace=1" \
-	  LSAN_OPTIONS="suppressions=$(CURDIR)/tests/lsan.supp print_suppressions=0" \
-	  $(ASAN_BUILD)/bin/frameless_tests --gtest_brief=1
+	cmake --build $(ASAN_BUILD) -j $(JOBS) --target frameless_tests frameless_image_tests fuzz_client_message fuzz_delta fuzz_scene fuzz_cluster_wire
+	for tests in frameless_tests frameless_image_tests; do \
+	  ASAN_OPTIONS="detect_leaks=1" UBSAN_OPTIONS="halt_on_error=1 print_stacktrace=1" \
+	    LSAN_OPTIONS="suppressions=$(CURDIR)/tests/lsan.supp print_suppressions=0" \
+	    $(ASAN_BUILD)/bin/$$tests --gtest_brief=1 || exit 1; \
+	done
 
 # Each libFuzzer target for FUZZ_SECONDS from its seed corpus (tests/fuzz/corpus/).
 fuzz: deps $(ASAN_BUILD)/build.ninja

@@ -30,6 +30,7 @@ RUN apt-get update \
  && rm -rf /var/lib/apt/lists/* /tmp/runtime-packages.txt \
  && useradd --system --uid 10001 --home-dir /nonexistent --shell /usr/sbin/nologin frameless
 COPY --from=build /src/build/bin/frameless /usr/local/bin/frameless
+COPY --from=build /src/build/bin/libframeless_image_codec.so /usr/local/lib/frameless/libframeless_image_codec.so
 COPY client/web /usr/local/share/frameless/web
 COPY --from=build /src/node_modules/fzstd /usr/local/share/frameless/vendor/fzstd
 COPY scenes /usr/local/share/frameless/scenes

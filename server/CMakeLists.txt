@@ -73,17 +73,26 @@ add_library(frameless_core STATIC
   net/access_policy.cpp
   net/connection_slots.cpp
   image/image.cpp
+  image/image_codec_loader.cpp
   cluster/wire.cpp
 )
 target_include_directories(frameless_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(frameless_core
   PUBLIC embree glm::glm nlohmann_json::nlohmann_json fmt::fmt Threads::Threads frameless_flags
-  PRIVATE OpenImageIO::OpenImageIO assimp::assimp PkgConfig::zstd PkgConfig::turbojpeg frameless_warnings)
+  PRIVATE ${CMAKE_DL_LIBS} assimp::assimp PkgConfig::zstd PkgConfig::turbojpeg frameless_warnings)
+add_dependencies(frameless_core frameless_image_codec)  # whatever links the core opens the codec
+
+# The image codec (image/image_codec.h): a module beside the binaries, opened on the first image
+# read or written, so OpenImageIO's 260 libraries load only into processes that touch an image.
+add_library(frameless_image_codec MODULE image/image_codec.cpp image/image.cpp util/stderr_capture.cpp)
+set_target_properties(frameless_image_codec PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+target_include_directories(frameless_image_codec PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(frameless_image_codec
+  PRIVATE OpenImageIO::OpenImageIO glm::glm fmt::fmt frameless_flags frameless_warnings)
 
 # Beast is header-only and slow to compile: the one file that uses it is a library of its own.
 add_library(frameless_net STATIC net/server.cpp)
 target_link_libraries(frameless_net PUBLIC frameless_core Boost::headers PRIVATE frameless_warnings)
-# OpenImageIO's headers are needed by image users only through image.h, which hides them.
 
 # The MPI job's links (serve --mpi): only the binary links Open MPI, never the tests' sanitizer builds.
 add_library(frameless_cluster STATIC
@@ -102,7 +111,7 @@ add_executable(frameless
   cmd/bench_command.cpp
   cmd/serve_command.cpp
 )
-target_link_libraries(frameless PRIVATE frameless_core frameless_net frameless_cluster CLI11::CLI11 OpenImageIO::OpenImageIO frameless_warnings)
+target_link_libraries(frameless PRIVATE frameless_core frameless_net frameless_cluster CLI11::CLI11 frameless_warnings)
 target_compile_definitions(frameless PRIVATE FRAMELESS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 add_executable(frameless_tests
@@ -136,18 +145,24 @@ add_executable(frameless_tests
   net/delta_stream_test.cpp
   net/session_test.cpp
   net/still_renderer_test.cpp
-  image/image_test.cpp
+  image/image_codec_test.cpp
   net/access_policy_test.cpp
   net/static_files_test.cpp
   net/connection_limits_test.cpp
   ${PROJECT_SOURCE_DIR}/tests/regression/image_regression_test.cpp
 )
-target_link_libraries(frameless_tests PRIVATE frameless_core GTest::gtest_main OpenImageIO::OpenImageIO frameless_warnings)
+target_link_libraries(frameless_tests PRIVATE frameless_core GTest::gtest_main frameless_warnings)
 target_compile_definitions(frameless_tests PRIVATE
   FRAMELESS_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   FRAMELESS_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")
 include(GoogleTest)
 gtest_discover_tests(frameless_tests DISCOVERY_TIMEOUT 60)
+
+# The tests that read files back through OpenImageIO itself, apart: linked into the unit tests,
+# its libraries would load into each of their processes (ctest starts one a test).
+add_executable(frameless_image_tests image/image_test.cpp)
+target_link_libraries(frameless_image_tests PRIVATE frameless_core GTest::gtest_main OpenImageIO::OpenImageIO frameless_warnings)
+gtest_discover_tests(frameless_image_tests DISCOVERY_TIMEOUT 60)
 
 # libFuzzer targets (make fuzz): each links the core with the fuzzer's main.
 if(FRAMELESS_FUZZ)

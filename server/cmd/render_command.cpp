@@ -1,4 +1,3 @@
-#include <OpenImageIO/imageio.h>
 #include <fmt/format.h>
 
 #include <cstdio>
@@ -73,9 +72,7 @@ void check_output_path(const std::string& path) {
   if (!std::filesystem::is_directory(dir, ec))
     throw UserError({path, ""}, fmt::format("cannot write: directory \"{}\" does not exist", dir.string()));
   if (std::filesystem::is_directory(p, ec)) throw UserError({path, ""}, "cannot write: it is a directory");
-  std::unique_ptr<OIIO::ImageOutput> out = OIIO::ImageOutput::create(path);
-  if (!out) {
-    OIIO::geterror();
+  if (!can_write_image(path)) {
     throw UserError({path, ""}, fmt::format("cannot write images of type \"{}\" (try .png, .jpg or .exr)",
                                             p.extension().string()));
   }

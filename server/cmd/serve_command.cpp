@@ -16,6 +16,7 @@
 #include "cmd/commands.h"
 #include "cmd/scene_argument.h"
 #include "engine/engine.h"
+#include "image/image_codec.h"
 #include "net/protocol.h"
 #include "net/server.h"
 #include "util/log.h"
@@ -117,10 +118,22 @@ int run_serve(ServeArguments& a, cluster::MpiJob* job = nullptr, engine::RenderS
   std::atomic<bool> stopped{false};  // the server stopped (a signal) before the scenes were ready
   std::jthread loader([&] {
     try {
+      // Stills go out as PNG files: a server that could not encode them stops with one line
+      // before it serves, not at its first still. The codec takes about 0.25 s to open (its
+      // libraries' symbols), on a thread of its own beside the scenes' load.
+      std::jthread codec_opener([] {
+        try {
+          image_codec();
+        } catch (const UserError&) {
+          // image_codec() keeps the reason and says it again below
+        }
+      });
       SceneCatalog scenes = [&] {
         progress::Display display;  // a large scene's load and build
         return load_scene_catalog(a.scenes, a.overrides);
       }();
+      codec_opener.join();
+      image_codec();
       const SceneCatalog::Entry first = scenes.first();
       // The first scene's own render size unless told otherwise, within what a View may be.
       net::SessionDefaults defaults = options.defaults;

@@ -1,7 +1,9 @@
 #pragma once
 // An RGB float image and its files. Files go through OpenImageIO, the format following the
 // extension (PNG, JPEG, EXR, TIFF, ...): 8-bit formats get the clamped, rounded values, float
-// formats the linear ones, EXR with the per-pixel channels (AOVs) asked for.
+// formats the linear ones, EXR with the per-pixel channels (AOVs) asked for. The file functions
+// run in the codec module (image_codec.h), opened on first use; when it is missing they throw
+// UserError.
 
 #include <glm/vec3.hpp>
 #include <cstdint>
@@ -42,6 +44,8 @@ std::vector<Aov> parse_aovs(const std::string& list);  // "depth,normal" (or "al
 // the AOVs asked for (which need the channels).
 void write_image(const Image& image, const std::string& path, const PixelChannels* channels = nullptr,
                  const std::vector<Aov>& aovs = {});
+// Whether the extension names a format that images can be written in.
+bool can_write_image(const std::string& path);
 // Whether the file this path names holds float values (and, for EXR, AOVs).
 bool is_float_format(const std::string& path);
 bool holds_aovs(const std::string& path);

@@ -3,6 +3,8 @@ and every kind of bad input gives exit code 2 and one line naming file, JSON pat
 import json
 import os
 import pathlib
+import shutil
+import subprocess
 
 import numpy as np
 import pytest
@@ -426,3 +428,35 @@ def test_26_aovs_go_to_exr_only_and_are_named(run_frameless, tmp_path):
                        (["-o", str(tmp_path / "b.exr"), "--aov", "albedo"], '"albedo" is not a channel')):
         r = run_frameless("render", *args, "--width", "32", "--height", "24")
         assert r.returncode == 2 and says in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
+
+
+def test_27_image_files_go_through_a_module_opened_on_first_use(frameless_bin, tmp_path):
+    """OpenImageIO (260 shared libraries) is not linked into the binary, so a command that writes
+    no image never loads it; without its codec module the binary still renders raw frames, and an
+    image it cannot write is one line, exit 2, naming the module and where it looked."""
+    needed = subprocess.run(["ldd", str(frameless_bin)], capture_output=True, text=True, check=True).stdout
+    assert "libOpenImageIO" not in needed, needed
+    alone = tmp_path / "bin" / "frameless"
+    alone.parent.mkdir()
+    shutil.copy(frameless_bin, alone)
+    r = subprocess.run([str(alone), "render", "-o", str(tmp_path / "a.png"), "--width", "8", "--height", "8"],
+                       capture_output=True, text=True, timeout=120)
+    expect_user_error(r, "images cannot be read or written", "libframeless_image_codec.so is not installed",
+                      str(alone.parent))
+    raw = tmp_path / "frames.rgb"
+    path = tmp_path / "path.json"
+    path.write_text(json.dumps({"cameras": [{"eye": [0, 1, 5], "look_at": [0, 0, 0], "fov": 40}]}))
+    r = subprocess.run([str(alone), "render", "--camera-path", str(path), "-o", str(raw), "--width", "8", "--height", "8"],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert raw.stat().st_size == 8 * 8 * 3
+    # A server without it stops before serving (it could not send stills), the same line last.
+    r = subprocess.run([str(alone), "serve", "--port", "0"], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2 and "serving" not in r.stdout, r.stdout + r.stderr
+    assert r.stderr.strip().splitlines()[-1].startswith("frameless: images cannot be read or written"), r.stderr
+    assert "terminate" not in r.stderr
+    shutil.copy(frameless_bin.parent / "libframeless_image_codec.so", alone.parent)
+    r = subprocess.run([str(alone), "render", "-o", str(tmp_path / "a.png"), "--width", "8", "--height", "8"],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert np.asarray(Image.open(tmp_path / "a.png")).shape == (8, 8, 3)

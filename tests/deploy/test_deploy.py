@@ -99,18 +99,23 @@ def pinned(path):
 
 
 def test_05_the_container_runtime_packages_cover_the_binary():
+    """The binary's libraries and its image codec module's (opened on first use, beside it or in
+    ../lib/frameless/) all come from packages the runtime stage installs."""
     runtime = pinned(DEPLOY / "runtime-packages.txt")
-    needed = re.findall(r"NEEDED\s+(\S+)", subprocess.run(["objdump", "-p", str(BUILD / "bin" / "frameless")],
-                                                         capture_output=True, text=True, check=True).stdout)
-    assert needed
-    paths = dict(re.findall(r"^\s*(\S+) => (\S+)", subprocess.run(["ldd", str(BUILD / "bin" / "frameless")],
-                                                                   capture_output=True, text=True).stdout, re.M))
-    for soname in needed:
-        path = pathlib.Path(paths[soname])
-        candidates = [str(path), str(path.resolve()), "/usr" + str(path) if not str(path).startswith("/usr") else str(path)[4:]]
-        owners = {line.split(":")[0] for c in candidates
-                  for line in subprocess.run(["dpkg", "-S", c], capture_output=True, text=True).stdout.splitlines()}
-        assert owners & set(runtime), f"{soname} ({path}) comes from {owners}, which deploy/runtime-packages.txt lacks"
+    for binary in (BUILD / "bin" / "frameless", BUILD / "bin" / "libframeless_image_codec.so"):
+        needed = re.findall(r"NEEDED\s+(\S+)", subprocess.run(["objdump", "-p", str(binary)],
+                                                             capture_output=True, text=True, check=True).stdout)
+        assert needed, binary
+        paths = dict(re.findall(r"^\s*(\S+) => (\S+)", subprocess.run(["ldd", str(binary)],
+                                                                       capture_output=True, text=True).stdout, re.M))
+        for soname in needed:
+            path = pathlib.Path(paths[soname])
+            candidates = [str(path), str(path.resolve()),
+                          "/usr" + str(path) if not str(path).startswith("/usr") else str(path)[4:]]
+            owners = {line.split(":")[0] for c in candidates
+                      for line in subprocess.run(["dpkg", "-S", c], capture_output=True, text=True).stdout.splitlines()}
+            assert owners & set(runtime), \
+                f"{binary.name}: {soname} ({path}) comes from {owners}, which deploy/runtime-packages.txt lacks"
 
 
 def test_06_the_dockerfile_builds_from_the_pinned_lists_and_runs_unprivileged():
@@ -127,3 +132,6 @@ def test_06_the_dockerfile_builds_from_the_pinned_lists_and_runs_unprivileged():
         assert name in chosen, name
     assert not chosen & {"chromium", "xvfb", "nginx", "clang", "python3"}, chosen
     assert "runtime-packages.txt" in text
+    # The image codec module goes where the binary in /usr/local/bin looks for it.
+    assert re.search(r"^COPY --from=build /src/build/bin/libframeless_image_codec.so "
+                     r"/usr/local/lib/frameless/libframeless_image_codec.so$", text, re.M), "the codec module"
