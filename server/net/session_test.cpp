@@ -3,6 +3,7 @@
 // clients, and the session and memory limits.
 #include "net/session.h"
 
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 
 #include <condition_variable>
@@ -299,7 +300,7 @@ TEST_F(SessionTest, IsovaluesAreTheSessionsCheckedAgainstItsSceneAndResetBySwitc
 
 TEST_F(SessionTest, SessionAndMemoryLimitsRefuseWithAReason) {
   FakeClient c[5];
-  for (int i = 0; i < 4; ++i) live.push_back(join(c[i], "s" + std::to_string(i)).get());
+  for (int i = 0; i < 4; ++i) live.push_back(join(c[i], fmt::format("s{}", i)).get());
   auto refused = registry->join("s4", &c[4]);
   ASSERT_TRUE(std::holds_alternative<std::string>(refused));
   EXPECT_NE(std::get<std::string>(refused).find("--max-sessions"), std::string::npos) << std::get<std::string>(refused);

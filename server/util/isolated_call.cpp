@@ -57,7 +57,8 @@ bool write_all(int fd, const char* data, size_t size) {
   ::setrlimit(RLIMIT_CORE, &core);
   std::string reply;
   try {
-    reply = "=" + work();
+    reply = "=";  // appended, not "=" + work(): GCC 12 warns falsely (-Wrestrict) on the operator
+    reply += work();
   } catch (const UserError& e) {
     reply = "!" + e.problem();
   } catch (const std::bad_alloc&) {
