@@ -28,6 +28,9 @@ struct Light {
   float radius = 0.0f;  // 0: a point light; > 0: a spherical light (soft shadows by the scene's method)
   glm::vec3 color{1.0f};
 };
+// Every hit asks every light, and each soft light under the approximate method builds BVHs of its
+// own over the occluders: a scene file's lights are bounded.
+inline constexpr size_t kMaxLights = 64;
 
 // How lights with a radius cast shadows (section 3.2). Point lights always cast hard shadows.
 enum class ShadowMethod {
@@ -209,6 +212,19 @@ class SceneBuilder {
   uint32_t add_dynamic(BouncingSphere sphere);
 
   RTCDevice device() const { return scene_.device_.get(); }
+
+  // The occluders the approximate method's BVHs will hold, each soft light's levels over all of
+  // them (none under the other methods): what finish() is about to build, for the scene budget.
+  size_t penumbra_spheres() const {
+    size_t n = 0;
+    for (const auto& group : sphere_groups_) n += group.size();
+    return n;
+  }
+  size_t penumbra_triangles() const {
+    size_t n = 0;
+    for (const auto& group : triangle_groups_) n += group.second.size();
+    return n;
+  }
 
   // Builds the BVH, and the occluders of the approximate shadows and the beams the scene's
   // shadow settings ask for.

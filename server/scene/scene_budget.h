@@ -20,6 +20,11 @@ class SceneBudget {
   static constexpr size_t kBytesPerTexel = 28;  // float RGB kept, float RGBA while decoding
   static constexpr size_t kBytesPerSplineLeaf = 320;  // a bicubic sub-patch and its box
   static constexpr size_t kBytesPerVoxel = 5;  // a float sample and its share of the macrocells
+  // The approximate soft shadows' BVHs, per soft light and occluder (measured, max RSS beside the
+  // same scene with hard shadows: 2 million spheres 467-505 bytes a sphere and light, up to 11
+  // levels of boxes; a 768k-triangle knot 223 bytes a triangle for its first light, 22 more a light).
+  static constexpr size_t kBytesPerPenumbraSphere = 512;
+  static constexpr size_t kBytesPerPenumbraTriangle = 256;
   static constexpr size_t kDefaultLimitBytes = size_t(12) << 30;
 
   // The budget every scene load gets (default kDefaultLimitBytes); the fuzz targets lower it.

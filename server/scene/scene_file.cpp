@@ -60,6 +60,7 @@ class Loader {
     if (auto a = root_.find("ambient")) s.ambient = read_ambient(*a);
     if (auto b = root_.find("background")) s.background = read_background(*b);
     if (auto l = root_.find("lights")) {
+      if (l->size() > kMaxLights) l->fail(fmt::format("{} lights: at most {}", l->size(), kMaxLights));
       for (size_t i = 0; i < l->size(); ++i) s.lights.push_back(read_light((*l)[i]));
     }
     if (auto t = root_.find("textures")) read_textures(*t);
@@ -67,10 +68,25 @@ class Loader {
     JsonReader objects = root_.at("objects");
     if (objects.size() == 0) objects.fail("the scene has no objects");
     for (size_t i = 0; i < objects.size(); ++i) read_object(objects[i]);
+    charge_penumbra(s);
     return builder_.finish();
   }
 
  private:
+  // Each soft light of the approximate method builds its own levels of boxes over every
+  // occluder: charged before finish() builds them.
+  void charge_penumbra(const Scene& s) {
+    if (s.shadows.method != ShadowMethod::approximate) return;
+    const uint64_t soft = uint64_t(std::ranges::count_if(s.lights, [](const Light& l) { return l.radius > 0.0f; }));
+    const InputLocation where = root_.has("shadows") ? root_.at("shadows").location() : root_.location();
+    budget_.charge(soft * builder_.penumbra_spheres(), SceneBudget::kBytesPerPenumbraSphere, where,
+                   fmt::format("approximate soft shadows of {} spheres toward {} soft light{}", builder_.penumbra_spheres(),
+                               soft, soft == 1 ? "" : "s"));
+    budget_.charge(soft * builder_.penumbra_triangles(), SceneBudget::kBytesPerPenumbraTriangle, where,
+                   fmt::format("approximate soft shadows of {} triangles toward {} soft light{}",
+                               builder_.penumbra_triangles(), soft, soft == 1 ? "" : "s"));
+  }
+
   CameraSpec read_camera(const JsonReader& r) {
     r.expect_keys({"eye", "look_at", "up", "fov"});
     CameraSpec c;

@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <fstream>
 
+#include "scene/scene_budget.h"
 #include "scene/sphere_set.h"
 #include "util/json_reader.h"
 
@@ -260,6 +261,43 @@ TEST(SceneFile, SphereSetsFromFilesAndGenerators) {
   } catch (const UserError& e) {
     EXPECT_NE(std::string(e.what()).find("t.json: /objects/0/file: "), std::string::npos) << e.what();
   }
+}
+
+TEST(SceneFile, LightsAreBounded) {
+  nlohmann::json lights = nlohmann::json::array();
+  for (size_t i = 0; i < kMaxLights; ++i) lights.push_back({{"type", "point"}, {"position", {0, 5, float(i)}}});
+  EXPECT_EQ(error_with(nlohmann::json({{"lights", lights}}).dump()), "(no error)");
+  lights.push_back(lights[0]);
+  EXPECT_EQ(error_with(nlohmann::json({{"lights", lights}}).dump()), "t.json: /lights: 65 lights: at most 64");
+}
+
+// Each soft light of the approximate method builds levels of boxes over every occluder: charged
+// to the budget before they are built, per soft light (point lights build none).
+TEST(SceneFile, ApproximateSoftShadowsAreChargedPerSoftLight) {
+  const size_t limit = SceneBudget::default_limit();
+  SceneBudget::set_default_limit(size_t(8) << 20);  // 8 MiB: 10,000 spheres take 0.6 of it
+  auto scene = [](const char* method, int soft, int point) {
+    nlohmann::json lights = nlohmann::json::array();
+    for (int i = 0; i < soft; ++i) lights.push_back({{"type", "sphere"}, {"position", {i, 5, 0}}, {"radius", 0.2}});
+    for (int i = 0; i < point; ++i) lights.push_back({{"type", "point"}, {"position", {i, 5, 1}}});
+    return nlohmann::json({{"shadows", {{"method", method}}},
+                           {"lights", lights},
+                           {"objects", {{{"type", "sphere_set"},
+                                         {"generate", {{"count", 10000}, {"seed", 3}, {"min", {-1, -1, -1}},
+                                                       {"max", {1, 1, 1}}, {"radius", {0.01, 0.02}}}},
+                                         {"material", "m"}}}}})
+        .dump();
+  };
+  // 10,000 spheres x 512 bytes a soft light: one fits beside the spheres, two do not.
+  EXPECT_EQ(error_with(scene("approximate", 1, 3)), "(no error)");
+  const std::string e = error_with(scene("approximate", 2, 0));
+  EXPECT_NE(e.find("t.json: /shadows: approximate soft shadows of 10000 spheres toward 2 soft lights (20000 x 512 bytes) "
+                   "exceed the scene budget of 8 MiB"),
+            std::string::npos)
+      << e;
+  EXPECT_EQ(error_with(scene("approximate", 0, 8)), "(no error)") << "point lights build no levels";
+  EXPECT_EQ(error_with(scene("hard", 8, 0)), "(no error)") << "other methods build no levels";
+  SceneBudget::set_default_limit(limit);
 }
 
 TEST(SceneFile, EveryShippedSceneLoads) {
