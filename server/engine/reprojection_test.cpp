@@ -182,9 +182,13 @@ TEST(Frameless, ReprojectionWhileTheCameraMovesIsRaceFree) {
   c.width = 80, c.height = 60;
   c.camera = {scene->camera, 0};
   auto view = engine.create_view(scene, c);
-  for (uint32_t k = 1; k <= 200 && view->stats().reprojected == 0; ++k) {
+  // Until a warp has written pixels: on a loaded machine the first warps may be slow enough to
+  // pause warping, which tries again after a second (bounded in moves and in time).
+  const auto give_up = std::chrono::steady_clock::now() + 60s;
+  for (uint32_t k = 1; k <= 100000 && view->stats().reprojected == 0 && std::chrono::steady_clock::now() < give_up;
+       ++k) {
     CameraSpec moved = scene->camera;
-    moved.eye.x += 0.01f * float(k);
+    moved.eye.x += 0.01f * float(k % 200);
     auto until = view->stats().pixels + 500;  // before the camera: its pass may end before the next line
     view->set_camera({moved, k});
     auto deadline = std::chrono::steady_clock::now() + 30s;
