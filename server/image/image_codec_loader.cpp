@@ -51,8 +51,10 @@ const ImageCodec& image_codec() {
     for (const std::filesystem::path& place : places) {
       std::error_code ec;
       if (!std::filesystem::exists(place, ec)) continue;
-      if ((codec = open_image_codec(place, problem))) return;
-      return;  // one that is there but cannot be used is the answer, not a reason to look further
+      // The first one there is the answer, usable or not: a broken module is no reason to take
+      // another build's.
+      codec = open_image_codec(place, problem);
+      return;
     }
     if (places.empty()) problem = "this executable's folder is unknown (/proc/self/exe)";
     else problem = fmt::format("{} is not installed (looked in {} and {})", kImageCodecFileName,
