@@ -79,12 +79,13 @@ class Loader {
     if (s.shadows.method != ShadowMethod::approximate) return;
     const uint64_t soft = uint64_t(std::ranges::count_if(s.lights, [](const Light& l) { return l.radius > 0.0f; }));
     const InputLocation where = root_.has("shadows") ? root_.at("shadows").location() : root_.location();
-    budget_.charge(soft * builder_.penumbra_spheres(), SceneBudget::kBytesPerPenumbraSphere, where,
-                   fmt::format("approximate soft shadows of {} spheres toward {} soft light{}", builder_.penumbra_spheres(),
-                               soft, soft == 1 ? "" : "s"));
-    budget_.charge(soft * builder_.penumbra_triangles(), SceneBudget::kBytesPerPenumbraTriangle, where,
-                   fmt::format("approximate soft shadows of {} triangles toward {} soft light{}",
-                               builder_.penumbra_triangles(), soft, soft == 1 ? "" : "s"));
+    auto charge = [&](size_t occluders, size_t bytes_each, const char* kind) {
+      budget_.charge(soft * occluders, bytes_each, where,
+                     fmt::format("approximate soft shadows of {} {} toward {} soft light{}", occluders, kind, soft,
+                                 soft == 1 ? "" : "s"));
+    };
+    charge(builder_.penumbra_spheres(), SceneBudget::kBytesPerPenumbraSphere, "spheres");
+    charge(builder_.penumbra_triangles(), SceneBudget::kBytesPerPenumbraTriangle, "triangles");
   }
 
   CameraSpec read_camera(const JsonReader& r) {
