@@ -28,6 +28,7 @@ add_library(frameless_core STATIC
   scene/ply_header.cpp
   scene/mesh_generators.cpp
   scene/sphere_set.cpp
+  scene/sphere_groups.cpp
   scene/crack_spheres.cpp
   scene/scene_budget.cpp
   scene/dynamic_objects.cpp
@@ -76,6 +77,9 @@ add_library(frameless_core STATIC
   image/image_codec_loader.cpp
   cluster/wire.cpp
 )
+# The group test's square roots vectorise only when they need not set errno (their argument is
+# never negative there).
+set_source_files_properties(scene/sphere_groups.cpp PROPERTIES COMPILE_OPTIONS "-fno-math-errno;-fno-trapping-math")
 target_include_directories(frameless_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(frameless_core
   PUBLIC embree glm::glm nlohmann_json::nlohmann_json fmt::fmt Threads::Threads frameless_flags
@@ -141,6 +145,7 @@ add_executable(frameless_tests
   scene/spline_test.cpp
   scene/isosurface_test.cpp
   scene/crack_spheres_test.cpp
+  scene/sphere_groups_test.cpp
   net/protocol_vectors_test.cpp
   net/delta_stream_test.cpp
   net/session_test.cpp

@@ -99,6 +99,11 @@ CrackSpheres generate_crack_spheres(const CrackRecipe& r, int threads) {
           const uint64_t brick = (uint64_t(bz) * uint64_t(bricks.y) + uint64_t(by)) * uint64_t(bricks.x) + uint64_t(bx);
           SplitMix64 rng(r.seed ^ (brick + 1) * 0x9E3779B97F4A7C15ull);
           const glm::ivec3 lo = glm::ivec3(bx, by, bz) * kBrick, hi = glm::min(lo + kBrick, out.lattice);
+          // The brick's points in lattice order (the order of its random numbers), then stored
+          // by 2x2x2 blocks (below).
+          glm::vec4 brick_spheres[kBrick * kBrick * kBrick];
+          uint8_t brick_bins[kBrick * kBrick * kBrick];
+          int in_brick = 0;
           for (int iz = lo.z; iz < hi.z; ++iz) {
             const float front = crack_front_x(r, r.lower.z + (float(iz) + 0.5f) * step.z);
             for (int iy = lo.y; iy < hi.y; ++iy)
@@ -125,10 +130,25 @@ CrackSpheres generate_crack_spheres(const CrackRecipe& r, int threads) {
                 const float opening = crack_half_opening(r, p.x, p.z);
                 if (opening > 0.0f)
                   p.y += (dy >= 0.0f ? 1.0f : -1.0f) * opening * std::exp(-std::abs(dy) / decay);
-                o.spheres.emplace_back(p, radius);
-                o.bins.push_back(uint8_t(bin));
+                brick_spheres[in_brick] = glm::vec4(p, radius);
+                brick_bins[in_brick++] = uint8_t(bin);
               }
           }
+          // Block by block, each block's points in a row: every eight spheres of a brick are
+          // then one 2x2x2 block (the BVH's leaf, SphereGroups), except at the lattice's
+          // edges, where blocks are cut. A brick's count stays a multiple of eight but in the
+          // lattice's last corner, so the eights of the next brick start where a block does.
+          const glm::ivec3 n = hi - lo;
+          for (int z2 = 0; z2 < n.z; z2 += 2)
+            for (int y2 = 0; y2 < n.y; y2 += 2)
+              for (int x2 = 0; x2 < n.x; x2 += 2)
+                for (int z = z2; z < std::min(z2 + 2, n.z); ++z)
+                  for (int y = y2; y < std::min(y2 + 2, n.y); ++y)
+                    for (int x = x2; x < std::min(x2 + 2, n.x); ++x) {
+                      const int at = (z * n.y + y) * n.x + x;
+                      o.spheres.push_back(brick_spheres[at]);
+                      o.bins.push_back(brick_bins[at]);
+                    }
         }
       task.set(done.fetch_add(made) + made);
     }

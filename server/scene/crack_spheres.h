@@ -24,8 +24,9 @@ struct CrackRecipe {
 };
 
 // Particles in brick order: bricks of 8^3 lattice points, x fastest, then y, then z, and within
-// a brick the points x fastest too. So neighbours in space are near in memory along every axis,
-// whatever their stress (the BVH's build and its leaves then read few cache lines).
+// a brick by blocks of 2x2x2 points (x fastest, then y, then z, for the blocks and within each).
+// So neighbours in space are near in memory along every axis, whatever their stress, and every
+// eight spheres of a brick are one block (cut only at the lattice's edges): SphereGroups' leaves.
 struct CrackSpheres {
   // A run of brick layers, filled in place by one thread: its spheres (centre, radius) and each
   // one's stress bin, 0 (low) to bins - 1.

@@ -155,6 +155,32 @@ std::string load_error(const std::string& object) {
   }
 }
 
+TEST(CrackSpheres, EveryEightSpheresOfABrickAreOneBlock) {
+  // SphereGroups makes a BVH leaf of each eight: in 2x2x2 blocks their centres lie within a
+  // spacing and the jitter (0.12 of it each way) along x and z (along y the crack's opening moves
+  // them); rows of eight along x would span seven spacings. The lattice, 54 x 27 x 27, cuts the
+  // blocks of the bricks at its y and z edges (3 points deep), and only its last corner brick
+  // (6 x 3 x 3) has a count that is no multiple of eight: the last run's end.
+  CrackRecipe r = small_block();
+  const CrackSpheres c = generate_crack_spheres(r);
+  ASSERT_EQ(c.lattice, glm::ivec3(54, 27, 27));
+  const float bound = 1.25f * c.spacing;
+  size_t eights = 0, blocks = 0;
+  for (const CrackSpheres::Run& run : c.runs) {
+    EXPECT_EQ(run.spheres.size() % 8, &run == &c.runs.back() ? 54u % 8 : 0u);
+    for (size_t begin = 0; begin + 8 <= run.spheres.size(); begin += 8, ++eights) {
+      glm::vec3 lo(HUGE_VALF), hi(-HUGE_VALF);
+      for (size_t i = begin; i < begin + 8; ++i) {
+        lo = glm::min(lo, glm::vec3(run.spheres[i]));
+        hi = glm::max(hi, glm::vec3(run.spheres[i]));
+      }
+      blocks += hi.x - lo.x <= bound && hi.z - lo.z <= bound;
+    }
+  }
+  // (24/27)^2 of the spheres lie in bricks whose blocks are whole.
+  EXPECT_GT(double(blocks), 0.75 * double(eights)) << blocks << " of " << eights << " eights are 2x2x2 blocks";
+}
+
 TEST(CrackSpheres, TheSceneObjectTakesOneMaterialPerBin) {
   EXPECT_EQ(load_error(R"({"type": "sphere_set", "materials": ["cool", "hot"],
       "generate": {"shape": "crack", "count": 1000, "min": [-1, -1, -1], "max": [1, 1, 1]}})"),

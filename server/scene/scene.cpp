@@ -11,6 +11,7 @@
 #include "embree/single_ray.h"
 #include "scene/bezier_patch.h"
 #include "scene/isosurface.h"
+#include "scene/sphere_groups.h"
 #include "scene/spline_geometry.h"
 #include "util/check.h"
 #include "util/progress.h"
@@ -44,7 +45,7 @@ float Bounds::diagonal() const { return empty() ? 0.0f : glm::length(upper - low
 
 namespace {
 
-constexpr size_t kCompactFrom = 10'000'000;  // primitives: a scene this big builds its BVH compact
+constexpr size_t kCompactFrom = 10'000'000;  // BVH primitives: a scene this big builds its BVH compact
 
 // Embree returns NULL buffers (and leaves an error) when it cannot allocate: the scene is too big
 // for this machine, which the user can change, so it is a one-line user error, not a crash.
@@ -74,7 +75,6 @@ uint32_t SceneBuilder::add_spheres(std::vector<SphereRun> runs, const std::vecto
     std::vector<glm::vec4>& spheres = run.spheres;
     FRAMELESS_CHECK(!spheres.empty());
     FRAMELESS_CHECK(run.material_index.empty() || run.material_index.size() == spheres.size());
-    embree::Geometry geometry(rtcNewGeometry(scene_.device_.get(), RTC_GEOMETRY_TYPE_SPHERE_POINT));
     // Branch-free, so it vectorises: 35 million spheres pass here.
     glm::vec4 lower(HUGE_VALF), upper(-HUGE_VALF);
     for (const glm::vec4& s : spheres) {
@@ -87,11 +87,20 @@ uint32_t SceneBuilder::add_spheres(std::vector<SphereRun> runs, const std::vecto
     if (scene_.shadows.method == ShadowMethod::approximate) sphere_groups_.push_back(spheres);
     const size_t count = spheres.size();
     const glm::vec4* points = scene_.sphere_buffers_.emplace_back(std::move(spheres)).data();
-    rtcSetSharedGeometryBuffer(geometry.get(), RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT4, points, 0,
-                               sizeof(glm::vec4), count);
+    embree::Geometry geometry;
+    if (run.neighbours_by_eight) {
+      const SphereGroups& groups = *scene_.grouped_spheres_.emplace_back(std::make_unique<SphereGroups>(points, count));
+      geometry = embree::Geometry(groups.make_geometry(scene_.device_.get()));
+      bvh_primitives_ += groups.group_count();
+    } else {
+      geometry = embree::Geometry(rtcNewGeometry(scene_.device_.get(), RTC_GEOMETRY_TYPE_SPHERE_POINT));
+      rtcSetSharedGeometryBuffer(geometry.get(), RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT4, points, 0,
+                                 sizeof(glm::vec4), count);
+      rtcCommitGeometry(geometry.get());
+      bvh_primitives_ += count;
+    }
     if (RTCError e = rtcGetDeviceError(scene_.device_.get()); e != RTC_ERROR_NONE)
       throw_embree_error(e, fmt::format("{} spheres", count));
-    rtcCommitGeometry(geometry.get());
     uint32_t id = rtcAttachGeometry(scene_.rtc_scene_.get(), geometry.get());
     FRAMELESS_CHECK(id == scene_.geometries_.size());
     Scene::GeometryRecord record{.kind = Scene::GeometryRecord::Kind::spheres, .material = materials[0], .object = object};
@@ -136,6 +145,7 @@ uint32_t SceneBuilder::add_triangles(const std::vector<glm::vec3>& vertices, con
   }
   scene_.geometries_.push_back(std::move(record));
   scene_.primitive_count_ += triangles.size();
+  bvh_primitives_ += triangles.size();
   if (scene_.shadows.method == ShadowMethod::approximate) triangle_groups_.emplace_back(vertices, triangles);
   recorded_for_penumbra_ = recorded_for_penumbra_ && scene_.shadows.method == ShadowMethod::approximate;
   return object;
@@ -155,6 +165,7 @@ uint32_t SceneBuilder::add_splines(std::vector<BezierPatch> patches, int depth, 
   uint32_t object = uint32_t(scene_.object_count_++);
   scene_.geometries_.push_back({.kind = Scene::GeometryRecord::Kind::user, .material = material, .object = object});
   scene_.primitive_count_ += surfaces->patch_count();
+  bvh_primitives_ += surfaces->patch_count();
   scene_.splines_.push_back(std::move(surfaces));
   hard_occluders_.push_back(std::move(geometry));
   return object;
@@ -169,6 +180,7 @@ uint32_t SceneBuilder::add_isosurface(std::unique_ptr<Isosurface> volume, uint32
   uint32_t object = uint32_t(scene_.object_count_++);
   scene_.geometries_.push_back({.kind = Scene::GeometryRecord::Kind::user, .material = material, .object = object});
   scene_.primitive_count_ += 1;
+  bvh_primitives_ += 1;
   scene_.volumes_.push_back(std::move(volume));
   hard_occluders_.push_back(std::move(geometry));
   return object;
@@ -221,9 +233,10 @@ bool report_build(void* task, double fraction) {
 
 Scene SceneBuilder::finish() {
   {
-    // Embree's compact layout builds a crack's 35 million spheres in 6.0 s instead of 6.4, and
-    // traces them as fast; below this size neither is measurable.
-    if (scene_.primitive_count_ >= kCompactFrom) rtcSetSceneFlags(scene_.rtc_scene_.get(), RTC_SCENE_FLAG_COMPACT);
+    // Embree's compact layout built 35 million of its own spheres in 6.0 s instead of 6.4, and
+    // traced them as fast; below this size neither is measurable. (A crack's 4.4 million groups
+    // trace 5-10% faster without it.)
+    if (bvh_primitives_ >= kCompactFrom) rtcSetSceneFlags(scene_.rtc_scene_.get(), RTC_SCENE_FLAG_COMPACT);
     progress::Task task(fmt::format("BVH of {} primitives", scene_.primitive_count_), 1000, "");
     rtcSetSceneProgressMonitorFunction(scene_.rtc_scene_.get(), report_build, &task);
     rtcCommitScene(scene_.rtc_scene_.get());

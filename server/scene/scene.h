@@ -88,6 +88,7 @@ struct SurfaceHit {
 };
 
 class SplineSurfaces;
+class SphereGroups;
 class Isosurface;
 struct BezierPatch;
 
@@ -167,6 +168,7 @@ class Scene {
   // The spheres' centres and radii, which Embree reads in place (shared buffers, no copy of a
   // crack's 560 MB); declared first so they outlive the device and scene.
   std::vector<std::vector<glm::vec4>> sphere_buffers_;
+  std::vector<std::unique_ptr<SphereGroups>> grouped_spheres_;  // user geometries over some of them
   embree::Device device_;
   embree::Scene rtc_scene_;
   std::vector<GeometryRecord> geometries_;  // indexed by Embree geometry id
@@ -196,6 +198,10 @@ class SceneBuilder {
   struct SphereRun {
     std::vector<glm::vec4> spheres;
     std::vector<uint8_t> material_index;
+    // Every eight spheres from the first are neighbours in space (the crack's blocks): Embree
+    // builds its BVH over the eights (SphereGroups), in a quarter of the time its own spheres
+    // take, and traces them as fast. Spheres in any other order stay Embree's own.
+    bool neighbours_by_eight = false;
   };
   uint32_t add_spheres(std::vector<SphereRun> runs, const std::vector<uint32_t>& materials);
   // A triangle mesh; normals and uvs empty or one per vertex. Returns the object id.
@@ -236,6 +242,7 @@ class SceneBuilder {
   // Copies of the static occluders, for the approximate method's own BVH (kept only when the
   // scene uses it, which is why shadows must be set before objects are added).
   bool recorded_for_penumbra_ = true;
+  size_t bvh_primitives_ = 0;  // what Embree's builder sorts: a group of spheres is one
   std::vector<std::vector<glm::vec4>> sphere_groups_;
   std::vector<std::pair<std::vector<glm::vec3>, std::vector<glm::uvec3>>> triangle_groups_;
 };

@@ -691,7 +691,8 @@ class Loader {
                    fmt::format("{} spheres ({} x {} x {})", points, lattice.x, lattice.y, lattice.z));
     CrackSpheres crack = generate_crack_spheres(recipe);
     std::vector<SceneBuilder::SphereRun> runs;
-    for (CrackSpheres::Run& run : crack.runs) runs.push_back({std::move(run.spheres), std::move(run.bins)});
+    for (CrackSpheres::Run& run : crack.runs)
+      runs.push_back({.spheres = std::move(run.spheres), .material_index = std::move(run.bins), .neighbours_by_eight = true});
     builder_.add_spheres(std::move(runs), materials);
   }
 

@@ -1,0 +1,194 @@
+#include "scene/sphere_groups.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <glm/common.hpp>
+#include <glm/vec3.hpp>
+
+namespace frameless {
+namespace {
+
+constexpr uint32_t kNone = UINT32_MAX;
+constexpr unsigned kGroup = SphereGroups::kGroupSize;
+
+// Where a ray first meets a sphere within [tnear, tfar], or NaN (which no comparison holds for,
+// so `t <= tfar` is the hit's test even where tfar is +inf): Embree's own sphere test (the
+// perpendicular from the centre to the ray, then the half chord; front face first, else the
+// back face from inside), so grouped and Embree's spheres agree. (ox, oy, oz) is the centre less
+// the ray's origin, rd2 1 / |dir|^2. Branch-free, so that loops over it vectorise.
+[[gnu::always_inline]] inline float sphere_hit(float ox, float oy, float oz, float r2, float dx, float dy, float dz,
+                                               float rd2, float tnear, float tfar) {
+  const float proj = (ox * dx + oy * dy + oz * dz) * rd2;
+  const float px = ox - proj * dx, py = oy - proj * dy, pz = oz - proj * dz;
+  const float chord2 = (r2 - (px * px + py * py + pz * pz)) * rd2;
+  const float half_chord = std::sqrt(chord2 > 0.0f ? chord2 : 0.0f);
+  const float front = proj - half_chord, back = proj + half_chord;
+  const bool crosses = chord2 >= 0.0f;
+  const bool hit_front = crosses & (tnear <= front) & (front <= tfar);
+  const bool hit_back = crosses & (tnear <= back) & (back <= tfar);
+  return hit_front ? front : hit_back ? back : std::numeric_limits<float>::quiet_NaN();
+}
+
+// The spheres [first, last) against the N rays of a packet, a sphere at a time across the lanes
+// (Embree's RTCRayHitN stores each field's lanes contiguously, which is what vectorises). On a
+// hit a lane's tfar shortens and best is the sphere (the later of equals); a lane not valid
+// comes with tnear = +inf and never hits.
+template <unsigned N>
+[[gnu::always_inline]] inline void nearest_across_lanes(const float* org_x, const float* org_y, const float* org_z,
+                                                        const float* dir_x, const float* dir_y, const float* dir_z,
+                                                        const float* tnear, float* tfar, uint32_t* best,
+                                                        const glm::vec4* s, uint32_t first, uint32_t last) {
+  float rd2[N];
+  for (unsigned i = 0; i < N; ++i) rd2[i] = 1.0f / (dir_x[i] * dir_x[i] + dir_y[i] * dir_y[i] + dir_z[i] * dir_z[i]);
+  for (uint32_t j = first; j < last; ++j) {
+    const glm::vec4 c = s[j];
+    for (unsigned i = 0; i < N; ++i) {
+      const float t = sphere_hit(c.x - org_x[i], c.y - org_y[i], c.z - org_z[i], c.w * c.w, dir_x[i], dir_y[i],
+                                 dir_z[i], rd2[i], tnear[i], tfar[i]);
+      const bool hit = t <= tfar[i];
+      tfar[i] = hit ? t : tfar[i];
+      best[i] = hit ? j : best[i];
+    }
+  }
+}
+
+// One ray against the spheres [first, last): a full group's spheres all at once (that loop
+// vectorises), then the nearest; a partial group (a set's last) one by one. The same hits and
+// the same choice among equals as nearest_across_lanes.
+[[gnu::always_inline]] inline uint32_t nearest_for_one_ray(glm::vec3 o, glm::vec3 d, float tnear, float& tfar,
+                                                           const glm::vec4* s, uint32_t first, uint32_t last) {
+  const float rd2 = 1.0f / (d.x * d.x + d.y * d.y + d.z * d.z);
+  uint32_t best = kNone;
+  if (last - first == kGroup) {
+    float t[kGroup];
+    for (unsigned j = 0; j < kGroup; ++j) {
+      const glm::vec4 c = s[first + j];
+      t[j] = sphere_hit(c.x - o.x, c.y - o.y, c.z - o.z, c.w * c.w, d.x, d.y, d.z, rd2, tnear, tfar);
+    }
+    for (unsigned j = 0; j < kGroup; ++j)
+      if (t[j] <= tfar) tfar = t[j], best = first + j;
+    return best;
+  }
+  for (uint32_t j = first; j < last; ++j) {
+    const glm::vec4 c = s[j];
+    const float t = sphere_hit(c.x - o.x, c.y - o.y, c.z - o.z, c.w * c.w, d.x, d.y, d.z, rd2, tnear, tfar);
+    if (t <= tfar) tfar = t, best = j;
+  }
+  return best;
+}
+
+// The nearest sphere of primitive primID's group for each valid lane of an N-ray packet; kNone
+// where none is hit. tfar: the lanes' shortened distances.
+template <unsigned N>
+[[gnu::always_inline]] inline void nearest(const SphereGroups& self, unsigned primID, const int* valid, RTCRayN* ray,
+                                           float* tfar, uint32_t* best) {
+  const glm::vec4* s = self.spheres();
+  const uint32_t first = primID * kGroup;
+  const uint32_t last = uint32_t(std::min<size_t>(first + kGroup, self.count()));
+  // The group's two or three cache lines at once: a crack's spheres are 560 MB, so they miss.
+  __builtin_prefetch(s + first);
+  __builtin_prefetch(s + first + 4);
+  __builtin_prefetch(s + last - 1);
+  const float* ray_tnear = &RTCRayN_tnear(ray, N, 0);
+  const float* ray_tfar = &RTCRayN_tfar(ray, N, 0);
+  if constexpr (N == 1) {
+    const glm::vec3 o(RTCRayN_org_x(ray, 1, 0), RTCRayN_org_y(ray, 1, 0), RTCRayN_org_z(ray, 1, 0));
+    const glm::vec3 d(RTCRayN_dir_x(ray, 1, 0), RTCRayN_dir_y(ray, 1, 0), RTCRayN_dir_z(ray, 1, 0));
+    tfar[0] = ray_tfar[0];
+    best[0] = valid[0] ? nearest_for_one_ray(o, d, ray_tnear[0], tfar[0], s, first, last) : kNone;
+  } else {
+    float tnear[N];
+    for (unsigned i = 0; i < N; ++i) {
+      tnear[i] = valid[i] ? ray_tnear[i] : HUGE_VALF;
+      tfar[i] = ray_tfar[i];
+      best[i] = kNone;
+    }
+    nearest_across_lanes<N>(&RTCRayN_org_x(ray, N, 0), &RTCRayN_org_y(ray, N, 0), &RTCRayN_org_z(ray, N, 0),
+                            &RTCRayN_dir_x(ray, N, 0), &RTCRayN_dir_y(ray, N, 0), &RTCRayN_dir_z(ray, N, 0), tnear,
+                            tfar, best, s, first, last);
+  }
+}
+
+template <unsigned N>
+[[gnu::always_inline]] inline void intersect_packet(const RTCIntersectFunctionNArguments* args) {
+  const auto& self = *static_cast<const SphereGroups*>(args->geometryUserPtr);
+  RTCRayN* ray = RTCRayHitN_RayN(args->rayhit, N);
+  RTCHitN* hit = RTCRayHitN_HitN(args->rayhit, N);
+  float tfar[N];
+  uint32_t best[N];
+  nearest<N>(self, args->primID, args->valid, ray, tfar, best);
+  for (unsigned i = 0; i < N; ++i) {
+    if (best[i] == kNone) continue;
+    const glm::vec4& c = self.spheres()[best[i]];
+    RTCRayN_tfar(ray, N, i) = tfar[i];
+    RTCHitN_Ng_x(hit, N, i) = RTCRayN_org_x(ray, N, i) + tfar[i] * RTCRayN_dir_x(ray, N, i) - c.x;
+    RTCHitN_Ng_y(hit, N, i) = RTCRayN_org_y(ray, N, i) + tfar[i] * RTCRayN_dir_y(ray, N, i) - c.y;
+    RTCHitN_Ng_z(hit, N, i) = RTCRayN_org_z(ray, N, i) + tfar[i] * RTCRayN_dir_z(ray, N, i) - c.z;
+    RTCHitN_u(hit, N, i) = 0.0f;
+    RTCHitN_v(hit, N, i) = 0.0f;
+    RTCHitN_primID(hit, N, i) = best[i];
+    RTCHitN_geomID(hit, N, i) = args->geomID;
+    RTCHitN_instID(hit, N, i, 0) = args->context->instID[0];
+  }
+}
+
+template <unsigned N>
+[[gnu::always_inline]] inline void occluded_packet(const RTCOccludedFunctionNArguments* args) {
+  const auto& self = *static_cast<const SphereGroups*>(args->geometryUserPtr);
+  float tfar[N];
+  uint32_t best[N];
+  nearest<N>(self, args->primID, args->valid, args->ray, tfar, best);
+  for (unsigned i = 0; i < N; ++i)
+    if (best[i] != kNone) RTCRayN_tfar(args->ray, N, i) = -HUGE_VALF;
+}
+
+// Compiled for AVX2 as well as the baseline x86-64 (SSE2) the project builds for, the one the
+// processor runs chosen when the program starts; no FMA, so both give the same bits.
+[[gnu::target_clones("avx2", "default")]] void group_intersect(const RTCIntersectFunctionNArguments* args) {
+  switch (args->N) {
+    case 1: intersect_packet<1>(args); break;
+    case 4: intersect_packet<4>(args); break;
+    case 8: intersect_packet<8>(args); break;
+    case 16: intersect_packet<16>(args); break;
+  }
+}
+
+[[gnu::target_clones("avx2", "default")]] void group_occluded(const RTCOccludedFunctionNArguments* args) {
+  switch (args->N) {
+    case 1: occluded_packet<1>(args); break;
+    case 4: occluded_packet<4>(args); break;
+    case 8: occluded_packet<8>(args); break;
+    case 16: occluded_packet<16>(args); break;
+  }
+}
+
+void group_bounds(const RTCBoundsFunctionArguments* args) {
+  const auto& self = *static_cast<const SphereGroups*>(args->geometryUserPtr);
+  const size_t first = size_t(args->primID) * kGroup;
+  const size_t last = std::min(first + kGroup, self.count());
+  glm::vec4 lower(HUGE_VALF), upper(-HUGE_VALF);
+  for (size_t j = first; j < last; ++j) {
+    const glm::vec4& s = self.spheres()[j];
+    const glm::vec4 r(s.w, s.w, s.w, 0.0f);
+    lower = glm::min(lower, s - r);
+    upper = glm::max(upper, s + r);
+  }
+  *args->bounds_o = {lower.x, lower.y, lower.z, 0.0f, upper.x, upper.y, upper.z, 0.0f};
+}
+
+}  // namespace
+
+RTCGeometry SphereGroups::make_geometry(RTCDevice device) const {
+  RTCGeometry g = rtcNewGeometry(device, RTC_GEOMETRY_TYPE_USER);
+  rtcSetGeometryUserPrimitiveCount(g, unsigned(group_count()));
+  rtcSetGeometryUserData(g, const_cast<SphereGroups*>(this));
+  rtcSetGeometryBoundsFunction(g, group_bounds, nullptr);
+  rtcSetGeometryIntersectFunction(g, group_intersect);
+  rtcSetGeometryOccludedFunction(g, group_occluded);
+  rtcCommitGeometry(g);
+  return g;
+}
+
+}  // namespace frameless

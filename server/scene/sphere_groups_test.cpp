@@ -1,0 +1,229 @@
+#include "scene/sphere_groups.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <glm/geometric.hpp>
+#include <random>
+#include <vector>
+
+#include "embree/handles.h"
+#include "scene/crack_spheres.h"
+#include "scene/scene.h"
+
+namespace frameless {
+namespace {
+
+// 1003 spheres (the last group has three) in clusters, so that groups overlap and rays start
+// inside some of them.
+std::vector<glm::vec4> clustered_spheres() {
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<float> u(-1.0f, 1.0f);
+  std::vector<glm::vec4> s;
+  for (int i = 0; i < 1003; ++i) {
+    const glm::vec3 cluster = glm::vec3(float(i / 64 % 4), float(i / 256), 0.0f) - 1.5f;
+    s.emplace_back(cluster + 0.4f * glm::vec3(u(rng), u(rng), u(rng)), 0.02f + 0.05f * (u(rng) + 1.0f));
+  }
+  return s;
+}
+
+struct TestScene {
+  embree::Device device = embree::make_device();
+  embree::Scene scene{rtcNewScene(device.get())};
+  std::unique_ptr<SphereGroups> groups;
+};
+
+// The spheres as Embree's own points, or grouped.
+std::unique_ptr<TestScene> make_scene(const std::vector<glm::vec4>& spheres, bool grouped) {
+  auto t = std::make_unique<TestScene>();
+  embree::Geometry g;
+  if (grouped) {
+    t->groups = std::make_unique<SphereGroups>(spheres.data(), spheres.size());
+    g = embree::Geometry(t->groups->make_geometry(t->device.get()));
+  } else {
+    g = embree::Geometry(rtcNewGeometry(t->device.get(), RTC_GEOMETRY_TYPE_SPHERE_POINT));
+    rtcSetSharedGeometryBuffer(g.get(), RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT4, spheres.data(), 0,
+                               sizeof(glm::vec4), spheres.size());
+    rtcCommitGeometry(g.get());
+  }
+  rtcAttachGeometry(t->scene.get(), g.get());
+  rtcCommitScene(t->scene.get());
+  return t;
+}
+
+struct TestRay {
+  glm::vec3 origin, direction;
+  float tnear, tfar;
+};
+
+// Rays from outside toward the clusters, from inside spheres (their back faces), with tnear
+// past a first hit, and with a tfar that ends short; directions not unit length.
+std::vector<TestRay> test_rays(const std::vector<glm::vec4>& spheres) {
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<float> u(-1.0f, 1.0f);
+  std::vector<TestRay> rays;
+  for (int i = 0; i < 4000; ++i) {
+    TestRay r;
+    const glm::vec3 target = glm::vec3(1.6f * u(rng), 1.6f * u(rng), 0.5f * u(rng));
+    r.origin = i % 4 == 1 ? glm::vec3(spheres[size_t(i) % spheres.size()]) : glm::vec3(4.0f * u(rng), 4.0f * u(rng), 6.0f);
+    r.direction = (target - r.origin) * (0.5f + 0.5f * (u(rng) + 1.0f));
+    r.tnear = i % 4 == 2 ? 0.3f : 0.0f;
+    r.tfar = i % 4 == 3 ? 0.5f : HUGE_VALF;
+    rays.push_back(r);
+  }
+  return rays;
+}
+
+RTCRayHit one(const TestRay& r) {
+  RTCRayHit rh{};
+  rh.ray.org_x = r.origin.x, rh.ray.org_y = r.origin.y, rh.ray.org_z = r.origin.z;
+  rh.ray.dir_x = r.direction.x, rh.ray.dir_y = r.direction.y, rh.ray.dir_z = r.direction.z;
+  rh.ray.tnear = r.tnear, rh.ray.tfar = r.tfar, rh.ray.mask = ~0u;
+  rh.hit.geomID = rh.hit.primID = RTC_INVALID_GEOMETRY_ID;
+  return rh;
+}
+
+RTCRayHit intersect(const TestScene& s, const TestRay& r) {
+  RTCIntersectContext context;
+  rtcInitIntersectContext(&context);
+  RTCRayHit rh = one(r);
+  rtcIntersect1(s.scene.get(), &context, &rh);
+  return rh;
+}
+
+TEST(SphereGroups, HitTheSpheresEmbreesOwnPointsHit) {
+  const std::vector<glm::vec4> spheres = clustered_spheres();
+  const auto own = make_scene(spheres, false), grouped = make_scene(spheres, true);
+  ASSERT_EQ(grouped->groups->group_count(), 126u);
+  int hits = 0, back_faces = 0;
+  for (const TestRay& r : test_rays(spheres)) {
+    const RTCRayHit a = intersect(*own, r), b = intersect(*grouped, r);
+    ASSERT_EQ(a.hit.geomID == RTC_INVALID_GEOMETRY_ID, b.hit.geomID == RTC_INVALID_GEOMETRY_ID)
+        << "origin " << r.origin.x << " " << r.origin.y << " " << r.origin.z << " Embree's t " << a.ray.tfar
+        << ", grouped " << b.ray.tfar;
+    if (a.hit.geomID == RTC_INVALID_GEOMETRY_ID) continue;
+    ++hits;
+    // Embree divides by |dir|^2 with a reciprocal estimate: the last bits differ.
+    const float tolerance = 2e-5f * std::max(1.0f, a.ray.tfar);
+    ASSERT_NEAR(a.ray.tfar, b.ray.tfar, tolerance);
+    if (a.hit.primID != b.hit.primID) {
+      // Only where two spheres meet the ray at the same distance.
+      ASSERT_NEAR(a.ray.tfar, b.ray.tfar, tolerance) << "spheres " << a.hit.primID << " and " << b.hit.primID;
+      continue;
+    }
+    const glm::vec3 na = glm::normalize(glm::vec3(a.hit.Ng_x, a.hit.Ng_y, a.hit.Ng_z));
+    const glm::vec3 nb = glm::normalize(glm::vec3(b.hit.Ng_x, b.hit.Ng_y, b.hit.Ng_z));
+    EXPECT_GT(glm::dot(na, nb), 0.9999f) << "sphere " << a.hit.primID;
+    back_faces += glm::dot(nb, r.direction) > 0.0f;
+  }
+  EXPECT_GT(hits, 1500) << "the rays must meet the clusters";
+  EXPECT_GT(back_faces, 200) << "rays from inside must meet back faces";
+}
+
+TEST(SphereGroups, PacketsOfAnyWidthAnswerAsEachRayAlone) {
+  // Embree hands a group 1, 4, 8 or 16 rays; across the lanes and one ray at a time are two
+  // kernels, which must give the same bits. Lanes left out stay as they were.
+  const std::vector<glm::vec4> spheres = clustered_spheres();
+  const auto grouped = make_scene(spheres, true);
+  const std::vector<TestRay> rays = test_rays(spheres);
+  std::mt19937 rng(3);
+  int compared = 0;
+  for (size_t begin = 0; begin + 16 <= rays.size(); begin += 16) {
+    alignas(64) int valid[16];
+    for (int& v : valid) v = rng() % 4 == 0 ? 0 : -1;
+    RTCIntersectContext context;
+    rtcInitIntersectContext(&context);
+    context.flags = begin % 32 == 0 ? RTC_INTERSECT_CONTEXT_FLAG_COHERENT : RTC_INTERSECT_CONTEXT_FLAG_INCOHERENT;
+    RTCRayHit16 p16{};
+    RTCRayHit8 p8{};
+    RTCRayHit4 p4{};
+    RTCRay16 o16{};
+    for (int i = 0; i < 16; ++i) {
+      const RTCRayHit r = one(rays[begin + size_t(i)]);
+      auto fill = [&](auto& p, int lane) {
+        p.ray.org_x[lane] = r.ray.org_x, p.ray.org_y[lane] = r.ray.org_y, p.ray.org_z[lane] = r.ray.org_z;
+        p.ray.dir_x[lane] = r.ray.dir_x, p.ray.dir_y[lane] = r.ray.dir_y, p.ray.dir_z[lane] = r.ray.dir_z;
+        p.ray.tnear[lane] = r.ray.tnear, p.ray.tfar[lane] = r.ray.tfar, p.ray.mask[lane] = ~0u;
+        p.hit.geomID[lane] = RTC_INVALID_GEOMETRY_ID;
+      };
+      fill(p16, i);
+      if (i < 8) fill(p8, i);
+      if (i < 4) fill(p4, i);
+      o16.org_x[i] = r.ray.org_x, o16.org_y[i] = r.ray.org_y, o16.org_z[i] = r.ray.org_z;
+      o16.dir_x[i] = r.ray.dir_x, o16.dir_y[i] = r.ray.dir_y, o16.dir_z[i] = r.ray.dir_z;
+      o16.tnear[i] = r.ray.tnear, o16.tfar[i] = r.ray.tfar, o16.mask[i] = ~0u;
+    }
+    rtcIntersect16(valid, grouped->scene.get(), &context, &p16);
+    rtcIntersect8(valid, grouped->scene.get(), &context, &p8);
+    rtcIntersect4(valid, grouped->scene.get(), &context, &p4);
+    rtcOccluded16(valid, grouped->scene.get(), &context, &o16);
+    for (int i = 0; i < 16; ++i) {
+      const TestRay& r = rays[begin + size_t(i)];
+      if (!valid[i]) {
+        EXPECT_EQ(p16.hit.geomID[i], RTC_INVALID_GEOMETRY_ID) << "a lane left out was written";
+        EXPECT_EQ(p16.ray.tfar[i], r.tfar);
+        EXPECT_EQ(o16.tfar[i], r.tfar);
+        continue;
+      }
+      const RTCRayHit alone = intersect(*grouped, r);
+      EXPECT_EQ(p16.hit.geomID[i], alone.hit.geomID) << "lane " << i;
+      if (alone.hit.geomID != RTC_INVALID_GEOMETRY_ID) {
+        EXPECT_EQ(p16.hit.primID[i], alone.hit.primID) << "lane " << i;
+      }
+      EXPECT_EQ(p16.ray.tfar[i], alone.ray.tfar) << "lane " << i;
+      EXPECT_EQ(p16.hit.Ng_x[i], alone.hit.Ng_x) << "lane " << i;
+      if (i < 8) {
+        EXPECT_EQ(p8.ray.tfar[i], alone.ray.tfar) << "packet of 8, lane " << i;
+      }
+      if (i < 4) {
+        EXPECT_EQ(p4.ray.tfar[i], alone.ray.tfar) << "packet of 4, lane " << i;
+      }
+      EXPECT_EQ(o16.tfar[i] < 0.0f, alone.hit.geomID != RTC_INVALID_GEOMETRY_ID) << "occlusion of lane " << i;
+      ++compared;
+    }
+  }
+  EXPECT_GT(compared, 2500);
+}
+
+TEST(SphereGroups, ACrackTracedInGroupsLooksAsWithEmbreesSpheres) {
+  // The scene's side: primID is the sphere (its material), the normal is the sphere's.
+  CrackRecipe recipe;
+  recipe.count = 30000;
+  recipe.bins = 4;
+  auto build = [&](bool grouped) {
+    SceneBuilder builder;
+    for (int m = 0; m < 4; ++m) builder.scene().materials.push_back(shading::Diffuse{.color = glm::vec3(0.25f * float(m))});
+    CrackSpheres crack = generate_crack_spheres(recipe);
+    std::vector<SceneBuilder::SphereRun> runs;
+    for (CrackSpheres::Run& run : crack.runs)
+      runs.push_back({.spheres = std::move(run.spheres), .material_index = std::move(run.bins), .neighbours_by_eight = grouped});
+    builder.add_spheres(std::move(runs), {0, 1, 2, 3});
+    return builder.finish();
+  };
+  const Scene own = build(false), grouped = build(true);
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<float> u(-1.0f, 1.0f);
+  int hits = 0, misses = 0, materials_seen = 0;
+  std::vector<bool> seen(4, false);
+  for (int i = 0; i < 3000; ++i) {
+    const Ray ray{glm::vec3(3.0f, 2.0f, 2.5f), glm::normalize(glm::vec3(1.3f * u(rng), 1.3f * u(rng), 1.3f * u(rng)) -
+                                                                glm::vec3(3.0f, 2.0f, 2.5f))};
+    SurfaceHit a, b;
+    const bool ha = own.intersect(ray, 0.0f, HUGE_VALF, a), hb = grouped.intersect(ray, 0.0f, HUGE_VALF, b);
+    ASSERT_EQ(ha, hb) << "ray " << i;
+    misses += !ha;
+    if (!ha) continue;
+    ++hits;
+    ASSERT_NEAR(a.t, b.t, 2e-5f * a.t) << "ray " << i;
+    if (glm::dot(a.geometric_normal, b.geometric_normal) < 0.9999f) continue;  // two spheres at one distance
+    EXPECT_EQ(a.material, b.material) << "ray " << i;
+    EXPECT_EQ(a.object, b.object);
+    if (!seen[a.material]) seen[a.material] = true, ++materials_seen;
+  }
+  EXPECT_GT(hits, 1000);
+  EXPECT_GT(misses, 100) << "rays past the block's edges must miss it in both";
+  EXPECT_GE(materials_seen, 2) << "the test must see the bins' materials";
+}
+
+}  // namespace
+}  // namespace frameless
