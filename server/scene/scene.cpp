@@ -235,7 +235,8 @@ Scene SceneBuilder::finish() {
   {
     // Embree's compact layout built 35 million of its own spheres in 6.0 s instead of 6.4, and
     // traced them as fast; below this size neither is measurable. (A crack's 4.4 million groups
-    // trace 5-10% faster without it.)
+    // stay below it: two runs with the flag read 18.8 and 18.1 frames/s full shading, without it
+    // 21.1 and 18.8.)
     if (bvh_primitives_ >= kCompactFrom) rtcSetSceneFlags(scene_.rtc_scene_.get(), RTC_SCENE_FLAG_COMPACT);
     progress::Task task(fmt::format("BVH of {} primitives", scene_.primitive_count_), 1000, "");
     rtcSetSceneProgressMonitorFunction(scene_.rtc_scene_.get(), report_build, &task);

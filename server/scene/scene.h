@@ -199,8 +199,9 @@ class SceneBuilder {
     std::vector<glm::vec4> spheres;
     std::vector<uint8_t> material_index;
     // Every eight spheres from the first are neighbours in space (the crack's blocks): Embree
-    // builds its BVH over the eights (SphereGroups), in a quarter of the time its own spheres
-    // take, and traces them as fast. Spheres in any other order stay Embree's own.
+    // builds its BVH over the eights (SphereGroups), in a third of the time its own spheres
+    // take, and traces them faster. Spheres in any other order (a file's, a random set's) stay
+    // Embree's own: eights of strangers would make boxes as big as the set.
     bool neighbours_by_eight = false;
   };
   uint32_t add_spheres(std::vector<SphereRun> runs, const std::vector<uint32_t>& materials);

@@ -7,6 +7,8 @@
 #include <glm/common.hpp>
 #include <glm/vec3.hpp>
 
+#include "util/check.h"
+
 namespace frameless {
 namespace {
 
@@ -179,6 +181,11 @@ void group_bounds(const RTCBoundsFunctionArguments* args) {
 }
 
 }  // namespace
+
+SphereGroups::SphereGroups(const glm::vec4* spheres, size_t count) : spheres_(spheres), count_(count) {
+  // primID is a sphere's index, 32 bits (a scene file's sphere set holds at most 100 million).
+  FRAMELESS_CHECK(count > 0 && count < (size_t(1) << 32) - kGroupSize);
+}
 
 RTCGeometry SphereGroups::make_geometry(RTCDevice device) const {
   RTCGeometry g = rtcNewGeometry(device, RTC_GEOMETRY_TYPE_USER);

@@ -1,11 +1,11 @@
 #pragma once
-// Large sets of spheres as an Embree user geometry whose primitive is a group of consecutive
-// spheres (kGroupSize of them) rather than one sphere: Embree's own points go through its hair
-// builder (oriented boxes, no Morton variant), which takes 5-7 s for a crack's 35 million; a
-// group of neighbours (the crack stores them in brick order) is one box to the builder, so it
-// sorts an eighth as many boxes, and the rays test a group's spheres together, across the rays
-// of a packet (the packet is stored lane by lane, which is what vectorises).
-// The hit is the sphere's own: primID is the sphere's index in the set, Ng points out of it.
+// Spheres as an Embree user geometry whose primitive is a group of eight consecutive spheres
+// rather than one: for sets whose every eight are neighbours in space (the crack stores each
+// brick by 2x2x2 blocks). Embree's own spheres go through its hair builder (oriented boxes, no
+// Morton variant), 5-7.6 s for a crack's 35 million; their 4.4 million groups build in 1.1-2.7 s,
+// and a packet's rays test a group's spheres together, across the lanes (Embree stores a packet
+// field by field, which is what vectorises), one ray all eight at once.
+// A hit is the sphere's own: primID is the sphere's index in the set, Ng points out of it.
 
 #include <embree3/rtcore.h>
 
@@ -19,7 +19,7 @@ class SphereGroups {
   static constexpr unsigned kGroupSize = 8;
 
   // The spheres (centre, radius) are read in place; they must outlive the geometry.
-  SphereGroups(const glm::vec4* spheres, size_t count) : spheres_(spheres), count_(count) {}
+  SphereGroups(const glm::vec4* spheres, size_t count);
 
   // A committed user geometry over the groups, its user data this object.
   RTCGeometry make_geometry(RTCDevice device) const;
