@@ -8,7 +8,7 @@
 #include <thread>
 #include <vector>
 
-#include "embree/single_ray.h"
+#include "embree/ray_fields.h"
 #include "engine/engine.h"
 
 namespace frameless::bench {
@@ -42,11 +42,7 @@ double raw_primary_rays_per_s(const Scene& scene, int width, int height, int thr
           for (int k = 0; k < 8; ++k) {
             Ray r = camera.ray(float(x0 + std::min(k, count - 1)) + 0.5f, float(y) + 0.5f);
             valid[k] = k < count ? -1 : 0;
-            rh.ray.org_x[k] = r.origin.x, rh.ray.org_y[k] = r.origin.y, rh.ray.org_z[k] = r.origin.z;
-            rh.ray.dir_x[k] = r.direction.x, rh.ray.dir_y[k] = r.direction.y, rh.ray.dir_z[k] = r.direction.z;
-            rh.ray.tnear[k] = 0.0f, rh.ray.tfar[k] = HUGE_VALF, rh.ray.time[k] = 0.0f;
-            rh.ray.mask[k] = ~0u, rh.ray.id[k] = 0, rh.ray.flags[k] = 0;
-            rh.hit.geomID[k] = RTC_INVALID_GEOMETRY_ID;
+            embree::set_hit_lane(rh, k, r.origin, r.direction, 0.0f, HUGE_VALF);
           }
           rtcIntersect8(valid, scene.rtc(), &context, &rh);
           for (int k = 0; k < count; ++k) local_hits += rh.hit.geomID[k] != RTC_INVALID_GEOMETRY_ID;

@@ -4,6 +4,7 @@
 
 #include <glm/geometric.hpp>
 
+#include "embree/ray_fields.h"
 #include "util/check.h"
 
 namespace frameless {
@@ -16,20 +17,7 @@ void PacketTracer::trace(const Ray* rays, int count, Shading shading, PrimarySam
   for (int i = 0; i < kPacketSize; ++i) {
     const Ray& r = rays[i < count ? i : 0];
     valid[i] = i < count ? -1 : 0;
-    packet.ray.org_x[i] = r.origin.x;
-    packet.ray.org_y[i] = r.origin.y;
-    packet.ray.org_z[i] = r.origin.z;
-    packet.ray.dir_x[i] = r.direction.x;
-    packet.ray.dir_y[i] = r.direction.y;
-    packet.ray.dir_z[i] = r.direction.z;
-    packet.ray.tnear[i] = 0.0f;
-    packet.ray.tfar[i] = HUGE_VALF;
-    packet.ray.time[i] = 0.0f;
-    packet.ray.mask[i] = ~0u;
-    packet.ray.id[i] = unsigned(i);
-    packet.ray.flags[i] = 0;
-    packet.hit.geomID[i] = RTC_INVALID_GEOMETRY_ID;
-    packet.hit.instID[0][i] = RTC_INVALID_GEOMETRY_ID;
+    embree::set_hit_lane(packet, i, r.origin, r.direction, 0.0f, HUGE_VALF);
   }
   TraceContext coherent(&context.state);
   coherent.rtc.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;

@@ -7,6 +7,7 @@
 #include <glm/geometric.hpp>
 #include <numbers>
 
+#include "embree/ray_fields.h"
 #include "util/check.h"
 #include "util/orthonormal_basis.h"
 
@@ -70,14 +71,7 @@ void ShadowTester::hard_visibility(const glm::vec3* points, const glm::vec3* nor
       s[i] = r.decided;
       continue;
     }
-    packet.org_x[i] = r.origin.x, packet.org_y[i] = r.origin.y, packet.org_z[i] = r.origin.z;
-    packet.dir_x[i] = r.to_light.x, packet.dir_y[i] = r.to_light.y, packet.dir_z[i] = r.to_light.z;
-    packet.tnear[i] = 0.0f;
-    packet.tfar[i] = r.distance * (1.0f - 1e-5f);
-    packet.time[i] = 0.0f;
-    packet.mask[i] = ~0u;
-    packet.id[i] = unsigned(i);
-    packet.flags[i] = 0;
+    embree::set_lane(packet, i, r.origin, r.to_light, 0.0f, r.distance * (1.0f - 1e-5f));
     valid[i] = -1;
     any = true;
   }

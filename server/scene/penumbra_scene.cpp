@@ -8,7 +8,7 @@
 #include <numbers>
 #include <optional>
 
-#include "embree/single_ray.h"
+#include "embree/ray_fields.h"
 #include "util/orthonormal_basis.h"
 
 namespace frameless {

@@ -8,7 +8,7 @@
 #include <glm/geometric.hpp>
 #include <numbers>
 
-#include "embree/single_ray.h"
+#include "embree/ray_fields.h"
 #include "scene/bezier_patch.h"
 #include "scene/isosurface.h"
 #include "scene/sphere_groups.h"

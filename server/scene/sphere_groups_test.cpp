@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "embree/handles.h"
+#include "embree/ray_fields.h"
 #include "scene/crack_spheres.h"
 #include "scene/scene.h"
 
@@ -74,19 +75,10 @@ std::vector<TestRay> test_rays(const std::vector<glm::vec4>& spheres) {
   return rays;
 }
 
-RTCRayHit one(const TestRay& r) {
-  RTCRayHit rh{};
-  rh.ray.org_x = r.origin.x, rh.ray.org_y = r.origin.y, rh.ray.org_z = r.origin.z;
-  rh.ray.dir_x = r.direction.x, rh.ray.dir_y = r.direction.y, rh.ray.dir_z = r.direction.z;
-  rh.ray.tnear = r.tnear, rh.ray.tfar = r.tfar, rh.ray.mask = ~0u;
-  rh.hit.geomID = rh.hit.primID = RTC_INVALID_GEOMETRY_ID;
-  return rh;
-}
-
 RTCRayHit intersect(const TestScene& s, const TestRay& r) {
   RTCIntersectContext context;
   rtcInitIntersectContext(&context);
-  RTCRayHit rh = one(r);
+  RTCRayHit rh = embree::single_ray_hit(r.origin, r.direction, r.tnear, r.tfar);
   rtcIntersect1(s.scene.get(), &context, &rh);
   return rh;
 }
@@ -134,24 +126,16 @@ TEST(SphereGroups, PacketsOfAnyWidthAnswerAsEachRayAlone) {
     RTCIntersectContext context;
     rtcInitIntersectContext(&context);
     context.flags = begin % 32 == 0 ? RTC_INTERSECT_CONTEXT_FLAG_COHERENT : RTC_INTERSECT_CONTEXT_FLAG_INCOHERENT;
-    RTCRayHit16 p16{};
-    RTCRayHit8 p8{};
-    RTCRayHit4 p4{};
-    RTCRay16 o16{};
+    RTCRayHit16 p16;
+    RTCRayHit8 p8;
+    RTCRayHit4 p4;
+    RTCRay16 o16;
     for (int i = 0; i < 16; ++i) {
-      const RTCRayHit r = one(rays[begin + size_t(i)]);
-      auto fill = [&](auto& p, int lane) {
-        p.ray.org_x[lane] = r.ray.org_x, p.ray.org_y[lane] = r.ray.org_y, p.ray.org_z[lane] = r.ray.org_z;
-        p.ray.dir_x[lane] = r.ray.dir_x, p.ray.dir_y[lane] = r.ray.dir_y, p.ray.dir_z[lane] = r.ray.dir_z;
-        p.ray.tnear[lane] = r.ray.tnear, p.ray.tfar[lane] = r.ray.tfar, p.ray.mask[lane] = ~0u;
-        p.hit.geomID[lane] = RTC_INVALID_GEOMETRY_ID;
-      };
-      fill(p16, i);
-      if (i < 8) fill(p8, i);
-      if (i < 4) fill(p4, i);
-      o16.org_x[i] = r.ray.org_x, o16.org_y[i] = r.ray.org_y, o16.org_z[i] = r.ray.org_z;
-      o16.dir_x[i] = r.ray.dir_x, o16.dir_y[i] = r.ray.dir_y, o16.dir_z[i] = r.ray.dir_z;
-      o16.tnear[i] = r.ray.tnear, o16.tfar[i] = r.ray.tfar, o16.mask[i] = ~0u;
+      const TestRay& r = rays[begin + size_t(i)];
+      embree::set_hit_lane(p16, i, r.origin, r.direction, r.tnear, r.tfar);
+      if (i < 8) embree::set_hit_lane(p8, i, r.origin, r.direction, r.tnear, r.tfar);
+      if (i < 4) embree::set_hit_lane(p4, i, r.origin, r.direction, r.tnear, r.tfar);
+      embree::set_lane(o16, i, r.origin, r.direction, r.tnear, r.tfar);
     }
     rtcIntersect16(valid, grouped->scene.get(), &context, &p16);
     rtcIntersect8(valid, grouped->scene.get(), &context, &p8);
@@ -167,11 +151,12 @@ TEST(SphereGroups, PacketsOfAnyWidthAnswerAsEachRayAlone) {
       }
       const RTCRayHit alone = intersect(*grouped, r);
       EXPECT_EQ(p16.hit.geomID[i], alone.hit.geomID) << "lane " << i;
+      EXPECT_EQ(p16.ray.tfar[i], alone.ray.tfar) << "lane " << i;
       if (alone.hit.geomID != RTC_INVALID_GEOMETRY_ID) {
         EXPECT_EQ(p16.hit.primID[i], alone.hit.primID) << "lane " << i;
+        EXPECT_EQ(p16.hit.Ng_x[i], alone.hit.Ng_x) << "lane " << i;
+        EXPECT_EQ(p16.hit.Ng_z[i], alone.hit.Ng_z) << "lane " << i;
       }
-      EXPECT_EQ(p16.ray.tfar[i], alone.ray.tfar) << "lane " << i;
-      EXPECT_EQ(p16.hit.Ng_x[i], alone.hit.Ng_x) << "lane " << i;
       if (i < 8) {
         EXPECT_EQ(p8.ray.tfar[i], alone.ray.tfar) << "packet of 8, lane " << i;
       }
