@@ -57,6 +57,7 @@ add_library(frameless_core STATIC
   engine/scheduler.cpp
   engine/reprojection.cpp
   engine/frameless_scheduler.cpp
+  engine/warp_pacer.cpp
   engine/sample_priority.cpp
   engine/sync_scheduler.cpp
   engine/view.cpp
@@ -138,6 +139,7 @@ add_executable(frameless_tests
   engine/engine_test.cpp
   engine/camera_mailbox_test.cpp
   engine/reprojection_test.cpp
+  engine/warp_pacer_test.cpp
   engine/sample_priority_test.cpp
   engine/render_slots_test.cpp
   cluster/wire_test.cpp

@@ -90,30 +90,13 @@ void FramelessScheduler::reproject_if_first(uint64_t camera_version, int thread)
   if (reprojected_version_.load(std::memory_order_relaxed) >= camera_version) return;
   std::unique_lock lock(warp_mutex_, std::try_to_lock);
   if (!lock.owns_lock()) return;
-  // Warps take at most a quarter of one thread's time, and pause while even the fastest of the
-  // last three took longer than kSlowWarp: then a warp (and the whole-image delta it makes)
-  // cannot keep up with a camera moving at the display rate, and the motion benchmark measured
-  // it worse than tracing alone (1280x720: RMS 12.6-13.9 against 12.1-12.4 without). A paused
-  // View tries one warp after 1 s, then 2, 4, ... 64 s while they stay slow: three warps slowed
-  // by a spike of load on the machine (other processes, a CI run) no longer end warping for good.
-  const auto now = std::chrono::steady_clock::now();
-  const auto slow = [&] {
-    return warps_ >= 3 && std::min({recent_warps_[0], recent_warps_[1], recent_warps_[2]}) > kSlowWarp;
-  };
-  if (slow() && now < retry_warp_at_) return;
-  if (now - last_warp_end_ < 3 * recent_warps_[(warps_ + 2) % 3]) return;
+  const auto start = std::chrono::steady_clock::now();
+  if (!warp_pacer_.may_warp(start)) return;
   uint64_t seen = reprojected_version_.load(std::memory_order_relaxed);
   if (seen >= camera_version || !reprojected_version_.compare_exchange_strong(seen, camera_version)) return;
   const Worker& w = workers_[size_t(thread)];
   uint64_t written = reprojector_.warp(points_, target_.framebuffer, *w.camera, uint32_t(camera_version));
-  last_warp_end_ = std::chrono::steady_clock::now();
-  recent_warps_[warps_++ % 3] = last_warp_end_ - now;
-  if (slow()) {
-    retry_warp_at_ = last_warp_end_ + retry_wait_;
-    retry_wait_ = std::min<std::chrono::steady_clock::duration>(2 * retry_wait_, kLastWarpRetry);
-  } else {
-    retry_wait_ = kFirstWarpRetry;
-  }
+  warp_pacer_.warped(start, std::chrono::steady_clock::now());
   const uint32_t sequence = w.camera_state.sequence;
   for (uint32_t c = 0; c < target_.framebuffer.chunk_count(); ++c) target_.framebuffer.publish_chunk(c, sequence, sequence);
   counters(thread).reprojected.fetch_add(written, std::memory_order_relaxed);

@@ -15,6 +15,7 @@
 
 #include "engine/reprojection.h"
 #include "engine/sample_priority.h"
+#include "engine/warp_pacer.h"
 #include "engine/scheduler.h"
 #include "util/splitmix64.h"
 
@@ -116,15 +117,7 @@ class FramelessScheduler final : public Scheduler {
   // Serializes warps (the Reprojector's scratch is one): a thread that finds a warp running
   // goes on tracing, and a later quantum catches up to the newest camera.
   std::mutex warp_mutex_;
-  // Guarded by warp_mutex_: when the last warp ended and what it and the two before it took.
-  std::chrono::steady_clock::time_point last_warp_end_{};
-  std::chrono::steady_clock::duration recent_warps_[3]{};
-  uint32_t warps_ = 0;
-  // While warps are too slow: when the next one may be tried, and the wait after it.
-  std::chrono::steady_clock::time_point retry_warp_at_{};
-  std::chrono::steady_clock::duration retry_wait_{kFirstWarpRetry};
-  static constexpr std::chrono::milliseconds kSlowWarp{12};
-  static constexpr std::chrono::seconds kFirstWarpRetry{1}, kLastWarpRetry{64};
+  WarpPacer warp_pacer_;  // guarded by warp_mutex_
 };
 
 }  // namespace frameless::engine
