@@ -29,6 +29,7 @@ add_library(frameless_core STATIC
   scene/mesh_generators.cpp
   scene/sphere_set.cpp
   scene/sphere_groups.cpp
+  scene/sphere_order.cpp
   scene/crack_spheres.cpp
   scene/scene_budget.cpp
   scene/dynamic_objects.cpp
@@ -148,6 +149,7 @@ add_executable(frameless_tests
   scene/isosurface_test.cpp
   scene/crack_spheres_test.cpp
   scene/sphere_groups_test.cpp
+  scene/sphere_order_test.cpp
   net/protocol_vectors_test.cpp
   net/delta_stream_test.cpp
   net/session_test.cpp

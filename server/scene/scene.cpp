@@ -88,7 +88,7 @@ uint32_t SceneBuilder::add_spheres(std::vector<SphereRun> runs, const std::vecto
     const size_t count = spheres.size();
     const glm::vec4* points = scene_.sphere_buffers_.emplace_back(std::move(spheres)).data();
     embree::Geometry geometry;
-    if (run.neighbours_by_eight) {
+    if (run.neighbours_by_eight && SphereGroups::fill_of_boxes(points, count) >= SphereGroups::kLeastFill) {
       const SphereGroups& groups = *scene_.grouped_spheres_.emplace_back(std::make_unique<SphereGroups>(points, count));
       geometry = embree::Geometry(groups.make_geometry(scene_.device_.get()));
       bvh_primitives_ += groups.group_count();

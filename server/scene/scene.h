@@ -198,10 +198,10 @@ class SceneBuilder {
   struct SphereRun {
     std::vector<glm::vec4> spheres;
     std::vector<uint8_t> material_index;
-    // Every eight spheres from the first are neighbours in space (the crack's blocks): Embree
+    // Every eight spheres from the first are neighbours in space (the crack's blocks, a set on
+    // a Morton curve): where they also fill their boxes (SphereGroups::kLeastFill), Embree
     // builds its BVH over the eights (SphereGroups), in a third of the time its own spheres
-    // take, and traces them faster. Spheres in any other order (a file's, a random set's) stay
-    // Embree's own: eights of strangers would make boxes as big as the set.
+    // take, and traces them faster. Other spheres stay Embree's own, each in its own box.
     bool neighbours_by_eight = false;
   };
   uint32_t add_spheres(std::vector<SphereRun> runs, const std::vector<uint32_t>& materials);

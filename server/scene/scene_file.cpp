@@ -16,6 +16,7 @@
 #include "scene/crack_spheres.h"
 #include "scene/isosurface.h"
 #include "scene/scalar_volume.h"
+#include "scene/sphere_order.h"
 #include "scene/sphere_set.h"
 #include "scene/scene_budget.h"
 #include "util/input_file.h"
@@ -441,7 +442,11 @@ class Loader {
                        fmt::format("{} spheres", recipe.count));
         spheres = generate_sphere_set(recipe);
       }
-      builder_.add_spheres(std::move(spheres), material);
+      // One material: the order is free, so the set is traced as groups of eight neighbours.
+      sort_along_morton_curve(spheres);
+      std::vector<SceneBuilder::SphereRun> runs;
+      runs.push_back({.spheres = std::move(spheres), .material_index = {}, .neighbours_by_eight = true});
+      builder_.add_spheres(std::move(runs), {material});
     }
   }
 

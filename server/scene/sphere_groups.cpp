@@ -187,6 +187,22 @@ SphereGroups::SphereGroups(const glm::vec4* spheres, size_t count) : spheres_(sp
   FRAMELESS_CHECK(count > 0 && count < (size_t(1) << 32) - kGroupSize);
 }
 
+float SphereGroups::fill_of_boxes(const glm::vec4* spheres, size_t count) {
+  double spheres_volume = 0.0, boxes_volume = 0.0;
+  for (size_t first = 0; first < count; first += kGroupSize) {
+    glm::vec3 lower(HUGE_VALF), upper(-HUGE_VALF);
+    for (size_t j = first; j < std::min(first + kGroupSize, count); ++j) {
+      const glm::vec4& s = spheres[j];
+      lower = glm::min(lower, glm::vec3(s) - s.w);
+      upper = glm::max(upper, glm::vec3(s) + s.w);
+      spheres_volume += double(s.w) * double(s.w) * double(s.w);
+    }
+    const glm::vec3 side = upper - lower;
+    boxes_volume += double(side.x) * double(side.y) * double(side.z);
+  }
+  return boxes_volume > 0.0 ? float(4.0 / 3.0 * 3.14159265358979 * spheres_volume / boxes_volume) : 0.0f;
+}
+
 RTCGeometry SphereGroups::make_geometry(RTCDevice device) const {
   RTCGeometry g = rtcNewGeometry(device, RTC_GEOMETRY_TYPE_USER);
   rtcSetGeometryUserPrimitiveCount(g, unsigned(group_count()));

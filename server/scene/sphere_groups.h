@@ -18,6 +18,14 @@ class SphereGroups {
  public:
   static constexpr unsigned kGroupSize = 8;
 
+  // Groups pay where their spheres fill their boxes: a ray that enters a group's box then meets
+  // one of them. The crack's blocks fill a third of theirs (spheres of 0.45 of the spacing); a
+  // million spheres of radius 0.004-0.012 strewn in a cube of 3 fill 0.025, and there Embree's
+  // own spheres, each in its own box, trace 1.35x faster.
+  static constexpr float kLeastFill = 0.2f;
+  // The spheres' volume over their groups' boxes' (overlaps counted twice): whether to group.
+  static float fill_of_boxes(const glm::vec4* spheres, size_t count);
+
   // The spheres (centre, radius) are read in place; they must outlive the geometry.
   SphereGroups(const glm::vec4* spheres, size_t count);
 

@@ -170,6 +170,25 @@ TEST(SphereGroups, PacketsOfAnyWidthAnswerAsEachRayAlone) {
   EXPECT_GT(compared, 2500);
 }
 
+TEST(SphereGroups, HowMuchOfTheirBoxesTheSpheresFill) {
+  // Eight unit spheres touching in a 2x2x2 block: a box of side 4 around them.
+  std::vector<glm::vec4> block;
+  for (int i = 0; i < 8; ++i) block.emplace_back(float(i & 1) * 2.0f, float(i >> 1 & 1) * 2.0f, float(i >> 2) * 2.0f, 1.0f);
+  EXPECT_NEAR(SphereGroups::fill_of_boxes(block.data(), block.size()), 8.0 * 4.18879 / 64.0, 1e-4);
+  // The same spread ten times apart: a box of side 22.
+  for (glm::vec4& s : block) s = glm::vec4(glm::vec3(s) * 10.0f, 1.0f);
+  EXPECT_NEAR(SphereGroups::fill_of_boxes(block.data(), block.size()), 8.0 * 4.18879 / (22.0 * 22.0 * 22.0), 1e-6);
+  EXPECT_LT(SphereGroups::fill_of_boxes(block.data(), block.size()), SphereGroups::kLeastFill);
+  // A group of one (a set's last) is the sphere in its cube.
+  EXPECT_NEAR(SphereGroups::fill_of_boxes(block.data(), 1), 4.18879 / 8.0, 1e-5);
+  // The crack's blocks fill their boxes enough to be grouped.
+  CrackRecipe recipe;
+  recipe.count = 20000;
+  const CrackSpheres crack = generate_crack_spheres(recipe);
+  EXPECT_GT(SphereGroups::fill_of_boxes(crack.runs[0].spheres.data(), crack.runs[0].spheres.size()),
+            SphereGroups::kLeastFill);
+}
+
 TEST(SphereGroups, ACrackTracedInGroupsLooksAsWithEmbreesSpheres) {
   // The scene's side: primID is the sphere (its material), the normal is the sphere's.
   CrackRecipe recipe;
