@@ -146,9 +146,7 @@ template <unsigned N>
     if (best[i] != kNone) RTCRayN_tfar(args->ray, N, i) = -HUGE_VALF;
 }
 
-// Compiled for AVX2 as well as the baseline x86-64 (SSE2) the project builds for, the one the
-// processor runs chosen when the program starts; no FMA, so both give the same bits.
-[[gnu::target_clones("avx2", "default")]] void group_intersect(const RTCIntersectFunctionNArguments* args) {
+[[gnu::always_inline]] inline void group_intersect(const RTCIntersectFunctionNArguments* args) {
   switch (args->N) {
     case 1: intersect_packet<1>(args); break;
     case 4: intersect_packet<4>(args); break;
@@ -157,7 +155,7 @@ template <unsigned N>
   }
 }
 
-[[gnu::target_clones("avx2", "default")]] void group_occluded(const RTCOccludedFunctionNArguments* args) {
+[[gnu::always_inline]] inline void group_occluded(const RTCOccludedFunctionNArguments* args) {
   switch (args->N) {
     case 1: occluded_packet<1>(args); break;
     case 4: occluded_packet<4>(args); break;
@@ -165,6 +163,15 @@ template <unsigned N>
     case 16: occluded_packet<16>(args); break;
   }
 }
+
+// The callbacks compiled twice, for AVX2 and for the baseline x86-64 (SSE2) the project builds
+// for; make_geometry picks one. Chosen by hand, not by target_clones: its ifunc resolvers run
+// before the thread sanitizer's runtime starts, which crashes the instrumented build. No FMA in
+// either, so both give the same bits.
+[[gnu::target("avx2")]] void group_intersect_avx2(const RTCIntersectFunctionNArguments* args) { group_intersect(args); }
+[[gnu::target("avx2")]] void group_occluded_avx2(const RTCOccludedFunctionNArguments* args) { group_occluded(args); }
+void group_intersect_baseline(const RTCIntersectFunctionNArguments* args) { group_intersect(args); }
+void group_occluded_baseline(const RTCOccludedFunctionNArguments* args) { group_occluded(args); }
 
 void group_bounds(const RTCBoundsFunctionArguments* args) {
   const auto& self = *static_cast<const SphereGroups*>(args->geometryUserPtr);
@@ -182,7 +189,8 @@ void group_bounds(const RTCBoundsFunctionArguments* args) {
 
 }  // namespace
 
-SphereGroups::SphereGroups(const glm::vec4* spheres, size_t count) : spheres_(spheres), count_(count) {
+SphereGroups::SphereGroups(const glm::vec4* spheres, size_t count, Kernels kernels)
+    : spheres_(spheres), count_(count), kernels_(kernels) {
   // primID is a sphere's index, 32 bits (a scene file's sphere set holds at most 100 million).
   FRAMELESS_CHECK(count > 0 && count < (size_t(1) << 32) - kGroupSize);
 }
@@ -208,8 +216,9 @@ RTCGeometry SphereGroups::make_geometry(RTCDevice device) const {
   rtcSetGeometryUserPrimitiveCount(g, unsigned(group_count()));
   rtcSetGeometryUserData(g, const_cast<SphereGroups*>(this));
   rtcSetGeometryBoundsFunction(g, group_bounds, nullptr);
-  rtcSetGeometryIntersectFunction(g, group_intersect);
-  rtcSetGeometryOccludedFunction(g, group_occluded);
+  const bool avx2 = kernels_ == Kernels::avx2 || (kernels_ == Kernels::best && __builtin_cpu_supports("avx2"));
+  rtcSetGeometryIntersectFunction(g, avx2 ? group_intersect_avx2 : group_intersect_baseline);
+  rtcSetGeometryOccludedFunction(g, avx2 ? group_occluded_avx2 : group_occluded_baseline);
   rtcCommitGeometry(g);
   return g;
 }

@@ -26,8 +26,12 @@ class SphereGroups {
   // The spheres' volume over their groups' boxes' (overlaps counted twice): whether to group.
   static float fill_of_boxes(const glm::vec4* spheres, size_t count);
 
+  // Which build of the callbacks the geometry calls: AVX2 where the processor has it (best),
+  // or one of them (for tests: they give the same bits).
+  enum class Kernels { best, avx2, baseline };
+
   // The spheres (centre, radius) are read in place; they must outlive the geometry.
-  SphereGroups(const glm::vec4* spheres, size_t count);
+  SphereGroups(const glm::vec4* spheres, size_t count, Kernels kernels = Kernels::best);
 
   // A committed user geometry over the groups, its user data this object.
   RTCGeometry make_geometry(RTCDevice device) const;
@@ -39,6 +43,7 @@ class SphereGroups {
  private:
   const glm::vec4* spheres_;
   size_t count_;
+  Kernels kernels_;
 };
 
 }  // namespace frameless

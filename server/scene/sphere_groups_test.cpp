@@ -5,6 +5,7 @@
 #include <cmath>
 #include <glm/geometric.hpp>
 #include <random>
+#include <string>
 #include <vector>
 
 #include "embree/handles.h"
@@ -34,12 +35,13 @@ struct TestScene {
   std::unique_ptr<SphereGroups> groups;
 };
 
-// The spheres as Embree's own points, or grouped.
-std::unique_ptr<TestScene> make_scene(const std::vector<glm::vec4>& spheres, bool grouped) {
+// The spheres as Embree's own points, or grouped (with the kernels given).
+std::unique_ptr<TestScene> make_scene(const std::vector<glm::vec4>& spheres, bool grouped,
+                                      SphereGroups::Kernels kernels = SphereGroups::Kernels::best) {
   auto t = std::make_unique<TestScene>();
   embree::Geometry g;
   if (grouped) {
-    t->groups = std::make_unique<SphereGroups>(spheres.data(), spheres.size());
+    t->groups = std::make_unique<SphereGroups>(spheres.data(), spheres.size(), kernels);
     g = embree::Geometry(t->groups->make_geometry(t->device.get()));
   } else {
     g = embree::Geometry(rtcNewGeometry(t->device.get(), RTC_GEOMETRY_TYPE_SPHERE_POINT));
@@ -112,11 +114,35 @@ TEST(SphereGroups, HitTheSpheresEmbreesOwnPointsHit) {
   EXPECT_GT(back_faces, 200) << "rays from inside must meet back faces";
 }
 
-TEST(SphereGroups, PacketsOfAnyWidthAnswerAsEachRayAlone) {
+TEST(SphereGroups, TheAvx2AndBaselineKernelsGiveTheSameBits) {
+  if (!__builtin_cpu_supports("avx2")) GTEST_SKIP() << "this processor has no AVX2";
+  const std::vector<glm::vec4> spheres = clustered_spheres();
+  const auto avx2 = make_scene(spheres, true, SphereGroups::Kernels::avx2);
+  const auto baseline = make_scene(spheres, true, SphereGroups::Kernels::baseline);
+  int hits = 0;
+  for (const TestRay& r : test_rays(spheres)) {
+    const RTCRayHit a = intersect(*avx2, r), b = intersect(*baseline, r);
+    ASSERT_EQ(a.hit.geomID, b.hit.geomID);
+    ASSERT_EQ(a.ray.tfar, b.ray.tfar);
+    if (a.hit.geomID == RTC_INVALID_GEOMETRY_ID) continue;
+    ++hits;
+    ASSERT_EQ(a.hit.primID, b.hit.primID);
+    ASSERT_EQ(a.hit.Ng_x, b.hit.Ng_x);
+    ASSERT_EQ(a.hit.Ng_y, b.hit.Ng_y);
+    ASSERT_EQ(a.hit.Ng_z, b.hit.Ng_z);
+  }
+  EXPECT_GT(hits, 1500);
+}
+
+class SphereGroupKernels : public testing::TestWithParam<SphereGroups::Kernels> {};
+
+TEST_P(SphereGroupKernels, PacketsOfAnyWidthAnswerAsEachRayAlone) {
   // Embree hands a group 1, 4, 8 or 16 rays; across the lanes and one ray at a time are two
   // kernels, which must give the same bits. Lanes left out stay as they were.
+  if (GetParam() == SphereGroups::Kernels::avx2 && !__builtin_cpu_supports("avx2"))
+    GTEST_SKIP() << "this processor has no AVX2";
   const std::vector<glm::vec4> spheres = clustered_spheres();
-  const auto grouped = make_scene(spheres, true);
+  const auto grouped = make_scene(spheres, true, GetParam());
   const std::vector<TestRay> rays = test_rays(spheres);
   std::mt19937 rng(3);
   int compared = 0;
@@ -169,6 +195,12 @@ TEST(SphereGroups, PacketsOfAnyWidthAnswerAsEachRayAlone) {
   }
   EXPECT_GT(compared, 2500);
 }
+
+INSTANTIATE_TEST_SUITE_P(SphereGroups, SphereGroupKernels,
+                         testing::Values(SphereGroups::Kernels::avx2, SphereGroups::Kernels::baseline),
+                         [](const testing::TestParamInfo<SphereGroups::Kernels>& info) {
+                           return info.param == SphereGroups::Kernels::avx2 ? std::string("Avx2") : std::string("Baseline");
+                         });
 
 TEST(SphereGroups, HowMuchOfTheirBoxesTheSpheresFill) {
   // Eight unit spheres touching in a 2x2x2 block: a box of side 4 around them.
