@@ -91,7 +91,7 @@ template <unsigned N>
   const uint32_t last = uint32_t(std::min<size_t>(first + kGroup, self.count()));
   // The group's two or three cache lines at once: a crack's spheres are 560 MB, so they miss.
   __builtin_prefetch(s + first);
-  __builtin_prefetch(s + first + 4);
+  __builtin_prefetch(s + std::min(first + 4, last - 1));
   __builtin_prefetch(s + last - 1);
   const float* ray_tnear = &RTCRayN_tnear(ray, N, 0);
   const float* ray_tfar = &RTCRayN_tfar(ray, N, 0);
