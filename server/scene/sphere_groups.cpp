@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <numbers>
 #include <glm/common.hpp>
 #include <glm/vec3.hpp>
 
@@ -173,18 +174,24 @@ template <unsigned N>
 void group_intersect_baseline(const RTCIntersectFunctionNArguments* args) { group_intersect(args); }
 void group_occluded_baseline(const RTCOccludedFunctionNArguments* args) { group_occluded(args); }
 
+// The box around the spheres [first, min(first + kGroup, count)): one group's.
+struct GroupBox {
+  glm::vec3 lower{HUGE_VALF}, upper{-HUGE_VALF};
+};
+GroupBox group_box(const glm::vec4* spheres, size_t count, size_t first) {
+  GroupBox box;
+  for (size_t j = first; j < std::min(first + kGroup, count); ++j) {
+    const glm::vec4& s = spheres[j];
+    box.lower = glm::min(box.lower, glm::vec3(s) - s.w);
+    box.upper = glm::max(box.upper, glm::vec3(s) + s.w);
+  }
+  return box;
+}
+
 void group_bounds(const RTCBoundsFunctionArguments* args) {
   const auto& self = *static_cast<const SphereGroups*>(args->geometryUserPtr);
-  const size_t first = size_t(args->primID) * kGroup;
-  const size_t last = std::min(first + kGroup, self.count());
-  glm::vec4 lower(HUGE_VALF), upper(-HUGE_VALF);
-  for (size_t j = first; j < last; ++j) {
-    const glm::vec4& s = self.spheres()[j];
-    const glm::vec4 r(s.w, s.w, s.w, 0.0f);
-    lower = glm::min(lower, s - r);
-    upper = glm::max(upper, s + r);
-  }
-  *args->bounds_o = {lower.x, lower.y, lower.z, 0.0f, upper.x, upper.y, upper.z, 0.0f};
+  const GroupBox b = group_box(self.spheres(), self.count(), size_t(args->primID) * kGroup);
+  *args->bounds_o = {b.lower.x, b.lower.y, b.lower.z, 0.0f, b.upper.x, b.upper.y, b.upper.z, 0.0f};
 }
 
 }  // namespace
@@ -197,18 +204,13 @@ SphereGroups::SphereGroups(const glm::vec4* spheres, size_t count, Kernels kerne
 
 float SphereGroups::fill_of_boxes(const glm::vec4* spheres, size_t count) {
   double spheres_volume = 0.0, boxes_volume = 0.0;
+  for (size_t j = 0; j < count; ++j) spheres_volume += double(spheres[j].w) * double(spheres[j].w) * double(spheres[j].w);
   for (size_t first = 0; first < count; first += kGroupSize) {
-    glm::vec3 lower(HUGE_VALF), upper(-HUGE_VALF);
-    for (size_t j = first; j < std::min(first + kGroupSize, count); ++j) {
-      const glm::vec4& s = spheres[j];
-      lower = glm::min(lower, glm::vec3(s) - s.w);
-      upper = glm::max(upper, glm::vec3(s) + s.w);
-      spheres_volume += double(s.w) * double(s.w) * double(s.w);
-    }
-    const glm::vec3 side = upper - lower;
+    const GroupBox b = group_box(spheres, count, first);
+    const glm::vec3 side = b.upper - b.lower;
     boxes_volume += double(side.x) * double(side.y) * double(side.z);
   }
-  return boxes_volume > 0.0 ? float(4.0 / 3.0 * 3.14159265358979 * spheres_volume / boxes_volume) : 0.0f;
+  return boxes_volume > 0.0 ? float(4.0 / 3.0 * std::numbers::pi * spheres_volume / boxes_volume) : 0.0f;
 }
 
 RTCGeometry SphereGroups::make_geometry(RTCDevice device) const {
