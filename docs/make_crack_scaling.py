@@ -1,13 +1,14 @@
 #!/usr/bin/env python3
 """The crack scene's cost per pixel against its sphere count, the README's scaling figure:
-`frameless bench scenes/full-scale/crack.json --sphere-count N` at 512x512 on 2 threads, eyelight
-and full shading, for N from a thousand to 35 million, beside the raw Embree loop on the same
-camera. Writes docs/crack-scaling.png and docs/crack-scaling.json and prints a table. Bounded:
-one bench run per count and shading (each loads the scene, runs the raw loop, renders `--seconds`,
-with the raw loop before, between and after its four slices: pixels per raw ray is the median
-slice's).
+`frameless bench scenes/full-scale/crack.json --sphere-count N` at 512x512 (or --size) on 2
+threads, eyelight and full shading, for N from a thousand to 35 million, beside the raw Embree
+loops on the same camera. Writes docs/crack-scaling.png and docs/crack-scaling.json (at another
+size docs/crack-scaling-SIZE.*) and prints a table and the growth of the time per pixel from the
+least count to the most. Bounded: one bench run per count and shading (each loads the scene,
+runs the raw loops, renders `--seconds`, with the raw loop before, between and after its four
+slices: pixels per raw ray is the median slice's).
 
-    .venv/bin/python docs/make_crack_scaling.py [--seconds 4] [--counts 1000,...]"""
+    .venv/bin/python docs/make_crack_scaling.py [--seconds 4] [--counts 1000,...] [--size 512]"""
 import argparse
 import json
 import pathlib
@@ -20,9 +21,10 @@ SCENE = ROOT / "scenes" / "full-scale" / "crack.json"
 COUNTS = [1000, 10_000, 100_000, 1_000_000, 10_000_000, 35_000_000]
 
 
-def bench(count, shading, seconds, threads):
+def bench(count, shading, seconds, threads, size):
     out = subprocess.run([str(FRAMELESS), "bench", str(SCENE), "--sphere-count", str(count), "--shading", shading,
-                          "--threads", str(threads), "--seconds", str(seconds), "--json"],
+                          "--threads", str(threads), "--seconds", str(seconds), "--width", str(size),
+                          "--height", str(size), "--json"],
                          check=True, capture_output=True, text=True, timeout=600)
     return json.loads(out.stdout.strip().splitlines()[-1])
 
@@ -32,12 +34,14 @@ def main():
     parser.add_argument("--seconds", type=float, default=4)
     parser.add_argument("--threads", type=int, default=2)
     parser.add_argument("--counts", default=",".join(map(str, COUNTS)))
+    parser.add_argument("--size", type=int, default=512, help="image width and height")
     args = parser.parse_args()
+    stem = "crack-scaling" if args.size == 512 else f"crack-scaling-{args.size}"
     counts = [int(c) for c in args.counts.split(",")]
     rows = []
     for count in counts:
         for shading in ("eyelight", "full"):
-            r = bench(count, shading, args.seconds, args.threads)
+            r = bench(count, shading, args.seconds, args.threads, args.size)
             rows.append({"count": count, "spheres": r["primitives"], "shading": shading,
                          "pixels_per_s": r["pixels_per_s"], "raw_rays_per_s": r["raw_primary_rays_per_s"],
                          "raw_packet_rays_per_s": r["raw_primary_packet_rays_per_s"],
@@ -46,7 +50,11 @@ def main():
             print(f"{r['primitives']:>10} {shading:8} {r['pixels_per_s'] / 1e6:6.2f} M px/s "
                   f"({rows[-1]['fps']:5.1f} fps), raw {r['raw_primary_rays_per_s'] / 1e6:6.2f} M rays/s, "
                   f"{r['pixels_per_raw_primary_ray']:.2f} pixels per raw ray (median slice)", flush=True)
-    (ROOT / "docs" / "crack-scaling.json").write_text(json.dumps(rows, indent=1) + "\n")
+    for shading in ("eyelight", "full"):
+        pts = [r for r in rows if r["shading"] == shading]
+        print(f"{shading}: time per pixel grows {pts[0]['pixels_per_s'] / pts[-1]['pixels_per_s']:.2f}x from "
+              f"{pts[0]['spheres']} to {pts[-1]['spheres']} spheres")
+    (ROOT / "docs" / f"{stem}.json").write_text(json.dumps(rows, indent=1) + "\n")
 
     import matplotlib
     matplotlib.use("Agg")
@@ -57,15 +65,17 @@ def main():
         ax.plot([r["spheres"] for r in pts], [1e9 / r["pixels_per_s"] for r in pts], style, label=f"frameless, {shading}")
     raw = [r for r in rows if r["shading"] == "eyelight"]
     ax.plot([r["spheres"] for r in raw], [1e9 / r["raw_rays_per_s"] for r in raw], "k--", label="raw rtcIntersect1 loop")
+    ax.plot([r["spheres"] for r in raw], [1e9 / r["raw_packet_rays_per_s"] for r in raw], "k:",
+            label="raw rtcIntersect8 loop")
     ax.set_xscale("log")
     ax.set_xlabel("spheres")
     ax.set_ylabel(f"ns per pixel ({args.threads} threads)")
-    ax.set_title("crack scene, 512x512: cost per pixel against size")
+    ax.set_title(f"crack scene, {args.size}x{args.size}: cost per pixel against size")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend()
     fig.tight_layout()
-    fig.savefig(ROOT / "docs" / "crack-scaling.png")
-    print("wrote docs/crack-scaling.png and docs/crack-scaling.json")
+    fig.savefig(ROOT / "docs" / f"{stem}.png")
+    print(f"wrote docs/{stem}.png and docs/{stem}.json")
 
 
 if __name__ == "__main__":
