@@ -87,6 +87,17 @@ def test_01_the_picture_assembled_from_every_rank_equals_the_still_render(tmp_pa
             v = await Viewer.open(job.ws)
             equal = await v.pump_until(lambda: np.array_equal(v.fb.pixels, want))
             differing = int((v.fb.pixels != want).any(axis=2).sum())
+            if mode == "sync":
+                # A frame's jobs go to whichever rank takes the next ticket first, and the front
+                # may finish the first frame before the others have heard of the View (it does
+                # not wait for them). Later frames find them ready: move the camera a little,
+                # frame after frame (at most 20), until another rank has taken a job.
+                c = v.hello["camera"]
+                for seq in range(1, 21):
+                    if job.metrics()["frameless_mpi_pixels_received_total"] > 0:
+                        break
+                    await v.camera(seq, [c["eye"][0] + 0.01 * seq, c["eye"][1], c["eye"][2]])
+                    await v.pump_until(lambda: v.deltas[-1].oldest_camera_sequence == seq, seconds=30)
             await v.ws.close()
             return equal, differing
         equal, differing = run(go())
