@@ -1,14 +1,17 @@
 #!/usr/bin/env python3
-"""The crack scene's cost per pixel against its sphere count, the README's scaling figure:
-`frameless bench scenes/full-scale/crack.json --sphere-count N` at 512x512 (or --size) on 2
-threads, eyelight and full shading, for N from a thousand to 35 million, beside the raw Embree
-loops on the same camera. Writes docs/crack-scaling.png and docs/crack-scaling.json (at another
-size docs/crack-scaling-SIZE.*) and prints a table and the growth of the time per pixel from the
-least count to the most. Bounded: one bench run per count and shading (each loads the scene,
-runs the raw loops, renders `--seconds`, with the raw loop before, between and after its four
-slices: pixels per raw ray is the median slice's).
+"""A sphere scene's cost per pixel against its sphere count, the README's scaling figures:
+`frameless bench SCENE --sphere-count N` at 512x512 (or --size) on 2 threads, eyelight and full
+shading, for N from a thousand to 35 million, beside the raw Embree loops on the same camera.
+The scenes: the crack (scenes/full-scale/crack.json, the paper's Figure 15: particles on a
+jittered lattice, each eight a 2x2x2 block) and the spheres (scenes/spheres.json: the seeded
+sphere set of radii 0.004-0.012 strewn in a cube of 3, whose spheres overlap from a few million
+on). Writes docs/SCENE-scaling.png and .json (at another size docs/SCENE-scaling-SIZE.*) and
+prints a table and the growth of the time per pixel from the least count to the most. Bounded:
+one bench run per count and shading (each loads the scene, runs the raw loops, renders
+`--seconds`, with the raw loop before, between and after its four slices: pixels per raw ray is
+the median slice's).
 
-    .venv/bin/python docs/make_crack_scaling.py [--seconds 4] [--counts 1000,...] [--size 512]"""
+    .venv/bin/python docs/make_scaling.py [--scene crack|spheres] [--seconds 4] [--counts 1000,...] [--size 512]"""
 import argparse
 import json
 import pathlib
@@ -17,12 +20,12 @@ import sys
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 FRAMELESS = ROOT / "build" / "bin" / "frameless"
-SCENE = ROOT / "scenes" / "full-scale" / "crack.json"
+SCENES = {"crack": ROOT / "scenes" / "full-scale" / "crack.json", "spheres": ROOT / "scenes" / "spheres.json"}
 COUNTS = [1000, 10_000, 100_000, 1_000_000, 10_000_000, 35_000_000]
 
 
-def bench(count, shading, seconds, threads, size):
-    out = subprocess.run([str(FRAMELESS), "bench", str(SCENE), "--sphere-count", str(count), "--shading", shading,
+def bench(scene, count, shading, seconds, threads, size):
+    out = subprocess.run([str(FRAMELESS), "bench", str(SCENES[scene]), "--sphere-count", str(count), "--shading", shading,
                           "--threads", str(threads), "--seconds", str(seconds), "--width", str(size),
                           "--height", str(size), "--json"],
                          check=True, capture_output=True, text=True, timeout=600)
@@ -31,17 +34,18 @@ def bench(count, shading, seconds, threads, size):
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--scene", choices=sorted(SCENES), default="crack")
     parser.add_argument("--seconds", type=float, default=4)
     parser.add_argument("--threads", type=int, default=2)
     parser.add_argument("--counts", default=",".join(map(str, COUNTS)))
     parser.add_argument("--size", type=int, default=512, help="image width and height")
     args = parser.parse_args()
-    stem = "crack-scaling" if args.size == 512 else f"crack-scaling-{args.size}"
+    stem = f"{args.scene}-scaling" if args.size == 512 else f"{args.scene}-scaling-{args.size}"
     counts = [int(c) for c in args.counts.split(",")]
     rows = []
     for count in counts:
         for shading in ("eyelight", "full"):
-            r = bench(count, shading, args.seconds, args.threads, args.size)
+            r = bench(args.scene, count, shading, args.seconds, args.threads, args.size)
             rows.append({"count": count, "spheres": r["primitives"], "shading": shading,
                          "pixels_per_s": r["pixels_per_s"], "raw_rays_per_s": r["raw_primary_rays_per_s"],
                          "raw_packet_rays_per_s": r["raw_primary_packet_rays_per_s"],
@@ -70,7 +74,7 @@ def main():
     ax.set_xscale("log")
     ax.set_xlabel("spheres")
     ax.set_ylabel(f"ns per pixel ({args.threads} threads)")
-    ax.set_title(f"crack scene, {args.size}x{args.size}: cost per pixel against size")
+    ax.set_title(f"{args.scene} scene, {args.size}x{args.size}: cost per pixel against size")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend()
     fig.tight_layout()
