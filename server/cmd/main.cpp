@@ -2,6 +2,7 @@
 
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
+#include <sys/prctl.h>
 
 #include <algorithm>
 #include <cstdio>
@@ -52,10 +53,19 @@ int parse_failure(const CLI::App& app, const CLI::ParseError& e, int argc, char*
   return frameless::kUserErrorExitCode;
 }
 
+// No transparent huge pages for this process. Embree asks for them (madvise) on every block it
+// allocates, 1.09 GB of them for the crack's BVH, 655 MB touched; on a virtual machine like the
+// one this was measured on a fresh huge page costs the host's work too, about 11 ms each (1 GB
+// touched in 7.1-7.5 s against 0.44-0.54 s in 4 KiB pages), so the crack's build took 9.2-11.4 s
+// with them and 1.8-2.1 s without; rendering it read 1.5-3% slower without, within the
+// machine's noise (five alternated pairs each of eyelight and full shading).
+void ask_for_small_pages() { prctl(PR_SET_THP_DISABLE, 1, 0, 0, 0); }
+
 }  // namespace
 
 int main(int argc, char** argv) {
   using namespace frameless;
+  ask_for_small_pages();
   CLI::App app{"frameless: an interactive ray tracer after Parker et al., \"Interactive Ray Tracing\" (1999)"};
   app.require_subcommand(1);
   app.option_defaults()->always_capture_default();  // --help shows every default

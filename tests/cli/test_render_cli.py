@@ -460,3 +460,22 @@ def test_27_image_files_go_through_a_module_opened_on_first_use(frameless_bin, t
                        capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stderr
     assert np.asarray(Image.open(tmp_path / "a.png")).shape == (8, 8, 3)
+
+
+def test_28_the_server_takes_no_transparent_huge_pages(frameless_bin):
+    """Embree asks for huge pages on every block it allocates; on a virtual machine a fresh one
+    costs milliseconds, which made a 35-million-sphere build 5x slower, so the process turns them
+    off for itself (the kernel shows it as THP_enabled 0), whatever the system's setting."""
+    p = subprocess.Popen([str(frameless_bin), "serve", str(ROOT / "scenes" / "bouncing.json"), "--port", "0"],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        line = p.stdout.readline()
+        status = pathlib.Path(f"/proc/{p.pid}/status").read_text()
+    finally:
+        p.terminate()
+        p.wait(timeout=15)
+    assert "serving" in line, line + p.stderr.read()
+    flags = dict(l.split(":", 1) for l in status.splitlines() if ":" in l)
+    if "THP_enabled" not in flags:
+        pytest.skip("this kernel's /proc/PID/status has no THP_enabled line (before Linux 5.0)")
+    assert flags["THP_enabled"].strip() == "0", status
