@@ -238,7 +238,10 @@ Scene SceneBuilder::finish() {
     // stay below it: two runs with the flag read 18.8 and 18.1 frames/s full shading, without it
     // 21.1 and 18.8.)
     if (bvh_primitives_ >= kCompactFrom) rtcSetSceneFlags(scene_.rtc_scene_.get(), RTC_SCENE_FLAG_COMPACT);
-    progress::Task task(fmt::format("BVH of {} primitives", scene_.primitive_count_), 1000, "");
+    // What the user loaded, and what Embree sorts where that differs (spheres grouped by eight).
+    const std::string boxes =
+        bvh_primitives_ == scene_.primitive_count_ ? "" : fmt::format(" in {} boxes", bvh_primitives_);
+    progress::Task task(fmt::format("BVH of {} primitives{}", scene_.primitive_count_, boxes), 1000, "");
     rtcSetSceneProgressMonitorFunction(scene_.rtc_scene_.get(), report_build, &task);
     rtcCommitScene(scene_.rtc_scene_.get());
     rtcSetSceneProgressMonitorFunction(scene_.rtc_scene_.get(), nullptr, nullptr);
