@@ -20,6 +20,7 @@ import numpy as np
 from PIL import Image
 
 from . import protocol
+from .asked_settings import AskedSettings
 from .camera_controls import CameraControls
 from .camera_prediction import CameraPredictor, sample_age_s
 from .gl_warp import GLWarp
@@ -46,7 +47,8 @@ REFUSALS = (1003, 1007, 1008, 1009)
 
 class Network(threading.Thread):
     """Owns the connection; reconnects (backing off) until stopped. Shares with the GL thread:
-    `lock` over the framebuffer, `camera` (the newest to send), `drawn_seq`, and `status`."""
+    `lock` over the framebuffer, `camera` (the newest to send), `settings` (asked_settings.py),
+    `drawn_seq`, and `status`."""
 
     def __init__(self, url, session, encoding, token=None, geometry=False, scene=None, still_out=None):
         super().__init__(daemon=True, name="frameless-network")
@@ -61,9 +63,8 @@ class Network(threading.Thread):
         self.lock = threading.Lock()
         self.stream: Stream | None = None
         self.camera = None
-        self.settings_to_send: dict = {}  # from the GL thread (keys), merged until sent
+        self.settings = AskedSettings()  # the session's settings; the keys' changes, until sent and echoed
         self.remote_camera = None
-        self.settings = None
         self.status = "connecting"
         self.connected_once = False
         self.stop_requested = threading.Event()
@@ -125,7 +126,7 @@ class Network(threading.Thread):
         if message["type"] == "camera":
             self.remote_camera = (message["eye"], message["look_at"], message["up"], message["fov"])
         elif message["type"] == "settings":
-            self.settings = message
+            self.settings.echoed(message)
         elif message["type"] == "hello":
             self.say(f"session {message['session']}: {message['scene']['name']}, {message['width']}x{message['height']}")
         elif message["type"] == "still_progress":
@@ -147,7 +148,7 @@ class Network(threading.Thread):
             camera, self.camera = self.camera, None
             if camera is not None:
                 await stream.send_camera(*camera)
-            settings, self.settings_to_send = self.settings_to_send, {}
+            settings = self.settings.take()
             size, self.size_to_send = self.size_to_send, None
             if size and size != (stream.hello["width"], stream.hello["height"]):
                 settings.update(width=size[0], height=size[1])
@@ -494,7 +495,7 @@ def run_window(network: Network, args) -> int:
 
     def apply_key(name, escape):
         stream = network.stream
-        action = key_action(name, escape, network.settings, network.encoding, renderer.warp_enabled,
+        action = key_action(name, escape, network.settings.now(), network.encoding, renderer.warp_enabled,
                             stream.hello if stream is not None else None)
         if action is None:
             return False
@@ -505,12 +506,12 @@ def run_window(network: Network, args) -> int:
         elif action[0] == "still":
             network.still_to_request = action[1]
         elif action[0] == "settings":
-            network.settings_to_send.update(action[1])
+            network.settings.ask(action[1])
             if "encoding" in action[1]:
                 network.encoding = action[1]["encoding"]
         else:  # the warp here, on or off: geometry with it
             renderer.set_warp(action[1])
-            network.settings_to_send["geometry"] = action[1]
+            network.settings.ask({"geometry": action[1]})
         return True
 
     def on_button(win, button, action, mods):
@@ -611,7 +612,7 @@ def run_window(network: Network, args) -> int:
         if hud.tick(network.stream):
             glfw.set_window_title(window, f"frameless-view: {network.status} | {hud.text}")
         if overlay is not None:
-            overlay.update([f"{network.status}", hud.text, settings_line(network.settings, renderer.warp_enabled)])
+            overlay.update([f"{network.status}", hud.text, settings_line(network.settings.now(), renderer.warp_enabled)])
             overlay.draw((fw, fh))
         if args.screenshot and args.seconds and time.monotonic() - start >= args.seconds - 0.05:
             break
