@@ -12,6 +12,7 @@
 #include <filesystem>
 #include <fstream>
 #include <string>
+#include <system_error>
 
 #include "scene/camera_path.h"
 #include "scene/scene_budget.h"
@@ -41,13 +42,20 @@ const Kind kKinds[] = {
     {"in.raw", R"({"type": "volume", "file": "in.raw", "raw": {"size": [4, 4, 4], "type": "uint16"}, "material": "m"})"},
 };
 
+// The fuzzer's files, in a folder of its own removed when it exits.
+struct FuzzFolder {
+  std::filesystem::path path =
+      std::filesystem::temp_directory_path() / ("frameless-fuzz-scene-" + std::to_string(::getpid()));
+  FuzzFolder() { std::filesystem::create_directories(path); }
+  ~FuzzFolder() {
+    std::error_code ignored;
+    std::filesystem::remove_all(path, ignored);
+  }
+};
+
 const std::filesystem::path& folder() {
-  static const std::filesystem::path f = [] {
-    auto p = std::filesystem::temp_directory_path() / ("frameless-fuzz-scene-" + std::to_string(::getpid()));
-    std::filesystem::create_directories(p);
-    return p;
-  }();
-  return f;
+  static const FuzzFolder f;
+  return f.path;
 }
 
 }  // namespace

@@ -1,11 +1,13 @@
 #include "scene/isosurface.h"
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <cmath>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <system_error>
 #include <glm/geometric.hpp>
 
 #include "scene/camera.h"
@@ -182,12 +184,21 @@ TEST(Isosurface, SceneProblemsAreNamed) {
             std::string::npos);
 }
 
-// Writes a file in a fresh folder and returns its path.
+// A folder of this process's own for the files the tests write, removed when the tests end.
+struct TestFolder {
+  fs::path path = fs::temp_directory_path() / ("frameless-volume-test-" + std::to_string(::getpid()));
+  TestFolder() { fs::create_directories(path); }
+  ~TestFolder() {
+    std::error_code ignored;
+    fs::remove_all(path, ignored);
+  }
+};
+
+// Writes a file in the test folder and returns its path.
 fs::path write_file(const std::string& name, const std::string& bytes) {
-  fs::path dir = fs::temp_directory_path() / ("frameless-volume-test-" + std::to_string(::testing::UnitTest::GetInstance()->random_seed()));
-  fs::create_directories(dir);
-  std::ofstream(dir / name, std::ios::binary | std::ios::trunc) << bytes;
-  return dir / name;
+  static const TestFolder folder;
+  std::ofstream(folder.path / name, std::ios::binary | std::ios::trunc) << bytes;
+  return folder.path / name;
 }
 
 TEST(VolumeFile, NrrdWithAttachedBigEndianSamplesReadsBack) {
