@@ -152,7 +152,12 @@ def test_03_the_page_passes_the_servers_token_on(chromium):
         with_token = open_page(f"{server.http}/?token={token}&session=t")
         assert with_token["streaming"] and not with_token["problems"], with_token
         assert "token" not in with_token["location"] and "session=t" in with_token["location"], with_token
-        assert not open_page(f"{server.http}/")["streaming"], "no token, no stream"
+        assert with_token["offline"] is None, with_token
+        # Without it the server closes with 1008, and the page says so at once and stops trying.
+        without = open_page(f"{server.http}/")
+        assert not without["streaming"] and without["refused"], f"no token, no stream: {without}"
+        assert without["offline"] == "refused by the server (1008 a valid token is needed (URL token= or hello " \
+                                     "token)): not retrying", without
     finally:
         server.stop()
 

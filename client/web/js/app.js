@@ -33,16 +33,19 @@ const state = { cameraSeq: 0, reflectedSeq: 0, deltas: 0, settingsEchoes: 0, ses
 window.frameless = state;
 
 // Connection feedback: once the stream was up, losing it dims the stale picture and says why and
-// when the next try comes (the close code and reason, a countdown).
+// when the next try comes (the close code and reason, a countdown). A refusal (a missing or wrong
+// token, say) is said at once, streamed or not: the page does not try again.
 let streamedOnce = false, retryAt = 0, lastClose = '', unanswered = false;
 function showOffline() {
   const overlay = $('offline');
-  const down = streamedOnce && state.connection !== 'streaming';
+  const refused = state.connection === 'refused';
+  const down = (streamedOnce || refused) && state.connection !== 'streaming';
   overlay.hidden = !down;
   canvas.classList.toggle('stale', down);
   if (!down) return;
   const seconds = Math.max(0, (retryAt - performance.now()) / 1000);
-  overlay.textContent = `disconnected${lastClose ? ` (${lastClose})` : ''}${unanswered ? '; the server does not answer' : ''}: ` +
+  overlay.textContent = `${refused ? 'refused by the server' : 'disconnected'}${lastClose ? ` (${lastClose})` : ''}` +
+    `${unanswered ? '; the server does not answer' : ''}: ` +
     (retryAt ? (seconds > 0 ? `retrying in ${seconds.toFixed(1)} s` : 'retrying…') : 'not retrying');
 }
 client.onstate = (s, detail) => {

@@ -2,6 +2,7 @@
 // acks out. One failure path (the transport's close) leads back to connecting. Decoding is
 // serialized through a queue so deltas apply in order; each is acknowledged once drawn.
 import * as protocol from './protocol.js';
+import { REFUSALS } from './transport.js';
 
 export class StreamClient {
   constructor(transport, { encoding = 'zstd', jpegDecoder = null, now = () => performance.now() } = {}) {
@@ -32,9 +33,13 @@ export class StreamClient {
       transport.send(protocol.hello('frameless-web/1', this.encoding));
     };
     transport.onmessage = (data) => this.receive(data);
-    transport.onclose = (code, reason) => {
+    // Closed: connecting again, unless the server refused what this client sent ('refused': a
+    // missing or wrong token, say, which a retry would repeat) or the client closed it ('closed').
+    transport.onclose = (code, reason, retrying = true) => {
       this.onclosed(code, reason);
-      this.setState('connecting', code ? `closed (${code}${reason ? ': ' + reason : ''}), reconnecting` : 'reconnecting');
+      const closed = code ? `closed (${code}${reason ? ': ' + reason : ''})` : '';
+      if (retrying) this.setState('connecting', closed ? `${closed}, reconnecting` : 'reconnecting');
+      else this.setState(REFUSALS.includes(code) ? 'refused' : 'closed', closed);
       this.drawnUnacked = [];
     };
   }

@@ -2,6 +2,10 @@
 // away (backing off up to a few seconds), hand frames up. The socket factory is injectable so
 // tests can substitute a fake.
 
+// Close codes that refuse what this client sent (PROTOCOL.md, close codes): trying again would
+// only repeat them.
+export const REFUSALS = [1003, 1007, 1008, 1009];
+
 export class Transport {
   constructor(url, { createSocket = (u) => new WebSocket(u), maxBackoffMs = 3000 } = {}) {
     this.url = url;
@@ -10,7 +14,7 @@ export class Transport {
     this.backoffMs = 250;
     this.onopen = () => {};
     this.onmessage = () => {};
-    this.onclose = () => {};
+    this.onclose = () => {};  // (code, reason, retrying): retrying unless stopped or refused
     this.onretry = () => {};  // (delayMs): a reconnect is scheduled that far ahead
     this.socket = null;
     this.stopped = false;
@@ -24,9 +28,9 @@ export class Transport {
     socket.onmessage = (e) => this.onmessage(e.data);
     socket.onclose = (e) => {
       this.socket = null;
-      this.onclose(e.code, e.reason);
-      // Refusals of what this client sent (1003, 1007, 1008, 1009) would only repeat.
-      if (!this.stopped && ![1003, 1007, 1008, 1009].includes(e.code)) {
+      const retrying = !this.stopped && !REFUSALS.includes(e.code);
+      this.onclose(e.code, e.reason, retrying);
+      if (retrying) {
         this.onretry(this.backoffMs);
         setTimeout(() => this.connect(), this.backoffMs);
         this.backoffMs = Math.min(this.maxBackoffMs, this.backoffMs * 2);
