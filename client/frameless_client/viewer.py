@@ -172,17 +172,18 @@ class Network(threading.Thread):
 # Keys for run-time settings (the page's panel), beside the camera's (camera_controls.py).
 SETTING_KEYS = {"j": "jitter", "k": "shadows", "r": "reproject", "v": "warp here", "[": "alpha down", "]": "alpha up",
                 "c": "next encoding", ",": "JPEG quality down", ".": "JPEG quality up", "n": "next scene",
-                "p": "render a still", "-": "isovalue down", "=": "isovalue up"}
+                "p": "render a still", "-": "isovalue down", "=": "isovalue up", "i": "next volume (for - =)"}
 ALPHAS = [0.05, 0.1, 0.25, 0.5, 0.75, 1.0]
 STILL_SAMPLES = 16  # per pixel, for a still asked for by key
-ISOVALUE_STEPS = 50  # presses of - or = across the first volume's values
+ISOVALUE_STEPS = 50  # presses of - or = across a volume's values
 
 
 def key_action(name: str | None, key_is_escape: bool, settings: dict | None, encoding: str, warping: bool,
-               hello: dict | None = None):
+               hello: dict | None = None, volume: int = 0):
     """What a key press does: ("settings", members), ("warp", on), ("scene", name), ("still",
-    samples), ("quit",) or None. `settings` is the session's last settings message (None before
-    one), `hello` the last hello (None before one)."""
+    samples), ("volume", index), ("quit",) or None. `settings` is the session's settings (None
+    before the server's first), `hello` the last hello (None before one), `volume` the index of
+    the volume whose isovalue - and = step (I picks the next)."""
     if key_is_escape:
         return ("quit",)
     name = (name or "").lower()
@@ -209,14 +210,17 @@ def key_action(name: str | None, key_is_escape: bool, settings: dict | None, enc
         higher = [a for a in ALPHAS if a > alpha + 1e-6]
         target = (lower[-1] if lower else ALPHAS[0]) if name == "[" else (higher[0] if higher else ALPHAS[-1])
         return ("settings", {"alpha": target})
+    volumes = ((hello or {}).get("scene") or {}).get("volumes") or []
+    if name == "i":
+        return ("volume", (volume + 1) % len(volumes)) if len(volumes) > 1 else None
     if name in ("-", "="):
-        volumes = ((hello or {}).get("scene") or {}).get("volumes") or []
         values = list(settings.get("isovalues") or [])
         if not volumes or len(values) != len(volumes):
             return None
-        low, high = volumes[0]["min"], volumes[0]["max"]
+        v = volume if 0 <= volume < len(volumes) else 0
+        low, high = volumes[v]["min"], volumes[v]["max"]
         step = (high - low) / ISOVALUE_STEPS
-        values[0] = min(high, max(low, values[0] + (step if name == "=" else -step)))
+        values[v] = min(high, max(low, values[v] + (step if name == "=" else -step)))
         return ("settings", {"isovalues": values})
     if name in (",", "."):
         quality = int(settings.get("jpeg_quality", 80))
@@ -389,14 +393,23 @@ class HudOverlay:
         self.ctx.disable(moderngl.BLEND)
 
 
-def settings_line(settings: dict | None, warping: bool) -> str:
+def isovalue_part(values: list, volume: int) -> str:
+    """The HUD's isovalue: the one - and = step, and which of how many volumes it is."""
+    if not values:
+        return ""
+    v = volume if 0 <= volume < len(values) else 0
+    which = f" (volume {v + 1} of {len(values)}, I next)" if len(values) > 1 else ""
+    return f"isovalue {values[v]:.4g}{which} - =  "
+
+
+def settings_line(settings: dict | None, warping: bool, volume: int = 0) -> str:
     if not settings:
         return "settings: waiting for the server"
     on = lambda v: "on" if v else "off"
     return (f"alpha {settings.get('alpha', 1):g} [ ]  jitter {on(settings.get('jitter'))} J  shadows "
             f"{on(settings.get('shadows'))} K  reproject {on(settings.get('reproject'))} R  warp here {on(warping)} V  "
             f"{settings.get('encoding', '?')} C  q {settings.get('jpeg_quality', '?')} , .  "
-            + (f"isovalue {settings['isovalues'][0]:.4g} - =  " if settings.get("isovalues") else "")
+            + isovalue_part(settings.get("isovalues") or [], volume)
             + "|  N scene  P still  Esc quits")
 
 
@@ -488,6 +501,7 @@ def run_window(network: Network, args) -> int:
     keys, drag = set(), {"last": None, "mode": None}
     sized_for = (width, height)
     hello_seen = None
+    volume = [0]  # the volume whose isovalue - and = step (I: the next; the first again in a new scene)
     asked_for, window_changed = [None], [0.0]  # --scale: the size last asked for; when the window last changed
 
     def on_resize(win, w, h):
@@ -496,7 +510,7 @@ def run_window(network: Network, args) -> int:
     def apply_key(name, escape):
         stream = network.stream
         action = key_action(name, escape, network.settings.now(), network.encoding, renderer.warp_enabled,
-                            stream.hello if stream is not None else None)
+                            stream.hello if stream is not None else None, volume[0])
         if action is None:
             return False
         if action[0] == "quit":
@@ -505,6 +519,8 @@ def run_window(network: Network, args) -> int:
             network.scene_to_send = action[1]
         elif action[0] == "still":
             network.still_to_request = action[1]
+        elif action[0] == "volume":
+            volume[0] = action[1]
         elif action[0] == "settings":
             network.settings.ask(action[1])
             if "encoding" in action[1]:
@@ -571,6 +587,8 @@ def run_window(network: Network, args) -> int:
         if stream is not None and stream.hello is not None:
             if stream.hello is not hello_seen:
                 # A new hello (connected, resized, or another scene): its camera, bounds and home.
+                if hello_seen is None or hello_seen["scene"]["name"] != stream.hello["scene"]["name"]:
+                    volume[0] = 0
                 hello_seen = stream.hello
                 controls = controls_for(hello_seen)
                 predictor.reset()  # a hello's camera is no motion to extrapolate
@@ -612,7 +630,7 @@ def run_window(network: Network, args) -> int:
         if hud.tick(network.stream):
             glfw.set_window_title(window, f"frameless-view: {network.status} | {hud.text}")
         if overlay is not None:
-            overlay.update([f"{network.status}", hud.text, settings_line(network.settings.now(), renderer.warp_enabled)])
+            overlay.update([f"{network.status}", hud.text, settings_line(network.settings.now(), renderer.warp_enabled, volume[0])])
             overlay.draw((fw, fh))
         if args.screenshot and args.seconds and time.monotonic() - start >= args.seconds - 0.05:
             break

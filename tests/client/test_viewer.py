@@ -203,6 +203,15 @@ def test_02c_keys_map_to_settings_and_quit():
     assert key_action("-", False, {**iso, "isovalues": [1, 0.25]}, "zstd", True, volume_hello) == (
         "settings", {"isovalues": [0, 0.25]})
     assert key_action("=", False, settings, "zstd", True, hello) is None, "no volumes"
+    # I picks the volume - and = step, round the scene's volumes; a scene of one has nothing to pick.
+    assert key_action("i", False, iso, "zstd", True, volume_hello) == ("volume", 1)
+    assert key_action("i", False, iso, "zstd", True, volume_hello, 1) == ("volume", 0)
+    assert key_action("=", False, iso, "zstd", True, volume_hello, 1) == ("settings", {"isovalues": [50, 0.27]})
+    assert key_action("-", False, iso, "zstd", True, volume_hello, 7) == ("settings", {"isovalues": [48, 0.25]}), \
+        "an index past the scene's volumes (a scene switched) steps the first"
+    one = {**hello, "scene": {**hello["scene"], "volumes": volume_hello["scene"]["volumes"][:1]}}
+    assert key_action("i", False, {**settings, "isovalues": [50]}, "zstd", True, one) is None
+    assert key_action("i", False, settings, "zstd", True, hello) is None
     assert letterbox((160, 120), (320, 120)) == (80, 0, 160, 120)
     assert letterbox((160, 120), (160, 240)) == (0, 60, 160, 120)
     assert letterbox((160, 120), (640, 480)) == (0, 0, 640, 480)
@@ -321,3 +330,13 @@ def test_07_the_http_url_make_run_prints_works_too(server, tmp_path):
                        capture_output=True, text=True, timeout=60)
     assert r.returncode == 0, r.stderr
     expect_matches(shot, still(tmp_path))
+
+
+def test_02h_the_hud_names_the_volume_the_isovalue_keys_step():
+    from frameless_client.viewer import isovalue_part, settings_line
+    assert isovalue_part([], 0) == ""
+    assert isovalue_part([0.5], 0) == "isovalue 0.5 - =  "
+    assert isovalue_part([0.5, 12.25], 1) == "isovalue 12.25 (volume 2 of 2, I next) - =  "
+    assert isovalue_part([0.5, 12.25], 5) == "isovalue 0.5 (volume 1 of 2, I next) - =  "
+    line = settings_line({"alpha": 1, "isovalues": [0.5, 12.25]}, True, 1)
+    assert "isovalue 12.25 (volume 2 of 2, I next) - =" in line, line
