@@ -1,8 +1,9 @@
 // Scenes by name and the server's stills in the page:  node scenes_and_still.mjs URL OUT_DIR
 // Picks "knot" in the scene menu and waits for its hello; moves the camera, then H (back to the
 // knot's own camera); then "render still" at 4 spp (the download lands in OUT_DIR/still.png).
-// Then picks "iso", moves its isovalue slider to 0.3 and renders a 1 spp still (OUT_DIR/iso.png).
-// Prints {pickerHidden, scenes, after, homeCamera, sceneCamera, suggested, status, still, iso, problems}.
+// Then picks "iso", moves its isovalue slider to 0.3 and renders a 1 spp still (OUT_DIR/iso.png);
+// then presses N twice at once (two scenes on).
+// Prints {pickerHidden, scenes, after, homeCamera, sceneCamera, suggested, status, still, iso, byN, problems}.
 import { launchChromium, openStreamingPage } from './chromium.mjs';
 
 const [url, outDir] = process.argv.slice(2);
@@ -68,8 +69,17 @@ try {
   const [isoDownload] = await Promise.all([page.waitForEvent('download', { timeout: 60000 }), page.click('#render-still')]);
   await isoDownload.saveAs(`${outDir}/iso.png`);
   const isoStill = await page.evaluate(() => window.frameless.still);
+  // N twice, the second before the first's View is built: two scenes on, the picker showing it.
+  await page.focus('#view');
+  await page.keyboard.press('n');
+  const pickedByN = await page.evaluate(() => document.getElementById('scene').value);
+  await page.keyboard.press('n');
+  const twoOn = scenes[(scenes.indexOf('iso') + 2) % scenes.length];
+  await page.waitForFunction((name) => window.frameless.scene === name, twoOn, { timeout: 30000 });
+  const byN = { pickedByN, scene: await page.evaluate(() => window.frameless.scene),
+                selected: await page.evaluate(() => document.getElementById('scene').value) };
   console.log(JSON.stringify({ pickerHidden, scenes, after, homeCamera, sceneCamera, suggested: download.suggestedFilename(),
-                               status, still, iso: { slider, staleEcho, sent, taken, still: isoStill }, problems }));
+                               status, still, iso: { slider, staleEcho, sent, taken, still: isoStill }, byN, problems }));
 } finally {
   await browser.close();
 }

@@ -324,6 +324,10 @@ def test_11_the_scene_picker_switches_scenes_and_render_still_saves_the_servers_
     assert iso["staleEcho"] == 0.5 and iso["sent"] == 0.3 and abs(iso["taken"] - 0.3) < 1e-6, iso
     meta = iso["still"]["metadata"]
     assert meta["scene"] == "iso" and len(meta["isovalues"]) == 1 and abs(meta["isovalues"][0] - 0.3) < 1e-3, meta
+    scenes = result["scenes"]
+    one_on, two_on = (scenes[(scenes.index("iso") + k) % len(scenes)] for k in (1, 2))
+    assert result["byN"] == {"pickedByN": one_on, "scene": two_on, "selected": two_on}, \
+        f"N twice from iso: {result['byN']} (scenes {scenes})"
     camera = {k: meta["camera"][k] for k in ("eye", "look_at", "up", "fov")}
     out = tmp_path / "iso_render.png"
     subprocess.run([str(BUILD / "bin" / "frameless"), "render", str(ROOT / "scenes" / "iso.json"), "-o", str(out),

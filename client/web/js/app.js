@@ -281,12 +281,16 @@ $('save-png').addEventListener('click', () => {
     setTimeout(() => URL.revokeObjectURL(link.href), 10000);
   }, 'image/png');
 });
-// Scenes by name: the picker, and N for the next one.
+// Scenes by name: the picker, and N for the next one. The picker shows the scene asked for last
+// (the session's again on its hello, or on a refusal), so N pressed twice while a View is built
+// steps twice, not to the same scene again.
 $('scene').addEventListener('change', (e) => client.switchScene(e.target.value));
 canvas.addEventListener('keydown', (e) => {
   if (e.key.toLowerCase() !== 'n' || !client.hello || !client.hello.scenes || client.hello.scenes.length < 2) return;
   const names = client.hello.scenes;
-  client.switchScene(names[(names.indexOf(client.hello.scene.name) + 1) % names.length]);
+  const asked = names.includes($('scene').value) ? $('scene').value : client.hello.scene.name;
+  $('scene').value = names[(names.indexOf(asked) + 1) % names.length];
+  client.switchScene($('scene').value);
 });
 
 // Stills rendered by the server at N samples per pixel, from the view shown; saved as a PNG.
