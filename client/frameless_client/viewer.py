@@ -175,15 +175,17 @@ SETTING_KEYS = {"j": "jitter", "k": "shadows", "r": "reproject", "v": "warp here
                 "p": "render a still", "-": "isovalue down", "=": "isovalue up", "i": "next volume (for - =)"}
 ALPHAS = [0.05, 0.1, 0.25, 0.5, 0.75, 1.0]
 STILL_SAMPLES = 16  # per pixel, for a still asked for by key
+SCENE_HOLD_S = 10.0  # how long N steps on from the scene it asked for, with no hello of it (a refusal)
 ISOVALUE_STEPS = 50  # presses of - or = across a volume's values
 
 
 def key_action(name: str | None, key_is_escape: bool, settings: dict | None, encoding: str, warping: bool,
-               hello: dict | None = None, volume: int = 0):
+               hello: dict | None = None, volume: int = 0, scene_asked: str | None = None):
     """What a key press does: ("settings", members), ("warp", on), ("scene", name), ("still",
     samples), ("volume", index), ("quit",) or None. `settings` is the session's settings (None
     before the server's first), `hello` the last hello (None before one), `volume` the index of
-    the volume whose isovalue - and = step (I picks the next)."""
+    the volume whose isovalue - and = step (I picks the next), `scene_asked` the scene N asked for
+    last while its View is built (N steps on from it, not from the hello's)."""
     if key_is_escape:
         return ("quit",)
     name = (name or "").lower()
@@ -195,7 +197,7 @@ def key_action(name: str | None, key_is_escape: bool, settings: dict | None, enc
         scenes = (hello or {}).get("scenes") or []
         if len(scenes) < 2:
             return None
-        current = hello["scene"]["name"]
+        current = scene_asked if scene_asked in scenes else hello["scene"]["name"]
         return ("scene", scenes[(scenes.index(current) + 1) % len(scenes)] if current in scenes else scenes[0])
     if name == "p":
         return ("still", STILL_SAMPLES) if hello else None
@@ -502,6 +504,7 @@ def run_window(network: Network, args) -> int:
     sized_for = (width, height)
     hello_seen = None
     volume = [0]  # the volume whose isovalue - and = step (I: the next; the first again in a new scene)
+    scene_asked = [None, 0.0]  # the scene N asked for and when, until its hello comes (or SCENE_HOLD_S)
     asked_for, window_changed = [None], [0.0]  # --scale: the size last asked for; when the window last changed
 
     def on_resize(win, w, h):
@@ -510,13 +513,15 @@ def run_window(network: Network, args) -> int:
     def apply_key(name, escape):
         stream = network.stream
         action = key_action(name, escape, network.settings.now(), network.encoding, renderer.warp_enabled,
-                            stream.hello if stream is not None else None, volume[0])
+                            stream.hello if stream is not None else None, volume[0],
+                            scene_asked[0] if time.monotonic() - scene_asked[1] < SCENE_HOLD_S else None)
         if action is None:
             return False
         if action[0] == "quit":
             glfw.set_window_should_close(window, True)
         elif action[0] == "scene":
             network.scene_to_send = action[1]
+            scene_asked[:] = [action[1], time.monotonic()]
         elif action[0] == "still":
             network.still_to_request = action[1]
         elif action[0] == "volume":
@@ -589,6 +594,8 @@ def run_window(network: Network, args) -> int:
                 # A new hello (connected, resized, or another scene): its camera, bounds and home.
                 if hello_seen is None or hello_seen["scene"]["name"] != stream.hello["scene"]["name"]:
                     volume[0] = 0
+                if stream.hello["scene"]["name"] == scene_asked[0]:
+                    scene_asked[0] = None
                 hello_seen = stream.hello
                 controls = controls_for(hello_seen)
                 predictor.reset()  # a hello's camera is no motion to extrapolate

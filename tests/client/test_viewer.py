@@ -192,6 +192,9 @@ def test_02c_keys_map_to_settings_and_quit():
     hello = {"scenes": ["default", "knot", "teapot"], "scene": {"name": "teapot"}}
     assert key_action("n", False, settings, "zstd", True, hello) == ("scene", "default"), "N wraps round"
     assert key_action("n", False, settings, "zstd", True, {**hello, "scenes": ["default"]}) is None
+    assert key_action("n", False, settings, "zstd", True, hello, scene_asked="default") == ("scene", "knot"), \
+        "N again before the asked scene's hello steps on from it"
+    assert key_action("n", False, settings, "zstd", True, hello, scene_asked="gone") == ("scene", "default")
     assert key_action("p", False, settings, "zstd", True, hello) == ("still", 16)
     assert key_action("p", False, settings, "zstd", True, None) is None, "not before a hello"
     # - and = step the first volume's isovalue by a 50th of its values, within them.
