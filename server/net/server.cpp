@@ -168,6 +168,11 @@ class Server::Impl::Connection : public std::enable_shared_from_this<Connection>
     ws_.set_option(websocket::stream_base::decorator(
         [](websocket::response_type& res) { res.set(http::field::server, "frameless"); }));
     ws_.read_message_max(kMaxClientMessageBytes);
+    // Each message one frame (PROTOCOL.md, "Connection"). Beast's default cuts them into 4 KiB
+    // fragments, an async write each: a 320x240 raw delta was 57 frames, which cost the clients'
+    // reassembly (Python's websockets stops reading past 16 unread frames, so a client closing
+    // mid-delta never reached our close answer) and the server a write per fragment.
+    ws_.auto_fragment(false);
     ws_.binary(false);
     ws_.async_accept(req, [self = shared_from_this()](beast::error_code ec) {
       if (ec) return self->finish(ec);

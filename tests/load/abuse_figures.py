@@ -55,7 +55,7 @@ def settle(port, timeout=30):
 
 
 async def one_client(url):
-    # close_timeout: a close handshake can stall for the client's timeout (see the session note); not what this measures.
+    # close_timeout: a bound, not what this measures (the server answers a close once its message in flight is sent).
     async with connect(url, max_size=p.MAX_DELTA_BYTES, close_timeout=1) as ws:
         await ws.send(p.hello())
         while not isinstance(await asyncio.wait_for(ws.recv(), 30), bytes):

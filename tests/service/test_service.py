@@ -717,3 +717,82 @@ def test_18_a_server_still_loading_answers_healthz_503_and_closes_hellos_with_10
     finally:
         process.send_signal(signal.SIGINT)
         assert process.wait(60) == 0
+
+
+def read_frame(sock, buf):
+    """One WebSocket frame from a raw socket: (fin, opcode, payload, the rest of the bytes)."""
+    import struct
+
+    def need(n):
+        nonlocal buf
+        while len(buf) < n:
+            data = sock.recv(65536)
+            assert data, "the server closed the TCP connection"
+            buf += data
+
+    need(2)
+    fin, op, length, header = bool(buf[0] & 0x80), buf[0] & 0x0F, buf[1] & 0x7F, 2
+    if length == 126:
+        need(4)
+        length, header = struct.unpack(">H", buf[2:4])[0], 4
+    elif length == 127:
+        need(10)
+        length, header = struct.unpack(">Q", buf[2:10])[0], 10
+    need(header + length)
+    return fin, op, bytes(buf[header:header + length]), buf[header + length:]
+
+
+def test_19_each_delta_is_one_frame_and_a_client_that_closes_mid_stream_gets_the_servers_close():
+    """PROTOCOL.md, "Connection" and "Close codes": a delta is one unfragmented binary frame; a
+    client that closes while deltas stream gets the server's close frame back. (In 4 KiB
+    fragments, a delta of 320x240 raw pixels was 57 frames; the websockets client stops reading
+    past 16 unread frames, so after its own close it never reached the server's answer and ended
+    at its close timeout, 19 closes of 20.)"""
+    import base64
+    import os
+    import socket
+    import struct
+    s = LiveServer(width=320, height=240)
+    try:
+        sock = socket.create_connection(("127.0.0.1", s.port), timeout=30)
+        key = base64.b64encode(os.urandom(16)).decode()
+        sock.sendall(f"GET /ws HTTP/1.1\r\nHost: 127.0.0.1:{s.port}\r\nUpgrade: websocket\r\nConnection: Upgrade\r\n"
+                     f"Sec-WebSocket-Key: {key}\r\nSec-WebSocket-Version: 13\r\n\r\n".encode())
+        buf = b""
+        while b"\r\n\r\n" not in buf:
+            buf += sock.recv(4096)
+        buf = buf[buf.index(b"\r\n\r\n") + 4:]
+        def send_text(text):  # a masked text frame, as clients send
+            data, mask = text.encode(), os.urandom(4)
+            length = bytes([0x80 | len(data)]) if len(data) < 126 else bytes([0x80 | 126]) + struct.pack(">H", len(data))
+            sock.sendall(b"\x81" + length + mask + bytes(c ^ mask[i % 4] for i, c in enumerate(data)))
+
+        send_text(p.hello(encoding="raw"))
+        deltas = []  # (fin, opcode, bytes) of each binary or continuation frame, until one over 4 KiB
+        for _ in range(500):
+            fin, op, payload, buf = read_frame(sock, buf)
+            if op in (0, 2):
+                deltas.append((fin, op, len(payload)))
+                assert (fin, op) == (True, 2), f"a delta's frame: {deltas}"
+                delta = p.decode_delta(payload)
+                assert (delta.width, delta.height) == (320, 240)
+                send_text(p.ack(delta.sequence))
+                if len(payload) > 4096:
+                    break
+        assert deltas and deltas[-1][2] > 4096, f"no delta over one 4 KiB fragment came: {deltas}"
+        sock.close()
+
+        async def close_after_first_delta():
+            async with connect(s.ws, max_size=p.MAX_DELTA_BYTES, close_timeout=10) as ws:
+                await ws.send(p.hello(encoding="raw"))
+                while not isinstance(await asyncio.wait_for(ws.recv(), 30), bytes):
+                    pass
+                await ws.close()
+                return ws.protocol.close_rcvd
+
+        for round_ in range(5):
+            answer = run(close_after_first_delta())
+            assert answer is not None and answer.code == 1000, f"round {round_}: no close frame from the server"
+        s.wait_for_metrics(lambda m: m["frameless_sessions_active"] == 0)
+    finally:
+        s.stop()
