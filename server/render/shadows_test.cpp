@@ -362,6 +362,56 @@ TEST(Penumbra, TheSegmentLevelsFindEveryOccluderABruteForceMinimumFinds) {
   EXPECT_GT(partial, 500) << "most probes should sit in some penumbra";
 }
 
+TEST(Penumbra, EachLightsLevelsGrowByItsOwnRadiusSoASmallLightCostsWhatItCostsAlone) {
+  // Spheres and a knot under a big light and a small one: each light's answers and the occluders
+  // its shadow rays meet are those of a scene with that light alone (with the levels grown by the
+  // largest radius, the small light's rays met the candidates of the big one's penumbra).
+  SplitMix64 rng(9);
+  std::vector<glm::vec4> spheres;
+  for (int i = 0; i < 2000; ++i)
+    spheres.emplace_back(4 * rng.uniform() - 2, 0.2f + 2 * rng.uniform(), 4 * rng.uniform() - 2,
+                         0.005f + 0.03f * rng.uniform());
+  TorusKnotRecipe recipe;
+  recipe.segments = 60;
+  recipe.sides = 12;
+  recipe.radius = 0.8f;
+  recipe.tube_radius = 0.2f;
+  TriangleMesh knot = make_torus_knot(recipe);
+  for (glm::vec3& v : knot.vertices) v = glm::vec3(v.x, v.z + 1.5f, v.y);
+  const PenumbraScene::Light big{{1.0f, 9.0f, -2.0f}, 1.5f}, small{{-3.0f, 8.0f, 1.0f}, 0.05f};
+  const float epsilon = 1e-4f;
+  embree::Device device = embree::make_device();
+  auto make = [&](std::vector<PenumbraScene::Light> lights) {
+    auto scene = std::make_unique<PenumbraScene>(device.get(), std::move(lights), epsilon);
+    scene->add_spheres(spheres);
+    scene->add_triangles(knot.vertices, knot.triangles);
+    scene->commit();
+    return scene;
+  };
+  const auto both = make({big, small}), big_alone = make({big}), small_alone = make({small});
+  const std::array<std::pair<const PenumbraScene*, size_t>, 2> alone = {{{big_alone.get(), 0}, {small_alone.get(), 0}}};
+  const std::array<PenumbraScene::Light, 2> lights = {big, small};
+  for (size_t light = 0; light < 2; ++light) {
+    unsigned met_both = 0, met_alone = 0, partial = 0;
+    for (int i = 0; i < 3000; ++i) {
+      const glm::vec3 p(4 * rng.uniform() - 2, 0.0f, 4 * rng.uniform() - 2);
+      const glm::vec3 to = lights[light].centre - p;
+      const float D = glm::length(to);
+      const glm::vec3 l = to / D;
+      unsigned here = 0, there = 0;
+      const float v = both->visibility(p, l, D, light, {}, &here);
+      const float w = alone[light].first->visibility(p, l, D, alone[light].second, {}, &there);
+      ASSERT_NEAR(v, w, 1e-5f) << "light " << light << ", point " << i << " at " << p.x << "," << p.z;
+      ASSERT_EQ(here, there) << "light " << light << ", point " << i << " at " << p.x << "," << p.z;
+      met_both += here;
+      met_alone += there;
+      partial += v > 0.0f && v < 1.0f;
+    }
+    EXPECT_GT(met_alone, 1000u) << "light " << light << ": the probes should meet occluders";
+    EXPECT_GT(partial, 50u) << "light " << light << ": some probes should sit in a penumbra";
+  }
+}
+
 TEST(Penumbra, MeshTermsFromTheSilhouetteEdgesAreEveryTrianglesTerms) {
   // A knot (1,440 triangles) and a small sheet above the floor under a big light: the scene's
   // answer (a hard ray through the meshes, the silhouette edges' terms summed over the levels'

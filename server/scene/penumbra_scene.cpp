@@ -56,6 +56,7 @@ struct Query {
   size_t light;
   bool counting = false;  // the meshes' faces count the layers the ray passes, not stop it
   float visible;  // the minimum over spheres so far
+  unsigned candidates = 0;  // the spheres and silhouette edges the levels handed over
   // Per mesh (the last slot shared by meshes past it): its silhouette terms so far.
   static constexpr size_t kMeshSlots = 16;
   std::array<SilhouetteTerms, kMeshSlots> meshes;
@@ -98,9 +99,7 @@ constexpr size_t kNearBoxes = 32;
 }  // namespace
 
 PenumbraScene::PenumbraScene(RTCDevice device, std::vector<Light> lights, float ray_epsilon)
-    : device_(device), lights_(std::move(lights)), grow_(0.0f), epsilon_(ray_epsilon) {
-  for (const Light& light : lights_) grow_ = std::max(grow_, light.radius);
-}
+    : device_(device), lights_(std::move(lights)), epsilon_(ray_epsilon) {}
 
 PenumbraScene::~PenumbraScene() = default;
 
@@ -121,6 +120,7 @@ void PenumbraScene::add_spheres(std::vector<glm::vec4> spheres) {
         glm::vec4 c = s.spheres[args->primID];
         for (unsigned i = 0; i < args->N; ++i) {
           if (args->valid[i] == 0) continue;
+          ++q->candidates;
           float v = sphere_penumbra(q->p, q->l, q->t_min, q->D, q->R, glm::vec3(c), c.w);
           q->visible = std::min(q->visible, v);
           if (q->visible <= 0.0f) stop(args, i);
@@ -203,9 +203,11 @@ void PenumbraScene::add_triangles(std::vector<glm::vec3> vertices, std::vector<g
           const Segment& e = m.segments[args->primID];
           SilhouetteTerms& terms = q->meshes[m.slot];
           for (unsigned i = 0; i < args->N; ++i)
-            if (args->valid[i] != 0)
+            if (args->valid[i] != 0) {
+              ++q->candidates;
               add_edge_term(q->p, q->l, q->bu, q->bw, std::max(q->t_begin, q->t_min), std::min(q->t_end, q->D), q->D, q->R,
                             e[0], e[1], terms);
+            }
           if (terms.near) q->near_slots |= 1u << m.slot;
         },
         int(light), sizes);
@@ -235,16 +237,11 @@ void PenumbraScene::attach(const void* group, size_t count, RTCBoundsFunction bo
 void PenumbraScene::add_hard_occluder(RTCGeometry geometry) { hard_occluders_.push_back(geometry); }
 
 void PenumbraScene::commit() {
-  float size = grow_;
+  float size = 0.0f;
   if (!sizes_.empty()) {
     std::nth_element(sizes_.begin(), sizes_.begin() + ptrdiff_t(sizes_.size() / 2), sizes_.end());
     size = sizes_[sizes_.size() / 2];
   }
-  const float smallest = std::clamp(grow_ > 0.0f ? 0.25f * size / grow_ : 1.0f, 1.0f / 1024.0f, 1.0f);
-  std::vector<float> fractions = {1.0f};
-  while (fractions.back() * kLevelRatio >= smallest)
-    fractions.push_back(fractions.back() * kLevelRatio);
-  std::reverse(fractions.begin(), fractions.end());
   levels_.resize(lights_.size());
   // Each group's primitives' union, ungrown (grown by g it is the union of the boxes grown by g).
   std::vector<Box> unions;
@@ -292,31 +289,34 @@ void PenumbraScene::commit() {
   if (hard_box)
     for (size_t light = 0; light < lights_.size(); ++light)
       if (lights_[light].radius > 0.0f) reaches_[light].push_back({*hard_box, false});
-  for (float fraction : fractions) {
-    std::vector<RTCScene> scenes(lights_.size(), nullptr);
-    for (size_t light = 0; light < lights_.size(); ++light) {
-      if (!(lights_[light].radius > 0.0f)) continue;
-      scenes[light] = levels_[light].emplace_back(Level{fraction, embree::Scene(rtcNewScene(device_))}).scene.get();
-    }
-    // A geometry of every light's (spheres) is one geometry in all their levels.
-    for (size_t k = 0; k < pending_.size(); ++k) {
-      const Pending& p = pending_[k];
-      level_users_.push_back(std::make_unique<LevelUser>(LevelUser{p.group, fraction * grow_}));
-      embree::Geometry g(rtcNewGeometry(device_, RTC_GEOMETRY_TYPE_USER));
-      rtcSetGeometryUserPrimitiveCount(g.get(), unsigned(p.count));
-      rtcSetGeometryUserData(g.get(), level_users_.back().get());
-      rtcSetGeometryBoundsFunction(g.get(), p.bounds, nullptr);
-      rtcSetGeometryIntersectFunction(g.get(), ignore_intersect);  // only occlusion queries come here
-      rtcSetGeometryOccludedFunction(g.get(), p.occluded);
-      rtcCommitGeometry(g.get());
-      for (size_t light = 0; light < lights_.size(); ++light)
-        if (scenes[light] && (p.light < 0 || size_t(p.light) == light)) rtcAttachGeometry(scenes[light], g.get());
-    }
-    for (size_t light = 0; light < lights_.size(); ++light) {
-      if (!scenes[light]) continue;
+  // Each light's levels grow by its own radius (a smaller light beside a bigger one would
+  // otherwise meet the candidates of the bigger one's penumbra), so a geometry of every light's
+  // (spheres) is a geometry per light and level, over the same primitives.
+  for (size_t light = 0; light < lights_.size(); ++light) {
+    const float R = lights_[light].radius;
+    if (!(R > 0.0f)) continue;
+    const float smallest = std::clamp(sizes_.empty() ? 0.25f : 0.25f * size / R, 1.0f / 1024.0f, 1.0f);
+    std::vector<float> fractions = {1.0f};
+    while (fractions.back() * kLevelRatio >= smallest)
+      fractions.push_back(fractions.back() * kLevelRatio);
+    std::reverse(fractions.begin(), fractions.end());
+    for (float fraction : fractions) {
+      RTCScene scene = levels_[light].emplace_back(Level{fraction, embree::Scene(rtcNewScene(device_))}).scene.get();
+      for (const Pending& p : pending_) {
+        if (p.light >= 0 && size_t(p.light) != light) continue;
+        level_users_.push_back(std::make_unique<LevelUser>(LevelUser{p.group, fraction * R}));
+        embree::Geometry g(rtcNewGeometry(device_, RTC_GEOMETRY_TYPE_USER));
+        rtcSetGeometryUserPrimitiveCount(g.get(), unsigned(p.count));
+        rtcSetGeometryUserData(g.get(), level_users_.back().get());
+        rtcSetGeometryBoundsFunction(g.get(), p.bounds, nullptr);
+        rtcSetGeometryIntersectFunction(g.get(), ignore_intersect);  // only occlusion queries come here
+        rtcSetGeometryOccludedFunction(g.get(), p.occluded);
+        rtcCommitGeometry(g.get());
+        rtcAttachGeometry(scene, g.get());
+      }
       // A hard occluder answers for the part of the ray it is asked about: each segment.
-      for (RTCGeometry g : hard_occluders_) rtcAttachGeometry(scenes[light], g);
-      rtcCommitScene(scenes[light]);
+      for (RTCGeometry g : hard_occluders_) rtcAttachGeometry(scene, g);
+      rtcCommitScene(scene);
     }
   }
   for (const embree::Scene& scene : mesh_scenes_) rtcCommitScene(scene.get());
@@ -324,8 +324,17 @@ void PenumbraScene::commit() {
   sizes_ = {};
 }
 
-float PenumbraScene::visibility(glm::vec3 p, glm::vec3 l, float D, size_t light, const SceneState& state) const {
+float PenumbraScene::visibility(glm::vec3 p, glm::vec3 l, float D, size_t light, const SceneState& state,
+                                unsigned* candidates) const {
   Query q;
+  // Whichever return ends the query, it reports what it met.
+  struct Report {
+    const Query& q;
+    unsigned* out;
+    ~Report() {
+      if (out != nullptr) *out = q.candidates;
+    }
+  } report{q, candidates};
   q.context.state = &state;
   q.p = p;
   q.l = l;
@@ -347,7 +356,7 @@ float PenumbraScene::visibility(glm::vec3 p, glm::vec3 l, float D, size_t light,
   size_t near_count = 0;
   bool every_box = false;
   for (const Reach& reach : reaches) {
-    const float g = reach.grows ? grow_ : 0.0f;
+    const float g = reach.grows ? q.R : 0.0f;
     if (!segment_meets(p, inverse, 0.0f, D, reach.box.lower - g, reach.box.upper + g)) continue;
     if (near_count == kNearBoxes) {
       every_box = true;
@@ -357,7 +366,7 @@ float PenumbraScene::visibility(glm::vec3 p, glm::vec3 l, float D, size_t light,
   }
   auto segment_meets_a_box = [&](float t_begin, float t_end, float fraction) {
     const auto meets = [&](const Reach& reach) {
-      const float g = reach.grows ? fraction * grow_ : 0.0f;
+      const float g = reach.grows ? fraction * q.R : 0.0f;
       return segment_meets(p, inverse, t_begin, t_end, reach.box.lower - g, reach.box.upper + g);
     };
     if (every_box) return std::any_of(reaches.begin(), reaches.end(), meets);

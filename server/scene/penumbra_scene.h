@@ -53,7 +53,7 @@ float sphere_penumbra(glm::vec3 p, glm::vec3 l, float t_min, float D, float R, g
 class PenumbraScene {
  public:
   // The scene's lights (a light of radius 0 casts hard shadows and is never asked about here);
-  // every box grows by the largest radius.
+  // each light's levels grow by its own radius.
   struct Light {
     glm::vec3 centre;
     float radius;
@@ -71,7 +71,10 @@ class PenumbraScene {
   void commit();
 
   // Visible fraction in [0, 1] of light `light` seen from p: its centre at distance D along unit l.
-  float visibility(glm::vec3 p, glm::vec3 l, float D, size_t light, const SceneState& state = {}) const;
+  // `candidates`, when given, gets how many occluders (spheres, silhouette edges) the levels
+  // handed to the query: its cost.
+  float visibility(glm::vec3 p, glm::vec3 l, float D, size_t light, const SceneState& state = {},
+                   unsigned* candidates = nullptr) const;
 
   // What a level's geometry points to (its group and the level's growth), for the callbacks.
   struct LevelUser {
@@ -115,7 +118,6 @@ class PenumbraScene {
 
   RTCDevice device_;
   std::vector<Light> lights_;
-  float grow_;
   float epsilon_;
   std::vector<std::vector<Level>> levels_;  // per light; none for a light of radius 0
   std::vector<std::unique_ptr<LevelUser>> level_users_;
