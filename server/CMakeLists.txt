@@ -64,6 +64,7 @@ add_library(frameless_core STATIC
   engine/view.cpp
   engine/engine.cpp
   bench/bench.cpp
+  bench/memory_latency.cpp
   net/tiles.cpp
   net/delta.cpp
   net/delta_stream.cpp
@@ -124,6 +125,7 @@ add_executable(frameless_tests
   util/json_reader_test.cpp
   util/isolated_call_test.cpp
   util/progress_test.cpp
+  bench/memory_latency_test.cpp
   scene/camera_test.cpp
   scene/scene_test.cpp
   scene/scene_file_test.cpp

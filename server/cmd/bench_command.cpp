@@ -4,6 +4,7 @@
 #include <thread>
 
 #include "bench/bench.h"
+#include "bench/memory_latency.h"
 #include "cmd/commands.h"
 #include "cmd/scene_argument.h"
 #include "util/progress.h"
@@ -22,6 +23,7 @@ struct BenchArguments {
   float alpha = 1.0f;
   bool jitter = false;
   bool json = false;
+  bool memory_latency = false;
   SceneOverrides overrides;
 };
 
@@ -49,7 +51,25 @@ void print_table(const nlohmann::json& j) {
   fmt::print("  pixels per thread     {}\n", j["thread_pixels"].dump());
 }
 
+// The memory latency from 1 MiB to 512 MiB: no scene, no engine.
+int run_memory_latency(bool json) {
+  std::vector<size_t> sizes;
+  for (size_t mib : {1, 2, 4, 8, 16, 32, 64, 128, 512}) sizes.push_back(mib << 20);
+  const std::vector<bench::MemoryLatency> figures = bench::measure_memory_latency(sizes);
+  if (json) {
+    nlohmann::json j = nlohmann::json::array();
+    for (const bench::MemoryLatency& f : figures) j.push_back({{"bytes", f.bytes}, {"ns_per_load", f.ns_per_load}});
+    fmt::print("{}\n", nlohmann::json{{"memory_latency", j}}.dump());
+  } else {
+    fmt::print("dependent loads around a random cycle of 64-byte lines (4 KiB pages)\n");
+    for (const bench::MemoryLatency& f : figures)
+      fmt::print("  {:5} MiB  {:7.1f} ns a load\n", f.bytes >> 20, f.ns_per_load);
+  }
+  return 0;
+}
+
 int run_bench_command(const BenchArguments& a) {
+  if (a.memory_latency) return run_memory_latency(a.json);
   std::shared_ptr<const Scene> scene = [&] {
     progress::Display display;  // a large scene's load and build
     return std::make_shared<Scene>(load_scene_argument(a.scene, a.overrides));
@@ -86,6 +106,8 @@ Action add_bench_command(CLI::App& app) {
   c->add_flag("--jitter", a->jitter, "Frameless jittered anti-aliasing");
   add_shadow_options(c, a->overrides);
   c->add_flag("--json", a->json, "Print one JSON object instead of a table");
+  c->add_flag("--memory-latency", a->memory_latency,
+              "Measure this machine's memory latency from 1 to 512 MiB instead (no scene): where its caches end");
   return [c, a] { return c->parsed() ? run_bench_command(*a) : -1; };
 }
 

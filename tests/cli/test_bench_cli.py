@@ -77,3 +77,15 @@ def test_04_shadow_method_in_the_report(run_frameless):
         report = json.loads(r.stdout)
         assert report["shadow_method"] == method
         assert report["rays_per_s_split"]["shadow"] > 0
+
+
+def test_05_memory_latency_needs_no_scene_and_covers_1_to_512_mib(run_frameless):
+    r = run_frameless("bench", "--memory-latency", "--json", timeout=120)
+    assert r.returncode == 0, r.stderr
+    figures = json.loads(r.stdout)["memory_latency"]
+    assert [f["bytes"] >> 20 for f in figures] == [1, 2, 4, 8, 16, 32, 64, 128, 512], figures
+    assert all(f["ns_per_load"] > 0 for f in figures), figures
+    table = run_frameless("bench", "--memory-latency", timeout=120)
+    assert table.returncode == 0, table.stderr
+    rows = [l.split() for l in table.stdout.splitlines() if l.strip().endswith("ns a load")]
+    assert [int(row[0]) for row in rows] == [1, 2, 4, 8, 16, 32, 64, 128, 512], table.stdout
