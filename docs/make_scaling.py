@@ -67,6 +67,7 @@ def main():
                         help="sweeps over the counts, alternating their order; the figures are the medians")
     parser.add_argument("--out", type=pathlib.Path, default=ROOT / "docs", help="where the .json and .png go")
     args = parser.parse_args()
+    args.out.mkdir(parents=True, exist_ok=True)  # before the runs, so a path it cannot make fails at once
     stem = f"{args.scene}-scaling" if args.size == 512 else f"{args.scene}-scaling-{args.size}"
     counts = [int(c) for c in args.counts.split(",")]
     runs = []  # every bench run, in the order run

@@ -36,8 +36,9 @@ def test_01_medians_per_count_and_each_rounds_growth():
 
 
 def test_02_two_rounds_alternate_the_counts_and_write_the_figures(tmp_path):
+    out = tmp_path / "not" / "made yet"
     r = subprocess.run([sys.executable, str(SCRIPT), "--scene", "spheres", "--counts", "1000,2000", "--seconds", "0.2",
-                        "--rounds", "2", "--size", "64", "--out", str(tmp_path)],
+                        "--rounds", "2", "--size", "64", "--out", str(out)],
                        capture_output=True, text=True, timeout=300, cwd=ROOT)
     assert r.returncode == 0, r.stderr
     order = [(line.split()[1], line.split()[3]) for line in r.stdout.splitlines() if line.startswith("round")]
@@ -45,8 +46,8 @@ def test_02_two_rounds_alternate_the_counts_and_write_the_figures(tmp_path):
     counts = [int(line.split()[2]) for line in r.stdout.splitlines() if line.startswith("round")]
     assert counts == [1000, 1000, 2000, 2000, 2000, 2000, 1000, 1000], "ascending, then descending"
     assert "each round:" in r.stdout, r.stdout
-    rows = json.loads((tmp_path / "spheres-scaling-64.json").read_text())
+    rows = json.loads((out / "spheres-scaling-64.json").read_text())
     assert [(row["count"], row["shading"], row["rounds"]) for row in rows] == [
         (1000, "eyelight", 2), (1000, "full", 2), (2000, "eyelight", 2), (2000, "full", 2)], rows
     assert all(row["pixels_per_s"] > 0 for row in rows)
-    assert (tmp_path / "spheres-scaling-64.png").stat().st_size > 1000
+    assert (out / "spheres-scaling-64.png").stat().st_size > 1000
