@@ -333,14 +333,32 @@ TEST(Penumbra, PartsOfAMeshThatOverlapAcrossTheLightCountOnce) {
   EXPECT_NEAR(three.visibility(), float(visible) / float(count), 2.5f / float(kDiscSamples));
 }
 
+// Small spheres of radius 0.005-0.035 in the slab 0.2 < y < 2.2 over the square |x|, |z| < 2.
+std::vector<glm::vec4> spheres_over_the_floor(SplitMix64& rng, int count) {
+  std::vector<glm::vec4> spheres;
+  for (int i = 0; i < count; ++i)
+    spheres.emplace_back(4 * rng.uniform() - 2, 0.2f + 2 * rng.uniform(), 4 * rng.uniform() - 2,
+                         0.005f + 0.03f * rng.uniform());
+  return spheres;
+}
+
+// A torus knot of 1,440 triangles lying flat, centred 1.5 over the floor.
+TriangleMesh knot_over_the_floor() {
+  TorusKnotRecipe recipe;
+  recipe.segments = 60;
+  recipe.sides = 12;
+  recipe.radius = 0.8f;
+  recipe.tube_radius = 0.2f;
+  TriangleMesh knot = make_torus_knot(recipe);
+  for (glm::vec3& v : knot.vertices) v = glm::vec3(v.x, v.z + 1.5f, v.y);
+  return knot;
+}
+
 TEST(Penumbra, TheSegmentLevelsFindEveryOccluderABruteForceMinimumFinds) {
   // 3,000 small spheres in a slab under a big light: the levels (each segment of the shadow ray
   // against boxes grown for it) must give exactly the minimum over every sphere's term.
   SplitMix64 rng(5);
-  std::vector<glm::vec4> spheres;
-  for (int i = 0; i < 3000; ++i)
-    spheres.emplace_back(4 * rng.uniform() - 2, 0.2f + 2 * rng.uniform(), 4 * rng.uniform() - 2,
-                         0.005f + 0.03f * rng.uniform());
+  const std::vector<glm::vec4> spheres = spheres_over_the_floor(rng, 3000);
   embree::Device device = embree::make_device();
   const float R = 1.5f, epsilon = 1e-4f;
   const glm::vec3 light(1.0f, 9.0f, -2.0f);
@@ -367,17 +385,8 @@ TEST(Penumbra, EachLightsLevelsGrowByItsOwnRadiusSoASmallLightCostsWhatItCostsAl
   // its shadow rays meet are those of a scene with that light alone (with the levels grown by the
   // largest radius, the small light's rays met the candidates of the big one's penumbra).
   SplitMix64 rng(9);
-  std::vector<glm::vec4> spheres;
-  for (int i = 0; i < 2000; ++i)
-    spheres.emplace_back(4 * rng.uniform() - 2, 0.2f + 2 * rng.uniform(), 4 * rng.uniform() - 2,
-                         0.005f + 0.03f * rng.uniform());
-  TorusKnotRecipe recipe;
-  recipe.segments = 60;
-  recipe.sides = 12;
-  recipe.radius = 0.8f;
-  recipe.tube_radius = 0.2f;
-  TriangleMesh knot = make_torus_knot(recipe);
-  for (glm::vec3& v : knot.vertices) v = glm::vec3(v.x, v.z + 1.5f, v.y);
+  const std::vector<glm::vec4> spheres = spheres_over_the_floor(rng, 2000);
+  const TriangleMesh knot = knot_over_the_floor();
   const PenumbraScene::Light big{{1.0f, 9.0f, -2.0f}, 1.5f}, small{{-3.0f, 8.0f, 1.0f}, 0.05f};
   const float epsilon = 1e-4f;
   embree::Device device = embree::make_device();
@@ -417,13 +426,7 @@ TEST(Penumbra, MeshTermsFromTheSilhouetteEdgesAreEveryTrianglesTerms) {
   // answer (a hard ray through the meshes, the silhouette edges' terms summed over the levels'
   // segments) against every triangle's terms (mesh_silhouette.h's reference), with the silhouette
   // found here by brute force and each of its edges added once, whole.
-  TorusKnotRecipe recipe;
-  recipe.segments = 60;
-  recipe.sides = 12;
-  recipe.radius = 0.8f;
-  recipe.tube_radius = 0.2f;
-  TriangleMesh knot = make_torus_knot(recipe);
-  for (glm::vec3& v : knot.vertices) v = glm::vec3(v.x, v.z + 1.5f, v.y);
+  const TriangleMesh knot = knot_over_the_floor();
   std::vector<glm::vec3> sheet = {{0.6f, 0.6f, 0.6f}, {1.4f, 0.6f, 0.6f}, {1.4f, 0.7f, 1.4f}, {0.6f, 0.7f, 1.4f}};
   std::vector<glm::uvec3> sheet_faces = {{0, 1, 2}, {0, 2, 3}};
   const std::vector<std::pair<std::vector<glm::vec3>, std::vector<glm::uvec3>>> meshes = {
