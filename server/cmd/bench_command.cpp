@@ -106,8 +106,12 @@ Action add_bench_command(CLI::App& app) {
   c->add_flag("--jitter", a->jitter, "Frameless jittered anti-aliasing");
   add_shadow_options(c, a->overrides);
   c->add_flag("--json", a->json, "Print one JSON object instead of a table");
-  c->add_flag("--memory-latency", a->memory_latency,
-              "Measure this machine's memory latency from 1 to 512 MiB instead (no scene): where its caches end");
+  CLI::Option* memory = c->add_flag("--memory-latency", a->memory_latency,
+                                    "Measure this machine's memory latency from 1 to 512 MiB instead (no scene): "
+                                    "where its caches end");
+  // It measures no scene or engine: a scene or engine option beside it is a mistake, not ignored.
+  for (CLI::Option* option : c->get_options())
+    if (option != memory && option->get_name() != "--json" && option->get_name() != "--help") memory->excludes(option);
   return [c, a] { return c->parsed() ? run_bench_command(*a) : -1; };
 }
 

@@ -89,3 +89,7 @@ def test_05_memory_latency_needs_no_scene_and_covers_1_to_512_mib(run_frameless)
     assert table.returncode == 0, table.stderr
     rows = [l.split() for l in table.stdout.splitlines() if l.strip().endswith("ns a load")]
     assert [int(row[0]) for row in rows] == [1, 2, 4, 8, 16, 32, 64, 128, 512], table.stdout
+    # It measures no scene or engine, so a scene or an engine option beside it is refused, not ignored.
+    for extra in (["scenes/knot.json"], ["--threads", "2"], ["--shading", "eyelight"]):
+        r = run_frameless("bench", "--memory-latency", *extra)
+        assert r.returncode == 2 and "excludes" in r.stderr and "--memory-latency" in r.stderr, (extra, r.stderr)
