@@ -47,6 +47,9 @@ target_compile_options(frameless_warnings INTERFACE -Wall -Wextra -Wpedantic -Wn
 
 add_library(frameless_flags INTERFACE)
 target_compile_definitions(frameless_flags INTERFACE GLM_FORCE_XYZW_ONLY)
+# No errno from math functions (nothing reads it): std::sqrt becomes one instruction instead of
+# one behind a branch to libm for negative inputs, in every pixel's ray and normal. The same bits.
+target_compile_options(frameless_flags INTERFACE -fno-math-errno)
 if(FRAMELESS_TSAN)
   target_compile_options(frameless_flags INTERFACE -fsanitize=thread -g -O1)
   target_link_options(frameless_flags INTERFACE -fsanitize=thread)

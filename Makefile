@@ -4,7 +4,7 @@ JOBS ?= $(shell nproc)
 SCENE ?=
 PORT ?= 8080
 
-.PHONY: all deps build run test test-unit test-python test-tsan test-asan fuzz regen-references clean
+.PHONY: all deps build run test test-unit test-python test-isas test-tsan test-asan fuzz regen-references clean
 
 all: build
 
@@ -26,9 +26,24 @@ test: build
 	cd $(BUILD) && ctest --output-on-failure -j $(JOBS)
 	node --test client/web/tests/
 	.venv/bin/python -m pytest -q tests
+	$(MAKE) --no-print-directory test-isas
 	$(MAKE) --no-print-directory test-tsan
 	$(MAKE) --no-print-directory test-asan
 	$(MAKE) --no-print-directory fuzz
+
+# Embree's ISA as a test dimension: the unit tests that trace packets or call the project's own
+# kernels again under SSE4.2, AVX2 and the machine's best (those this CPU runs; `frameless
+# --version` lists them). tests/isa (in the pytest run above) renders and serves under each.
+PACKET_TESTS = RayPacket*:UserGeometryLoop*:PacketWidth*:Isa*:SphereGroups*:SphereHit*:TriangleHit*:Occlusion*:HardShadows*:SoftShadows*:Penumbra*:PacketTracer*:Whitted*:Still*:Engine*:Frameless*:SplineTeapot*:BezierPatch*:Nurbs*:Isosurface*:CrackSpheres*:DynamicObjects*:Scenes/ImageRegression*
+test-isas: build
+	@isas=$$($(BUILD)/bin/frameless --version | sed -n 's/.*this CPU runs \([^)]*\)).*/\1/p' | tr -d ' ' | tr ',' ' '); \
+	best=$${isas##* }; \
+	for isa in sse4.2 avx2 $$best; do \
+	  case " $$isas " in *" $$isa "*) ;; *) continue ;; esac; \
+	  case " $$done " in *" $$isa "*) continue ;; esac; done="$$done $$isa"; \
+	  echo "test-isas: FRAMELESS_ISA=$$isa"; \
+	  env -u FRAMELESS_MAX_ISA FRAMELESS_ISA=$$isa $(BUILD)/bin/frameless_tests --gtest_filter='$(PACKET_TESTS)' --gtest_brief=1 || exit 1; \
+	done
 
 regen-references: build
 	tests/regression/regen-references.sh $(BUILD)/bin/frameless

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""A sphere scene's cost per pixel against its sphere count, the README's scaling figures:
+"""A sphere scene's cost per pixel against its sphere count, the scaling figures of docs/scenes.md:
 `frameless bench SCENE --sphere-count N` at 512x512 (or --size) on 2 threads, eyelight and full
 shading, for N from a thousand to 35 million, beside the raw Embree loops on the same camera.
 The scenes: the crack (scenes/full-scale/crack.json, the paper's Figure 15: particles on a

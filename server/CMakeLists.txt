@@ -19,6 +19,8 @@ add_library(frameless_core STATIC
   util/isolated_call.cpp
   util/progress.cpp
   embree/device.cpp
+  embree/isa.cpp
+  embree/packet_width.cpp
   scene/camera.cpp
   scene/camera_path.cpp
   scene/scene.cpp
@@ -113,15 +115,19 @@ target_link_libraries(frameless_cluster PUBLIC frameless_core MPI::MPI_CXX PRIVA
 
 add_executable(frameless
   cmd/main.cpp
+  cmd/machine_options.cpp
   cmd/scene_argument.cpp
   cmd/render_command.cpp
   cmd/bench_command.cpp
   cmd/serve_command.cpp
 )
 target_link_libraries(frameless PRIVATE frameless_core frameless_net frameless_cluster CLI11::CLI11 frameless_warnings)
-target_compile_definitions(frameless PRIVATE FRAMELESS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+target_compile_definitions(frameless PRIVATE FRAMELESS_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                                             FRAMELESS_VERSION="${PROJECT_VERSION}")
 
 add_executable(frameless_tests
+  embree/ray_packet_test.cpp
+  util/oct_normal_test.cpp
   util/json_reader_test.cpp
   util/isolated_call_test.cpp
   util/progress_test.cpp

@@ -8,7 +8,10 @@
 #include <thread>
 #include <vector>
 
+#include "embree/isa.h"
+#include "embree/packet_width.h"
 #include "embree/ray_fields.h"
+#include "embree/ray_packet.h"
 #include "engine/engine.h"
 
 namespace frameless::bench {
@@ -20,7 +23,39 @@ double seconds_since(Clock::time_point start) { return std::chrono::duration<dou
 
 }  // namespace
 
-double raw_primary_rays_per_s(const Scene& scene, int width, int height, int threads, double seconds, bool packets) {
+namespace {
+
+// One thread's share of the raw loop: block rows of the image (embree::PacketBlock<N>) in packets
+// of N, until `stop`.
+template <int N>
+void raw_packet_rows(const Scene& scene, const Camera& camera, int width, int height, std::atomic<bool>& stop,
+                     std::atomic<int64_t>& next_row, uint64_t& rays, uint64_t& hits) {
+  constexpr int bw = embree::PacketBlock<N>::width, bh = embree::PacketBlock<N>::height;
+  TraceContext trace_context;
+  trace_context.rtc.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+  const int rows = (height + bh - 1) / bh;
+  while (!stop.load(std::memory_order_relaxed)) {
+    const int y0 = int(next_row.fetch_add(1, std::memory_order_relaxed) % rows) * bh;
+    for (int x0 = 0; x0 < width; x0 += bw) {
+      embree::HitPacket<N> packet;
+      int count = 0;
+      for (int i = 0; i < N; ++i) {
+        const int x = x0 + i % bw, y = y0 + i / bw;
+        if (x >= width || y >= height) continue;
+        const Ray r = camera.ray(float(x) + 0.5f, float(y) + 0.5f);
+        packet.set(i, r.origin, r.direction, 0.0f, HUGE_VALF);
+        ++count;
+      }
+      packet.intersect(scene.rtc(), &trace_context.rtc);
+      for (int i = 0; i < N; ++i) hits += packet.active(i) && packet.hit(i);
+      rays += uint64_t(count);
+    }
+  }
+}
+
+}  // namespace
+
+double raw_primary_rays_per_s(const Scene& scene, int width, int height, int threads, double seconds, int packet) {
   Camera camera(scene.camera, width, height);
   std::atomic<uint64_t> total_rays{0};
   std::atomic<uint64_t> hits{0};  // consumed, so the loop cannot be optimized away
@@ -28,33 +63,22 @@ double raw_primary_rays_per_s(const Scene& scene, int width, int height, int thr
   std::atomic<int64_t> next_row{0};
 
   auto work = [&] {
-    TraceContext trace_context;
-    RTCIntersectContext& context = trace_context.rtc;
-    if (packets) context.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
     uint64_t rays = 0, local_hits = 0;
-    while (!stop.load(std::memory_order_relaxed)) {
-      int y = int(next_row.fetch_add(1, std::memory_order_relaxed) % height);
-      for (int x0 = 0; x0 < width; x0 += 8) {
-        int count = std::min(8, width - x0);
-        if (packets) {
-          alignas(32) int valid[8];
-          RTCRayHit8 rh;
-          for (int k = 0; k < 8; ++k) {
-            Ray r = camera.ray(float(x0 + std::min(k, count - 1)) + 0.5f, float(y) + 0.5f);
-            valid[k] = k < count ? -1 : 0;
-            embree::set_hit_lane(rh, k, r.origin, r.direction, 0.0f, HUGE_VALF);
-          }
-          rtcIntersect8(valid, scene.rtc(), &context, &rh);
-          for (int k = 0; k < count; ++k) local_hits += rh.hit.geomID[k] != RTC_INVALID_GEOMETRY_ID;
-        } else {
-          for (int k = 0; k < count; ++k) {
-            Ray r = camera.ray(float(x0 + k) + 0.5f, float(y) + 0.5f);
-            RTCRayHit rh = embree::single_ray_hit(r.origin, r.direction, 0.0f, HUGE_VALF);
-            rtcIntersect1(scene.rtc(), &context, &rh);
-            local_hits += rh.hit.geomID != RTC_INVALID_GEOMETRY_ID;
-          }
+    if (packet > 1) {
+      embree::with_packet_width(packet, [&]<int N>() {
+        raw_packet_rows<N>(scene, camera, width, height, stop, next_row, rays, local_hits);
+      });
+    } else {
+      TraceContext trace_context;
+      while (!stop.load(std::memory_order_relaxed)) {
+        const int y = int(next_row.fetch_add(1, std::memory_order_relaxed) % height);
+        for (int x = 0; x < width; ++x) {
+          Ray r = camera.ray(float(x) + 0.5f, float(y) + 0.5f);
+          RTCRayHit rh = embree::single_ray_hit(r.origin, r.direction, 0.0f, HUGE_VALF);
+          rtcIntersect1(scene.rtc(), &trace_context.rtc, &rh);
+          local_hits += rh.hit.geomID != RTC_INVALID_GEOMETRY_ID;
         }
-        rays += uint64_t(count);
+        rays += uint64_t(width);
       }
     }
     total_rays.fetch_add(rays);
@@ -71,6 +95,22 @@ double raw_primary_rays_per_s(const Scene& scene, int width, int height, int thr
   return hits.load() <= total_rays.load() ? double(total_rays.load()) / elapsed : 0.0;
 }
 
+nlohmann::json machine_json() {
+  const embree::PacketWidthChoice& choice = embree::packet_width_choice();
+  nlohmann::json measured = nlohmann::json::object();
+  for (auto [w, rate] : choice.measured) measured[std::to_string(w)] = rate * 1e6;
+  std::vector<std::string> isas;
+  for (embree::Isa isa : embree::cpu_isas()) isas.push_back(embree::to_string(isa));
+  return {{"cpu", embree::cpu_model()},
+          {"cpu_isas", isas},
+          {"isa", embree::to_string(embree::isa_in_use())},
+          {"embree_config", embree::device_config()},
+          {"packet_width", choice.width},
+          {"packet_width_source", choice.source},
+          {"native_packet_widths", choice.native},
+          {"packet_width_probe_rays_per_s", measured}};
+}
+
 nlohmann::json run_bench(std::shared_ptr<const Scene> scene, const BenchOptions& o) {
   // The engine's window in slices, the raw loop (the ceiling, on idle threads) before the first
   // and after each: this machine's speed drifts and dips (other tenants), so each slice is set
@@ -78,11 +118,30 @@ nlohmann::json run_bench(std::shared_ptr<const Scene> scene, const BenchOptions&
   // one slice moves one ratio, not the figure. A fraction of the engine's time is plenty for a
   // steady raw rate.
   constexpr int kSlices = 4;
-  const double raw_seconds = std::clamp(o.seconds / 16.0, 0.05, 0.5);
-  auto raw = [&](bool packets) {
-    return raw_primary_rays_per_s(*scene, o.width, o.height, o.threads, raw_seconds, packets);
+  // At least 0.1 s: a shorter window counts the threads' start and reads the ceiling low (a
+  // 1-second bench's 0.06 s windows read the bunny's packet loop at 36 M rays/s against 42-43).
+  const double raw_seconds = std::clamp(o.seconds / 16.0, 0.1, 0.5);
+  auto raw = [&](int packet) { return raw_primary_rays_per_s(*scene, o.width, o.height, o.threads, raw_seconds, packet); };
+  // The packet loop at every width, so the figure set against the engine is the loop at its
+  // fastest for this ISA, whatever width the engine chose.
+  constexpr int kWidths[3] = {4, 8, 16};
+  std::vector<double> raw_single;
+  std::vector<double> raw_by_width[3];
+  auto best_so_far = [&] {
+    int best = 0;
+    for (int k = 1; k < 3; ++k)
+      if (raw_by_width[k].back() > raw_by_width[best].back()) best = k;
+    return best;
   };
-  std::vector<double> raw_single{raw(false)}, raw_packets{raw(true)};
+  // Every width before the first slice and after the last; between slices the fastest so far
+  // (the ratio per slice is against the single-ray loop, which runs each time).
+  auto measure_raw = [&](bool every_width) {
+    raw_single.push_back(raw(1));
+    const int best = every_width ? -1 : best_so_far();
+    for (int k = 0; k < 3; ++k)
+      if (every_width || k == best) raw_by_width[k].push_back(raw(kWidths[k]));
+  };
+  measure_raw(true);
 
   engine::Engine pool(o.threads);
   engine::ViewConfig config;
@@ -109,8 +168,7 @@ nlohmann::json run_bench(std::shared_ptr<const Scene> scene, const BenchOptions&
     engine::ViewStats after = view->stats();
     const double seconds = seconds_since(start);
     pool.remove_view(view);
-    raw_single.push_back(raw(false));
-    raw_packets.push_back(raw(true));
+    measure_raw(k == kSlices - 1);
     elapsed += seconds;
     total.pixels += after.pixels - before.pixels;
     total.rays.primary += after.rays.primary - before.rays.primary;
@@ -133,6 +191,11 @@ nlohmann::json run_bench(std::shared_ptr<const Scene> scene, const BenchOptions&
     for (double x : v) sum += x;
     return sum / double(v.size());
   };
+  int fastest = 0;
+  for (int k = 1; k < 3; ++k)
+    if (mean(raw_by_width[k]) > mean(raw_by_width[fastest])) fastest = k;
+  nlohmann::json packet_rates = nlohmann::json::object();
+  for (int k = 0; k < 3; ++k) packet_rates[std::to_string(kWidths[k])] = mean(raw_by_width[k]);
   std::vector<double> sorted = ratios;
   std::sort(sorted.begin(), sorted.end());
   const double median_ratio = 0.5 * (sorted[kSlices / 2 - 1] + sorted[kSlices / 2]);
@@ -159,11 +222,15 @@ nlohmann::json run_bench(std::shared_ptr<const Scene> scene, const BenchOptions&
         {"secondary", rate(total.rays.secondary)}}},
       {"thread_pixels", total.thread_pixels},
       {"raw_primary_rays_per_s", mean(raw_single)},
-      {"raw_primary_packet_rays_per_s", mean(raw_packets)},
+      {"raw_primary_packet_rays_per_s", mean(raw_by_width[fastest])},
+      {"raw_primary_packet_width", kWidths[fastest]},
+      {"raw_primary_packet_rays_per_s_by_width", packet_rates},
+      {"pixels_per_raw_packet_ray", rate(total.pixels) / mean(raw_by_width[fastest])},
       {"raw_primary_rays_per_s_runs", raw_single},
       {"slices", slices},
       {"pixels_per_raw_primary_ray", median_ratio},
   };
+  j["machine"] = machine_json();
   if (o.mode == engine::Mode::sync) {
     j["frames_per_s"] = double(total.frames) / elapsed;
     j["frames"] = total.frames;

@@ -26,9 +26,13 @@ struct BenchOptions {
 // returns the figures as one JSON object.
 nlohmann::json run_bench(std::shared_ptr<const Scene> scene, const BenchOptions& options);
 
-// The plain Embree loop: every pixel's primary ray through rtcIntersect1 (or rtcIntersect8 with
-// the coherent flag over 8-pixel row runs), rows shared by `threads` threads, for about
-// `seconds`. Returns rays per second.
-double raw_primary_rays_per_s(const Scene& scene, int width, int height, int threads, double seconds, bool packets);
+// The plain Embree loop: every pixel's primary ray through rtcIntersect1 (packet 1), or
+// rtcIntersectN with the coherent flag over blocks of N = packet pixels (4, 8 or 16: 2 x 2,
+// 4 x 2, 4 x 4), rows shared by `threads` threads, for about `seconds`. Returns rays per second.
+double raw_primary_rays_per_s(const Scene& scene, int width, int height, int threads, double seconds, int packet);
+
+// What the figures were measured on: the CPU's model, the ISAs it runs, Embree's ISA in use and
+// the packet width chosen (with the probe's figures), for bench JSON, /metrics and logs.
+nlohmann::json machine_json();
 
 }  // namespace frameless::bench

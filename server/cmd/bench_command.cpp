@@ -36,8 +36,17 @@ void print_table(const nlohmann::json& j) {
   fmt::print("  rays/s                {:12.0f}  (primary {:.0f}, shadow {:.0f}, secondary {:.0f})\n",
              j["rays_per_s"].get<double>(), j["rays_per_s_split"]["primary"].get<double>(),
              j["rays_per_s_split"]["shadow"].get<double>(), j["rays_per_s_split"]["secondary"].get<double>());
-  fmt::print("  raw primary rays/s    {:12.0f}  (rtcIntersect1; packets of 8: {:.0f})\n",
-             j["raw_primary_rays_per_s"].get<double>(), j["raw_primary_packet_rays_per_s"].get<double>());
+  const nlohmann::json& m = j["machine"];
+  fmt::print("  on {}: Embree {} (this CPU runs up to {}), packets of {} ({})\n", m["cpu"].get<std::string>(),
+             m["isa"].get<std::string>(), m["cpu_isas"].back().get<std::string>(), m["packet_width"].get<int>(),
+             m["packet_width_source"].get<std::string>());
+  std::string by_width;
+  for (const auto& [w, rate] : j["raw_primary_packet_rays_per_s_by_width"].items())
+    by_width += fmt::format("{}{}: {:.0f}", by_width.empty() ? "" : ", ", w, rate.get<double>());
+  fmt::print("  raw primary rays/s    {:12.0f}  (rtcIntersect1; packets of {})\n", j["raw_primary_rays_per_s"].get<double>(),
+             by_width);
+  fmt::print("  pixels per raw packet ray {:8.3f}  (the packet loop at its fastest, {} wide)\n",
+             j["pixels_per_raw_packet_ray"].get<double>(), j["raw_primary_packet_width"].get<int>());
   std::string slices;
   for (const auto& slice : j["slices"]) slices += fmt::format(" {:.3f}", slice["pixels_per_raw_primary_ray"].get<double>());
   std::string runs;

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "cmd/commands.h"
+#include "cmd/machine_options.h"
 #include "util/log.h"
 #include "util/spelling.h"
 #include "util/user_error.h"
@@ -71,8 +72,21 @@ int main(int argc, char** argv) {
   app.option_defaults()->always_capture_default();  // --help shows every default
   std::vector<cmd::Action> actions = {cmd::add_render_command(app), cmd::add_bench_command(app),
                                        cmd::add_serve_command(app)};
+  cmd::MachineOptions machine;
+  for (CLI::App* command : app.get_subcommands({})) cmd::add_machine_options(command, machine);
+  // What the binary runs on: the CPU, Embree's ISA and the packet width, under the environment's
+  // FRAMELESS_ISA / FRAMELESS_MAX_ISA / FRAMELESS_PACKET_WIDTH.
+  app.set_version_flag("--version", [] {
+    try {
+      return cmd::machine_line();
+    } catch (const UserError& e) {
+      return std::string("frameless " FRAMELESS_VERSION ": ") + e.what();
+    }
+  });
   try {
     app.parse(argc, argv);
+  } catch (const CLI::CallForVersion& e) {
+    return app.exit(e);
   } catch (const CLI::CallForHelp& e) {
     return app.exit(e);
   } catch (const CLI::CallForAllHelp& e) {
@@ -81,6 +95,7 @@ int main(int argc, char** argv) {
     return parse_failure(app, e, argc, argv);
   }
   try {
+    cmd::apply_machine_options(machine);
     for (const cmd::Action& action : actions) {
       int code = action();
       if (code >= 0) return code;

@@ -14,6 +14,8 @@
 #include "cluster/replica_link.h"
 #include "cluster/ticket_window.h"
 #include "cmd/commands.h"
+#include "embree/isa.h"
+#include "embree/packet_width.h"
 #include "cmd/scene_argument.h"
 #include "engine/engine.h"
 #include "image/image_codec.h"
@@ -148,9 +150,11 @@ int run_serve(ServeArguments& a, cluster::MpiJob* job = nullptr, engine::RenderS
       }
       server.serve_scenes(std::move(scenes), defaults);
       const std::string ranks = job ? fmt::format(" on {} MPI ranks", job->size()) : "";
-      fmt::print("frameless: serving \"{}\"{} ({} mode, {}x{}, {} render threads{}) at http://{}:{}/{}\n", first.name,
-                 scene_count > 1 ? fmt::format(" and {} more scenes", scene_count - 1) : "", a.mode, defaults.width,
-                 defaults.height, engine.total_slots(), ranks, host, port, a.token.empty() ? "" : "?token=" + a.token);
+      fmt::print("frameless: serving \"{}\"{} ({} mode, {}x{}, {} render threads{}; {}, Embree {}, packets of {}) at http://{}:{}/{}\n",
+                 first.name, scene_count > 1 ? fmt::format(" and {} more scenes", scene_count - 1) : "", a.mode,
+                 defaults.width, defaults.height, engine.total_slots(), ranks, embree::cpu_model(),
+                 embree::to_string(embree::isa_in_use()), embree::packet_width(), host, port,
+                 a.token.empty() ? "" : "?token=" + a.token);
       std::fflush(stdout);
     } catch (...) {
       load_error = std::current_exception();  // a scene error: one line and exit 2, from the main thread

@@ -1,8 +1,11 @@
 #include <fmt/format.h>
 
+#include <new>
 #include <stdexcept>
+#include <string>
 
 #include "embree/handles.h"
+#include "embree/isa.h"
 #include "util/log.h"
 
 namespace frameless::embree {
@@ -31,8 +34,15 @@ void on_error(void*, RTCError code, const char* message) {
 }  // namespace
 
 Device make_device(const char* config) {
-  RTCDevice raw = rtcNewDevice(config);
-  if (!raw) throw std::runtime_error(fmt::format("embree: cannot create a device: {}", error_name(rtcGetDeviceError(nullptr))));
+  // Every device traces with the process's ISA (isa.h).
+  std::string full = device_config();
+  if (config && *config) full = full.empty() ? std::string(config) : full + "," + config;
+  RTCDevice raw = rtcNewDevice(full.c_str());
+  if (!raw) {
+    const RTCError error = rtcGetDeviceError(nullptr);
+    if (error == RTC_ERROR_OUT_OF_MEMORY) throw std::bad_alloc();  // "frameless: out of memory", as elsewhere
+    throw std::runtime_error(fmt::format("embree: cannot create a device: {}", error_name(error)));
+  }
   Device device(raw);
   rtcSetDeviceErrorFunction(raw, on_error, nullptr);
   return device;

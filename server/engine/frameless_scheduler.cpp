@@ -159,6 +159,8 @@ uint64_t FramelessScheduler::render_quantum(int thread, uint32_t max_pixels) {
   const uint32_t sequence = w.camera_state.sequence;
 
   const bool moving_objects = !target_.scene.dynamic.empty();
+  // Alpha 1 without jitter (the default): a sample replaces its pixel, so no history is tested.
+  const bool replace_only = alpha >= 1.0f && !s.jitter;
   SampleContext context;
   context.state.time = controls.scene_time();
   context.state.isovalues = s.isovalues;
@@ -168,17 +170,22 @@ uint64_t FramelessScheduler::render_quantum(int thread, uint32_t max_pixels) {
   // hot_sweep: they were traced because they were hot; those that did not change cool.
   auto trace_group = [&](const uint32_t* pos, size_t group, bool hot_sweep) {
     int rays_in_packet = 0;
+    float xs[kPacketSize], ys[kPacketSize];
     for (size_t k = 0; k < group; ++k) {
       const uint32_t xy = w.coords[pos[k]];
       const float x = float(xy & 0xffffu), y = float(xy >> 16);
       if (s.jitter) {
         int first = (w.state[pos[k]].visits & 1) ? 1 : 0;  // pairs {0, 3}, then {1, 2}
-        for (int j : {first, 3 - first})
-          ray[rays_in_packet++] = camera.ray(x + kJitterPositions[j][0], y + kJitterPositions[j][1]);
+        for (int j : {first, 3 - first}) {
+          xs[rays_in_packet] = x + kJitterPositions[j][0];
+          ys[rays_in_packet++] = y + kJitterPositions[j][1];
+        }
       } else {
-        ray[rays_in_packet++] = camera.ray(x + 0.5f, y + 0.5f);
+        xs[rays_in_packet] = x + 0.5f;
+        ys[rays_in_packet++] = y + 0.5f;
       }
     }
+    camera.rays(xs, ys, rays_in_packet, ray);
     // The point cache's lines arrive while Embree traces the packet.
     for (size_t k = 0; k < group; ++k) points_.prefetch_for_store(w.pixels[pos[k]]);
     context.random.reseed(w.pixels[pos[0]], w.state[pos[0]].visits);
@@ -188,42 +195,53 @@ uint64_t FramelessScheduler::render_quantum(int thread, uint32_t max_pixels) {
       const uint32_t pixel = w.pixels[pos[k]];
       const size_t r = s.jitter ? 2 * k : k;  // the ray whose hit stands for the pixel
       const PrimarySample& hit = sample[r];
-      const int first = (ps.visits & 1) ? 1 : 0;  // the jitter pair traced: {0, 3}, or {1, 2}
       const bool background = hit.object == UINT32_MAX;
       const glm::vec3 point = background ? ray[r].direction : eye + hit.depth * ray[r].direction;
-      // Motion-aware history: start over where the pixel now shows another surface.
-      const float tolerance = background ? 2.0f * footprint : 1.5f * footprint * hit.depth;
-      const int pair = s.jitter ? first : 0;
-      const glm::vec3 moved = point - ps.point[pair];
-      if (ps.visits > 0 && ps.object_of[pair] != kNotSeen &&
-          (hit.object != ps.object_of[pair] || glm::dot(moved, moved) > tolerance * tolerance))
-        ps.visits = 0;
-      if (ps.visits == 0) ps.object_of[1 - pair] = kNotSeen;  // the other position's history is gone too
-      ps.point[pair] = point;
-      ps.object_of[pair] = hit.object;
-      glm::vec3 value;
-      if (s.jitter) {
-        const PrimarySample& a = sample[2 * k];
-        const PrimarySample& b = sample[2 * k + 1];
-        glm::vec3* sub = w.jitter[pos[k]].sub;
-        sub[first] = a.color;
-        sub[3 - first] = b.color;
-        if (ps.visits == 0) sub[1 - first] = a.color, sub[2 + first] = b.color;  // no black half on a first visit
-        value = (sub[0] + sub[1] + sub[2] + sub[3]) * 0.25f;
-      } else {
-        value = hit.color;
-      }
       // What the pixel showed, for priority sampling only (no packing per pixel elsewhere).
       const uint32_t old_rgba = moving_objects ? pack_rgba8(ps.mean) : 0, old_object = ps.object;
       ps.depth = hit.depth;
       ps.object = hit.object;
-      if (ps.visits == 0 || alpha >= 1.0f) {
+      if (replace_only) {
+        // Each sample replaces the pixel: its history is this one sample, with nothing to
+        // compare it with (the same state the full path leaves, so a later blend starts right).
+        ps.visits = 0;
+        ps.object_of[1] = kNotSeen;
+        ps.point[0] = point;
+        ps.object_of[0] = hit.object;
         ps.variance = 0.0f;
-        ps.mean = value;
+        ps.mean = hit.color;
       } else {
-        float d = luminance(value) - luminance(ps.mean);
-        ps.mean = alpha * value + (1.0f - alpha) * ps.mean;
-        ps.variance = (1.0f - alpha) * (ps.variance + alpha * d * d);
+        const int first = (ps.visits & 1) ? 1 : 0;  // the jitter pair traced: {0, 3}, or {1, 2}
+        // Motion-aware history: start over where the pixel now shows another surface.
+        const float tolerance = background ? 2.0f * footprint : 1.5f * footprint * hit.depth;
+        const int pair = s.jitter ? first : 0;
+        const glm::vec3 moved = point - ps.point[pair];
+        if (ps.visits > 0 && ps.object_of[pair] != kNotSeen &&
+            (hit.object != ps.object_of[pair] || glm::dot(moved, moved) > tolerance * tolerance))
+          ps.visits = 0;
+        if (ps.visits == 0) ps.object_of[1 - pair] = kNotSeen;  // the other position's history is gone too
+        ps.point[pair] = point;
+        ps.object_of[pair] = hit.object;
+        glm::vec3 value;
+        if (s.jitter) {
+          const PrimarySample& a = sample[2 * k];
+          const PrimarySample& b = sample[2 * k + 1];
+          glm::vec3* sub = w.jitter[pos[k]].sub;
+          sub[first] = a.color;
+          sub[3 - first] = b.color;
+          if (ps.visits == 0) sub[1 - first] = a.color, sub[2 + first] = b.color;  // no black half on a first visit
+          value = (sub[0] + sub[1] + sub[2] + sub[3]) * 0.25f;
+        } else {
+          value = hit.color;
+        }
+        if (ps.visits == 0 || alpha >= 1.0f) {
+          ps.variance = 0.0f;
+          ps.mean = value;
+        } else {
+          float d = luminance(value) - luminance(ps.mean);
+          ps.mean = alpha * value + (1.0f - alpha) * ps.mean;
+          ps.variance = (1.0f - alpha) * (ps.variance + alpha * d * d);
+        }
       }
       ps.last_update = now;
       ++ps.visits;
@@ -256,7 +274,7 @@ uint64_t FramelessScheduler::render_quantum(int thread, uint32_t max_pixels) {
   w.pass_oldest = std::min(w.pass_oldest, sequence);
 
   uint32_t pos[kPacketSize];
-  const size_t packet_pixels = s.jitter ? kPacketSize / 2 : kPacketSize;
+  const size_t packet_pixels = size_t(s.jitter ? packets.width() / 2 : packets.width());
   // Coarse while the camera has not stood for a quarter pass (one coarse pass): only the pixel
   // at the even corner of each 2x2 block is traced, and shown (with its sample) on all four.
   const bool coarse = coarse_while_moving_ && w.pixels_with_camera < w.pixels.size() / 4;

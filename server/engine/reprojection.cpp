@@ -5,16 +5,6 @@
 
 namespace frameless::engine {
 
-void PointCache::store(uint32_t pixel, glm::vec3 p, uint32_t kind, uint32_t rgba, uint32_t camera) {
-  std::atomic<uint32_t>* w = &words_[size_t(pixel) * kWords];
-  w[5].store(camera, std::memory_order_relaxed);
-  w[0].store(std::bit_cast<uint32_t>(p.x), std::memory_order_relaxed);
-  w[1].store(std::bit_cast<uint32_t>(p.y), std::memory_order_relaxed);
-  w[2].store(std::bit_cast<uint32_t>(p.z), std::memory_order_relaxed);
-  w[3].store(rgba, std::memory_order_relaxed);
-  w[4].store(kind, std::memory_order_release);
-}
-
 bool PointCache::load(uint32_t pixel, glm::vec3& p, uint32_t& kind, uint32_t& rgba) const {
   const std::atomic<uint32_t>* w = &words_[size_t(pixel) * kWords];
   kind = w[4].load(std::memory_order_relaxed);

@@ -8,6 +8,7 @@
 // sample lands there) keep what they showed until traced.
 
 #include <atomic>
+#include <bit>
 #include <cmath>
 #include <cstdint>
 #include <vector>
@@ -30,7 +31,16 @@ class PointCache {
   // camera: the low bits of the camera version the sample was traced with. A render thread
   // stores the sample before the pixel's display word (release), so a warp that read the word
   // (acquire) sees the sample's camera too.
-  void store(uint32_t pixel, glm::vec3 point_or_direction, uint32_t kind, uint32_t rgba, uint32_t camera);
+  // Inline: a render thread stores every pixel it traces.
+  void store(uint32_t pixel, glm::vec3 point_or_direction, uint32_t kind, uint32_t rgba, uint32_t camera) {
+    std::atomic<uint32_t>* w = &words_[size_t(pixel) * kWords];
+    w[5].store(camera, std::memory_order_relaxed);
+    w[0].store(std::bit_cast<uint32_t>(point_or_direction.x), std::memory_order_relaxed);
+    w[1].store(std::bit_cast<uint32_t>(point_or_direction.y), std::memory_order_relaxed);
+    w[2].store(std::bit_cast<uint32_t>(point_or_direction.z), std::memory_order_relaxed);
+    w[3].store(rgba, std::memory_order_relaxed);
+    w[4].store(kind, std::memory_order_release);
+  }
   // Asks for the pixel's words ahead of a store: render threads walk a chunk along its Hilbert
   // curve, which jumps between rows of this row-major cache where no hardware prefetcher follows.
   void prefetch_for_store(uint32_t pixel) const {

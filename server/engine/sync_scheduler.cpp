@@ -87,8 +87,8 @@ uint64_t SyncScheduler::trace_job(const FrameState& state, uint64_t frame, const
   for (uint32_t t = job.first_tile; t < job.first_tile + job.tile_count; ++t) {
     int x0 = int(t % tiles_x_) * kTileWidth, y0 = int(t / tiles_x_) * kTileHeight;
     for (int y = y0; y < std::min(y0 + kTileHeight, H); ++y) {
-      for (int x = x0; x < std::min(x0 + kTileWidth, W); x += kPacketSize) {
-        int n = std::min(kPacketSize, std::min(x0 + kTileWidth, W) - x);
+      for (int x = x0; x < std::min(x0 + kTileWidth, W); x += packets.width()) {
+        int n = std::min(packets.width(), std::min(x0 + kTileWidth, W) - x);
         for (int k = 0; k < n; ++k) ray[k] = camera.ray(float(x + k) + 0.5f, float(y) + 0.5f);
         context.random.reseed(uint64_t(y) * uint64_t(W) + uint64_t(x), frame);
         packets.trace(ray, n, settings.shading, sample, context);

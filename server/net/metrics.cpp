@@ -2,7 +2,27 @@
 
 #include <fmt/format.h>
 
+#include "embree/isa.h"
+#include "embree/packet_width.h"
+
 namespace frameless::net {
+namespace {
+
+// A Prometheus label value: backslash, quote and newline escaped.
+std::string label_value(const std::string& s) {
+  std::string out;
+  for (char c : s) {
+    if (c == '\\' || c == '"') out += '\\';
+    if (c == '\n') {
+      out += "\\n";
+      continue;
+    }
+    out += c;
+  }
+  return out;
+}
+
+}  // namespace
 
 std::string Metrics::prometheus_text(const Live& live) const {
   std::string out;
@@ -55,6 +75,12 @@ std::string Metrics::prometheus_text(const Live& live) const {
   for (Encoding e : kEncodings)
     out += fmt::format("frameless_encoded_bytes_sent_total{{encoding=\"{}\"}} {}\n", to_string(e),
                        bytes_by_encoding[size_t(e)]);
+  // What the figures above were measured on, as Prometheus "info" metrics are written.
+  out += "# HELP frameless_machine_info The CPU, Embree's ISA in use and the rays per Embree packet.\n";
+  out += "# TYPE frameless_machine_info gauge\n";
+  out += fmt::format("frameless_machine_info{{cpu=\"{}\",isa=\"{}\",cpu_isa=\"{}\",packet_width=\"{}\"}} 1\n",
+                     label_value(embree::cpu_model()), embree::to_string(embree::isa_in_use()),
+                     embree::to_string(embree::cpu_isa()), embree::packet_width());
   return out;
 }
 

@@ -4,63 +4,74 @@
 
 #include <glm/geometric.hpp>
 
-#include "embree/ray_fields.h"
+#include "embree/packet_width.h"
+#include "embree/ray_packet.h"
 #include "util/check.h"
 
 namespace frameless {
 
+PacketTracer::PacketTracer(const Scene& scene, const WhittedTracer& tracer)
+    : scene_(scene), tracer_(tracer), width_(embree::packet_width()) {}
+
 void PacketTracer::trace(const Ray* rays, int count, Shading shading, PrimarySample* out, SampleContext& context,
                          SampleChannels* channels) const {
-  FRAMELESS_CHECK(count > 0 && count <= kPacketSize);
-  alignas(64) int valid[kPacketSize];
-  RTCRayHit16 packet;
-  for (int i = 0; i < kPacketSize; ++i) {
-    const Ray& r = rays[i < count ? i : 0];
-    valid[i] = i < count ? -1 : 0;
-    embree::set_hit_lane(packet, i, r.origin, r.direction, 0.0f, HUGE_VALF);
-  }
+  FRAMELESS_CHECK(count > 0 && count <= width_);
+  embree::with_packet_width(width_, [&]<int N>() { trace_packet<N>(rays, count, shading, out, context, channels); });
+}
+
+template <int N>
+void PacketTracer::trace_packet(const Ray* rays, int count, Shading shading, PrimarySample* out, SampleContext& context,
+                                SampleChannels* channels) const {
+  embree::HitPacket<N> packet;
+  for (int i = 0; i < count; ++i) packet.set(i, rays[i].origin, rays[i].direction, 0.0f, HUGE_VALF);
   TraceContext coherent(&context.state);
   coherent.rtc.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
-  rtcIntersect16(valid, scene_.rtc(), &coherent.rtc, &packet);
+  packet.intersect(scene_.rtc(), &coherent.rtc);
   context.counts.primary += uint64_t(count);
   for (int i = 0; i < count; ++i)
-    if (packet.hit.geomID[i] != RTC_INVALID_GEOMETRY_ID) scene_.prefetch_hit(packet.hit.geomID[i], packet.hit.primID[i]);
+    if (packet.hit(i)) scene_.prefetch_hit(packet.geom_id(i), packet.prim_id(i));
 
-  // Eyelight shades each hit as it is completed; full shading completes them all first, so the
-  // shadow rays toward each light can be traced together.
-  SurfaceHit surfaces[kPacketSize];
-  bool hit[kPacketSize];
-  for (int i = 0; i < count; ++i) {
+  // The hit's surface, or the background's sample in out[i] (false).
+  auto complete = [&](int i, SurfaceHit& surface) {
     const Ray& ray = rays[i];
-    SurfaceHit& surface = surfaces[i];
-    float t_far = packet.ray.tfar[i];
     DynamicHit moving;
-    hit[i] = true;
+    float t_far = packet.t_far(i);
     if (!scene_.dynamic.empty() &&
         scene_.dynamic.intersect(ray.origin, ray.direction, 0.0f, t_far, context.state.time, moving)) {
       scene_.complete_dynamic_hit(ray, moving, surface);
-    } else if (packet.hit.geomID[i] == RTC_INVALID_GEOMETRY_ID) {
-      out[i] = tracer_.background_sample(ray, channels ? &channels[i] : nullptr);
-      hit[i] = false;
-      continue;
-    } else {
-      RTCHit h;
-      h.Ng_x = packet.hit.Ng_x[i];
-      h.Ng_y = packet.hit.Ng_y[i];
-      h.Ng_z = packet.hit.Ng_z[i];
-      h.u = packet.hit.u[i];
-      h.v = packet.hit.v[i];
-      h.primID = packet.hit.primID[i];
-      h.geomID = packet.hit.geomID[i];
-      scene_.complete_hit(ray, h, packet.ray.tfar[i], surface);
+      return true;
     }
-    if (shading == Shading::eyelight)
-      out[i] = WhittedTracer::hit_sample(ray, surface, glm::vec3(std::abs(glm::dot(surface.shading_normal, ray.direction))),
+    if (!packet.hit(i)) {
+      out[i] = tracer_.background_sample(ray, channels ? &channels[i] : nullptr);
+      return false;
+    }
+    scene_.complete_hit(ray, packet.hit_record(i), packet.t_far(i), surface);
+    return true;
+  };
+  // Eyelight shades each hit as it is completed, with one SurfaceHit (an array of them is 48
+  // bytes a ray to clear, which eyelight measured); full shading completes them all first, so
+  // the shadow rays toward each light can be traced together.
+  if (shading == Shading::eyelight) {
+    for (int i = 0; i < count; ++i) {
+      SurfaceHit surface;
+      if (scene_.dynamic.empty() && packet.hit(i)) {
+        // Only the normals: eyelight reads no point, uv or material.
+        surface.t = packet.t_far(i);
+        surface.object = scene_.complete_normals(packet.hit_record(i), surface.geometric_normal, surface.shading_normal);
+      } else if (!complete(i, surface)) {
+        continue;
+      }
+      out[i] = WhittedTracer::hit_sample(rays[i], surface,
+                                         glm::vec3(std::abs(glm::dot(surface.shading_normal, rays[i].direction))),
                                          channels ? &channels[i] : nullptr);
+    }
+    return;
   }
-  if (shading == Shading::eyelight) return;
+  SurfaceHit surfaces[N];
+  bool hit[N];
+  for (int i = 0; i < count; ++i) hit[i] = complete(i, surfaces[i]);
 
-  WhittedTracer::LightVisibility known[kPacketSize][WhittedTracer::kPacketLights];
+  WhittedTracer::LightVisibility known[N][WhittedTracer::kPacketLights];
   const bool found = tracer_.primary_visibility(rays, surfaces, hit, count, known, context);
   for (int i = 0; i < count; ++i) {
     if (!hit[i]) continue;

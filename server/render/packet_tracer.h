@@ -1,10 +1,9 @@
 #pragma once
-// Primary rays sixteen at a time through Embree's packet interface (rtcIntersect16 with the
-// coherent flag), then per-ray shading. Sixteen, not eight: this machine's AVX-512 traces them
-// in one packet, and the frameless engine's eyelight on 1,024 crack spheres gained about 10%
-// (six alternated pairs; 3-5% at a million spheres, 1% with full shading). With full shading the
-// packet's hard shadow rays toward each light go together too (WhittedTracer::primary_visibility),
-// then each hit is shaded.
+// Primary rays a packet at a time through Embree's packet interface (rtcIntersectN with the
+// coherent flag), then per-ray shading. The width is the process's (embree/packet_width.h: 4, 8
+// or 16, chosen per ISA at start); on AVX-512 sixteen gained about 10% on 1,024 crack spheres
+// against eight. With full shading the packet's hard shadow rays toward each light go together
+// too (WhittedTracer::primary_visibility), then each hit is shaded.
 // The still renderer and both interactive engines trace every pixel through this one path, so
 // their images agree bit for bit.
 
@@ -24,20 +23,29 @@ enum class Shading {
 
 inline const char* to_string(Shading s) { return s == Shading::eyelight ? "eyelight" : "full"; }
 
+// The widest packet: callers size their arrays by it and fill width() of them at a time.
 inline constexpr int kPacketSize = 16;
 
 class PacketTracer {
  public:
-  PacketTracer(const Scene& scene, const WhittedTracer& tracer) : scene_(scene), tracer_(tracer) {}
+  PacketTracer(const Scene& scene, const WhittedTracer& tracer);
 
-  // Traces rays[0..count) (count <= kPacketSize) and writes out[0..count).
+  // Rays a packet holds: the process's packet width.
+  int width() const { return width_; }
+
+  // Traces rays[0..count) (count <= width()) and writes out[0..count).
   // channels, when given (count of them), also get each sample's linear radiance and normal.
   void trace(const Ray* rays, int count, Shading shading, PrimarySample* out, SampleContext& context,
              SampleChannels* channels = nullptr) const;
 
  private:
+  template <int N>
+  void trace_packet(const Ray* rays, int count, Shading shading, PrimarySample* out, SampleContext& context,
+                    SampleChannels* channels) const;
+
   const Scene& scene_;
   const WhittedTracer& tracer_;
+  int width_;
 };
 
 // Pixel colour to the 8-bit value images and the display hold: clamp and round.

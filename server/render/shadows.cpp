@@ -7,7 +7,8 @@
 #include <glm/geometric.hpp>
 #include <numbers>
 
-#include "embree/ray_fields.h"
+#include "embree/packet_width.h"
+#include "embree/ray_packet.h"
 #include "util/check.h"
 #include "util/orthonormal_basis.h"
 
@@ -57,33 +58,39 @@ bool ShadowTester::hard_rays_only(size_t light) const {
 void ShadowTester::hard_visibility(const glm::vec3* points, const glm::vec3* normals, const bool* active, int count,
                                    size_t light_index, float* s, glm::vec3* to_light, SampleContext& context) const {
   FRAMELESS_CHECK(count <= 16 && hard_rays_only(light_index));
+  const int width = embree::packet_width();
+  for (int first = 0; first < count; first += width)
+    embree::with_packet_width(width, [&]<int N>() {
+      hard_packet<N>(points + first, normals + first, active + first, std::min(N, count - first), light_index, s + first,
+                     to_light + first, context);
+    });
+}
+
+template <int N>
+void ShadowTester::hard_packet(const glm::vec3* points, const glm::vec3* normals, const bool* active, int count,
+                               size_t light_index, float* s, glm::vec3* to_light, SampleContext& context) const {
   const Light& light = scene_.lights[light_index];
-  alignas(64) int valid[16];
-  RTCRay16 packet;
-  CentreRay rays[16];
-  bool any = false;
-  for (int i = 0; i < 16; ++i) {
-    valid[i] = 0;
-    if (i >= count || !active[i]) continue;
+  embree::ShadowPacket<N> packet;
+  CentreRay rays[N];
+  for (int i = 0; i < count; ++i) {
+    if (!active[i]) continue;
     const CentreRay& r = rays[i] = centre_ray(points[i], normals[i], light);
     to_light[i] = r.to_light;
     if (r.decided >= 0.0f) {
       s[i] = r.decided;
       continue;
     }
-    embree::set_lane(packet, i, r.origin, r.to_light, 0.0f, r.distance * (1.0f - 1e-5f));
-    valid[i] = -1;
-    any = true;
+    packet.set(i, r.origin, r.to_light, 0.0f, r.distance * (1.0f - 1e-5f));
   }
-  if (!any) return;
+  if (!packet.any_active()) return;
   TraceContext trace_context(&context.state);
   trace_context.rtc.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
-  rtcOccluded16(valid, scene_.rtc(), &trace_context.rtc, &packet);
+  packet.occluded(scene_.rtc(), &trace_context.rtc);
   for (int i = 0; i < count; ++i) {
-    if (!valid[i]) continue;
+    if (!packet.active(i)) continue;
     ++context.counts.shadow;
     // As Scene::occluded: the BVH's answer, or a moving object's.
-    const bool blocked = packet.tfar[i] < 0.0f ||
+    const bool blocked = packet.blocked(i) ||
                          (!scene_.dynamic.empty() && scene_.dynamic.occluded(rays[i].origin, rays[i].to_light, 0.0f,
                                                                              rays[i].distance * (1.0f - 1e-5f),
                                                                              context.state.time));
@@ -93,39 +100,35 @@ void ShadowTester::hard_visibility(const glm::vec3* points, const glm::vec3* nor
 
 float ShadowTester::beam(glm::vec3 origin, const Light& light, const LightBeam& beam, glm::vec3 to_light,
                          SampleContext& context) const {
+  return embree::with_packet_width(embree::packet_width(),
+                                   [&]<int N>() { return beam_packets<N>(origin, light, beam, to_light, context); });
+}
+
+template <int N>
+float ShadowTester::beam_packets(glm::vec3 origin, const Light& light, const LightBeam& beam, glm::vec3 to_light,
+                                 SampleContext& context) const {
   Basis disc{};
   if (!beam.fixed) disc = orthonormal_basis(to_light);
   const int n = int(beam.disc.size());
   int visible = 0;
-  for (int first = 0; first < n; first += 8) {
-    const int count = std::min(8, n - first);
-    alignas(32) int valid[8];
-    RTCRay8 packet;
-    glm::vec3 direction[8];
-    float length[8];
-    for (int i = 0; i < 8; ++i) {
-      valid[i] = 0;
-      if (i >= count) continue;
+  for (int first = 0; first < n; first += N) {
+    const int count = std::min(N, n - first);
+    embree::ShadowPacket<N> packet;
+    glm::vec3 direction[N];
+    float length[N];
+    for (int i = 0; i < count; ++i) {
       glm::vec2 d = beam.disc[size_t(first + i)];
       glm::vec3 target = beam.fixed ? beam.points[size_t(first + i)]
                                     : light.position + light.radius * (d.x * disc.u + d.y * disc.w);
       glm::vec3 offset = target - origin;
       length[i] = glm::length(offset);
       direction[i] = offset / length[i];
-      packet.org_x[i] = origin.x, packet.org_y[i] = origin.y, packet.org_z[i] = origin.z;
-      packet.dir_x[i] = direction[i].x, packet.dir_y[i] = direction[i].y, packet.dir_z[i] = direction[i].z;
-      packet.tnear[i] = 0.0f;
-      packet.tfar[i] = length[i] * (1.0f - 1e-5f);
-      packet.time[i] = 0.0f;
-      packet.mask[i] = ~0u;
-      packet.id[i] = unsigned(i);
-      packet.flags[i] = 0;
-      valid[i] = -1;
+      packet.set(i, origin, direction[i], 0.0f, length[i] * (1.0f - 1e-5f));
     }
     TraceContext trace_context(&context.state);
-    rtcOccluded8(valid, scene_.rtc(), &trace_context.rtc, &packet);
+    packet.occluded(scene_.rtc(), &trace_context.rtc);
     for (int i = 0; i < count; ++i) {
-      if (packet.tfar[i] < 0.0f) continue;
+      if (packet.blocked(i)) continue;
       if (!scene_.dynamic.empty() &&
           scene_.dynamic.occluded(origin, direction[i], 0.0f, length[i] * (1.0f - 1e-5f), context.state.time))
         continue;

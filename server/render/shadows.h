@@ -1,7 +1,7 @@
 #pragma once
 // How much of a light a surface point sees: the shadow term s of Equation 1, by the scene's
 // shadow method (section 3.2): hard (one ray to the centre), beam (a fixed set of points on the
-// light's disc, traced eight at a time with rtcOccluded8), the paper's approximation (one ray,
+// light's disc, traced a packet at a time), the paper's approximation (one ray,
 // occluders with inner and outer offsets: scene/penumbra_scene.h) or stochastic (one random
 // point per sample, for frameless blending to converge). Point lights are always hard.
 
@@ -25,7 +25,8 @@ class ShadowTester {
   // light, or hard shadows), so that hard_visibility can answer many points at once.
   bool hard_rays_only(size_t light) const;
   // visibility() at points[i] with normals[i], for the i < count (count <= 16) where active[i],
-  // for a light that hard_rays_only: the rays go through rtcOccluded16 together (rays from
+  // for a light that hard_rays_only: the rays go through rtcOccludedN together, N the process's
+  // packet width (rays from
   // neighbouring pixels toward one point run through the same nodes). The same answers as
   // visibility(), point by point.
   void hard_visibility(const glm::vec3* points, const glm::vec3* normals, const bool* active, int count,
@@ -40,8 +41,14 @@ class ShadowTester {
     float decided;
   };
   CentreRay centre_ray(glm::vec3 point, glm::vec3 normal, const Light& light) const;
+  template <int N>
+  void hard_packet(const glm::vec3* points, const glm::vec3* normals, const bool* active, int count, size_t light,
+                   float* s, glm::vec3* to_light, SampleContext& context) const;
   float beam(glm::vec3 origin, const Light& light, const LightBeam& beam, glm::vec3 to_light,
              SampleContext& context) const;
+  template <int N>
+  float beam_packets(glm::vec3 origin, const Light& light, const LightBeam& beam, glm::vec3 to_light,
+                     SampleContext& context) const;
   float stochastic(glm::vec3 origin, const Light& light, glm::vec3 to_light, float distance,
                    SampleContext& context) const;
   float approximate(glm::vec3 origin, size_t light_index, glm::vec3 to_light, float distance,

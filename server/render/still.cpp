@@ -49,8 +49,8 @@ StillResult render_still(const Scene& scene, const CameraSpec& camera_spec, cons
     for (int y; (y = next_row.fetch_add(1, std::memory_order_relaxed)) < settings.height;) {
       if (progress && progress->cancel.load(std::memory_order_relaxed)) break;
       local.random.reseed(uint64_t(y));  // per row, so the image does not depend on the threads
-      for (int x0 = 0; x0 < settings.width; x0 += kPacketSize) {
-        const int count = std::min(kPacketSize, settings.width - x0);
+      for (int x0 = 0; x0 < settings.width; x0 += packets.width()) {
+        const int count = std::min(packets.width(), settings.width - x0);
         glm::vec3 sum[kPacketSize] = {}, linear[kPacketSize] = {};
         const size_t row = size_t(y) * size_t(settings.width) + size_t(x0);
         for (int i = 0; i < n; ++i) {

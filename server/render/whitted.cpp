@@ -76,11 +76,6 @@ bool WhittedTracer::primary_visibility(const Ray* rays, const SurfaceHit* hits, 
   return true;
 }
 
-PrimarySample WhittedTracer::background_sample(const Ray& ray, SampleChannels* channels) const {
-  const glm::vec3 radiance = scene_.background_radiance(ray.direction);
-  if (channels) *channels = {radiance, glm::vec3(0.0f)};
-  return {glm::clamp(radiance, 0.0f, 1.0f), HUGE_VALF, UINT32_MAX};
-}
 
 
 glm::vec3 WhittedTracer::trace(const Ray& ray, int depth, float weight, SampleContext& context) const {

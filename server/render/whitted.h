@@ -55,7 +55,13 @@ class WhittedTracer {
   glm::vec3 shade_primary_hit(const Ray& ray, const SurfaceHit& hit, SampleContext& context,
                               const LightVisibility* known = nullptr) const;
   // A primary ray that hit nothing: its sample, and its channels when asked for.
-  PrimarySample background_sample(const Ray& ray, SampleChannels* channels = nullptr) const;
+  // Inline: most of a view can be background, and a returned sample written field by field and
+  // read back whole stalled the packet loop on store forwarding.
+  PrimarySample background_sample(const Ray& ray, SampleChannels* channels = nullptr) const {
+    const glm::vec3 radiance = scene_.background_radiance(ray.direction);
+    if (channels) *channels = {radiance, glm::vec3(0.0f)};
+    return {glm::clamp(radiance, 0.0f, 1.0f), HUGE_VALF, UINT32_MAX};
+  }
   // A primary ray that hit `hit` with this radiance: likewise.
   // (Inline: the packet loop calls it for every sample.)
   static PrimarySample hit_sample(const Ray& ray, const SurfaceHit& hit, glm::vec3 radiance,

@@ -45,10 +45,10 @@ TEST(PacketTracer, FullShadingInPacketsIsEachRayTracedAlone) {
     SampleContext together, alone;
     together.state.time = alone.state.time = 0.3f;
     int hits = 0;
-    for (int first = 0; first < w * h; first += kPacketSize) {
+    for (int first = 0; first < w * h; first += packets.width()) {
       Ray rays[kPacketSize];
       PrimarySample samples[kPacketSize];
-      const int count = std::min(kPacketSize, w * h - first);
+      const int count = std::min(packets.width(), w * h - first);
       for (int i = 0; i < count; ++i) rays[i] = camera.ray(float((first + i) % w) + 0.5f, float((first + i) / w) + 0.5f);
       packets.trace(rays, count, Shading::full, samples, together);
       for (int i = 0; i < count; ++i) {

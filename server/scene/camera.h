@@ -2,6 +2,7 @@
 // A pinhole camera: eye, look_at, up and a vertical field of view; the aspect ratio follows the
 // image. CameraSpec is what users and clients send; Camera turns pixel positions into rays.
 
+#include <cmath>
 #include <glm/geometric.hpp>
 #include <glm/vec3.hpp>
 #include <optional>
@@ -40,6 +41,18 @@ class Camera {
   // image, (width, height) the bottom-right one; pixel (i, j) has its centre at (i+.5, j+.5).
   // Inline: render threads make one per traced pixel.
   Ray ray(float x, float y) const { return {spec_.eye, glm::normalize(top_left_ + x * right_ + y * down_)}; }
+  // ray() at n <= 16 positions, the same bits, computed across the rays so that the arithmetic
+  // vectorises: a packet's square roots and divisions overlap instead of waiting on each other.
+  void rays(const float* x, const float* y, int n, Ray* out) const {
+    float dx[16], dy[16], dz[16], scale[16];
+    for (int i = 0; i < n; ++i) {
+      dx[i] = top_left_.x + x[i] * right_.x + y[i] * down_.x;
+      dy[i] = top_left_.y + x[i] * right_.y + y[i] * down_.y;
+      dz[i] = top_left_.z + x[i] * right_.z + y[i] * down_.z;
+    }
+    for (int i = 0; i < n; ++i) scale[i] = 1.0f / std::sqrt(dx[i] * dx[i] + dy[i] * dy[i] + dz[i] * dz[i]);
+    for (int i = 0; i < n; ++i) out[i] = {spec_.eye, glm::vec3(dx[i] * scale[i], dy[i] * scale[i], dz[i] * scale[i])};
+  }
   // Where world point p appears: its image position (x, y) and its distance along the view
   // direction, or false when it is not in front of the eye. The inverse of ray().
   bool project(glm::vec3 p, float& x, float& y, float& forward_distance) const;

@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <random>
+
 #include <glm/geometric.hpp>
 #include <glm/trigonometric.hpp>
 
@@ -65,6 +67,30 @@ TEST(Camera, ProjectInvertsRay) {
     }
   float x, y, z;
   EXPECT_FALSE(camera.project(spec.eye - camera.forward(), x, y, z)) << "a point behind the eye";
+}
+
+}  // namespace
+}  // namespace frameless
+
+namespace frameless {
+namespace {
+
+TEST(Camera, RaysAtManyPositionsAreRayAtEachBitForBit) {
+  const Camera camera(CameraSpec{glm::vec3(1.5f, 2.0f, 7.0f), glm::vec3(-0.3f, 0.4f, 0.0f), glm::vec3(0, 1, 0), 37.0f}, 641,
+                      479);
+  std::mt19937 rng(9);
+  std::uniform_real_distribution<float> u(0.0f, 641.0f);
+  for (int n : {1, 3, 8, 16}) {
+    float x[16], y[16];
+    Ray got[16];
+    for (int i = 0; i < n; ++i) x[i] = u(rng), y[i] = u(rng) * 479.0f / 641.0f;
+    camera.rays(x, y, n, got);
+    for (int i = 0; i < n; ++i) {
+      const Ray want = camera.ray(x[i], y[i]);
+      EXPECT_EQ(got[i].origin, want.origin);
+      EXPECT_EQ(got[i].direction, want.direction) << n << " rays, ray " << i;
+    }
+  }
 }
 
 }  // namespace

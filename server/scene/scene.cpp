@@ -14,6 +14,7 @@
 #include "scene/sphere_groups.h"
 #include "scene/spline_geometry.h"
 #include "util/check.h"
+#include "util/oct_normal.h"
 #include "util/progress.h"
 #include "util/orthonormal_basis.h"
 #include "util/user_error.h"
@@ -138,9 +139,14 @@ uint32_t SceneBuilder::add_triangles(const std::vector<glm::vec3>& vertices, con
   FRAMELESS_CHECK(id == scene_.geometries_.size());
   uint32_t object = uint32_t(scene_.object_count_++);
   Scene::GeometryRecord record{.kind = Scene::GeometryRecord::Kind::triangles, .material = material, .object = object};
-  if (!normals.empty() || !uvs.empty()) {
+  if (!normals.empty()) {
+    record.corner_normals.reserve(triangles.size());
+    for (const glm::uvec3& tri : triangles)
+      record.corner_normals.push_back(
+          {encode_oct_normal(normals[tri.x]), encode_oct_normal(normals[tri.y]), encode_oct_normal(normals[tri.z])});
+  }
+  if (!uvs.empty()) {
     record.triangles = triangles;
-    record.normals = normals;
     record.uvs = uvs;
   }
   scene_.geometries_.push_back(std::move(record));
@@ -303,12 +309,30 @@ void Scene::complete_dynamic_hit(const Ray& ray, const DynamicHit& moving, Surfa
   hit.object = moving.object;
 }
 
+uint32_t Scene::complete_normals(const RTCHit& rtc_hit, glm::vec3& geometric_normal, glm::vec3& shading_normal) const {
+  const GeometryRecord& g = geometries_[rtc_hit.geomID];
+  geometric_normal = glm::normalize(glm::vec3(rtc_hit.Ng_x, rtc_hit.Ng_y, rtc_hit.Ng_z));
+  shading_normal = geometric_normal;
+  if (!g.corner_normals.empty()) {
+    const std::array<uint32_t, 3>& corners = g.corner_normals[rtc_hit.primID];
+    glm::vec3 n = (1.0f - rtc_hit.u - rtc_hit.v) * decode_oct_normal(corners[0]) +
+                  rtc_hit.u * decode_oct_normal(corners[1]) + rtc_hit.v * decode_oct_normal(corners[2]);
+    float len = glm::length(n);
+    if (len > 0.0f) {
+      n /= len;
+      // Interpolated normals may point to the other side near silhouettes; keep them on the
+      // geometric side so front/back decisions agree.
+      shading_normal = glm::dot(n, geometric_normal) < 0.0f ? -n : n;
+    }
+  }
+  return g.object;
+}
+
 void Scene::complete_hit(const Ray& ray, const RTCHit& rtc_hit, float t, SurfaceHit& hit) const {
   const GeometryRecord& g = geometries_[rtc_hit.geomID];
   hit.t = t;
   hit.point = ray.origin + t * ray.direction;
-  hit.geometric_normal = glm::normalize(glm::vec3(rtc_hit.Ng_x, rtc_hit.Ng_y, rtc_hit.Ng_z));
-  hit.shading_normal = hit.geometric_normal;
+  complete_normals(rtc_hit, hit.geometric_normal, hit.shading_normal);
   hit.uv = glm::vec2(rtc_hit.u, rtc_hit.v);
   if (!g.textured) {
     // Nothing will look the uv up: spare the trigonometry.
@@ -320,18 +344,6 @@ void Scene::complete_hit(const Ray& ray, const RTCHit& rtc_hit, float t, Surface
   } else if (!g.uvs.empty()) {
     const glm::uvec3& tri = g.triangles[rtc_hit.primID];
     hit.uv = (1.0f - rtc_hit.u - rtc_hit.v) * g.uvs[tri.x] + rtc_hit.u * g.uvs[tri.y] + rtc_hit.v * g.uvs[tri.z];
-  }
-  if (!g.normals.empty()) {
-    const glm::uvec3& tri = g.triangles[rtc_hit.primID];
-    glm::vec3 n = (1.0f - rtc_hit.u - rtc_hit.v) * g.normals[tri.x] + rtc_hit.u * g.normals[tri.y] +
-                  rtc_hit.v * g.normals[tri.z];
-    float len = glm::length(n);
-    if (len > 0.0f) {
-      n /= len;
-      // Interpolated normals may point to the other side near silhouettes; keep them on the
-      // geometric side so front/back decisions agree.
-      hit.shading_normal = glm::dot(n, hit.geometric_normal) < 0.0f ? -n : n;
-    }
   }
   hit.material = g.material_index.empty() ? g.material : g.material_table[g.material_index[rtc_hit.primID]];
   hit.object = g.object;

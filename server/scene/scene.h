@@ -8,6 +8,7 @@
 #include <glm/vec2.hpp>
 #include <glm/vec3.hpp>
 #include <glm/vec4.hpp>
+#include <array>
 #include <memory>
 #include <string>
 #include <vector>
@@ -123,11 +124,17 @@ class Scene {
   bool occluded(glm::vec3 origin, glm::vec3 direction, float t_min, float t_max, const SceneState& state = {}) const;
   // Completes a hit from Embree's record (normals, point, material), for packet tracers.
   void complete_hit(const Ray& ray, const RTCHit& rtc_hit, float t, SurfaceHit& hit) const;
+  // Of that, only what eyelight shades with: the unit geometric normal and the shading normal
+  // on its side (the same bits as complete_hit's); returns the hit's object.
+  uint32_t complete_normals(const RTCHit& rtc_hit, glm::vec3& geometric_normal, glm::vec3& shading_normal) const;
   // Starts loading what complete_hit will read that Embree did not (a sphere's material index),
   // so a packet's hits wait for their cache misses together, not one after another.
   void prefetch_hit(uint32_t geometry, uint32_t primitive) const {
     const GeometryRecord& g = geometries_[geometry];
     if (!g.material_index.empty()) __builtin_prefetch(g.material_index.data() + primitive);
+    // A smooth mesh's hit reads its triangle's corner normals: the line a quarter of eyelight's
+    // time on the bunny went to as a miss.
+    if (!g.corner_normals.empty()) __builtin_prefetch(g.corner_normals.data() + primitive);
   }
   // Completes a hit on a dynamic object.
   void complete_dynamic_hit(const Ray& ray, const DynamicHit& dynamic_hit, SurfaceHit& hit) const;
@@ -159,8 +166,9 @@ class Scene {
     // material_table[material_index[i]]. Empty: every primitive takes `material`.
     std::vector<uint8_t> material_index;
     std::vector<uint32_t> material_table;
-    std::vector<glm::uvec3> triangles;  // only for meshes with vertex normals
-    std::vector<glm::vec3> normals;     // per vertex; empty: flat shading
+    std::vector<glm::uvec3> triangles;  // only for meshes with texture coordinates
+    // Per triangle, its three corners' normals (util/oct_normal.h); empty: flat shading.
+    std::vector<std::array<uint32_t, 3>> corner_normals;
     std::vector<glm::vec2> uvs;         // per vertex; empty: none
     bool textured = false;              // its material has a texture: hits need their uv
   };

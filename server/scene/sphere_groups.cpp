@@ -8,6 +8,7 @@
 #include <glm/common.hpp>
 #include <glm/vec3.hpp>
 
+#include "embree/isa.h"
 #include "util/check.h"
 
 namespace frameless {
@@ -97,20 +98,30 @@ template <unsigned N>
   const float* ray_tnear = &RTCRayN_tnear(ray, N, 0);
   const float* ray_tfar = &RTCRayN_tfar(ray, N, 0);
   if constexpr (N == 1) {
+    best[0] = kNone;
+    if (!valid[0]) return;
     const glm::vec3 o(RTCRayN_org_x(ray, 1, 0), RTCRayN_org_y(ray, 1, 0), RTCRayN_org_z(ray, 1, 0));
     const glm::vec3 d(RTCRayN_dir_x(ray, 1, 0), RTCRayN_dir_y(ray, 1, 0), RTCRayN_dir_z(ray, 1, 0));
     tfar[0] = ray_tfar[0];
-    best[0] = valid[0] ? nearest_for_one_ray(o, d, ray_tnear[0], tfar[0], s, first, last) : kNone;
+    best[0] = nearest_for_one_ray(o, d, ray_tnear[0], tfar[0], s, first, last);
   } else {
-    float tnear[N];
+    // The packet rule's other half (embree/ray_packet.h): only valid lanes are read. The others
+    // become a ray that cannot hit (tnear +inf) in local copies, so the loop across the lanes
+    // still vectorises whatever Embree left in them (NaN, garbage).
+    float org_x[N], org_y[N], org_z[N], dir_x[N], dir_y[N], dir_z[N], tnear[N];
     for (unsigned i = 0; i < N; ++i) {
-      tnear[i] = valid[i] ? ray_tnear[i] : HUGE_VALF;
-      tfar[i] = ray_tfar[i];
+      const bool on = valid[i] != 0;
+      org_x[i] = on ? RTCRayN_org_x(ray, N, i) : 0.0f;
+      org_y[i] = on ? RTCRayN_org_y(ray, N, i) : 0.0f;
+      org_z[i] = on ? RTCRayN_org_z(ray, N, i) : 0.0f;
+      dir_x[i] = on ? RTCRayN_dir_x(ray, N, i) : 0.0f;
+      dir_y[i] = on ? RTCRayN_dir_y(ray, N, i) : 0.0f;
+      dir_z[i] = on ? RTCRayN_dir_z(ray, N, i) : 1.0f;
+      tnear[i] = on ? ray_tnear[i] : HUGE_VALF;
+      tfar[i] = on ? ray_tfar[i] : 0.0f;
       best[i] = kNone;
     }
-    nearest_across_lanes<N>(&RTCRayN_org_x(ray, N, 0), &RTCRayN_org_y(ray, N, 0), &RTCRayN_org_z(ray, N, 0),
-                            &RTCRayN_dir_x(ray, N, 0), &RTCRayN_dir_y(ray, N, 0), &RTCRayN_dir_z(ray, N, 0), tnear,
-                            tfar, best, s, first, last);
+    nearest_across_lanes<N>(org_x, org_y, org_z, dir_x, dir_y, dir_z, tnear, tfar, best, s, first, last);
   }
 }
 
@@ -213,14 +224,21 @@ float SphereGroups::fill_of_boxes(const glm::vec4* spheres, size_t count) {
   return boxes_volume > 0.0 ? float(4.0 / 3.0 * std::numbers::pi * spheres_volume / boxes_volume) : 0.0f;
 }
 
+SphereGroups::Callbacks SphereGroups::callbacks() const {
+  // The process's Embree ISA decides (embree/isa.h), so a run capped at SSE4.2 runs no AVX2 anywhere.
+  const bool avx2 = kernels_ == Kernels::avx2 || (kernels_ == Kernels::best && embree::isa_in_use() >= embree::Isa::avx2);
+  if (avx2) return {group_intersect_avx2, group_occluded_avx2};
+  return {group_intersect_baseline, group_occluded_baseline};
+}
+
 RTCGeometry SphereGroups::make_geometry(RTCDevice device) const {
   RTCGeometry g = rtcNewGeometry(device, RTC_GEOMETRY_TYPE_USER);
   rtcSetGeometryUserPrimitiveCount(g, unsigned(group_count()));
   rtcSetGeometryUserData(g, const_cast<SphereGroups*>(this));
   rtcSetGeometryBoundsFunction(g, group_bounds, nullptr);
-  const bool avx2 = kernels_ == Kernels::avx2 || (kernels_ == Kernels::best && __builtin_cpu_supports("avx2"));
-  rtcSetGeometryIntersectFunction(g, avx2 ? group_intersect_avx2 : group_intersect_baseline);
-  rtcSetGeometryOccludedFunction(g, avx2 ? group_occluded_avx2 : group_occluded_baseline);
+  const Callbacks c = callbacks();
+  rtcSetGeometryIntersectFunction(g, c.intersect);
+  rtcSetGeometryOccludedFunction(g, c.occluded);
   rtcCommitGeometry(g);
   return g;
 }

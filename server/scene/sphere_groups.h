@@ -26,7 +26,7 @@ class SphereGroups {
   // The spheres' volume over their groups' boxes' (overlaps counted twice): whether to group.
   static float fill_of_boxes(const glm::vec4* spheres, size_t count);
 
-  // Which build of the callbacks the geometry calls: AVX2 where the processor has it (best),
+  // Which build of the callbacks the geometry calls: AVX2 where the process's Embree ISA is (best),
   // or one of them (for tests: they give the same bits).
   enum class Kernels { best, avx2, baseline };
 
@@ -35,6 +35,14 @@ class SphereGroups {
 
   // A committed user geometry over the groups, its user data this object.
   RTCGeometry make_geometry(RTCDevice device) const;
+
+  // The callbacks make_geometry installs, for tests that call them as Embree would (with lanes
+  // Embree's mask excludes poisoned): avx2 or baseline, as resolved for this object.
+  struct Callbacks {
+    RTCIntersectFunctionN intersect;
+    RTCOccludedFunctionN occluded;
+  };
+  Callbacks callbacks() const;
 
   size_t group_count() const { return (count_ + kGroupSize - 1) / kGroupSize; }
   const glm::vec4* spheres() const { return spheres_; }

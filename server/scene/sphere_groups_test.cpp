@@ -3,6 +3,9 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
+#include <limits>
+#include <type_traits>
 #include <glm/geometric.hpp>
 #include <random>
 #include <string>
@@ -10,6 +13,7 @@
 
 #include "embree/handles.h"
 #include "embree/ray_fields.h"
+#include "embree/ray_packet.h"
 #include "scene/crack_spheres.h"
 #include "scene/scene.h"
 
@@ -136,6 +140,55 @@ TEST(SphereGroups, TheAvx2AndBaselineKernelsGiveTheSameBits) {
 
 class SphereGroupKernels : public testing::TestWithParam<SphereGroups::Kernels> {};
 
+// Packets of N rays through Embree, made by the packet rule's helpers (embree/ray_packet.h): a
+// quarter of the lanes left out (inert), the rest compared with each ray alone. On AVX2 Embree
+// traces a 16-wide packet through its stream path, which reads every lane whatever the mask.
+template <int N>
+int packets_answer_as_each_ray_alone(const TestScene& grouped, const std::vector<TestRay>& rays) {
+  std::mt19937 rng(3);
+  int compared = 0;
+  for (size_t begin = 0; begin + N <= rays.size(); begin += N) {
+    RTCIntersectContext context;
+    rtcInitIntersectContext(&context);
+    context.flags = begin / N % 2 == 0 ? RTC_INTERSECT_CONTEXT_FLAG_COHERENT : RTC_INTERSECT_CONTEXT_FLAG_INCOHERENT;
+    embree::HitPacket<N> hits;
+    embree::ShadowPacket<N> shadows;
+    for (int i = 0; i < N; ++i) {
+      if (rng() % 4 == 0) continue;
+      const TestRay& r = rays[begin + size_t(i)];
+      hits.set(i, r.origin, r.direction, r.tnear, r.tfar);
+      shadows.set(i, r.origin, r.direction, r.tnear, r.tfar);
+    }
+    hits.make_unset_lanes_inert();
+    shadows.make_unset_lanes_inert();
+    const embree::HitPacket<N> hits_before = hits;
+    const embree::ShadowPacket<N> shadows_before = shadows;
+    hits.intersect(grouped.scene.get(), &context);
+    shadows.occluded(grouped.scene.get(), &context);
+    for (int i = 0; i < N; ++i) {
+      if (!hits.active(i)) {
+        EXPECT_FALSE(hits.hit(i)) << N << "-wide, lane " << i << ": a lane left out was written";
+        EXPECT_EQ(hits.t_far(i), hits_before.t_far(i)) << N << "-wide, lane " << i;
+        EXPECT_FALSE(shadows.blocked(i)) << N << "-wide, lane " << i;
+        EXPECT_EQ(shadows.raw().tfar[i], shadows_before.raw().tfar[i]) << N << "-wide, lane " << i;
+        continue;
+      }
+      const RTCRayHit alone = intersect(grouped, rays[begin + size_t(i)]);
+      EXPECT_EQ(hits.geom_id(i), alone.hit.geomID) << N << "-wide, lane " << i;
+      EXPECT_EQ(hits.t_far(i), alone.ray.tfar) << N << "-wide, lane " << i;
+      if (alone.hit.geomID != RTC_INVALID_GEOMETRY_ID) {
+        const RTCHit h = hits.hit_record(i);
+        EXPECT_EQ(h.primID, alone.hit.primID) << N << "-wide, lane " << i;
+        EXPECT_EQ(h.Ng_x, alone.hit.Ng_x) << N << "-wide, lane " << i;
+        EXPECT_EQ(h.Ng_z, alone.hit.Ng_z) << N << "-wide, lane " << i;
+      }
+      EXPECT_EQ(shadows.blocked(i), alone.hit.geomID != RTC_INVALID_GEOMETRY_ID) << N << "-wide occlusion of lane " << i;
+      ++compared;
+    }
+  }
+  return compared;
+}
+
 TEST_P(SphereGroupKernels, PacketsOfAnyWidthAnswerAsEachRayAlone) {
   // Embree hands a group 1, 4, 8 or 16 rays; across the lanes and one ray at a time are two
   // kernels, which must give the same bits. Lanes left out stay as they were.
@@ -144,56 +197,96 @@ TEST_P(SphereGroupKernels, PacketsOfAnyWidthAnswerAsEachRayAlone) {
   const std::vector<glm::vec4> spheres = clustered_spheres();
   const auto grouped = make_scene(spheres, true, GetParam());
   const std::vector<TestRay> rays = test_rays(spheres);
-  std::mt19937 rng(3);
+  EXPECT_GT(packets_answer_as_each_ray_alone<4>(*grouped, rays), 2500);
+  EXPECT_GT(packets_answer_as_each_ray_alone<8>(*grouped, rays), 2500);
+  EXPECT_GT(packets_answer_as_each_ray_alone<16>(*grouped, rays), 2500);
+}
+
+// The kernels called directly, as Embree calls them, with every lane the mask leaves out
+// poisoned (NaN origins and directions, garbage tnear, tfar and ids): over every group, each
+// used lane must end with the answer of its ray alone, and no byte of an unused lane may change.
+template <int N>
+void poisoned_lanes_are_neither_read_nor_written(const SphereGroups& groups, const TestScene& scene,
+                                                 const std::vector<TestRay>& rays) {
+  using RayHit = std::conditional_t<N == 1, RTCRayHit, typename embree::PacketTypes<N == 1 ? 4 : N>::RayHit>;
+  using Ray = std::conditional_t<N == 1, RTCRay, typename embree::PacketTypes<N == 1 ? 4 : N>::Ray>;
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  std::mt19937 rng(N);
+  RTCIntersectContext context;
+  rtcInitIntersectContext(&context);
   int compared = 0;
-  for (size_t begin = 0; begin + 16 <= rays.size(); begin += 16) {
-    alignas(64) int valid[16];
-    for (int& v : valid) v = rng() % 4 == 0 ? 0 : -1;
-    RTCIntersectContext context;
-    rtcInitIntersectContext(&context);
-    context.flags = begin % 32 == 0 ? RTC_INTERSECT_CONTEXT_FLAG_COHERENT : RTC_INTERSECT_CONTEXT_FLAG_INCOHERENT;
-    RTCRayHit16 p16;
-    RTCRayHit8 p8;
-    RTCRayHit4 p4;
-    RTCRay16 o16;
-    for (int i = 0; i < 16; ++i) {
+  for (size_t begin = 0; begin + N <= rays.size() && begin < 1600; begin += N) {
+    alignas(64) int valid[N];
+    RayHit rh;
+    Ray occluded;
+    auto* ray = reinterpret_cast<RTCRayN*>(&rh);
+    auto* hit = RTCRayHitN_HitN(reinterpret_cast<RTCRayHitN*>(&rh), N);
+    auto* shadow = reinterpret_cast<RTCRayN*>(&occluded);
+    for (int i = 0; i < N; ++i) {
+      valid[i] = (N == 1 || rng() % 3 != 0) ? -1 : 0;
       const TestRay& r = rays[begin + size_t(i)];
-      embree::set_hit_lane(p16, i, r.origin, r.direction, r.tnear, r.tfar);
-      if (i < 8) embree::set_hit_lane(p8, i, r.origin, r.direction, r.tnear, r.tfar);
-      if (i < 4) embree::set_hit_lane(p4, i, r.origin, r.direction, r.tnear, r.tfar);
-      embree::set_lane(o16, i, r.origin, r.direction, r.tnear, r.tfar);
+      const bool on = valid[i] != 0;
+      for (RTCRayN* target : {ray, shadow}) {
+        RTCRayN_org_x(target, N, i) = on ? r.origin.x : nan;
+        RTCRayN_org_y(target, N, i) = on ? r.origin.y : nan;
+        RTCRayN_org_z(target, N, i) = on ? r.origin.z : 1e30f;
+        RTCRayN_dir_x(target, N, i) = on ? r.direction.x : nan;
+        RTCRayN_dir_y(target, N, i) = on ? r.direction.y : 0.0f;
+        RTCRayN_dir_z(target, N, i) = on ? r.direction.z : nan;
+        RTCRayN_tnear(target, N, i) = on ? r.tnear : -7.0f;
+        RTCRayN_tfar(target, N, i) = on ? r.tfar : nan;
+        RTCRayN_id(target, N, i) = on ? unsigned(i) : 0xdeadbeefu;
+      }
+      RTCHitN_geomID(hit, N, i) = on ? RTC_INVALID_GEOMETRY_ID : 0xbadu;
+      RTCHitN_primID(hit, N, i) = 0xbadu;
     }
-    rtcIntersect16(valid, grouped->scene.get(), &context, &p16);
-    rtcIntersect8(valid, grouped->scene.get(), &context, &p8);
-    rtcIntersect4(valid, grouped->scene.get(), &context, &p4);
-    rtcOccluded16(valid, grouped->scene.get(), &context, &o16);
-    for (int i = 0; i < 16; ++i) {
-      const TestRay& r = rays[begin + size_t(i)];
-      if (!valid[i]) {
-        EXPECT_EQ(p16.hit.geomID[i], RTC_INVALID_GEOMETRY_ID) << "a lane left out was written";
-        EXPECT_EQ(p16.ray.tfar[i], r.tfar);
-        EXPECT_EQ(o16.tfar[i], r.tfar);
-        continue;
-      }
-      const RTCRayHit alone = intersect(*grouped, r);
-      EXPECT_EQ(p16.hit.geomID[i], alone.hit.geomID) << "lane " << i;
-      EXPECT_EQ(p16.ray.tfar[i], alone.ray.tfar) << "lane " << i;
+    const RayHit rh_before = rh;
+    const Ray occluded_before = occluded;
+    const SphereGroups::Callbacks callbacks = groups.callbacks();
+    for (unsigned g = 0; g < groups.group_count(); ++g) {
+      RTCIntersectFunctionNArguments args{valid, const_cast<SphereGroups*>(&groups), g, &context,
+                                          reinterpret_cast<RTCRayHitN*>(&rh), N, 0};
+      callbacks.intersect(&args);
+      RTCOccludedFunctionNArguments shadow_args{valid, const_cast<SphereGroups*>(&groups), g, &context, shadow, N, 0};
+      callbacks.occluded(&shadow_args);
+    }
+    for (int i = 0; i < N; ++i) {
+      if (!valid[i]) continue;
+      const RTCRayHit alone = intersect(scene, rays[begin + size_t(i)]);
+      EXPECT_EQ(RTCRayN_tfar(ray, N, i), alone.ray.tfar) << N << "-wide, lane " << i;
       if (alone.hit.geomID != RTC_INVALID_GEOMETRY_ID) {
-        EXPECT_EQ(p16.hit.primID[i], alone.hit.primID) << "lane " << i;
-        EXPECT_EQ(p16.hit.Ng_x[i], alone.hit.Ng_x) << "lane " << i;
-        EXPECT_EQ(p16.hit.Ng_z[i], alone.hit.Ng_z) << "lane " << i;
+        EXPECT_EQ(RTCHitN_primID(hit, N, i), alone.hit.primID) << N << "-wide, lane " << i;
       }
-      if (i < 8) {
-        EXPECT_EQ(p8.ray.tfar[i], alone.ray.tfar) << "packet of 8, lane " << i;
-      }
-      if (i < 4) {
-        EXPECT_EQ(p4.ray.tfar[i], alone.ray.tfar) << "packet of 4, lane " << i;
-      }
-      EXPECT_EQ(o16.tfar[i] < 0.0f, alone.hit.geomID != RTC_INVALID_GEOMETRY_ID) << "occlusion of lane " << i;
+      EXPECT_EQ(RTCRayN_tfar(shadow, N, i) < 0.0f, alone.hit.geomID != RTC_INVALID_GEOMETRY_ID) << N << "-wide, lane " << i;
       ++compared;
     }
+    // Byte for byte: every field of every lane left out (a field's lanes are N apart in SOA).
+    auto lane_bytes_equal = [&](const void* a, const void* b, size_t size, int lane) {
+      for (size_t field = 0; field < size / (4 * N); ++field)
+        if (std::memcmp(static_cast<const char*>(a) + (field * N + size_t(lane)) * 4,
+                        static_cast<const char*>(b) + (field * N + size_t(lane)) * 4, 4) != 0)
+          return false;
+      return true;
+    };
+    for (int i = 0; i < N; ++i)
+      if (!valid[i]) {
+        EXPECT_TRUE(lane_bytes_equal(&rh, &rh_before, sizeof(RayHit), i)) << N << "-wide: lane " << i << " left out was written";
+        EXPECT_TRUE(lane_bytes_equal(&occluded, &occluded_before, sizeof(Ray), i)) << N << "-wide: lane " << i << " (occlusion)";
+      }
   }
-  EXPECT_GT(compared, 2500);
+  EXPECT_GT(compared, N == 1 ? 500 : 600) << N;
+}
+
+TEST_P(SphereGroupKernels, LanesLeftOutAreNeitherReadNorWrittenAtAnyWidth) {
+  if (GetParam() == SphereGroups::Kernels::avx2 && !__builtin_cpu_supports("avx2"))
+    GTEST_SKIP() << "this processor has no AVX2";
+  const std::vector<glm::vec4> spheres = clustered_spheres();
+  const auto grouped = make_scene(spheres, true, GetParam());
+  const std::vector<TestRay> rays = test_rays(spheres);
+  poisoned_lanes_are_neither_read_nor_written<1>(*grouped->groups, *grouped, rays);
+  poisoned_lanes_are_neither_read_nor_written<4>(*grouped->groups, *grouped, rays);
+  poisoned_lanes_are_neither_read_nor_written<8>(*grouped->groups, *grouped, rays);
+  poisoned_lanes_are_neither_read_nor_written<16>(*grouped->groups, *grouped, rays);
 }
 
 INSTANTIATE_TEST_SUITE_P(SphereGroups, SphereGroupKernels,

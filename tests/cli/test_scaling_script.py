@@ -1,4 +1,4 @@
-"""docs/make_scaling.py, the README's scaling figures: rounds that alternate the counts' order,
+"""docs/make_scaling.py, the scaling figures of docs/scenes.md: rounds that alternate the counts' order,
 each round's growth, medians per count (run small here, into a folder of the test's own)."""
 import importlib.util
 import json
