@@ -1,4 +1,5 @@
 """A live `frameless serve` on a free loopback port, for the service tests."""
+import asyncio
 import re
 import resource
 import signal
@@ -7,7 +8,10 @@ import time
 import urllib.error
 import urllib.request
 
+from websockets.asyncio.client import connect
+
 from conftest import BUILD
+from frameless_client import protocol as p
 
 
 class LiveServer:
@@ -64,3 +68,75 @@ class LiveServer:
                 self.process.kill()
                 self.process.wait()
         return self.process.returncode
+
+
+class Client:
+    """A minimal viewer: hello, then deltas applied to a framebuffer and acknowledged."""
+
+    def __init__(self, ws, hello):
+        self.ws, self.hello = ws, hello
+        self.fb = p.Framebuffer(hello["width"], hello["height"])
+        self.deltas, self.texts = [], []
+        self.camera_seq = 0
+
+    async def send_camera(self, nudge=0.0):
+        """The hello's camera, its eye moved nudge along x (the server renders it afresh)."""
+        c = self.hello["camera"]
+        self.camera_seq += 1
+        await self.ws.send(p.camera(self.camera_seq, time.monotonic() * 1000, [c["eye"][0] + nudge, *c["eye"][1:]],
+                                    c["look_at"], c["up"], c["fov"]))
+
+    @classmethod
+    async def open(cls, url, encoding="raw", session=None):
+        ws = await connect(url + (f"?session={session}" if session else ""), max_size=p.MAX_DELTA_BYTES)
+        await ws.send(p.hello(encoding=encoding))
+        hello = p.parse_server_message(await asyncio.wait_for(ws.recv(), 10))
+        assert hello["type"] == "hello"
+        return cls(ws, hello)
+
+    async def pump(self, seconds, ack=True, steer=False):
+        """Receives for `seconds`, acknowledging each delta; returns the deltas received. A
+        converged View sends nothing more: steer moves the camera every 50 ms so it renders on."""
+        got = []
+        deadline = time.monotonic() + seconds
+        next_camera = time.monotonic()
+        while (left := deadline - time.monotonic()) > 0:
+            if steer and time.monotonic() >= next_camera:
+                await self.send_camera(0.01 * (self.camera_seq % 2))
+                next_camera = time.monotonic() + 0.05
+            m = await next_message(self, min(left, 0.05) if steer else left)
+            if m is None:
+                if steer:
+                    continue
+                break
+            if isinstance(m, bytes):
+                d = p.decode_delta(m)
+                if (d.width, d.height) != (self.fb.width, self.fb.height):
+                    self.fb = p.Framebuffer(d.width, d.height)
+                self.fb.apply(d)
+                got.append(d)
+                if ack:
+                    await self.ws.send(p.ack(d.sequence))
+            else:
+                msg = p.parse_server_message(m)
+                self.texts.append(msg)
+                if msg["type"] == "hello":
+                    self.fb = p.Framebuffer(msg["width"], msg["height"])
+        self.deltas += got
+        return got
+
+
+async def next_message(holder, timeout):
+    """The next message of holder.ws, or None after `timeout`. A timed-out receive is kept for
+    the next call, never cancelled: cancelling one mid-message breaks the websockets client."""
+    pending = getattr(holder, "pending", None) or asyncio.ensure_future(holder.ws.recv())
+    done, _ = await asyncio.wait({pending}, timeout=timeout)
+    if not done:
+        holder.pending = pending
+        return None
+    holder.pending = None
+    return pending.result()
+
+
+def run(coro):
+    return asyncio.run(asyncio.wait_for(coro, 120))

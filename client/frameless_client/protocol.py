@@ -20,6 +20,9 @@ HEADER = struct.Struct("<4sBBHIIddIIdIII")  # 60 bytes
 ENCODINGS = {0: "raw", 1: "zstd", 2: "jpeg"}
 ENCODING_IDS = {name: i for i, name in ENCODINGS.items()}
 # Deltas of a full 4K frame, raw, plus headroom: what a client must let its socket receive.
+# Close codes that refuse what the client sent (PROTOCOL.md, "Close codes"): reconnecting would
+# send the same again, so a client stops and says so.
+REFUSALS = (1003, 1007, 1008, 1009)
 MAX_DELTA_BYTES = 3840 * 2160 * (3 + 5) + 65536 * 4 + 256 * 48 + 4096
 HAS_GEOMETRY = 1  # header byte 5, the flags
 NO_CAMERA = 255

@@ -225,6 +225,38 @@ def main():
         vectors.append({"file": name, "kind": "client_message", "type": message["type"], "outcome": outcome,
                         "field": field})
 
+    # The first message of a connection and how the server closes it (PROTOCOL.md, "Handshake"
+    # and "Close codes"): the code, what the reason holds ("" where the WebSocket layer itself
+    # refuses the frame, with no reason), and whether a client may retry the same messages.
+    hello_ok = {"type": "hello", "version": 2}
+    handshakes = [
+        ("handshake_binary_first.bin", b"\x00\x01", "binary", 1003, "clients send text frames only"),
+        ("handshake_camera_first.json", json.dumps({"type": "camera", "seq": 1, "eye": [0, 0, 5], "look_at": [0, 0, 0],
+                                                    "up": [0, 1, 0], "fov": 40}), "text", 1008,
+         "the first message must be a hello"),
+        ("handshake_no_version.json", json.dumps({"type": "hello"}), "text", 1008, "hello: /version: missing"),
+        ("handshake_version_string.json", json.dumps({**hello_ok, "version": "2"}), "text", 1008,
+         "hello: /version: expected an integer"),
+        ("handshake_version_1.json", json.dumps({**hello_ok, "version": 1}), "text", 1008, "unsupported version 1"),
+        ("handshake_encoding_png.json", json.dumps({**hello_ok, "encoding": "png"}), "text", 1008,
+         "hello: /encoding: unknown value \"png\""),
+        ("handshake_unknown_member.json", json.dumps({**hello_ok, "colour": "red"}), "text", 1008,
+         "hello: /colour: unknown key"),
+        ("handshake_client_number.json", json.dumps({**hello_ok, "client": 7}), "text", 1008,
+         "hello: /client: expected a string"),
+        ("handshake_invalid_json.json", '{"type": "hello", "version": 2', "text", 1007, "invalid JSON"),
+        ("handshake_oversized.json", json.dumps({**hello_ok, "client": "x" * 70000}), "text", 1009,
+         "a message over 65536 bytes"),
+        ("handshake_bad_utf8.bin", b'{"type": "hello", "client": "\xff\xfe"}', "text", 1007, ""),
+    ]
+    for name, message, frame, close, reason in handshakes:
+        if isinstance(message, bytes):
+            (HERE / name).write_bytes(message)
+        else:
+            (HERE / name).write_text(message + "\n")
+        vectors.append({"file": name, "kind": "handshake", "frame": frame, "close": close, "reason": reason,
+                        "retry": False})
+
     # A still: its metadata, then a 2x1 PNG (red, blue) written here with the standard library.
     still_metadata = {"type": "still", "scene": "default", "width": 2, "height": 1, "samples": 16,
                       "camera": {"seq": 7, "eye": [0, 1.6, 6.2], "look_at": [0, 0.8, 0], "up": [0, 1, 0], "fov": 40},

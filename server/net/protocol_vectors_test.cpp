@@ -4,11 +4,14 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <set>
 #include <sstream>
 
+#include "engine/view.h"
+#include "net/session.h"
 #include "net/delta.h"
 #include "net/protocol.h"
 
@@ -184,6 +187,57 @@ TEST(ProtocolVectors, ClientMessagesParseOrAreRefusedNamingTheField) {
     ++checked;
   }
   EXPECT_EQ(checked, 18);
+}
+
+TEST(ProtocolVectors, FirstMessagesThatFailTheirChecksCloseWithWhatFailed) {
+  // The server closes a connection whose first message it refuses (PROTOCOL.md, "Handshake"):
+  // what the parser decides is checked here, the rest (the frame type, the size, UTF-8, the
+  // version and the order) live in tests/service against the server.
+  int parsed_here = 0, total = 0;
+  for (const auto& v : vectors()) {
+    if (v["kind"] != "handshake") continue;
+    ++total;
+    SCOPED_TRACE(v["file"].get<std::string>());
+    const std::string reason = v["reason"];
+    if (v["frame"] != "text" || v["close"] == 1009 || reason.empty()) continue;
+    auto parsed = parse_client_message(read(kVectors / v["file"].get<std::string>()));
+    if (v["close"] == 1007) {
+      ASSERT_TRUE(std::holds_alternative<ProtocolError>(parsed));
+      EXPECT_EQ(std::get<ProtocolError>(parsed).kind, ProtocolError::Kind::invalid_json);
+      EXPECT_NE(std::get<ProtocolError>(parsed).message.find(reason), std::string::npos);
+      ++parsed_here;
+    } else if (reason.rfind("hello: ", 0) == 0) {
+      ASSERT_TRUE(std::holds_alternative<ProtocolError>(parsed));
+      const ProtocolError& e = std::get<ProtocolError>(parsed);
+      EXPECT_EQ(e.for_type, "hello");
+      EXPECT_NE(e.message.find(reason), std::string::npos) << e.message;
+      ++parsed_here;
+    } else {
+      EXPECT_TRUE(std::holds_alternative<ClientMessage>(parsed)) << "refused by the session's rules, not the parser";
+    }
+  }
+  EXPECT_EQ(total, 11);
+  EXPECT_EQ(parsed_here, 6);
+}
+
+TEST(ProtocolDocument, ViewMemoryIsWhatTheServerCounts) {
+  // PROTOCOL.md's bytes a pixel, both modes, against the budget's own figure at two sizes.
+  std::ifstream in(fs::path(FRAMELESS_SOURCE_DIR) / "proto" / "PROTOCOL.md");
+  std::stringstream text;
+  text << in.rdbuf();
+  const std::string doc = text.str();
+  const std::string sentence = "A session of W x H pixels takes ";
+  const size_t at = doc.find(sentence);
+  ASSERT_NE(at, std::string::npos);
+  int frameless = 0, sync = 0;
+  ASSERT_EQ(std::sscanf(doc.c_str() + at + sentence.size(), "%d W H bytes in frameless mode and %d W H in sync mode",
+                        &frameless, &sync),
+            2);
+  for (auto [w, h] : {std::pair{128, 128}, std::pair{3840, 2160}})
+    for (auto [mode, per_pixel] : {std::pair{engine::Mode::frameless, frameless}, std::pair{engine::Mode::sync, sync}}) {
+      const double counted = double(Session::memory_bytes(mode, w, h) - 64 * 1024) / (double(w) * h);
+      EXPECT_NEAR(counted, per_pixel, 0.5) << w << "x" << h << " " << engine::to_string(mode);
+    }
 }
 
 TEST(ProtocolVectors, SceneAndStillMessagesCarryTheirFields) {

@@ -167,7 +167,10 @@ class Server::Impl::Connection : public std::enable_shared_from_this<Connection>
     ws_.set_option(websocket::stream_base::timeout::suggested(beast::role_type::server));
     ws_.set_option(websocket::stream_base::decorator(
         [](websocket::response_type& res) { res.set(http::field::server, "frameless"); }));
-    ws_.read_message_max(kMaxClientMessageBytes);
+    // The size limit is ours to enforce (read()), so its close frame says why: Beast's own check
+    // closes with an empty reason, as soon as a frame's header says it is too long. What a client
+    // sends past our close is read in parts and dropped, for the close deadline at most.
+    ws_.read_message_max(0);
     // Each message one frame (PROTOCOL.md, "Connection"). Beast's default cuts them into 4 KiB
     // fragments, an async write each: a 320x240 raw delta was 57 frames, which cost the clients'
     // reassembly (Python's websockets stops reading past 16 unread frames, so a client closing
@@ -241,15 +244,32 @@ class Server::Impl::Connection : public std::enable_shared_from_this<Connection>
   }
 
  private:
+  // A message is read in parts, so one past the size limit is closed (1009) with a reason
+  // before it is whole; what follows our close is read and dropped until the peer's close.
   void read() {
-    ws_.async_read(buffer_, [self = shared_from_this()](beast::error_code ec, size_t) { self->on_read(ec); });
+    ws_.async_read_some(buffer_, kReadPartBytes,
+                        [self = shared_from_this()](beast::error_code ec, size_t) { self->on_read_part(ec); });
   }
 
-  void on_read(beast::error_code ec) {
-    if (ec) return finish(ec);  // Beast itself closes with 1009 (too big) or 1007 (bad UTF-8)
+  void on_read_part(beast::error_code ec) {
+    if (ec) return finish(ec);  // Beast itself closes a text frame that is not UTF-8 (1007, no reason)
+    if (closing_) {
+      buffer_.consume(buffer_.size());
+      return read();
+    }
+    if (buffer_.size() > kMaxClientMessageBytes) {
+      buffer_.consume(buffer_.size());
+      ++server_.metrics.protocol_errors;
+      close(websocket::close_code::too_big, fmt::format("a message over {} bytes", kMaxClientMessageBytes));
+      return read();
+    }
+    if (!ws_.is_message_done()) return read();
+    on_read();
+  }
+
+  void on_read() {
     std::string text = beast::buffers_to_string(buffer_.data());
     buffer_.consume(buffer_.size());
-    if (closing_) return read();  // until the peer's close frame
     if (!rate_.allow(std::chrono::steady_clock::now())) {
       ++server_.metrics.clients_rate_limited;
       close(websocket::close_code::policy_error,
@@ -271,7 +291,11 @@ class Server::Impl::Connection : public std::enable_shared_from_this<Connection>
       ++server_.metrics.protocol_errors;
       if (error->kind == ProtocolError::Kind::invalid_json)
         return close(websocket::close_code::bad_payload, error->message);
-      if (!session_) return close(websocket::close_code::policy_error, "the first message must be a hello");
+      // Before a session there is no one to reply to: a hello that fails its checks closes with
+      // what failed (PROTOCOL.md, "Handshake").
+      if (!session_)
+        return close(websocket::close_code::policy_error,
+                     error->for_type == "hello" ? error->message : "the first message must be a hello");
       return send_reply(error_message(to_string(error->kind), error->message, error->field, error->for_type));
     }
     ClientMessage& message = std::get<ClientMessage>(parsed);
@@ -351,7 +375,9 @@ class Server::Impl::Connection : public std::enable_shared_from_this<Connection>
     request.settings.height = view.height();
     request.settings.samples_per_pixel = m.samples;
     request.settings.shadows = session_->settings().shadows;
-    request.settings.state.time = view.scene_time();
+    // One reading of the scene clock: the time rendered is the time reported, exactly.
+    const float scene_time = view.scene_time();
+    request.settings.state.time = scene_time;
     request.settings.state.isovalues = session_->settings().isovalues;
     // What the still shows, sent back with its pixels.
     nlohmann::json about = camera_json(request.camera, view.camera().sequence);
@@ -359,7 +385,7 @@ class Server::Impl::Connection : public std::enable_shared_from_this<Connection>
     nlohmann::json metadata = {{"type", "still"},           {"scene", session_->scene().name},
                                {"width", view.width()},     {"height", view.height()},
                                {"samples", m.samples},      {"camera", about},
-                               {"scene_time", view.scene_time()}, {"shadows", request.settings.shadows},
+                               {"scene_time", scene_time}, {"shadows", request.settings.shadows},
                                {"isovalues", session_->isovalues_json()}};
     still_ = server_.stills.submit(std::move(request), [weak = weak_from_this(), metadata](StillRenderer::Result r) mutable {
       auto self = weak.lock();
@@ -563,6 +589,7 @@ class Server::Impl::Connection : public std::enable_shared_from_this<Connection>
   std::string session_name_;
   bool authenticated_;
   RateLimiter rate_;
+  static constexpr size_t kReadPartBytes = 16 * 1024;
   beast::flat_buffer buffer_;
   asio::steady_timer poll_, stats_timer_, hello_timer_, still_timer_, close_deadline_;
   std::shared_ptr<Session> session_;

@@ -19,7 +19,11 @@ SCENE, PLY, OBJ, SPHERES, BPT, NURBS, PNG, CAMERA_PATH, NRRD, RAW_VOLUME = range
 
 
 def client_message_seeds():
-    seeds = {f.stem: f.read_bytes() for f in sorted((ROOT / "proto" / "vectors").glob("client_*.json"))}
+    vectors = ROOT / "proto" / "vectors"
+    seeds = {f.stem: f.read_bytes() for f in sorted(vectors.glob("client_*.json"))}
+    # The first messages a server refuses (the handshake vectors; the binary ones are frames).
+    seeds.update({f.stem: f.read_bytes() for f in sorted(vectors.glob("handshake_*.json"))
+                  if f.stem != "handshake_oversized"})  # the size limit is the transport's, not the parser's
     seeds.update({
         "invalid_json": b"{nope", "array": b"[1, 2, 3]", "nan": b'{"type": "camera", "fov": NaN}',
         "huge_number": b'{"type": "settings", "width": 1e999}', "deep": b"[" * 5000 + b"]" * 5000,
@@ -31,7 +35,8 @@ def client_message_seeds():
 
 
 def delta_seeds():
-    seeds = {f.stem: f.read_bytes() for f in sorted((ROOT / "proto" / "vectors").glob("*.bin"))}
+    seeds = {f.stem: f.read_bytes() for f in sorted((ROOT / "proto" / "vectors").glob("*.bin"))
+             if not f.name.startswith("handshake_")}
     header = lambda enc, w, h, tile, n: struct.pack("<4sBBHIIddIIdIII", b"FLD2", enc, 0, tile, 1, 0, 0.0, 0.0, 0, 0, 0.0, w, h, n)
     # A zstd frame header claiming 4 GiB in a few bytes, and a grid of 2^32 one-pixel tiles.
     seeds["zstd_claims_4gib"] = header(1, 65536, 65536, 1, 1) + struct.pack("<I", 0) + \

@@ -121,3 +121,11 @@ def test_07_scene_and_still_builders_match_the_vectors():
     assert json.loads(p.still(16)) == json.loads((VECTORS / "client_still.json").read_text())
     assert json.loads(p.settings(isovalues=[0.42])) == json.loads(
         (VECTORS / "client_settings_isovalues.json").read_text())
+
+
+@pytest.mark.parametrize("v", of_kind("handshake"), ids=lambda v: v["file"])
+def test_08_a_refused_first_message_is_not_sent_again(v):
+    """The Python clients stop on each close code the handshake vectors name as no retry, as
+    PROTOCOL.md's close codes say (the live server's closes: tests/service)."""
+    assert (v["close"] in p.REFUSALS) == (not v["retry"]), v
+    assert v["close"] in (1003, 1007, 1008, 1009)

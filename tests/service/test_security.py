@@ -463,3 +463,53 @@ def test_15_sigterm_with_a_stalled_client_ends_cleanly():
         assert s.stop(signal.SIGTERM, timeout=30) == 0
         ws.transport.abort()
     run(go())
+
+
+def test_16_a_message_of_megabytes_is_closed_1009_with_its_reason_and_dropped_as_it_comes():
+    """The size limit is the server's own check, read in parts: a 24 MiB frame (its header says
+    so at once) gets close 1009 with the reason, its bytes are read and dropped, not kept, and a
+    neighbour streams on."""
+    s = LiveServer()
+    try:
+        async def go():
+            neighbour = await open_client(s.ws)
+            await recv_until(neighbour, is_hello)
+            big = await connect(s.ws, max_size=p.MAX_DELTA_BYTES, write_limit=2 ** 26)
+            sender = asyncio.ensure_future(big.send("x" * (24 << 20)))
+            with pytest.raises(ConnectionClosed) as closed:
+                while True:
+                    await asyncio.wait_for(big.recv(), 30)
+            assert closed.value.rcvd is not None and closed.value.rcvd.code == 1009, closed.value
+            assert closed.value.rcvd.reason == "a message over 65536 bytes", closed.value.rcvd.reason
+            sender.cancel()
+            await neighbour.send(json.dumps({**CAMERA, "seq": 1, "eye": [0.01, 1.6, 6.2]}))
+            await recv_until(neighbour, lambda m: isinstance(m, bytes))
+            await neighbour.close()
+        run(go())
+        status = (pathlib.Path("/proc") / str(s.process.pid) / "status").read_text()
+        rss_kib = int(next(l for l in status.splitlines() if l.startswith("VmHWM")).split()[1])
+        assert rss_kib < 200 * 1024, f"peak RSS {rss_kib} KiB: the big message was buffered"
+    finally:
+        s.stop()
+
+
+def test_17_view_memory_is_what_protocol_md_says():
+    """PROTOCOL.md: a 128x128 frameless session takes 3.2 MB (193 bytes a pixel and 64 KiB), so four fit in 13 MiB and a fifth
+    does not (1013), and /metrics counts what the document's formula gives."""
+    s = LiveServer("--max-view-memory", "13", width=128, height=128)
+    try:
+        async def go():
+            clients = []
+            for k in range(4):
+                ws = await open_client(s.ws, session=f"s{k}")
+                await recv_until(ws, is_hello)
+                clients.append(ws)
+            counted, documented = s.metrics()["frameless_view_memory_bytes"], 4 * (193 * 128 * 128 + 64 * 1024)
+            assert abs(counted - documented) < 0.003 * documented, (counted, documented)
+            fifth = await open_client(s.ws, session="s4")
+            assert await close_code(fifth) == 1013
+            for ws in clients:
+                await ws.close()
+        run(go())
+    finally:
+        s.stop()

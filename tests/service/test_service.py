@@ -17,7 +17,7 @@ from websockets.exceptions import ConnectionClosed
 from conftest import BUILD, ROOT
 from frameless_client import protocol as p
 from frameless_client import warp
-from service_fixtures import LiveServer
+from service_fixtures import Client, LiveServer, next_message, run
 
 W, H = 96, 64
 
@@ -37,81 +37,9 @@ def still_image(tmp_path, camera=None):
     return np.asarray(Image.open(out).convert("RGB"))
 
 
-class Client:
-    """A minimal viewer: hello, then deltas applied to a framebuffer and acknowledged."""
-
-    def __init__(self, ws, hello):
-        self.ws, self.hello = ws, hello
-        self.fb = p.Framebuffer(hello["width"], hello["height"])
-        self.deltas, self.texts = [], []
-        self.camera_seq = 0
-
-    async def send_camera(self, nudge=0.0):
-        """The hello's camera, its eye moved nudge along x (the server renders it afresh)."""
-        c = self.hello["camera"]
-        self.camera_seq += 1
-        await self.ws.send(p.camera(self.camera_seq, time.monotonic() * 1000, [c["eye"][0] + nudge, *c["eye"][1:]],
-                                    c["look_at"], c["up"], c["fov"]))
-
-    @classmethod
-    async def open(cls, url, encoding="raw", session=None):
-        ws = await connect(url + (f"?session={session}" if session else ""), max_size=p.MAX_DELTA_BYTES)
-        await ws.send(p.hello(encoding=encoding))
-        hello = p.parse_server_message(await asyncio.wait_for(ws.recv(), 10))
-        assert hello["type"] == "hello"
-        return cls(ws, hello)
-
-    async def pump(self, seconds, ack=True, steer=False):
-        """Receives for `seconds`, acknowledging each delta; returns the deltas received. A
-        converged View sends nothing more: steer moves the camera every 50 ms so it renders on."""
-        got = []
-        deadline = time.monotonic() + seconds
-        next_camera = time.monotonic()
-        while (left := deadline - time.monotonic()) > 0:
-            if steer and time.monotonic() >= next_camera:
-                await self.send_camera(0.01 * (self.camera_seq % 2))
-                next_camera = time.monotonic() + 0.05
-            m = await next_message(self, min(left, 0.05) if steer else left)
-            if m is None:
-                if steer:
-                    continue
-                break
-            if isinstance(m, bytes):
-                d = p.decode_delta(m)
-                if (d.width, d.height) != (self.fb.width, self.fb.height):
-                    self.fb = p.Framebuffer(d.width, d.height)
-                self.fb.apply(d)
-                got.append(d)
-                if ack:
-                    await self.ws.send(p.ack(d.sequence))
-            else:
-                msg = p.parse_server_message(m)
-                self.texts.append(msg)
-                if msg["type"] == "hello":
-                    self.fb = p.Framebuffer(msg["width"], msg["height"])
-        self.deltas += got
-        return got
-
-
-async def next_message(holder, timeout):
-    """The next message of holder.ws, or None after `timeout`. A timed-out receive is kept for
-    the next call, never cancelled: cancelling one mid-message breaks the websockets client."""
-    pending = getattr(holder, "pending", None) or asyncio.ensure_future(holder.ws.recv())
-    done, _ = await asyncio.wait({pending}, timeout=timeout)
-    if not done:
-        holder.pending = pending
-        return None
-    holder.pending = None
-    return pending.result()
-
-
 class Bare:
     def __init__(self, ws):
         self.ws = ws
-
-
-def run(coro):
-    return asyncio.run(asyncio.wait_for(coro, 120))
 
 
 def test_01_healthz_metrics_and_the_page(server):
@@ -326,6 +254,38 @@ def test_08_messages_before_the_hello_close_1008(server, first):
     run(go())
 
 
+HANDSHAKES = [v for v in json.loads((ROOT / "proto" / "vectors" / "vectors.json").read_text())["vectors"]
+              if v["kind"] == "handshake"]
+
+
+@pytest.mark.parametrize("v", HANDSHAKES, ids=[v["file"] for v in HANDSHAKES])
+def test_08b_a_refused_first_message_closes_with_its_code_and_reason(server, v):
+    """proto/vectors' handshake cases: the close code, and the reason saying what failed (empty
+    only where the WebSocket layer refuses the frame itself: a text frame that is not UTF-8)."""
+    data = (ROOT / "proto" / "vectors" / v["file"]).read_bytes()
+
+    async def go():
+        ws = await connect(server.ws, max_size=p.MAX_DELTA_BYTES)
+        if v["frame"] == "binary":
+            await ws.send(data)
+        elif v["file"].endswith(".bin"):
+            await ws.send(data, text=True)  # bytes as a text frame: not UTF-8
+        else:
+            await ws.send(data.decode().rstrip("\n"))
+        with pytest.raises(ConnectionClosed) as closed:
+            while True:
+                await asyncio.wait_for(ws.recv(), 10)
+        got = closed.value.rcvd
+        assert got is not None and got.code == v["close"], f"closed with {got}"
+        if v["reason"]:
+            assert v["reason"] in got.reason, f"reason {got.reason!r}, expected {v['reason']!r}"
+        else:
+            assert got.reason == "", got.reason
+
+    run(go())
+    assert server.get("/healthz") == (200, "ok\n"), "the server goes on"
+
+
 def test_09_bad_session_names_are_refused_before_the_upgrade(server):
     async def go():
         for name in ("has space", "x" * 65, "semi;colon", ""):
@@ -519,6 +479,47 @@ def test_15_a_still_equals_frameless_render_of_its_camera(server, tmp_path):
     assert np.array_equal(np.asarray(Image.open(io.BytesIO(still.png)).convert("RGB")),
                           np.asarray(Image.open(out).convert("RGB")))
     assert meta["rays"] >= W * H * 4 and meta["seconds"] > 0
+
+
+def test_15b_a_still_of_moving_balls_is_rendered_at_exactly_the_scene_time_it_reports(tmp_path):
+    """On `bouncing` the scene clock runs: the still's pixels are `frameless render --time T` at
+    the T its metadata reports, byte for byte (the clock is read once for both)."""
+    server = LiveServer(ROOT / "scenes" / "bouncing.json", width=W, height=H)
+    try:
+        async def go():
+            c = await Client.open(server.ws, "zstd")
+            await c.pump(0.3)
+            stills = []
+            for _ in range(2):
+                await c.ws.send(p.still(1))
+                got = None
+                deadline = time.monotonic() + 60
+                while got is None and time.monotonic() < deadline:
+                    m = await next_message(c, 0.5)
+                    if isinstance(m, bytes) and p.is_still(m):
+                        got = p.decode_still(m)
+                    elif isinstance(m, bytes):
+                        await c.ws.send(p.ack(p.decode_delta(m).sequence))
+                assert got is not None, "no still in 60 s"
+                stills.append(got)
+            await c.ws.close()
+            return stills
+
+        stills = run(go())
+    finally:
+        server.stop()
+    assert stills[0].metadata["scene_time"] != stills[1].metadata["scene_time"], "the clock runs"
+    for k, still in enumerate(stills):
+        meta = still.metadata
+        camera = tmp_path / "camera.json"
+        camera.write_text(json.dumps({key: meta["camera"][key] for key in ("eye", "look_at", "up", "fov")}))
+        out = tmp_path / f"render{k}.png"
+        subprocess.run([str(BUILD / "bin" / "frameless"), "render", str(ROOT / "scenes" / "bouncing.json"), "--camera",
+                        str(camera), "--spp", "1", "-o", str(out), "--width", str(W), "--height", str(H), "--time",
+                        repr(meta["scene_time"])], check=True, capture_output=True)
+        got = np.asarray(Image.open(io.BytesIO(still.png)).convert("RGB")).astype(int)
+        want = np.asarray(Image.open(out).convert("RGB")).astype(int)
+        assert np.array_equal(got, want), f"still {k} at {meta['scene_time']!r}: max diff {np.abs(got - want).max()}"
 
 
 def test_16_still_abuse_is_refused_and_a_client_leaving_mid_still_harms_no_one(server):

@@ -69,3 +69,30 @@ test('the stream client says refused when the server refused it, closed when the
   assert.equal(client2.state, 'closed', 'closed by the page: not refused, not reconnecting');
   assert.equal(made2.length, 1);
 });
+
+// The handshake vectors (proto/vectors): each way a server closes a refused first message is a
+// close this client does not retry, as PROTOCOL.md's close codes say.
+import { readFileSync } from 'node:fs';
+import { fileURLToPath } from 'node:url';
+import { REFUSALS } from '../js/transport.js';
+
+const vectorsFile = fileURLToPath(new URL('../../../proto/vectors/vectors.json', import.meta.url));
+const handshakes = JSON.parse(readFileSync(vectorsFile, 'utf8')).vectors.filter((v) => v.kind === 'handshake');
+
+test('every refused first message of the vectors closes with a code this client does not retry', async () => {
+  assert.equal(handshakes.length, 11);
+  for (const v of handshakes) {
+    assert.equal(REFUSALS.includes(v.close), !v.retry, v.file);
+    const made = [];
+    const t = new Transport('ws://x/ws', { createSocket: (u) => new FakeSocket(u, made), maxBackoffMs: 10 });
+    const closes = [];
+    t.onclose = (code, reason, retrying) => closes.push([code, reason, retrying]);
+    t.connect();
+    made[0].readyState = 1;
+    made[0].onopen();
+    made[0].onclose({ code: v.close, reason: v.reason });
+    await new Promise((r) => setTimeout(r, 30));
+    assert.equal(made.length, 1, `${v.file}: no reconnect after ${v.close}`);
+    assert.deepEqual(closes, [[v.close, v.reason, false]], v.file);
+  }
+});
