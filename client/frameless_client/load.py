@@ -10,10 +10,13 @@ import asyncio
 import json
 import math
 import os
+import re
 import sys
 import time
+import urllib.parse
 
 from . import protocol
+from .link import Link, LinkSpec
 from .stream import Stream, StreamStats, is_loopback, percentile, websocket_url
 
 
@@ -22,7 +25,8 @@ async def run_client(index, args, start, results):
     record = {"client": index, "session": session, "connected": False, "stats": StreamStats()}
     results.append(record)
     try:
-        async with Stream(args.url, session, args.encoding, client=f"frameless-load/1 #{index}", token=args.token) as stream:
+        async with Stream(args.client_url, session, args.encoding, client=f"frameless-load/1 #{index}",
+                          token=args.token) as stream:
             record["connected"] = True
             record["stats"] = stream.stats
             until = start + args.warmup + args.duration
@@ -146,7 +150,9 @@ def print_table(result):
     c = result["config"]
     n = c["clients"]
     print(f"frameless-load: {n} client{'s' if n != 1 else ''}, {c['session_mode']} sessions, {c['motion']}, "
-          f"{c['encoding']}, {c['measured_s']:.1f} s measured after {c['warmup_s']:g} s of warm-up, against {c['url']}")
+          f"{c['encoding']}, {c['measured_s']:.1f} s measured after {c['warmup_s']:g} s of warm-up, against {c['url']}"
+          + (f" through a {result['link']['down_mbit']:g}/{result['link']['up_mbit']:g} Mbit/s, "
+             f"{result['link']['rtt_ms']:g} ms link" if result.get("link") else ""))
     print(" ".join(f"{h:>{w}}" for h, w, _ in COLUMNS) + "  status")
     for r in rows(result):
         print(" ".join(f"{v(r):>{w}}" for _, w, v in COLUMNS) + f"  {status(r, result)}")
@@ -231,6 +237,10 @@ def server_figures(before, after, seconds):
     delta = {k: after[k] - before.get(k, 0.0) for k in after}
     out = {"render_pixels_per_s": delta.get("frameless_pixels_updated_total", 0.0) / seconds,
            "rays_per_s": delta.get("frameless_rays_traced_total", 0.0) / seconds}
+    # What it runs on (frameless_machine_info's labels): CPU, Embree's ISA, packet width.
+    for name in after:
+        if name.startswith("frameless_machine_info{"):
+            out["machine"] = dict(re.findall(r'(\w+)="((?:[^"\\]|\\.)*)"', name))
     if "frameless_mpi_ranks" in after:
         remote = delta.get("frameless_mpi_pixels_received_total", 0.0)
         out.update(mpi_ranks=int(after["frameless_mpi_ranks"]),
@@ -243,6 +253,22 @@ def server_figures(before, after, seconds):
 
 async def run(args):
     results = []
+    link = None
+    if args.link:
+        # The clients go through the emulated link; /metrics is read directly.
+        parsed = urllib.parse.urlsplit(args.url)
+        link = await Link(args.link, parsed.hostname, parsed.port or 80).start()
+        args.client_url = urllib.parse.urlunsplit(parsed._replace(netloc=f"127.0.0.1:{link.port}"))
+    else:
+        args.client_url = args.url
+    try:
+        return await measure(args, results)
+    finally:
+        if link:
+            await link.stop()
+
+
+async def measure(args, results):
     start = time.monotonic()
     metrics = {}
 
@@ -279,7 +305,14 @@ def main(argv=None) -> int:
     parser.add_argument("--csv", metavar="OUT", help="write the table as CSV")
     parser.add_argument("--plot", metavar="OUT.png", help="plot update rate and latency over time")
     parser.add_argument("--allow-remote", action="store_true", help="allow a server that is not on loopback")
+    parser.add_argument("--link", metavar="DOWN/UP/RTT",
+                        help="stream through an emulated link (link.py), e.g. 20/5/50: Mbit/s down, up, ms round trip")
     args = parser.parse_args(argv)
+    if args.link:
+        try:
+            args.link = LinkSpec.parse(args.link)
+        except ValueError as e:
+            parser.error(str(e))
     args.url, _, url_token = websocket_url(args.url)
     args.token = args.token or url_token
     if not 1 <= args.clients <= 1000:
@@ -292,9 +325,12 @@ def main(argv=None) -> int:
         parser.error("--rate must be in [0.1, 1000]")
     if not args.allow_remote and not is_loopback(args.url):
         parser.error(f"{args.url} is not a loopback address; pass --allow-remote to load a remote server")
+    if args.link and not is_loopback(args.url):
+        parser.error("--link emulates a link in front of a server on loopback only")
     results, seconds, server = asyncio.run(run(args))
     result = report(results, args, seconds)
     result["server"] = server
+    result["link"] = args.link.as_json() if args.link else None
     print_table(result)
     if args.json:
         with open(args.json, "w") as f:

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import contextlib
 import json
 import math
 import os
@@ -42,6 +43,7 @@ from pathlib import Path
 import numpy as np
 
 from . import camera_prediction, protocol, warp
+from .link import Link, LinkSpec
 from .stream import Stream
 
 TICK_HZ = 60.0
@@ -267,6 +269,19 @@ def replay_warped(recorded: list, ticks: list, path: CameraPath, moving: int, wi
     return shown
 
 
+@contextlib.asynccontextmanager
+async def through_link(spec, server):
+    """The server's WebSocket URL, or an emulated link's in front of it (--link)."""
+    if not spec:
+        yield server.ws
+        return
+    link = await Link(spec, "127.0.0.1", server.port).start()
+    try:
+        yield f"ws://127.0.0.1:{link.port}/ws"
+    finally:
+        await link.stop()
+
+
 async def _drive(server, path, variant, args, gold, scene_start, strip_ticks) -> RunResult:
     moving = gold.shape[0] - 1 - args.hold_ticks
     variant = {k: v for k, v in variant.items() if not k.startswith("serve.")}
@@ -278,7 +293,8 @@ async def _drive(server, path, variant, args, gold, scene_start, strip_ticks) ->
     sent = tick_camera(path, 0, moving)
     if client_warp:
         variant["geometry"] = True
-    async with Stream(server.ws, encoding="raw", client="frameless-motion/1") as stream:
+    async with through_link(args.link, server) as url, Stream(url, encoding=args.encoding,
+                                                            client="frameless-motion/1") as stream:
         hello_at = time.monotonic()
         scene_time_at_hello = float(stream.hello.get("scene_time", 0.0))
         if client_warp:
@@ -440,6 +456,7 @@ async def benchmark(args) -> dict:
     args.hold_ticks = max(0, int(round(args.hold * TICK_HZ)))
     configs = configurations(args)
     report = {"width": args.width, "height": args.height, "threads": args.threads, "tick_hz": TICK_HZ,
+              "link": args.link.as_json() if args.link else None, "encoding": args.encoding,
               "seconds": args.seconds, "hold": args.hold, "repeats": args.repeats, "paths": {}}
     for name in args.paths.split(","):
         if name not in paths:
@@ -504,7 +521,16 @@ def main(argv=None) -> int:
     p.add_argument("--hold", type=float, default=1.5, help="seconds displayed after the camera stops")
     p.add_argument("--warmup", type=float, default=1.0, help="seconds at the first camera before the path")
     p.add_argument("--out", default="motion-results", help="folder for the JSON, the gold frames and the strips")
+    p.add_argument("--link", metavar="DOWN/UP/RTT", help="the client through an emulated link, e.g. 20/5/50 "
+                   "(Mbit/s down, up, ms round trip; frameless_client/link.py)")
+    p.add_argument("--encoding", default="raw", choices=list(protocol.ENCODING_IDS),
+                   help="the client's delta encoding (over a link, zstd is what the viewers use)")
     args = p.parse_args(argv)
+    if args.link:
+        try:
+            args.link = LinkSpec.parse(args.link)
+        except ValueError as e:
+            p.error(str(e))
     if args.repeats < 1 or args.seconds <= 0 or args.hold < 0 or args.width < 16 or args.height < 16:
         p.error("repeats >= 1, seconds > 0, hold >= 0, width and height >= 16")
     report = asyncio.run(benchmark(args))

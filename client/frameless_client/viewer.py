@@ -41,10 +41,6 @@ out vec4 color;
 void main() { color = vec4(texture(image, bottom_up ? vec2(uv.x, 1.0 - uv.y) : uv).rgb, 1.0); }"""
 
 
-# Close codes that refuse what the client sent (PROTOCOL.md): reconnecting would repeat them.
-REFUSALS = (1003, 1007, 1008, 1009)
-
-
 class Network(threading.Thread):
     """Owns the connection; reconnects (backing off) until stopped. Shares with the GL thread:
     `lock` over the framebuffer, `camera` (the newest to send), `settings` (asked_settings.py),
@@ -110,7 +106,7 @@ class Network(threading.Thread):
                 status = getattr(getattr(e, "response", None), "status_code", None)
                 # The server refused what this client sends (a bad token, Origin, URL or message):
                 # trying again would only repeat it (PROTOCOL.md, close codes and HTTP refusals).
-                if code in REFUSALS or status in (400, 401, 403, 404):
+                if code in protocol.REFUSALS or status in (400, 401, 403, 404):
                     why = getattr(getattr(e, "rcvd", None), "reason", "") or \
                         (getattr(e.response, "body", b"") or b"").decode(errors="replace").strip()
                     self.refused = f"refused by {self.url} ({code or status}): {why}"

@@ -114,3 +114,23 @@ def test_08_a_variant_may_start_its_server_with_serve_options():
     assert motion.serve_options(flags) == ["--coarse-while-moving"], "true is a flag, false leaves it out"
     with pytest.raises(ValueError):
         motion.parse_variant("bad:alpha=half")  # a client setting must be JSON
+
+
+def test_09_a_run_through_an_emulated_link_reports_it(tmp_path):
+    """--link puts the client behind frameless_client/link.py: the run completes, the report
+    names the link and the encoding, and a still view still ends exactly on the ideal frame."""
+    r = subprocess.run(
+        [str(ROOT / ".venv" / "bin" / "frameless-motion"), "--server", str(BUILD / "bin" / "frameless"),
+         "--paths", "orbit,rest", "--modes", "frameless", "--repeats", "1", "--seconds", "0.5", "--hold", "0.5",
+         "--warmup", "0.3", "--width", "64", "--height", "48", "--link", "20/5/50", "--encoding", "zstd",
+         "--out", str(tmp_path)],
+        capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr
+    report = json.loads((tmp_path / "motion.json").read_text())
+    assert report["link"]["rtt_ms"] == 50 and report["encoding"] == "zstd", report
+    orbit = report["paths"]["orbit"]["configurations"]["frameless"]
+    assert orbit["deltas_per_s"] > 0 and orbit["lag_ms"]["p50"] >= 0, orbit
+    assert report["paths"]["rest"]["configurations"]["frameless"]["rms"]["p95"] == 0.0
+    bad = subprocess.run([str(ROOT / ".venv" / "bin" / "frameless-motion"), "--link", "fast"], capture_output=True,
+                         text=True, timeout=60)
+    assert bad.returncode == 2 and "DOWN/UP/RTT" in bad.stderr, bad.stderr
