@@ -29,9 +29,19 @@ async def run_client(index, args, start, results):
                           token=args.token) as stream:
             record["connected"] = True
             record["stats"] = stream.stats
+            # The server's view of this client's link, from its stats messages (once a second).
+            stream.on_text = lambda m: record.update(link=m.get("link")) if m.get("type") == "stats" else None
+            settings = {}
+            if args.geometry:  # as the viewers do: they warp, so the server need not reproject
+                settings.update(geometry=True, reproject=False)
+            if args.size:
+                settings.update(width=args.size[0], height=args.size[1])
+            if settings:
+                await stream.send_settings(**settings)
             until = start + args.warmup + args.duration
-            tasks = [asyncio.create_task(stream.receive(until=until)),
+            tasks = [asyncio.create_task(stream.receive(until=until + args.settle)),
                      asyncio.create_task(start_measuring(stream, record, start + args.warmup))]
+            tasks.append(asyncio.create_task(stop_measuring(stream, record, until)))
             if args.motion == "orbit":
                 tasks.append(asyncio.create_task(orbit(stream, index, args, until)))
             done, pending = await asyncio.wait(tasks, return_when=asyncio.FIRST_EXCEPTION)
@@ -40,6 +50,13 @@ async def run_client(index, args, start, results):
             for t in done:
                 if t.exception():
                     raise t.exception()
+            if args.settle:
+                # Settle: from the last camera to the last delta, if the stream fell quiet
+                # for a second before the end (else it had not settled).
+                last = stream.stats.timeline[-1][0] + stream.stats.started if stream.stats.timeline else None
+                stopped = until
+                quiet = last is not None and time.monotonic() - last >= 1.0
+                record["settle_s"] = (max(0.0, last - stopped) if quiet else None)
     except Exception as e:  # a failure is a figure, not a crash of the whole run
         s = record["stats"]
         s.error = f"{type(e).__name__}: {e}"
@@ -59,6 +76,14 @@ async def start_measuring(stream, record, at):
     s.oldest_ages_ms.clear()
 
 
+async def stop_measuring(stream, record, at):
+    """At the end of the motion the figures stop: what follows is the settle."""
+    await asyncio.sleep(max(0.0, at - time.monotonic()))
+    s = stream.stats
+    record["end"] = StreamStats(deltas=s.deltas, pixels=s.pixels, bytes=s.bytes, intervals_ms=list(s.intervals_ms),
+                                latencies_ms=list(s.latencies_ms), oldest_ages_ms=list(s.oldest_ages_ms))
+
+
 async def orbit(stream, index, args, until):
     c = stream.hello["camera"]
     eye, look_at = c["eye"], c["look_at"]
@@ -67,7 +92,7 @@ async def orbit(stream, index, args, until):
     frame = 1.0 / args.rate
     t0 = time.monotonic()
     while time.monotonic() < until:
-        a = phase + 0.4 * (time.monotonic() - t0)
+        a = phase + args.orbit_speed * (time.monotonic() - t0)
         await stream.send_camera([look_at[0] + radius * math.sin(a), eye[1], look_at[2] + radius * math.cos(a)],
                                  look_at, c["up"], c["fov"])
         await asyncio.sleep(frame)
@@ -90,13 +115,14 @@ def summarize(stats: StreamStats, seconds, base=(0, 0, 0)):
 def report(results, args, seconds):
     clients = []
     for r in results:
-        s = r["stats"]
+        s = r.get("end") or r["stats"]
         clients.append({"client": r["client"], "session": r["session"], "connected": r["connected"],
-                        "close_code": s.close_code, "error": s.error,
-                        **summarize(s, seconds, r.get("base", (s.deltas, s.pixels, s.bytes)))})
+                        "close_code": r["stats"].close_code, "error": r["stats"].error,
+                        **summarize(s, seconds, r.get("base", (s.deltas, s.pixels, s.bytes))),
+                        "settle_s": r.get("settle_s"), "link": r.get("link")})
     merged = StreamStats()
     for r in results:
-        s = r["stats"]
+        s = r.get("end") or r["stats"]
         base = r.get("base", (s.deltas, s.pixels, s.bytes))  # none: it never got past the warm-up
         merged.deltas += s.deltas - base[0]
         merged.pixels += s.pixels - base[1]
@@ -108,9 +134,14 @@ def report(results, args, seconds):
     total["clients"] = len(results)
     total["connection_failures"] = sum(1 for r in results if not r["connected"] or r["stats"].error)
     total["close_codes"] = sorted({r["stats"].close_code for r in results if r["stats"].close_code})
+    if args.settle:
+        settles = [c["settle_s"] for c in clients]
+        # None: some client had not settled within --settle
+        total["settle_s"] = None if None in settles or not settles else max(settles)
     config = {"url": args.url, "clients": args.clients, "duration_s": args.duration, "warmup_s": args.warmup,
               "session_mode": args.session_mode, "motion": args.motion, "encoding": args.encoding,
-              "measured_s": seconds}
+              "geometry": args.geometry, "size": list(args.size) if args.size else None,
+              "settle_window_s": args.settle, "measured_s": seconds}
     return {"config": config, "total": total, "clients": clients}
 
 
@@ -131,7 +162,18 @@ COLUMNS = [  # (header, width, value of a row)
     ("lat p99 ms", 10, lambda r: fmt(r["latency_ms"]["p99"])),
     ("old p50 ms", 10, lambda r: fmt(r["oldest_camera_age_ms"]["p50"])),
     ("old p95 ms", 10, lambda r: fmt(r["oldest_camera_age_ms"]["p95"])),
+    ("settle s", 8, lambda r: fmt(r.get("settle_s"), 2)),
+    # what the server estimates of the client's link (its stats message)
+    ("est Mbit/s", 10, lambda r: fmt(link_figure(r, "rate_mbit_per_s"))),
+    ("est RTT ms", 10, lambda r: fmt(link_figure(r, "min_rtt_ms"))),
+    ("window kB", 9, lambda r: fmt(link_figure(r, "window_bytes", 1e-3))),
 ]
+
+
+def link_figure(row, key, scale=1.0):
+    """A figure of the server's estimate of a client's link (None for the total row, or none yet)."""
+    value = (row.get("link") or {}).get(key)
+    return None if value is None else value * scale
 
 
 def status(row, result):
@@ -280,8 +322,9 @@ async def measure(args, results):
     await asyncio.gather(*(run_client(i, args, start, results) for i in range(args.clients)))
     await reads[0]
     await read_server(0, "after")
-    # The measured window: from the end of the warm-up to the end of the run.
-    seconds = max(1e-3, time.monotonic() - start - args.warmup)
+    # The measured window: from the end of the warm-up to the end of the motion (a settle after
+    # it is measured apart).
+    seconds = max(1e-3, min(time.monotonic() - start - args.warmup, args.duration))
     server = server_figures(metrics["before"][1], metrics["after"][1],
                             max(1e-3, metrics["after"][0] - metrics["before"][0]))
     return sorted(results, key=lambda r: r["client"]), seconds, server
@@ -305,6 +348,12 @@ def main(argv=None) -> int:
     parser.add_argument("--csv", metavar="OUT", help="write the table as CSV")
     parser.add_argument("--plot", metavar="OUT.png", help="plot update rate and latency over time")
     parser.add_argument("--allow-remote", action="store_true", help="allow a server that is not on loopback")
+    parser.add_argument("--geometry", action="store_true",
+                        help="ask for geometry (and no server reprojection), as the warping viewers do")
+    parser.add_argument("--size", metavar="WxH", help="the View's size, e.g. 1280x720 (default: the server's)")
+    parser.add_argument("--orbit-speed", type=float, default=0.4, help="radians a second (orbit)")
+    parser.add_argument("--settle", type=float, default=0.0, metavar="S",
+                        help="after the run, stop moving and wait up to S seconds for the picture to settle")
     parser.add_argument("--link", metavar="DOWN/UP/RTT",
                         help="stream through an emulated link (link.py), e.g. 20/5/50: Mbit/s down, up, ms round trip")
     args = parser.parse_args(argv)
@@ -321,6 +370,13 @@ def main(argv=None) -> int:
         parser.error("--duration must be in [0.1, 3600] seconds")
     if not 0 <= args.warmup <= 600:
         parser.error("--warmup must be in [0, 600] seconds")
+    if args.size:
+        m = re.fullmatch(r"(\d+)x(\d+)", args.size)
+        if not m:
+            parser.error("--size must be WxH, e.g. 1280x720")
+        args.size = (int(m.group(1)), int(m.group(2)))
+    if not 0 <= args.settle <= 60:
+        parser.error("--settle must be in [0, 60] seconds")
     if not 0.1 <= args.rate <= 1000:
         parser.error("--rate must be in [0.1, 1000]")
     if not args.allow_remote and not is_loopback(args.url):

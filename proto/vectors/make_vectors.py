@@ -154,7 +154,7 @@ def main():
 
     hello = {"type": "hello", "version": 2, "session": "demo", "width": W, "height": H, "tile_size": TILE,
              "tiles_x": 3, "tiles_y": 2, "encodings": ["raw", "zstd", "jpeg"], "encoding": "zstd",
-             "max_unacked": 2, "mode": "frameless",
+             "max_unacked": 8, "mode": "frameless",
              "scene": {"name": "default", "title": "default", "bounds": {"min": [-30, 0, -30], "max": [30, 2, 30]},
                        "camera": {"eye": [0, 1.6, 6.2], "look_at": [0, 0.8, 0], "up": [0, 1, 0], "fov": 40},
                        "volumes": []},

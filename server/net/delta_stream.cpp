@@ -22,6 +22,13 @@ void DeltaStream::reset(const engine::View& view) {
     if (!chunk_tiles_[c].empty()) tile_chunk_[chunk_tiles_[c][0]] = int64_t(c);
   }
   if (!one_to_one || chunk_tiles_.size() != size_t(grid_.count())) tile_chunk_.assign(size_t(grid_.count()), -1);
+  chunk_pixels_.assign(chunk_tiles_.size(), 0);
+  for (size_t c = 0; c < chunk_tiles_.size(); ++c)
+    for (uint32_t t : chunk_tiles_[c])
+      chunk_pixels_[c] += uint64_t(grid_.tile_width(int(t))) * uint64_t(grid_.tile_height(int(t)));
+  chunk_sent_at_.assign(chunk_tiles_.size(), last_sent_);
+  sent_signature_.assign(size_t(grid_.count()), Signature{});
+  partial_ = false;
   // Deltas of the old View still in flight do not count against the new one.
   last_acked_ = last_sent_;
 }
@@ -46,9 +53,10 @@ void ChunkSnapshot::take(const engine::View& view, uint64_t new_id) {
 }
 
 std::optional<std::vector<uint8_t>> DeltaStream::next(const engine::View& view, const DeltaFormat& format,
-                                                      double server_time_ms, DeltaStats* stats) {
+                                                      double server_time_ms, DeltaStats* stats,
+                                                      size_t budget_bytes) {
   own_snapshot_.take(view, own_snapshot_.id + 1);
-  return next(view, own_snapshot_, format, server_time_ms, stats);
+  return next(view, own_snapshot_, format, server_time_ms, stats, nullptr, nullptr, budget_bytes);
 }
 
 namespace {
@@ -68,30 +76,110 @@ void set_client_fields(std::vector<uint8_t>& bytes, uint32_t sequence, std::pair
 
 std::optional<std::vector<uint8_t>> DeltaStream::next(const engine::View& view, const ChunkSnapshot& snapshot,
                                                       const DeltaFormat& format, double server_time_ms,
-                                                      DeltaStats* stats, TileCache* cache, SharedDeltas* shared) {
-  if (!can_send() || sent_versions_.empty() || snapshot.id == baseline_ ||
-      snapshot.versions.size() != sent_versions_.size())
+                                                      DeltaStats* stats, TileCache* cache, SharedDeltas* shared,
+                                                      size_t budget_bytes) {
+  if (!can_send() || sent_versions_.empty() || snapshot.versions.size() != sent_versions_.size())
     return std::nullopt;
+  if (!partial_ && snapshot.id == baseline_) return std::nullopt;
+  changed_.clear();
+  for (uint32_t c = 0; c < sent_versions_.size(); ++c)
+    if (snapshot.versions[c] != sent_versions_[c]) changed_.push_back(c);
+  const size_t all_changed = changed_.size();
+  if (view.mode() == engine::Mode::frameless && budget_bytes != std::numeric_limits<size_t>::max())
+    choose_within(view, budget_bytes, format);
+  const bool whole = changed_.size() == all_changed;
+  // A delta of the whole change from a snapshot is the same for every client sent that snapshot
+  // before: built once. One of a budget's choice is this client's own.
+  const bool shareable = shared && whole && !partial_;
   const SharedDeltas::Key key{baseline_, snapshot.id, format};
-  const SharedDeltas::Entry* entry = shared ? shared->find(key) : nullptr;
+  const SharedDeltas::Entry* entry = shareable ? shared->find(key) : nullptr;
   if (entry) {
     ++shared->reused;
   } else {
-    SharedDeltas::Entry built = build(view, snapshot, format, cache);
-    entry = shared ? &shared->put(key, std::move(built)) : &(scratch_ = std::move(built));
+    SharedDeltas::Entry built = build(view, snapshot, format, cache, changed_);
+    entry = shareable ? &shared->put(key, std::move(built)) : &(scratch_ = std::move(built));
   }
-  // Whether built now or by another client, this client has now been sent the snapshot.
-  baseline_ = snapshot.id;
-  sent_versions_ = snapshot.versions;
+  // Whether built now or by another client, this client has now been sent these chunks.
+  for (uint32_t c : changed_) sent_versions_[c] = snapshot.versions[c];
+  partial_ = !whole;
+  if (whole) baseline_ = snapshot.id;
   if (entry->bytes.empty()) return std::nullopt;
 
+  ++last_sent_;
+  for (uint32_t c : changed_) {
+    chunk_sent_at_[c] = last_sent_;
+    for (uint32_t t : chunk_tiles_[c]) sent_signature_[t] = signature_of(view, t);
+  }
+  if (entry->stats.pixels > 0) {
+    double& bpp = bytes_per_pixel(format);
+    const double measured = double(entry->bytes.size()) / double(entry->stats.pixels);
+    bpp = bpp > 0.0 ? 0.7 * bpp + 0.3 * measured : measured;
+  }
   // Echo this client's own cameras that the pixels reflect, newest and oldest (others in the
   // session steer too).
   std::vector<uint8_t> bytes = entry->bytes;
-  set_client_fields(bytes, ++last_sent_, own_camera_at(entry->newest_camera), own_camera_at(entry->oldest_camera),
+  set_client_fields(bytes, last_sent_, own_camera_at(entry->newest_camera), own_camera_at(entry->oldest_camera),
                     server_time_ms);
-  if (stats) *stats = entry->stats;
+  if (stats) {
+    *stats = entry->stats;
+    stats->chunks_left = all_changed - changed_.size();
+  }
   return bytes;
+}
+
+double& DeltaStream::bytes_per_pixel(const DeltaFormat& format) {
+  return bytes_per_pixel_[size_t(format.encoding)][format.geometry ? 1 : 0];
+}
+
+DeltaStream::Signature DeltaStream::signature_of(const engine::View& view, uint32_t t) const {
+  Signature s{};
+  const int x0 = grid_.x0(int(t)), y0 = grid_.y0(int(t)), w = grid_.tile_width(int(t)), h = grid_.tile_height(int(t));
+  uint32_t row[kTileSize * 4];
+  if (w > int(std::size(row))) return s;
+  size_t k = 0;
+  for (int j = 0; j < 4; ++j) {
+    view.framebuffer().read_row(x0, y0 + (2 * j + 1) * h / 8, w, row);
+    for (int i = 0; i < 4; ++i) {
+      const uint32_t p = row[(2 * i + 1) * w / 8];
+      s[k++] = uint8_t(p), s[k++] = uint8_t(p >> 8), s[k++] = uint8_t(p >> 16);
+    }
+  }
+  return s;
+}
+
+void DeltaStream::choose_within(const engine::View& view, size_t budget_bytes, const DeltaFormat& format) {
+  // Before this client's first delta of a format, guess from what the encodings usually make.
+  static constexpr double kFirstGuess[kEncodingCount] = {3.0, 1.5, 0.4};
+  double bpp = bytes_per_pixel(format);
+  if (bpp <= 0.0) bpp = kFirstGuess[size_t(format.encoding)] + (format.geometry ? 0.5 : 0.0);
+  double total = 0.0;
+  for (uint32_t c : changed_) total += double(chunk_pixels_[c]) * bpp;
+  if (total <= double(budget_bytes)) return;
+  // What a chunk's claim is: how far its tiles are now from what this client has of them, plus
+  // the deltas it waited (one waited delta weighs as much as 1 in every sample's channel).
+  static constexpr double kWaitWeight = 48.0;
+  std::vector<std::pair<double, uint32_t>> claims;
+  claims.reserve(changed_.size());
+  for (uint32_t c : changed_) {
+    double distance = 0.0;
+    for (uint32_t t : chunk_tiles_[c]) {
+      const Signature now = signature_of(view, t);
+      for (size_t k = 0; k < now.size(); ++k) distance += std::abs(int(now[k]) - int(sent_signature_[t][k]));
+    }
+    claims.emplace_back(distance + kWaitWeight * double(last_sent_ - chunk_sent_at_[c]), c);
+  }
+  std::sort(claims.begin(), claims.end(), [](const auto& a, const auto& b) {
+    return a.first != b.first ? a.first > b.first : a.second < b.second;
+  });
+  changed_.clear();
+  double bytes = 0.0;
+  for (auto [claim, c] : claims) {
+    const double more = double(chunk_pixels_[c]) * bpp;
+    if (!changed_.empty() && bytes + more > double(budget_bytes)) break;
+    changed_.push_back(c);
+    bytes += more;
+  }
+  std::sort(changed_.begin(), changed_.end());
 }
 
 std::pair<uint32_t, double> DeltaStream::own_camera_at(uint32_t session_sequence) const {
@@ -101,14 +189,14 @@ std::pair<uint32_t, double> DeltaStream::own_camera_at(uint32_t session_sequence
 }
 
 SharedDeltas::Entry DeltaStream::build(const engine::View& view, const ChunkSnapshot& snapshot,
-                                       const DeltaFormat& format, TileCache* cache) {
+                                       const DeltaFormat& format, TileCache* cache,
+                                       const std::vector<uint32_t>& chunks) {
   SharedDeltas::Entry entry;
   uint64_t coalesced = 0;
   bool any = false;
   entry.oldest_camera = UINT32_MAX;
-  for (uint32_t c = 0; c < sent_versions_.size(); ++c) {
+  for (uint32_t c : chunks) {
     uint64_t v = snapshot.versions[c];
-    if (v == sent_versions_[c]) continue;
     any = true;
     coalesced += v > sent_versions_[c] ? v - sent_versions_[c] - 1 : 0;
     entry.newest_camera = std::max(entry.newest_camera, snapshot.cameras[c]);

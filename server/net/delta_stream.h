@@ -4,11 +4,19 @@
 // carries the latest pixels of every tile changed since the last delta sent, and echoes the
 // client's own camera sequence and time for latency.
 //
-// Memory is bounded: a vector of chunk versions and a short list of cameras. A client that
-// stops acknowledging simply gets no more deltas (at most kMaxUnackedDeltas in flight); what
-// changes meanwhile coalesces, so the delta after it resumes carries everything.
+// A delta may be given a byte budget (DeliveryPolicy: what the client's link carries in a few
+// tens of milliseconds): it then holds the chunks that changed most since this client got them
+// last (a signature of 4x4 samples per tile against the one sent; each delta a chunk waits adds
+// to its claim, so none starves), and the rest follow in the next deltas.
+//
+// Memory is bounded: a vector of chunk versions, 48 bytes of signature a tile and a short list
+// of cameras. A client that stops acknowledging simply gets no more deltas (at most
+// kMaxUnackedDeltas in flight); what changes meanwhile coalesces, so the delta after it resumes
+// carries everything.
 
 #include <algorithm>
+#include <array>
+#include <limits>
 #include <cstdint>
 #include <deque>
 #include <map>
@@ -49,6 +57,7 @@ struct DeltaStats {
   uint64_t tiles = 0;
   uint64_t pixels = 0;
   uint64_t coalesced_updates = 0;  // chunk updates merged into this delta beyond one per chunk
+  uint64_t chunks_left = 0;        // changed chunks the budget left for the next deltas
 };
 
 // The chunk versions (and cameras) of a View at one moment. A session takes one at most every
@@ -114,21 +123,33 @@ class DeltaStream {
 
   // The next delta, or nothing when no tile changed or too many deltas are unacknowledged.
   // The delta from what this client was last sent to `snapshot`; cache and shared, when given,
-  // are the session's (its clients' common tile pixels and deltas).
+  // are the session's (its clients' common tile pixels and deltas). In frameless mode a delta
+  // whose estimated size is over budget_bytes holds the most changed chunks that fit (at least
+  // one); sync frames always go whole (a part of one would tear).
   std::optional<std::vector<uint8_t>> next(const engine::View& view, const ChunkSnapshot& snapshot,
                                            const DeltaFormat& format, double server_time_ms,
                                            DeltaStats* stats = nullptr, TileCache* cache = nullptr,
-                                           SharedDeltas* shared = nullptr);
+                                           SharedDeltas* shared = nullptr,
+                                           size_t budget_bytes = std::numeric_limits<size_t>::max());
   // Takes a snapshot of its own and builds against it (a client with a View to itself, tests).
   std::optional<std::vector<uint8_t>> next(const engine::View& view, const DeltaFormat& format,
-                                           double server_time_ms, DeltaStats* stats = nullptr);
+                                           double server_time_ms, DeltaStats* stats = nullptr,
+                                           size_t budget_bytes = std::numeric_limits<size_t>::max());
 
   // False when seq was never sent (the client is confused: an error reply).
   bool ack(uint32_t seq);
 
  private:
   SharedDeltas::Entry build(const engine::View& view, const ChunkSnapshot& snapshot, const DeltaFormat& format,
-                            TileCache* cache);
+                            TileCache* cache, const std::vector<uint32_t>& chunks);
+
+  // Keeps the changed chunks that matter most and fit the budget (ascending again).
+  void choose_within(const engine::View& view, size_t budget_bytes, const DeltaFormat& format);
+  // The 4x4-sample signature of a tile as the framebuffer holds it now.
+  using Signature = std::array<uint8_t, 48>;
+  Signature signature_of(const engine::View& view, uint32_t tile) const;
+  // Estimated encoded bytes a pixel, learned from this client's deltas.
+  double& bytes_per_pixel(const DeltaFormat& format);
 
   // Each pixel's depth and camera for the tiles, from the View's point cache, and its colour
   // into rgb (the raw payload) where it has a sample: a warping client needs the two to match.
@@ -150,6 +171,12 @@ class DeltaStream {
   std::vector<std::vector<uint32_t>> chunk_tiles_;
   std::vector<uint64_t> sent_versions_;
   std::vector<uint8_t> tile_changed_;  // scratch
+  std::vector<uint32_t> changed_;      // scratch: the chunks of the delta being made
+  std::vector<uint64_t> chunk_pixels_;
+  std::vector<uint32_t> chunk_sent_at_;  // the delta sequence that last carried each chunk
+  std::vector<Signature> sent_signature_;  // per tile, as last sent
+  double bytes_per_pixel_[kEncodingCount][2] = {};  // by encoding, without/with geometry; 0: none yet
+  bool partial_ = false;  // a budget left changes unsent: sent_versions_ is no snapshot's
   std::vector<int64_t> tile_chunk_;    // the one chunk a tile is, or -1 when chunks are not tiles
   std::deque<SentCamera> cameras_;
   ChunkSnapshot own_snapshot_;

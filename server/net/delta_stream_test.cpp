@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <algorithm>
+#include <functional>
 
 #include <glm/geometric.hpp>
 
@@ -45,18 +47,23 @@ TEST(DeltaStream, AStalledClientGetsNothingPastTheLimitAndEverythingAfterItsAck)
   view.set_camera({scene()->camera, 1});  // the same view again: rendered again
   render_pass(view, 2);
   ASSERT_TRUE(stream.next(view, DeltaFormat{Encoding::raw, 80}, 0.0));
-  view.set_camera({scene()->camera, 2});
+  for (uint32_t c = 2; c < kMaxUnackedDeltas; ++c) {
+    view.set_camera({scene()->camera, c});
+    render_pass(view, 2);
+    ASSERT_TRUE(stream.next(view, DeltaFormat{Encoding::raw, 80}, 0.0)) << "delta " << c;
+  }
+  view.set_camera({scene()->camera, kMaxUnackedDeltas});
   render_pass(view, 2);
-  EXPECT_FALSE(stream.next(view, DeltaFormat{Encoding::raw, 80}, 0.0)) << "two unacknowledged: no third";
-  EXPECT_EQ(stream.unacked(), 2u);
-  EXPECT_FALSE(stream.ack(3)) << "never sent";
-  ASSERT_TRUE(stream.ack(2));
+  EXPECT_FALSE(stream.next(view, DeltaFormat{Encoding::raw, 80}, 0.0)) << "all unacknowledged: no more";
+  EXPECT_EQ(stream.unacked(), kMaxUnackedDeltas);
+  EXPECT_FALSE(stream.ack(kMaxUnackedDeltas + 1)) << "never sent";
+  ASSERT_TRUE(stream.ack(kMaxUnackedDeltas));
   auto resumed = stream.next(view, DeltaFormat{Encoding::raw, 80}, 0.0);
   ASSERT_TRUE(resumed);
   DecodeResult d = decode_delta(resumed->data(), resumed->size());
   ASSERT_TRUE(d.delta) << d.error;
   EXPECT_EQ(d.delta->tiles.size(), size_t(TileGrid(48, 32).count())) << "every tile changed meanwhile";
-  EXPECT_EQ(d.delta->sequence, 3u);
+  EXPECT_EQ(d.delta->sequence, kMaxUnackedDeltas + 1);
 }
 
 // Each pixel's point rebuilt from a geometry delta as PROTOCOL.md says: eye + depth dir, dir
@@ -219,6 +226,107 @@ TEST(DeltaStream, ClientsOfOneSessionShareTheDeltaOfTheSameSnapshot) {
         ASSERT_EQ(uint32_t(rgb[0]) | uint32_t(rgb[1]) << 8 | uint32_t(rgb[2]) << 16 | 0xff000000u,
                   image[size_t(y) * 64 + size_t(x)])
             << "pixel " << x << "," << y;
+}
+
+TEST(DeltaStream, ADeltaOverItsBudgetCarriesTheMostChangedTilesFirstAndTheRestFollow) {
+  const int w = 128, h = 96;
+  engine::View view(scene(), config(w, h), 1);
+  const TileGrid grid(w, h);
+  DeltaStream stream;
+  stream.reset(view);
+  render_pass(view, 1);
+  std::vector<uint32_t> shown(size_t(w * h), 0);  // what the client has
+  auto apply = [&](const std::vector<uint8_t>& bytes) {
+    DecodeResult r = decode_delta(bytes.data(), bytes.size());
+    EXPECT_TRUE(r.delta) << r.error;
+    const uint8_t* rgb = r.delta->rgb.data();
+    for (uint32_t t : r.delta->tiles)
+      for (int y = grid.y0(int(t)); y < grid.y0(int(t)) + grid.tile_height(int(t)); ++y)
+        for (int x = grid.x0(int(t)); x < grid.x0(int(t)) + grid.tile_width(int(t)); ++x, rgb += 3)
+          shown[size_t(y * w + x)] = uint32_t(rgb[0]) | uint32_t(rgb[1]) << 8 | uint32_t(rgb[2]) << 16 | 0xff000000u;
+    EXPECT_TRUE(stream.ack(r.delta->sequence));
+    return r.delta->tiles;
+  };
+  const DeltaFormat raw{Encoding::raw, 80};
+  auto first = stream.next(view, raw, 0.0);
+  ASSERT_TRUE(first);
+  ASSERT_EQ(apply(*first).size(), size_t(grid.count())) << "no budget: the whole change";
+
+  // The camera moves: every tile is traced again; those on the objects' edges change most.
+  CameraSpec moved = scene()->camera;
+  moved.eye += glm::vec3(0.25f, 0.1f, 0.0f);
+  view.set_camera({moved, 1});
+  render_pass(view, 1);
+  const std::vector<uint32_t> now = view.read_image();
+  std::vector<double> distance(size_t(grid.count()), 0.0);
+  for (int t = 0; t < grid.count(); ++t)
+    for (int y = grid.y0(t); y < grid.y0(t) + grid.tile_height(t); ++y)
+      for (int x = grid.x0(t); x < grid.x0(t) + grid.tile_width(t); ++x)
+        for (int c = 0; c < 3; ++c)
+          distance[size_t(t)] += std::abs(int(now[size_t(y * w + x)] >> (8 * c) & 255) -
+                                          int(shown[size_t(y * w + x)] >> (8 * c) & 255));
+
+  // A budget of an eighth of the frame (raw: 3 bytes a pixel): that many tiles, the most changed.
+  const size_t budget = size_t(w * h * 3 / 8);
+  DeltaStats stats;
+  auto part = stream.next(view, raw, 0.0, &stats, budget);
+  ASSERT_TRUE(part);
+  const std::vector<uint32_t> sent = apply(*part);
+  // (The size a pixel takes is learned from the deltas sent, headers and tile lists included.)
+  EXPECT_LE(sent.size(), size_t(grid.count() / 8));
+  EXPECT_GE(sent.size(), size_t(grid.count() / 8 - 1));
+  EXPECT_EQ(stats.chunks_left, uint64_t(grid.count()) - sent.size());
+  std::vector<double> ranked = distance;
+  std::sort(ranked.begin(), ranked.end(), std::greater<>());
+  // The choice reads a signature of 4x4 samples, not every pixel: each tile it sent is among the
+  // quarter that changed most.
+  for (uint32_t t : sent)
+    EXPECT_GE(distance[t], ranked[size_t(grid.count() / 4)]) << "tile " << t << " changed little, yet was sent first";
+
+  // The rest follow, within the budget, until the client has exactly the View's picture.
+  std::vector<int> times_sent(size_t(grid.count()), 0);
+  for (uint32_t t : sent) ++times_sent[t];
+  for (int round = 0; round < 64; ++round) {
+    auto more = stream.next(view, raw, 0.0, &stats, budget);
+    if (!more) break;
+    const std::vector<uint32_t> tiles = apply(*more);
+    EXPECT_LE(tiles.size() * 256 * 3, budget);
+    for (uint32_t t : tiles) ++times_sent[t];
+  }
+  for (int t = 0; t < grid.count(); ++t) EXPECT_EQ(times_sent[size_t(t)], 1) << "tile " << t;
+  EXPECT_EQ(shown, now);
+}
+
+TEST(DeltaStream, ADeltaOfABudgetsChoiceIsNotSharedWithTheSessionsOtherClients) {
+  engine::View view(scene(), config(64, 48), 1);
+  SharedDeltas shared;
+  DeltaStream a, b;
+  a.reset(view);
+  b.reset(view);
+  render_pass(view, 1);
+  ChunkSnapshot snapshot;
+  snapshot.take(view, 1);
+  const DeltaFormat raw{Encoding::raw, 80};
+  auto da = a.next(view, snapshot, raw, 0.0, nullptr, nullptr, &shared, 2000);
+  auto db = b.next(view, snapshot, raw, 0.0, nullptr, nullptr, &shared, 2000);
+  ASSERT_TRUE(da && db);
+  EXPECT_EQ(shared.reused, 0u);
+  // A whole delta after the partial ones is this client's own too: a's chunks are not b's.
+  auto rest_a = a.next(view, snapshot, raw, 0.0, nullptr, nullptr, &shared);
+  auto rest_b = b.next(view, snapshot, raw, 0.0, nullptr, nullptr, &shared);
+  ASSERT_TRUE(rest_a && rest_b);
+  EXPECT_EQ(shared.reused, 0u);
+  DecodeResult r = decode_delta(rest_a->data(), rest_a->size());
+  ASSERT_TRUE(r.delta);
+  EXPECT_EQ(r.delta->tiles.size(), size_t(TileGrid(64, 48).count()) - 2) << "2000 bytes held two tiles";
+  // From here on both are at the snapshot: the next whole delta is shared again.
+  view.set_camera({scene()->camera, 1});
+  render_pass(view, 1);
+  snapshot.take(view, 2);
+  shared.clear();
+  ASSERT_TRUE(a.next(view, snapshot, raw, 0.0, nullptr, nullptr, &shared));
+  ASSERT_TRUE(b.next(view, snapshot, raw, 0.0, nullptr, nullptr, &shared));
+  EXPECT_EQ(shared.reused, 1u);
 }
 
 }  // namespace

@@ -18,7 +18,9 @@ namespace frameless::net {
 
 inline constexpr int kProtocolVersion = 2;
 inline constexpr size_t kMaxClientMessageBytes = 64 * 1024;
-inline constexpr uint32_t kMaxUnackedDeltas = 2;
+// The most deltas in flight to one client, whatever its link (the hello's max_unacked); within it
+// the delivery policy keeps the bytes in flight near what the link holds (DeliveryPolicy).
+inline constexpr uint32_t kMaxUnackedDeltas = 8;
 inline constexpr int kMinSize = 16, kMaxWidth = 3840, kMaxHeight = 2160;
 // A still may take at most this many primary samples (pixels x samples per pixel): about ten
 // seconds of one core on the default scene.

@@ -95,13 +95,17 @@ def test_03_stalled_client_gets_no_more_than_max_unacked_and_loses_nothing(serve
         # too, so its View renders on).
         before = len(other.deltas)
         await asyncio.gather(stalled.pump(1.0, ack=False, steer=True), other.pump(1.0, steer=True))
-        assert len(stalled.deltas) == stalled.hello["max_unacked"], "no deltas past max_unacked"
+        stopped_at = len(stalled.deltas)
+        assert stopped_at <= stalled.hello["max_unacked"], "no deltas past max_unacked"
         assert len(other.deltas) - before >= 5, "a stalled client does not slow the others"
+        # Its window (bytes and count) is full: however its View changes, nothing more comes.
+        await stalled.pump(0.5, ack=False, steer=True)
+        assert len(stalled.deltas) == stopped_at, f"{len(stalled.deltas) - stopped_at} deltas past a full window"
         # Resuming: one ack, and what changed meanwhile arrives; the image is complete.
         await stalled.send_camera(0.0)  # back to the scene's camera
         await stalled.ws.send(p.ack(stalled.deltas[-1].sequence))
         await stalled.pump(1.0)
-        assert len(stalled.deltas) > stalled.hello["max_unacked"]
+        assert len(stalled.deltas) > stopped_at
         return stalled.fb.pixels
 
     assert np.array_equal(run(go()), want), "the resumed client's image equals the still image"

@@ -1,0 +1,65 @@
+#pragma once
+// What one client is sent, when, and how big (proto/PROTOCOL.md, "Flow control"): the delivery
+// policy, in one place. The link's rate and round trip come from the client's acks
+// (LinkEstimator); from them:
+//
+// - when: a delta goes while the bytes in flight stay under the window, about one
+//   bandwidth-delay product (BBR's gain over it while the rate still grows, 1.25 after, so the
+//   estimate can rise when the link gets faster) plus one delta. Bytes past the window would
+//   only queue (in the kernel's send buffer or the link's), where nothing can replace them with
+//   newer pixels; held here, they are chosen when the link can take them.
+// - what: a delta holds what the link carries in kDeltaInterval, the tiles that changed most
+//   since this client last got them first (DeltaStream), so its age is about a round trip plus
+//   its own serialization, however slow the link, instead of growing with it.
+//
+// A client that stops acking has its window fill and gets nothing more; what changes meanwhile
+// coalesces. Time is passed in (seconds, any origin), so tests replay recorded traces.
+
+#include <cstddef>
+#include <cstdint>
+#include <limits>
+
+#include <nlohmann/json.hpp>
+
+#include "net/link_estimator.h"
+
+namespace frameless::net {
+
+class DeliveryPolicy {
+ public:
+  // A delta carries about this much of the link's time: at 20 Mbit/s, 83 kB; on loopback, all.
+  static constexpr double kDeltaInterval = 1.0 / 30.0;
+  // The smallest delta budget and the window before the first ack measured anything.
+  static constexpr size_t kMinDeltaBytes = 8 * 1024;
+  static constexpr size_t kInitialWindowBytes = 64 * 1024;
+  // BBR's gains on the bandwidth-delay product: 2/ln 2 while the rate still grows (it doubles
+  // each round trip), 1.25 once it stopped (it probes for a quarter more each round).
+  static constexpr double kStartupGain = 2.885;
+  static constexpr double kSteadyGain = 1.25;
+  // Deltas in flight at once are also capped by count (the hello's max_unacked), and two may
+  // always be in flight, so a link with a long reply path still pipelines.
+  static constexpr uint32_t kAlwaysInFlight = 2;
+
+  explicit DeliveryPolicy(uint32_t max_in_flight) : max_in_flight_(max_in_flight) {}
+
+  // Whether a delta may be sent now.
+  bool may_send(double now_s);
+  // The most bytes the next delta should take (its tiles are chosen to fit).
+  size_t delta_budget_bytes(double now_s);
+  size_t window_bytes(double now_s);
+
+  void sent(uint32_t seq, size_t bytes, double now_s, bool app_limited) {
+    link_.sent(seq, bytes, now_s, app_limited);
+  }
+  void acked(uint32_t seq, double now_s) { link_.acked(seq, now_s); }
+
+  // The estimates, for the client's stats message and /metrics.
+  nlohmann::json report(double now_s);
+  LinkEstimator& link() { return link_; }
+
+ private:
+  uint32_t max_in_flight_;
+  LinkEstimator link_;
+};
+
+}  // namespace frameless::net
