@@ -70,6 +70,8 @@ add_library(frameless_core STATIC
   net/tiles.cpp
   net/delta.cpp
   net/delta_stream.cpp
+  net/link_estimator.cpp
+  net/delivery_policy.cpp
   net/protocol.cpp
   net/metrics.cpp
   net/session.cpp
@@ -99,8 +101,14 @@ target_include_directories(frameless_image_codec PRIVATE ${CMAKE_CURRENT_SOURCE_
 target_link_libraries(frameless_image_codec
   PRIVATE OpenImageIO::OpenImageIO glm::glm fmt::fmt frameless_flags frameless_warnings)
 
-# Beast is header-only and slow to compile: the one file that uses it is a library of its own.
-add_library(frameless_net STATIC net/server.cpp)
+# Beast is header-only and slow to compile: the files that use it (the server, its WebSocket and
+# HTTP connections and its listener) are a library of their own.
+add_library(frameless_net STATIC
+  net/server.cpp
+  net/websocket_connection.cpp
+  net/http_connection.cpp
+  net/listener.cpp
+)
 target_link_libraries(frameless_net PUBLIC frameless_core Boost::headers PRIVATE frameless_warnings)
 
 # The MPI job's links (serve --mpi): only the binary links Open MPI, never the tests' sanitizer builds.
@@ -160,6 +168,8 @@ add_executable(frameless_tests
   scene/sphere_order_test.cpp
   net/protocol_vectors_test.cpp
   net/delta_stream_test.cpp
+  net/link_estimator_test.cpp
+  net/delivery_policy_test.cpp
   net/session_test.cpp
   net/still_renderer_test.cpp
   image/image_codec_test.cpp
