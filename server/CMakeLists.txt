@@ -69,6 +69,7 @@ add_library(frameless_core STATIC
   bench/memory_latency.cpp
   net/tiles.cpp
   net/delta.cpp
+  net/geometry_codec.cpp
   net/delta_stream.cpp
   net/link_estimator.cpp
   net/delivery_policy.cpp
@@ -168,6 +169,7 @@ add_executable(frameless_tests
   scene/sphere_order_test.cpp
   net/protocol_vectors_test.cpp
   net/delta_stream_test.cpp
+  net/geometry_codec_test.cpp
   net/link_estimator_test.cpp
   net/delivery_policy_test.cpp
   net/session_test.cpp

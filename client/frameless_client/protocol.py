@@ -9,11 +9,12 @@ import math
 import struct
 from dataclasses import dataclass, field
 
+import numba
 import numpy as np
 import zstandard
 from PIL import Image
 
-VERSION = 2
+VERSION = 3
 MAGIC = b"FLD2"
 STILL_MAGIC = b"FLS2"  # a still (metadata and PNG), the answer to a still message
 HEADER = struct.Struct("<4sBBHIIddIIdIII")  # 60 bytes
@@ -26,6 +27,7 @@ REFUSALS = (1003, 1007, 1008, 1009)
 MAX_DELTA_BYTES = 3840 * 2160 * (3 + 5) + 65536 * 4 + 256 * 48 + 4096
 HAS_GEOMETRY = 1  # header byte 5, the flags
 NO_CAMERA = 255
+DEPTH_CODE_MAX = 65535  # geometry: depth = scale x 65535 / code, code 0 the background
 
 
 class ProtocolError(ValueError):
@@ -141,7 +143,8 @@ def decode_delta(data: bytes, payload: bool = True) -> Delta:
     if not payload:
         return Delta(ENCODINGS[enc], seq, cam_seq, cam_time, server_time, width, height, tile_size, tiles, b"",
                      oldest_seq, oldest_time, None)
-    geometry = _decode_geometry(data[start:start + geometry_bytes], raw_size // 3) if flags & HAS_GEOMETRY else None
+    geometry = (_decode_geometry(data[start:start + geometry_bytes], width, height, tile_size, tiles)
+                if flags & HAS_GEOMETRY else None)
     payload = data[start + geometry_bytes:]
     encoding = ENCODINGS[enc]
     if encoding == "raw":
@@ -159,20 +162,114 @@ def decode_delta(data: bytes, payload: bool = True) -> Delta:
                  oldest_time, geometry)
 
 
-def _decode_geometry(section: bytes, pixels: int) -> Geometry:
+DEPTH_CODE_NEAR = 4  # geometry: a code is off the exact one by at most this + 0.5
+RUN_BYTES = 4  # geometry: camera, kind (0 surface, 1 background), run length (uint16)
+
+
+@numba.njit(cache=True)
+def _predicted(codes, base, x, y, w, left_base, left_w):
+    """PROTOCOL.md, "Geometry": the prediction of code (x, y) of the tile at `base` (w wide),
+    from the codes before it and, where left_base >= 0, its left neighbour's."""
+    min_x = -min(left_w, 2) if left_base >= 0 else 0
+
+    def at(cx, cy):
+        if cx >= 0:
+            return np.int64(codes[base + cy * w + cx])
+        return np.int64(codes[left_base + cy * left_w + left_w + cx])
+
+    if x - 1 >= min_x and y > 0:
+        p = at(x - 1, y) + at(x, y - 1) - at(x - 1, y - 1)
+    elif x - 2 >= min_x:
+        p = 2 * at(x - 1, y) - at(x - 2, y)
+    elif y > 1:
+        p = 2 * at(x, y - 1) - at(x, y - 2)
+    elif x - 1 >= min_x:
+        p = at(x - 1, y)
+    elif y > 0:
+        p = at(x, y - 1)
+    else:
+        p = np.int64(0)
+    return min(65535, max(0, p))
+
+
+@numba.njit(cache=True)
+def _reconstruct_codes(residual, surface, tile_w, tile_h, offsets, left_of):
+    """Each tile's codes from its residuals, in order (a tile may read its left neighbour's)."""
+    codes = np.zeros(residual.size, dtype=np.uint16)
+    step = 2 * DEPTH_CODE_NEAR + 1
+    for k in range(tile_w.size):
+        w, h, base = tile_w[k], tile_h[k], offsets[k]
+        left_base = offsets[k - 1] if left_of[k] else -1
+        left_w = tile_w[k - 1] if left_of[k] else 0
+        for y in range(h):
+            for x in range(w):
+                i = base + y * w + x
+                p = _predicted(codes, base, x, y, w, left_base, left_w)
+                if surface[i]:
+                    codes[i] = min(65535, max(1, p + np.int64(residual[i]) * step))
+                else:
+                    codes[i] = p
+    return codes
+
+
+def _decode_geometry(section: bytes, width: int, height: int, tile_size: int, tiles: list[int]) -> Geometry:
+    """The compact geometry section (PROTOCOL.md, "Geometry"): cameras, the depth scale, and one
+    zstd frame of the depth residuals' byte planes and the (camera, kind) runs."""
+    rects = [tile_rect(width, height, tile_size, t) for t in tiles]
+    pixels = sum(w * h for _, _, w, h in rects)
     if len(section) < 4:
         raise ProtocolError("geometry shorter than its camera count")
     (m,) = struct.unpack_from("<I", section)
     if m > 255:
         raise ProtocolError(f"{m} geometry cameras, at most 255")
-    if len(section) != 4 + 48 * m + 5 * pixels:
-        raise ProtocolError(f"geometry of {len(section)} bytes, {m} cameras and {pixels} pixels need "
-                            f"{4 + 48 * m + 5 * pixels}")
+    fixed = 4 + 48 * m + 4
+    if len(section) < fixed:
+        raise ProtocolError("geometry shorter than its cameras and scale")
     cameras = np.frombuffer(section, dtype="<f4", count=12 * m, offset=4).reshape(m, 12)
-    depth = np.frombuffer(section, dtype="<f4", count=pixels, offset=4 + 48 * m)
-    camera_of = np.frombuffer(section, dtype=np.uint8, count=pixels, offset=4 + 48 * m + 4 * pixels)
-    if np.any((camera_of != NO_CAMERA) & (camera_of >= m)):
+    (scale,) = struct.unpack_from("<f", section, 4 + 48 * m)
+    if not (scale > 0 and math.isfinite(scale)):
+        raise ProtocolError("geometry depth scale not a positive number")
+    frame = section[fixed:]
+    try:
+        size = zstandard.frame_content_size(frame)
+    except zstandard.ZstdError as e:
+        raise ProtocolError(f"geometry frame: {e}") from e
+    if size < 2 * pixels or (size - 2 * pixels) % RUN_BYTES or size > (2 + RUN_BYTES) * pixels:
+        raise ProtocolError("geometry content size does not match the tiles")
+    try:
+        content = zstandard.ZstdDecompressor().decompress(frame, max_output_size=size)
+    except zstandard.ZstdError as e:
+        raise ProtocolError(f"geometry frame: {e}") from e
+    if len(content) != size:
+        raise ProtocolError("geometry frame does not decompress to its content size")
+    runs = np.frombuffer(content, dtype=np.uint8, offset=2 * pixels).reshape(-1, RUN_BYTES)
+    lengths = runs[:, 2].astype(np.int64) | (runs[:, 3].astype(np.int64) << 8)
+    if np.any(lengths == 0):
+        raise ProtocolError("a geometry camera run of length 0")
+    if lengths.sum() != pixels:
+        raise ProtocolError(f"geometry camera runs cover {lengths.sum()} pixels, the tiles {pixels}")
+    if np.any((runs[:, 0] != NO_CAMERA) & (runs[:, 0] >= m)):
         raise ProtocolError("a geometry camera index beyond the table")
+    if np.any((runs[:, 1] > 1) | ((runs[:, 1] == 1) & (runs[:, 0] == NO_CAMERA))):
+        raise ProtocolError("a geometry run of an unknown kind")
+    camera_of = np.repeat(runs[:, 0], lengths)
+    background = np.repeat(runs[:, 1] == 1, lengths)
+    surface = (camera_of != NO_CAMERA) & ~background
+    planes = np.frombuffer(content, dtype=np.uint8, count=2 * pixels)
+    z = planes[:pixels].astype(np.int32) | (planes[pixels:].astype(np.int32) << 8)
+    residual = np.where(z & 1, -(z >> 1) - 1, z >> 1).astype(np.int32)
+    if np.any(residual[~surface] != 0):
+        raise ProtocolError("a geometry residual where no surface is")
+    cols = tiles_x(width, tile_size)
+    tile_w = np.array([w for _, _, w, _ in rects], dtype=np.int64)
+    tile_h = np.array([h for _, _, _, h in rects], dtype=np.int64)
+    offsets = np.concatenate([[0], np.cumsum(tile_w * tile_h)[:-1]]).astype(np.int64) if rects else np.zeros(0, np.int64)
+    left_of = np.array([k > 0 and tiles[k - 1] + 1 == t and t % cols != 0 for k, t in enumerate(tiles)], dtype=np.bool_)
+    codes = _reconstruct_codes(residual, surface, tile_w, tile_h, offsets, left_of) if rects else np.zeros(0, np.uint16)
+    with np.errstate(divide="ignore"):
+        depth = (np.float64(scale) * DEPTH_CODE_MAX / codes.astype(np.float64)).astype(np.float32)
+    depth[background] = np.inf
+    depth[camera_of == NO_CAMERA] = 0.0
     return Geometry(cameras, depth, camera_of)
 
 

@@ -16,7 +16,7 @@ from PIL import Image
 
 HERE = pathlib.Path(__file__).resolve().parent
 W, H, TILE = 40, 20, 16  # 3 x 2 tiles; the last column 8 wide, the last row 4 high
-TILES = [0, 2, 5]
+TILES = [0, 1, 2, 3, 5]  # 0-1-2 a row (each the next one's left neighbour), 2-3 across rows
 
 
 def rect(t):
@@ -50,8 +50,10 @@ def header(encoding, seq, cam_seq, cam_time, server_time, tiles, oldest_seq=None
 
 # Geometry: two cameras; pixel (x, y) has camera (x + y) % 3 (2: none, written 255), depth
 # 1 + x/4 + y/2, except every pixel with x % 7 == 0 that has a camera: the background (+inf).
+# Depth goes as 16-bit inverse depth codes against the nearest depth (PROTOCOL.md, "Geometry").
 GEOMETRY_CAMERAS = [[0.0, 1.5, 6.0, -0.5, 0.25, 1.0, 0.03125, 0.0, 0.0, 0.0, -0.03125, 0.0],
                     [1.0, 1.5, 6.0, -0.625, 0.3125, 1.0, 0.0390625, 0.0, 0.0, 0.0, -0.0390625, 0.0]]
+NO_CAMERA = 255
 
 
 def geometry_pixels():
@@ -61,15 +63,104 @@ def geometry_pixels():
         for y in range(y0, y0 + h):
             for x in range(x0, x0 + w):
                 c = (x + y) % 3
-                camera_of.append(255 if c == 2 else c)
+                camera_of.append(NO_CAMERA if c == 2 else c)
                 depth.append(0.0 if c == 2 else math.inf if x % 7 == 0 else 1 + x / 4 + y / 2)
     return depth, camera_of
 
 
-def geometry_section(cameras=GEOMETRY_CAMERAS):
+def f32(v):
+    return struct.unpack("<f", struct.pack("<f", v))[0]
+
+
+def geometry_scale(depth, camera_of):
+    finite = [d for d, c in zip(depth, camera_of) if c != NO_CAMERA and 0 < d < math.inf]
+    return f32(min(finite)) if finite else 1.0
+
+
+NEAR = 4  # a code is off the exact one by at most NEAR + 0.5
+STEP = 2 * NEAR + 1
+
+
+def exact_code(d, scale):
+    return min(65535.0, max(1.0, 65535.0 * scale / d))
+
+
+def decoded_depth(code, scale):
+    return math.inf if code == 0 else f32(scale * 65535 / code)
+
+
+def predicted(codes, x, y, w, left, left_w):
+    """PROTOCOL.md, "Geometry": left + above - above-left, the left column from the left tile."""
+    def at(cx, cy):
+        return codes[cy * w + cx] if cx >= 0 else left[cy * left_w + left_w + cx]
+    min_x = -min(left_w, 2) if left is not None else 0
+    if x - 1 >= min_x and y > 0:
+        p = at(x - 1, y) + at(x, y - 1) - at(x - 1, y - 1)
+    elif x - 2 >= min_x:
+        p = 2 * at(x - 1, y) - at(x - 2, y)
+    elif y > 1:
+        p = 2 * at(x, y - 1) - at(x, y - 2)
+    elif x - 1 >= min_x:
+        p = at(x - 1, y)
+    elif y > 0:
+        p = at(x, y - 1)
+    else:
+        p = 0
+    return min(65535, max(0, p))
+
+
+def geometry_codes_and_residuals(depth, camera_of, scale):
+    """The reconstructed codes (what a decoder gets back) and the residuals, per pixel."""
+    codes_out, residuals = [], []
+    offset, previous = 0, None
+    cols = (W + TILE - 1) // TILE
+    for k, t in enumerate(TILES):
+        _, _, w, h = rect(t)
+        left_ok = k > 0 and TILES[k - 1] + 1 == t and t % cols != 0
+        left, left_w = (previous, rect(TILES[k - 1])[2]) if left_ok else (None, 0)
+        q = [0] * (w * h)
+        for y in range(h):
+            for x in range(w):
+                p = offset + y * w + x
+                pred = predicted(q, x, y, w, left, left_w)
+                surface = camera_of[p] != NO_CAMERA and not math.isinf(depth[p])
+                r = 0
+                if surface:
+                    e = exact_code(depth[p], scale) - pred
+                    r = math.floor((e + NEAR + 0.5) / STEP) if e >= 0 else -math.floor((-e + NEAR + 0.5) / STEP)
+                    q[y * w + x] = min(65535, max(1, pred + r * STEP))
+                else:
+                    q[y * w + x] = pred
+                residuals.append(r)
+        codes_out += q
+        offset += w * h
+        previous = q
+    return codes_out, residuals
+
+
+def geometry_section(cameras=GEOMETRY_CAMERAS, short_runs=False):
+    """short_runs: the camera runs cover one pixel fewer than the tiles (a bad vector)."""
     depth, camera_of = geometry_pixels()
+    scale = geometry_scale(depth, camera_of)
+    _, residuals = geometry_codes_and_residuals(depth, camera_of, scale)
+    zigzag = [2 * r if r >= 0 else -2 * r - 1 for r in residuals]
+    low = bytes(z & 255 for z in zigzag)
+    high = bytes(z >> 8 for z in zigzag)
+    kind = [1 if c != NO_CAMERA and math.isinf(d) else 0 for d, c in zip(depth, camera_of)]
+    runs = bytearray()
+    i = 0
+    while i < len(camera_of):
+        n = 1
+        while (i + n < len(camera_of) and n < 65535 and camera_of[i + n] == camera_of[i] and
+               kind[i + n] == kind[i]):
+            n += 1
+        runs += struct.pack("<BBH", camera_of[i], kind[i], n)
+        i += n
+    if short_runs:
+        runs[-2:] = struct.pack("<H", struct.unpack("<H", runs[-2:])[0] - 1)
+    content = low + high + bytes(runs)
     return (struct.pack("<I", len(cameras)) + b"".join(struct.pack("<12f", *c) for c in cameras) +
-            struct.pack(f"<{len(depth)}f", *depth) + bytes(camera_of))
+            struct.pack("<f", scale) + zstandard.ZstdCompressor(level=1).compress(content))
 
 
 def jpeg_atlas(raw):
@@ -122,14 +213,23 @@ def main():
     }
     geometry = geometry_section()
     depth, camera_of = geometry_pixels()
+    scale = geometry_scale(depth, camera_of)
+    codes, _ = geometry_codes_and_residuals(depth, camera_of, scale)
+    decoded = [0.0 if c == NO_CAMERA else math.inf if math.isinf(d) else decoded_depth(q, scale)
+               for q, c, d in zip(codes, camera_of, depth)]
     files["delta_geometry.bin"] = (
         header(0, 11, 5, 3000.5, 1.7e12 + 64, TILES, 5, 3000.5, flags=1, geometry_bytes=len(geometry)) + geometry + raw,
         {"encoding": "raw", "sequence": 11, "camera_sequence": 5, "camera_client_time": 3000.5,
          "oldest_camera_sequence": 5, "oldest_camera_client_time": 3000.5, "server_time_ms": 1.7e12 + 64,
          "exact": True,
          "geometry": {"rule": "pixel (x, y): camera (x + y) % 3, 2 written as 255 (none, depth 0); depth "
-                              "1 + x/4 + y/2, or +inf (null here) where x % 7 == 0",
-                      "cameras": GEOMETRY_CAMERAS, "depth": [None if math.isinf(d) else d for d in depth],
+                              "1 + x/4 + y/2, or +inf (null here) where x % 7 == 0; sent as 16-bit inverse "
+                              "depth codes against the nearest depth `scale` (depth_codes: the codes a "
+                              "decoder reconstructs); `depth` is what decoders give back",
+                      "cameras": GEOMETRY_CAMERAS, "scale": scale,
+                      "depth_traced": [None if math.isinf(d) else d for d in depth],
+                      "depth_codes": codes,
+                      "depth": [None if math.isinf(d) else d for d in decoded],
                       "camera_of": camera_of}})
     for name, (data, description) in files.items():
         (HERE / name).write_bytes(data)
@@ -140,19 +240,23 @@ def main():
         "bad_truncated.bin": files["delta_raw.bin"][0][:30],
         "bad_tile_order.bin": header(0, 1, 0, 0.0, 0.0, [2, 0]) + raw[:0],
         "bad_payload_size.bin": files["delta_raw.bin"][0][:-5],
-        # the geometry section's length one short of 4 + 48 m + 5 N
+        # the geometry section one byte short: its zstd frame is cut
         "bad_geometry_length.bin": header(0, 1, 0, 0.0, 0.0, TILES, flags=1, geometry_bytes=len(geometry) - 1) +
         geometry[:-1] + raw,
         # a pixel names camera 1 of a table of one
         "bad_geometry_camera.bin": header(0, 1, 0, 0.0, 0.0, TILES, flags=1, geometry_bytes=len(geometry) - 48) +
         geometry_section(GEOMETRY_CAMERAS[:1]) + raw,
+        # the camera runs cover one pixel fewer than the tiles
+        "bad_geometry_runs.bin": header(0, 1, 0, 0.0, 0.0, TILES, flags=1,
+                                        geometry_bytes=len(geometry_section(short_runs=True))) +
+        geometry_section(short_runs=True) + raw,
         "bad_flags.bin": header(0, 1, 0, 0.0, 0.0, TILES, flags=2) + raw,
     }
     for name, data in bad.items():
         (HERE / name).write_bytes(data)
         vectors.append({"file": name, "kind": "bad_delta"})
 
-    hello = {"type": "hello", "version": 2, "session": "demo", "width": W, "height": H, "tile_size": TILE,
+    hello = {"type": "hello", "version": 3, "session": "demo", "width": W, "height": H, "tile_size": TILE,
              "tiles_x": 3, "tiles_y": 2, "encodings": ["raw", "zstd", "jpeg"], "encoding": "zstd",
              "max_unacked": 8, "mode": "frameless",
              "scene": {"name": "default", "title": "default", "bounds": {"min": [-30, 0, -30], "max": [30, 2, 30]},
@@ -196,12 +300,12 @@ def main():
                                   "jpeg_quality": 75, "geometry": True, "width": 960, "height": 540}, "ok", None),
         ("client_bad_geometry.json", {"type": "settings", "geometry": 1}, "bad_field", "geometry"),
         ("client_ack.json", {"type": "ack", "seq": 41}, "ok", None),
-        ("client_hello.json", {"type": "hello", "version": 2, "client": "test", "encoding": "zstd"}, "ok", None),
+        ("client_hello.json", {"type": "hello", "version": 3, "client": "test", "encoding": "zstd"}, "ok", None),
         ("client_bad_fov.json", {"type": "camera", "seq": 1, "time": 0, "eye": [0, 0, 5], "look_at": [0, 0, 0],
                                  "up": [0, 1, 0], "fov": 200}, "bad_field", "fov"),
         ("client_bad_type.json", {"type": "warp"}, "unknown_type", "type"),
         ("client_bad_member.json", {"type": "ack", "seq": 1, "extra": True}, "bad_field", "extra"),
-        ("client_hello_token.json", {"type": "hello", "version": 2, "client": "test", "token": "0123456789abcdef"},
+        ("client_hello_token.json", {"type": "hello", "version": 3, "client": "test", "token": "0123456789abcdef"},
          "ok", None),
         ("client_camera_no_time.json", {"type": "camera", "seq": 3, "eye": [0, 1.6, 6.2], "look_at": [0, 0.8, 0],
                                         "up": [0, 1, 0], "fov": 40}, "ok", None),
@@ -228,7 +332,7 @@ def main():
     # The first message of a connection and how the server closes it (PROTOCOL.md, "Handshake"
     # and "Close codes"): the code, what the reason holds ("" where the WebSocket layer itself
     # refuses the frame, with no reason), and whether a client may retry the same messages.
-    hello_ok = {"type": "hello", "version": 2}
+    hello_ok = {"type": "hello", "version": 3}
     handshakes = [
         ("handshake_binary_first.bin", b"\x00\x01", "binary", 1003, "clients send text frames only"),
         ("handshake_camera_first.json", json.dumps({"type": "camera", "seq": 1, "eye": [0, 0, 5], "look_at": [0, 0, 0],
@@ -244,7 +348,7 @@ def main():
          "hello: /colour: unknown key"),
         ("handshake_client_number.json", json.dumps({**hello_ok, "client": 7}), "text", 1008,
          "hello: /client: expected a string"),
-        ("handshake_invalid_json.json", '{"type": "hello", "version": 2', "text", 1007, "invalid JSON"),
+        ("handshake_invalid_json.json", '{"type": "hello", "version": 3', "text", 1007, "invalid JSON"),
         ("handshake_oversized.json", json.dumps({**hello_ok, "client": "x" * 70000}), "text", 1009,
          "a message over 65536 bytes"),
         ("handshake_bad_utf8.bin", b'{"type": "hello", "client": "\xff\xfe"}', "text", 1007, ""),

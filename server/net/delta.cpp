@@ -10,7 +10,9 @@
 #include <fmt/format.h>
 #include <memory>
 
+#include "net/geometry_codec.h"
 #include "util/check.h"
+#include "util/zstd_contexts.h"
 
 namespace frameless::net {
 namespace {
@@ -31,14 +33,6 @@ T get(const uint8_t* p) {
   return v;
 }
 
-struct ZstdCompressor {
-  ZSTD_CCtx* context = ZSTD_createCCtx();
-  ~ZstdCompressor() { ZSTD_freeCCtx(context); }
-};
-struct ZstdDecompressor {
-  ZSTD_DCtx* context = ZSTD_createDCtx();
-  ~ZstdDecompressor() { ZSTD_freeDCtx(context); }
-};
 struct JpegCompressor {
   tjhandle handle = tjInitCompress();
   ~JpegCompressor() { tjDestroy(handle); }
@@ -82,26 +76,18 @@ std::vector<uint8_t> encode_delta(const Delta& d, int jpeg_quality) {
   put<double>(out, d.camera_client_time);
   put<double>(out, d.server_time_ms);
   put<uint32_t>(out, d.oldest_camera_sequence);
+  std::vector<uint8_t> geometry;
   if (d.geometry) {
-    const DeltaGeometry& g = *d.geometry;
-    const size_t pixels = d.rgb.size() / 3;
-    FRAMELESS_CHECK(g.depth.size() == pixels && g.camera_of.size() == pixels && g.cameras.size() <= DeltaGeometry::kMaxCameras);
+    FRAMELESS_CHECK(d.geometry->depth.size() == d.rgb.size() / 3);
+    geometry = encode_geometry(*d.geometry, grid, d.tiles);
   }
-  put<uint32_t>(out, d.geometry ? uint32_t(d.geometry->encoded_bytes()) : 0);
+  put<uint32_t>(out, uint32_t(geometry.size()));
   put<double>(out, d.oldest_camera_client_time);
   put<uint32_t>(out, d.width);
   put<uint32_t>(out, d.height);
   put<uint32_t>(out, uint32_t(d.tiles.size()));
   for (uint32_t t : d.tiles) put<uint32_t>(out, t);
-  if (d.geometry) {
-    const DeltaGeometry& g = *d.geometry;
-    put<uint32_t>(out, uint32_t(g.cameras.size()));
-    for (const auto& c : g.cameras)
-      for (float f : c) put<float>(out, f);
-    const auto* depth = reinterpret_cast<const uint8_t*>(g.depth.data());
-    out.insert(out.end(), depth, depth + g.depth.size() * sizeof(float));
-    out.insert(out.end(), g.camera_of.begin(), g.camera_of.end());
-  }
+  out.insert(out.end(), geometry.begin(), geometry.end());
 
   switch (d.encoding) {
     case Encoding::raw:
@@ -110,11 +96,9 @@ std::vector<uint8_t> encode_delta(const Delta& d, int jpeg_quality) {
     case Encoding::zstd: {
       size_t base = out.size();
       out.resize(base + ZSTD_compressBound(d.rgb.size()));
-      // One context per thread, kept: making one per call costs more than compressing a small
-      // delta. Level 1: the fastest setting still saves most of the bytes on rendered images.
-      thread_local ZstdCompressor compressor;
-      size_t n = ZSTD_compressCCtx(compressor.context, out.data() + base, out.size() - base, d.rgb.data(),
-                                   d.rgb.size(), 1);
+      // Level 1: the fastest setting still saves most of the bytes on rendered images.
+      size_t n = ZSTD_compressCCtx(ZstdCompressor::of_this_thread(), out.data() + base, out.size() - base,
+                                   d.rgb.data(), d.rgb.size(), 1);
       FRAMELESS_CHECK(!ZSTD_isError(n));
       out.resize(base + n);
       break;
@@ -190,22 +174,8 @@ DecodeResult decode_delta(const uint8_t* data, size_t size) {
   if (raw > kMaxDecodedBytes) return fail("the tiles' pixels exceed the decoder's limit");
   if (geometry_bytes > after_tiles) return fail("geometry longer than the message");
   if (flags & kDeltaHasGeometry) {
-    const size_t pixels = raw / 3;
-    if (geometry_bytes < 4) return fail("geometry shorter than its camera count");
-    const uint32_t cameras = get<uint32_t>(section);
-    if (cameras > DeltaGeometry::kMaxCameras) return fail("more than 255 geometry cameras");
     DeltaGeometry g;
-    g.cameras.resize(cameras);
-    if (size_t(geometry_bytes) != g.encoded_bytes() + 5 * pixels) return fail("geometry length mismatch");
-    const uint8_t* p = section + 4;
-    for (auto& c : g.cameras)
-      for (float& f : c) f = get<float>(p), p += 4;
-    g.depth.resize(pixels);
-    if (pixels > 0) std::memcpy(g.depth.data(), p, pixels * sizeof(float));  // data() may be null when empty
-    p += pixels * sizeof(float);
-    g.camera_of.assign(p, p + pixels);
-    for (uint8_t c : g.camera_of)
-      if (c != DeltaGeometry::kNoCamera && c >= cameras) return fail("geometry camera index out of range");
+    if (auto problem = decode_geometry(section, geometry_bytes, grid, d.tiles, g)) return fail(*problem);
     d.geometry = std::move(g);
   }
   const uint8_t* payload = section + geometry_bytes;
@@ -219,8 +189,7 @@ DecodeResult decode_delta(const uint8_t* data, size_t size) {
       unsigned long long content = ZSTD_getFrameContentSize(payload, payload_size);
       if (content != raw) return fail("zstd content size mismatch");
       d.rgb.resize(raw);
-      thread_local ZstdDecompressor decompressor;
-      size_t got = ZSTD_decompressDCtx(decompressor.context, d.rgb.data(), raw, payload, payload_size);
+      size_t got = ZSTD_decompressDCtx(ZstdDecompressor::of_this_thread(), d.rgb.data(), raw, payload, payload_size);
       if (ZSTD_isError(got) || got != raw) return fail("zstd frame does not decompress");
       break;
     }

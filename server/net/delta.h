@@ -32,7 +32,8 @@ inline constexpr size_t kMaxDecodedBytes = size_t(256) << 20;
 
 // Geometry, which a client asks for to warp what it shows to its newest camera
 // (PROTOCOL.md, "geometry"): per pixel the depth of its last traced sample along the ray of
-// the camera it was traced with, and which camera of the delta's table that was.
+// the camera it was traced with, and which camera of the delta's table that was. On the wire
+// it is compact (geometry_codec.h): depth quantised, predicted, compressed.
 struct DeltaGeometry {
   // eye, then the ray direction at image position (0, 0), then the steps of one pixel right
   // and down: 12 floats, as Camera::top_left/right/down.
@@ -41,7 +42,6 @@ struct DeltaGeometry {
   std::vector<uint8_t> camera_of;  // per pixel: an index into cameras, or kNoCamera
   static constexpr uint8_t kNoCamera = 255;
   static constexpr size_t kMaxCameras = 255;
-  size_t encoded_bytes() const { return 4 + 48 * cameras.size() + 5 * depth.size(); }
 };
 
 // What one client is sent: its encoding, its JPEG quality, and whether it wants geometry.

@@ -13,6 +13,7 @@
 #include <thread>
 
 #include "engine/engine.h"
+#include "net/geometry_codec.h"
 #include "scene/scene_file.h"
 
 namespace frameless::net {
@@ -95,6 +96,28 @@ TEST(DeltaStream, GeometryRebuildsEveryPixelsTracedPointWithTheCameraItWasTraced
   EXPECT_EQ(g.cameras.size(), 2u);
   TileGrid grid(w, h);
   const engine::PointCache& points = *view.points();
+  // Depth comes as inverse depth against the delta's nearest, within kDepthCodeNear + 0.5 steps
+  // of 1/65535 (geometry_codec.h): the traced depths, and the nearest of them, to hold it to.
+  std::vector<float> traced_depth;
+  for (uint32_t t : r.delta->tiles)
+    for (int y = grid.y0(int(t)); y < grid.y0(int(t)) + grid.tile_height(int(t)); ++y)
+      for (int x = grid.x0(int(t)); x < grid.x0(int(t)) + grid.tile_width(int(t)); ++x) {
+        const size_t k = traced_depth.size();
+        glm::vec3 traced;
+        uint32_t kind, rgba;
+        const bool surface = points.load(uint32_t(y * w + x), traced, kind, rgba) && kind != engine::PointCache::kBackground &&
+                             g.camera_of[k] != DeltaGeometry::kNoCamera;
+        float depth = HUGE_VALF;
+        if (surface) {
+          const auto& c = g.cameras[g.camera_of[k]];
+          const glm::vec3 eye{c[0], c[1], c[2]};
+          const glm::vec3 dir = glm::vec3{c[3], c[4], c[5]} + (float(x) + 0.5f) * glm::vec3{c[6], c[7], c[8]} +
+                                (float(y) + 0.5f) * glm::vec3{c[9], c[10], c[11]};
+          depth = glm::length(traced - eye) / glm::length(dir);
+        }
+        traced_depth.push_back(depth);
+      }
+  const float nearest = *std::min_element(traced_depth.begin(), traced_depth.end());
   size_t i = 0, background = 0, per_camera[2] = {0, 0};
   for (uint32_t t : r.delta->tiles)
     for (int y = grid.y0(int(t)); y < grid.y0(int(t)) + grid.tile_height(int(t)); ++y)
@@ -115,7 +138,14 @@ TEST(DeltaStream, GeometryRebuildsEveryPixelsTracedPointWithTheCameraItWasTraced
           EXPECT_TRUE(std::isinf(g.depth[i]));
           EXPECT_LT(glm::length(glm::normalize(rebuilt) - traced), 1e-5f);
         } else {
-          EXPECT_LT(glm::length(rebuilt - traced), 1e-4f * (1.0f + glm::length(traced)));
+          const double step = (kDepthCodeNear + 0.5) / double(kMaxDepthCode);
+          EXPECT_LE(std::abs(double(nearest) / g.depth[i] - double(nearest) / traced_depth[i]), step * 1.001 + 1e-5);
+          // The point itself is along the ray of its pixel.
+          EXPECT_LT(glm::length(glm::normalize(rebuilt - glm::vec3(g.cameras[g.camera_of[i]][0], g.cameras[g.camera_of[i]][1],
+                                                                   g.cameras[g.camera_of[i]][2])) -
+                                glm::normalize(traced - glm::vec3(g.cameras[g.camera_of[i]][0], g.cameras[g.camera_of[i]][1],
+                                                                  g.cameras[g.camera_of[i]][2]))),
+                    1e-4f);
         }
       }
   EXPECT_EQ(i, size_t(w * h));

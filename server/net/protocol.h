@@ -16,7 +16,7 @@
 
 namespace frameless::net {
 
-inline constexpr int kProtocolVersion = 2;
+inline constexpr int kProtocolVersion = 3;
 inline constexpr size_t kMaxClientMessageBytes = 64 * 1024;
 // The most deltas in flight to one client, whatever its link (the hello's max_unacked); within it
 // the delivery policy keeps the bytes in flight near what the link holds (DeliveryPolicy).

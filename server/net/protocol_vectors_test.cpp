@@ -2,6 +2,7 @@
 // decoded here as the Python and JavaScript clients decode them in their own tests.
 
 #include <gtest/gtest.h>
+#include <zstd.h>
 
 #include <cmath>
 #include <cstdio>
@@ -95,7 +96,7 @@ TEST(ProtocolVectors, DeltasDecodeToWhatTheyDescribe) {
   EXPECT_EQ(checked, 5);
 }
 
-TEST(ProtocolVectors, TheEncoderWritesTheGeometryVectorByteForByte) {
+TEST(ProtocolVectors, TheEncoderWritesTheGeometryVectorsContentByteForByte) {
   for (const auto& v : vectors()) {
     if (v["file"] != "delta_geometry.bin") continue;
     Delta d;
@@ -111,12 +112,33 @@ TEST(ProtocolVectors, TheEncoderWritesTheGeometryVectorByteForByte) {
     d.rgb = expected_rgb(v);
     DeltaGeometry g;
     for (const auto& c : v["geometry"]["cameras"]) g.cameras.push_back(c.get<std::array<float, 12>>());
-    for (const auto& depth : v["geometry"]["depth"]) g.depth.push_back(depth.is_null() ? HUGE_VALF : depth.get<float>());
+    for (const auto& depth : v["geometry"]["depth_traced"])
+      g.depth.push_back(depth.is_null() ? HUGE_VALF : depth.get<float>());
     g.camera_of = v["geometry"]["camera_of"].get<std::vector<uint8_t>>();
+    const size_t cameras = g.cameras.size();
     d.geometry = std::move(g);
     std::vector<uint8_t> encoded = encode_delta(d);
     std::string want = read(kVectors / "delta_geometry.bin");
-    EXPECT_EQ(std::string(encoded.begin(), encoded.end()), want);
+    // Byte for byte up to the geometry's zstd frame (header, tiles, cameras, scale), and the
+    // frame's content byte for byte: two zstd libraries may compress the same content differently.
+    const size_t frame_at = kDeltaHeaderBytes + 4 * d.tiles.size() + 4 + 48 * cameras + 4;
+    uint32_t encoded_length = 0, want_length = 0;
+    std::memcpy(&encoded_length, &encoded[36], 4);
+    std::memcpy(&want_length, &want[36], 4);
+    ASSERT_GE(encoded.size(), frame_at);
+    ASSERT_GE(want.size(), frame_at);
+    EXPECT_EQ(std::string(encoded.begin() + 40, encoded.begin() + long(frame_at)), want.substr(40, frame_at - 40));
+    EXPECT_EQ(std::string(encoded.begin(), encoded.begin() + 36), want.substr(0, 36));
+    auto content = [](const uint8_t* frame, size_t size) {
+      std::vector<uint8_t> out(size_t(ZSTD_getFrameContentSize(frame, size)));
+      EXPECT_FALSE(ZSTD_isError(ZSTD_decompress(out.data(), out.size(), frame, size)));
+      return out;
+    };
+    const auto* want_bytes = reinterpret_cast<const uint8_t*>(want.data());
+    EXPECT_EQ(content(&encoded[frame_at], encoded_length - (frame_at - kDeltaHeaderBytes - 4 * d.tiles.size())),
+              content(want_bytes + frame_at, want_length - (frame_at - kDeltaHeaderBytes - 4 * d.tiles.size())));
+    // And the payload after it.
+    EXPECT_EQ(std::string(encoded.end() - long(d.rgb.size()), encoded.end()), want.substr(want.size() - d.rgb.size()));
     return;
   }
   FAIL() << "delta_geometry.bin not described";
@@ -167,7 +189,7 @@ TEST(ProtocolVectors, BadDeltasAreRefused) {
     EXPECT_FALSE(r.error.empty());
     ++checked;
   }
-  EXPECT_EQ(checked, 7);
+  EXPECT_EQ(checked, 8);
 }
 
 TEST(ProtocolVectors, ClientMessagesParseOrAreRefusedNamingTheField) {

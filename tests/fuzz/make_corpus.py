@@ -50,6 +50,14 @@ def delta_seeds():
                                                  0) + struct.pack("<I", 0)
     seeds["geometry_255_cameras"] = geometry(4 + 48 * 255 + 5) + struct.pack("<I", 0) + struct.pack("<I", 255) + \
         b"\x00" * (48 * 255) + struct.pack("<f", 1.0) + b"\xfe" + b"\x01\x02\x03"
+    # Compact geometry (PROTOCOL.md, "Geometry"): no cameras, scale 1, then a zstd frame header
+    # claiming 4 GiB of content for one pixel, and a frame of runs naming an unknown kind.
+    seeds["geometry_frame_claims_4gib"] = geometry(4 + 4 + 12) + struct.pack("<I", 0) + struct.pack("<I", 0) + \
+        struct.pack("<f", 1.0) + b"\x28\xb5\x2f\xfd\xa0\x00\x00\x00\x00\x01\x00\x00"
+    import zstandard
+    bad_kind = zstandard.ZstdCompressor(level=1).compress(b"\x00\x00" + bytes([255, 7, 1, 0]))
+    seeds["geometry_run_of_unknown_kind"] = geometry(4 + 4 + len(bad_kind)) + struct.pack("<I", 0) + \
+        struct.pack("<I", 0) + struct.pack("<f", 1.0) + bad_kind
     return seeds
 
 

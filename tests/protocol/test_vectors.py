@@ -60,12 +60,14 @@ def test_02b_geometry_becomes_homogeneous_world_points():
     fb = p.Framebuffer(v["width"], v["height"])
     fb.apply(p.decode_delta((VECTORS / v["file"]).read_bytes()))
     c = np.array(v["geometry"]["cameras"][1], dtype=np.float64)
-    direction = c[3:6] + 1.5 * c[6:9] + 0.5 * c[9:12]  # pixel (1, 0): camera 1, depth 1 + 1/4
-    assert np.allclose(fb.points[0, 1], [*(c[0:3] + 1.25 * direction), 1.0], atol=1e-5), fb.points[0, 1]
+    direction = c[3:6] + 1.5 * c[6:9] + 0.5 * c[9:12]  # pixel (1, 0): camera 1, depth 1 + 1/4 as decoded
+    depth = v["geometry"]["depth"][1]
+    assert abs(depth - 1.25) <= 1.25 * 4.5 / 65535, depth
+    assert np.allclose(fb.points[0, 1], [*(c[0:3] + depth * direction), 1.0], atol=1e-5), fb.points[0, 1]
     c0 = np.array(v["geometry"]["cameras"][0], dtype=np.float64)
     assert np.allclose(fb.points[0, 0], [*(c0[3:6] + 0.5 * c0[6:9] + 0.5 * c0[9:12]), 0.0]), "(0, 0) is the sky"
     assert not fb.points[0, 2].any(), "(2, 0) has no camera"
-    assert not fb.points[0, 16].any(), "tile 1 was not in the delta"
+    assert not fb.points[16, 16].any(), "tile 4 was not in the delta"
 
 
 def test_02_framebuffer_places_tiles(tmp_path):
@@ -74,7 +76,7 @@ def test_02_framebuffer_places_tiles(tmp_path):
     assert fb.apply(p.decode_delta((VECTORS / v["file"]).read_bytes())) == v["rgb_bytes"] // 3
     # Tile 5 is the bottom-right one, cut to 8x4: its first pixel is at (32, 16).
     assert tuple(fb.pixels[16, 32]) == ((32 * 6) % 256, (16 * 12) % 256, (40 + 70 * 5) % 256)
-    assert tuple(fb.pixels[0, 16]) == (0, 0, 0), "tile 1 was not in the delta"
+    assert tuple(fb.pixels[16, 16]) == (0, 0, 0), "tile 4 was not in the delta"
 
 
 @pytest.mark.parametrize("v", of_kind("bad_delta"), ids=lambda v: v["file"])

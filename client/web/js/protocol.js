@@ -2,7 +2,7 @@
 // decoding, geometry included. No DOM here, so node's test runner checks it against proto/vectors/.
 import { decompress as zstdDecompress } from 'fzstd';
 
-export const VERSION = 2;
+export const VERSION = 3;
 export const HEADER_BYTES = 60;
 export const ENCODINGS = ['raw', 'zstd', 'jpeg'];
 export const HAS_GEOMETRY = 1;  // header byte 5, the flags
@@ -64,30 +64,96 @@ export function parseDelta(buffer) {
   d.rawBytes = rawPayloadBytes(d.width, d.height, d.tileSize, d.tiles);
   const start = HEADER_BYTES + 4 * n;
   if (geometryBytes > bytes.length - start) throw new ProtocolError('geometry longer than the delta');
-  d.geometry = flags & HAS_GEOMETRY ? parseGeometry(bytes.subarray(start, start + geometryBytes), d.rawBytes / 3) : null;
+  d.geometry = flags & HAS_GEOMETRY ? parseGeometry(bytes.subarray(start, start + geometryBytes), d) : null;
   d.payload = bytes.subarray(start + geometryBytes);
   return d;
 }
 
-// The geometry section: {cameras: [Float32Array(12)], depth: Float32Array, cameraOf: Uint8Array}.
-function parseGeometry(section, pixels) {
+// The compact geometry section (PROTOCOL.md, "Geometry"): {cameras: [Float32Array(12)],
+// depth: Float32Array (+Infinity: the background, 0: none), cameraOf: Uint8Array}.
+export const DEPTH_CODE_MAX = 65535;
+const DEPTH_CODE_NEAR = 4;
+const RUN_BYTES = 4; // camera, kind (0 surface, 1 background), run length (uint16)
+
+// The prediction of code (x, y) of a w-wide tile from the codes before it; `left` (codes and
+// width) is its left neighbour's when the tile before it in the delta is that.
+function predicted(codes, x, y, w, left) {
+  const at = (cx, cy) => (cx >= 0 ? codes[cy * w + cx] : left.codes[cy * left.w + left.w + cx]);
+  const minX = left ? -Math.min(left.w, 2) : 0;
+  let p = 0;
+  if (x - 1 >= minX && y > 0) p = at(x - 1, y) + at(x, y - 1) - at(x - 1, y - 1);
+  else if (x - 2 >= minX) p = 2 * at(x - 1, y) - at(x - 2, y);
+  else if (y > 1) p = 2 * at(x, y - 1) - at(x, y - 2);
+  else if (x - 1 >= minX) p = at(x - 1, y);
+  else if (y > 0) p = at(x, y - 1);
+  return Math.min(DEPTH_CODE_MAX, Math.max(0, p));
+}
+
+function parseGeometry(section, d) {
+  const pixels = d.rawBytes / 3;
   if (section.length < 4) throw new ProtocolError('geometry shorter than its camera count');
   const view = new DataView(section.buffer, section.byteOffset, section.byteLength);
   const m = view.getUint32(0, true);
   if (m > 255) throw new ProtocolError(`${m} geometry cameras, at most 255`);
-  if (section.length !== 4 + 48 * m + 5 * pixels)
-    throw new ProtocolError(`geometry of ${section.length} bytes, ${m} cameras and ${pixels} pixels need ${4 + 48 * m + 5 * pixels}`);
+  const fixed = 4 + 48 * m + 4;
+  if (section.length < fixed) throw new ProtocolError('geometry shorter than its cameras and scale');
   const cameras = [];
   for (let c = 0; c < m; c++) {
     const record = new Float32Array(12);
     for (let k = 0; k < 12; k++) record[k] = view.getFloat32(4 + 48 * c + 4 * k, true);
     cameras.push(record);
   }
+  const scale = view.getFloat32(4 + 48 * m, true);
+  if (!(scale > 0 && Number.isFinite(scale))) throw new ProtocolError('geometry depth scale not a positive number');
+  let content;
+  try {
+    content = zstdDecompress(section.subarray(fixed));
+  } catch (e) {
+    throw new ProtocolError(`geometry frame: ${e.message}`);
+  }
+  if (content.length < 2 * pixels || (content.length - 2 * pixels) % RUN_BYTES !== 0)
+    throw new ProtocolError('geometry content size does not match the tiles');
+  const cameraOf = new Uint8Array(pixels);
+  const background = new Uint8Array(pixels);
+  let filled = 0;
+  for (let r = 2 * pixels; r < content.length; r += RUN_BYTES) {
+    const camera = content[r], kind = content[r + 1], run = content[r + 2] | (content[r + 3] << 8);
+    if (run === 0) throw new ProtocolError('a geometry camera run of length 0');
+    if (camera !== NO_CAMERA && camera >= m) throw new ProtocolError('a geometry camera index beyond the table');
+    if (kind > 1 || (kind === 1 && camera === NO_CAMERA)) throw new ProtocolError('a geometry run of an unknown kind');
+    if (filled + run > pixels) throw new ProtocolError('geometry camera runs longer than the tiles');
+    cameraOf.fill(camera, filled, filled + run);
+    background.fill(kind, filled, filled + run);
+    filled += run;
+  }
+  if (filled !== pixels) throw new ProtocolError('geometry camera runs shorter than the tiles');
+  // Each tile's codes: the prediction plus the residual's steps (surfaces), the prediction
+  // itself elsewhere; then depth = scale x 65535 / code.
   const depth = new Float32Array(pixels);
-  const base = 4 + 48 * m;
-  for (let i = 0; i < pixels; i++) depth[i] = view.getFloat32(base + 4 * i, true);
-  const cameraOf = section.slice(base + 4 * pixels, base + 5 * pixels);
-  for (const c of cameraOf) if (c !== NO_CAMERA && c >= m) throw new ProtocolError('a geometry camera index beyond the table');
+  const step = 2 * DEPTH_CODE_NEAR + 1;
+  const tilesX = Math.ceil(d.width / d.tileSize);
+  let offset = 0, previous = null, previousW = 0;
+  for (let k = 0; k < d.tiles.length; k++) {
+    const t = d.tiles[k];
+    const { w, h } = tileRect(d.width, d.height, d.tileSize, t);
+    const left = k > 0 && d.tiles[k - 1] + 1 === t && t % tilesX !== 0 ? { codes: previous, w: previousW } : null;
+    const codes = new Uint16Array(w * h);
+    for (let y = 0; y < h; y++) {
+      for (let x = 0; x < w; x++) {
+        const i = y * w + x, p = offset + i;
+        const z = content[p] | (content[pixels + p] << 8);
+        const residual = z & 1 ? -(z >>> 1) - 1 : z >>> 1;
+        const surface = cameraOf[p] !== NO_CAMERA && !background[p];
+        if (!surface && residual !== 0) throw new ProtocolError('a geometry residual where no surface is');
+        const prediction = predicted(codes, x, y, w, left);
+        codes[i] = surface ? Math.min(DEPTH_CODE_MAX, Math.max(1, prediction + residual * step)) : prediction;
+        depth[p] = cameraOf[p] === NO_CAMERA ? 0 : !surface ? Infinity : (scale * DEPTH_CODE_MAX) / codes[i];
+      }
+    }
+    offset += w * h;
+    previous = codes;
+    previousW = w;
+  }
   return { cameras, depth, cameraOf };
 }
 

@@ -50,7 +50,7 @@ test('geometry becomes homogeneous world points: eye + depth dir, the direction 
   protocol.applyGeometry(d, points);
   const at = (x, y) => Array.from(points.subarray((y * v.width + x) * 4, (y * v.width + x) * 4 + 4));
   // (1, 0): camera 1, depth 1 + 1/4; (0, 0): camera 0, x % 7 == 0: the background; (2, 0): none.
-  const c = v.geometry.cameras[1], depth = 1.25;
+  const c = v.geometry.cameras[1], depth = v.geometry.depth[1]; // 1.25 as decoded
   const dir = [0, 1, 2].map((k) => c[3 + k] + 1.5 * c[6 + k] + 0.5 * c[9 + k]);
   at(1, 0).slice(0, 3).forEach((value, k) => assert.ok(Math.abs(value - (c[k] + depth * dir[k])) < 1e-5, `${k}: ${value}`));
   assert.equal(at(1, 0)[3], 1);
@@ -59,7 +59,7 @@ test('geometry becomes homogeneous world points: eye + depth dir, the direction 
   at(0, 0).slice(0, 3).forEach((value, k) => assert.ok(Math.abs(value - sky[k]) < 1e-6));
   assert.equal(at(0, 0)[3], 0);
   assert.deepEqual(at(2, 0), [0, 0, 0, 0]);
-  assert.deepEqual(at(16, 0), [0, 0, 0, 0], 'tile 1 was not in the delta');
+  assert.deepEqual(at(16, 16), [0, 0, 0, 0], 'tile 4 was not in the delta');
 });
 
 test('the jpeg delta parses and hands its atlas to the injected decoder', async () => {
@@ -87,7 +87,7 @@ test('tiles land where the protocol says', async () => {
   assert.deepEqual(rows, { top: 0, bottom: 20 });
   const at = (x, y) => Array.from(fb.subarray((y * v.width + x) * 3, (y * v.width + x) * 3 + 3));
   assert.deepEqual(at(32, 16), [(32 * 6) % 256, (16 * 12) % 256, (40 + 70 * 5) % 256]);
-  assert.deepEqual(at(16, 0), [0, 0, 0], 'tile 1 was not in the delta');
+  assert.deepEqual(at(16, 16), [0, 0, 0], 'tile 4 was not in the delta');
 });
 
 for (const v of vectors.filter((x) => x.kind === 'bad_delta')) {
