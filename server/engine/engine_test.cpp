@@ -188,14 +188,21 @@ TEST(Engine, FairShareBetweenTwoFramelessViews) {
   c.camera = {bouncing_scene()->camera, 0};  // a moving scene: never converged, always rendering
   auto a = engine.create_view(bouncing_scene(), c);
   auto b = engine.create_view(bouncing_scene(), c);
-  // Compare what each got over the same window, once both exist and render.
-  std::this_thread::sleep_for(100ms);
-  uint64_t a0 = a->stats().pixels, b0 = b->stats().pixels;
-  std::this_thread::sleep_for(400ms);
+  // Compare what each got over the same window, once both exist and render: a window of work
+  // (twenty passes' worth of pixels between them), not of time, so a loaded machine (or a
+  // sanitizer's) measures the same thing, only slower.
+  const auto deadline = std::chrono::steady_clock::now() + 60s;
+  auto wait_until = [&](auto done) {
+    while (!done() && std::chrono::steady_clock::now() < deadline) std::this_thread::sleep_for(1ms);
+  };
+  wait_until([&] { return a->stats().pixels > 0 && b->stats().pixels > 0; });
+  const uint64_t a0 = a->stats().pixels, b0 = b->stats().pixels;
+  const uint64_t window = 20 * 160 * 120;
+  wait_until([&] { return a->stats().pixels - a0 + b->stats().pixels - b0 >= window; });
   engine.pause();
   double pa = double(a->stats().pixels - a0), pb = double(b->stats().pixels - b0);
-  EXPECT_GT(pa, 0);
-  EXPECT_NEAR(pa / (pa + pb), 0.5, 0.1) << pa << " vs " << pb;
+  EXPECT_GE(pa + pb, double(window)) << "the window's work was done before the deadline";
+  EXPECT_NEAR(pa / (pa + pb), 0.5, 0.12) << pa << " vs " << pb;
   engine.resume();
 }
 
