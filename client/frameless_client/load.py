@@ -30,7 +30,8 @@ async def run_client(index, args, start, results):
             record["connected"] = True
             record["stats"] = stream.stats
             # The server's view of this client's link, from its stats messages (once a second).
-            stream.on_text = lambda m: record.update(link=m.get("link")) if m.get("type") == "stats" else None
+            stream.on_text = lambda m: (record.update(link=m.get("link"))
+                                        if m.get("type") == "stats" and "end" not in record else None)
             settings = {}
             if args.geometry:  # as the viewers do: they warp, so the server need not reproject
                 settings.update(geometry=True, reproject=False)
@@ -163,7 +164,7 @@ COLUMNS = [  # (header, width, value of a row)
     ("old p50 ms", 10, lambda r: fmt(r["oldest_camera_age_ms"]["p50"])),
     ("old p95 ms", 10, lambda r: fmt(r["oldest_camera_age_ms"]["p95"])),
     ("settle s", 8, lambda r: fmt(r.get("settle_s"), 2)),
-    # what the server estimates of the client's link (its stats message)
+    # what the server estimated of the client's link (its last stats message while moving)
     ("est Mbit/s", 10, lambda r: fmt(link_figure(r, "rate_mbit_per_s"))),
     ("est RTT ms", 10, lambda r: fmt(link_figure(r, "min_rtt_ms"))),
     ("window kB", 9, lambda r: fmt(link_figure(r, "window_bytes", 1e-3))),

@@ -73,6 +73,8 @@ class Stream:
         self.on_text = lambda message: None
         self.on_framebuffer = lambda: None  # after a delta was applied (called on the network loop)
         self.on_still = lambda still: None  # a still asked for with request_still() arrived
+        self.server_stats: dict | None = None  # the server's newest stats message (its link estimate)
+        self.last_encoding: str | None = None  # of the newest delta
         self.recorded: list | None = None  # when a list, every delta's bytes are kept in it
         self.keep_points = True  # False: the framebuffer ignores geometry (the recording keeps it)
         # False (with a recording): deltas are only recorded and counted, to be applied later,
@@ -156,6 +158,8 @@ class Stream:
                     await self.flush_acks()
                 else:
                     parsed = protocol.parse_server_message(message)
+                    if parsed["type"] == "stats":
+                        self.server_stats = parsed
                     if parsed["type"] == "hello":
                         if lock:
                             with lock:
@@ -193,6 +197,7 @@ class Stream:
             written = self.framebuffer.apply(delta)
         self.framebuffer_version += 1
         self.last_applied_seq = delta.sequence
+        self.last_encoding = delta.encoding
         s = self.stats
         s.deltas += 1
         s.pixels += written

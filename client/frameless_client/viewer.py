@@ -254,8 +254,21 @@ def letterbox(image_size, target_size):
     return (tw - w) // 2, (th - h) // 2, w, h
 
 
+def link_text(stream) -> str:
+    """What the server estimates of this client's link (its stats message) and the encoding of
+    the newest delta, as the HUD shows them; empty before the first stats message."""
+    link = (stream.server_stats or {}).get("link") or {}
+    if not link:
+        return ""
+    figure = lambda v, unit: "-" if v is None else f"{v:g} {unit}"
+    return (f" | link est. {figure(link.get('rate_mbit_per_s'), 'Mbit/s')}, RTT {figure(link.get('min_rtt_ms'), 'ms')}"
+            f", {link.get('in_flight_bytes', 0) / 1e3:.0f} of {link.get('window_bytes', 0) / 1e3:.0f} kB in flight"
+            f" | {stream.last_encoding or '-'}")
+
+
 class Hud:
-    """The browser HUD's figures: display fps, deltas/s, pixel updates/s, Mbit/s, latency."""
+    """The browser HUD's figures: display fps, deltas/s, pixel updates/s, Mbit/s, latency, and
+    the server's estimate of the link."""
 
     def __init__(self):
         self.time, self.frames, self.last = time.monotonic(), 0, (0, 0, 0)
@@ -273,7 +286,8 @@ class Hud:
         oldest = percentile(s.oldest_ages_ms[-20:], 0.5)
         ms = lambda v: "-" if v is None else f"{v:.0f} ms"
         self.text = (f"{self.frames / dt:.0f} fps | {deltas / dt:.0f} deltas/s | {pixels / dt / 1e6:.2f} Mpx/s | "
-                     f"{nbytes * 8 / dt / 1e6:.1f} Mbit/s | latency {ms(latency)} | oldest {ms(oldest)}")
+                     f"{nbytes * 8 / dt / 1e6:.1f} Mbit/s | latency {ms(latency)} | oldest {ms(oldest)}"
+                     + link_text(stream))
         del s.oldest_ages_ms[:-1000]
         self.time, self.frames, self.last = now, 0, (s.deltas, s.pixels, s.bytes)
         return True

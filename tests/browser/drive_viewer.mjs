@@ -41,7 +41,11 @@ try {
   await page.waitForTimeout(1000);
   writeFileSync(`${outDir}/after.png`, await canvasPng());
   const stateAfter = await page.evaluate(() => window.frameless);
-  console.log(JSON.stringify({ streaming, converged: !!before, before: stateBefore, after: stateAfter, problems }));
+  // The HUD shows the server's estimate of the link once a stats message measured it.
+  await waitFor(() => !Number.isNaN(parseFloat(document.getElementById('hud-link-rate').textContent)), 30000);
+  const hud = await page.evaluate(() => Object.fromEntries(['hud-link-rate', 'hud-link-rtt', 'hud-link-flight', 'hud-encoding']
+    .map((id) => [id, document.getElementById(id).textContent])));
+  console.log(JSON.stringify({ streaming, converged: !!before, before: stateBefore, after: stateAfter, hud, problems }));
 } finally {
   await browser.close();
 }

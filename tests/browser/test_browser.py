@@ -68,6 +68,9 @@ def test_01_viewer_converges_to_the_still_image_and_the_mouse_steers(chromium, t
     moved = np.asarray(Image.open(tmp_path / "after.png").convert("RGB")).astype(int)
     assert np.abs(moved - got).mean() > 2, "the image changed after the drag"
     assert after["latencies"], "camera-to-pixel latency was measured"
+    hud = result["hud"]
+    assert float(hud["hud-link-rate"]) > 0 and float(hud["hud-link-rtt"]) >= 0, hud
+    assert "/" in hud["hud-link-flight"] and hud["hud-encoding"] in ("raw", "zstd", "jpeg"), hud
 
 
 class PageStates:

@@ -130,6 +130,34 @@ def test_04_camera_moves_the_image_and_latency_is_echoed(server):
     run(go())
 
 
+def test_04b_stats_report_the_link_the_server_measured_from_the_acks(server):
+    """stats.link (PROTOCOL.md, "stats"): the rate and round trip come from this client's acks,
+    what is in flight stays within the window, and the HUDs' text shows them."""
+    from frameless_client.viewer import link_text
+
+    async def go():
+        c = await Client.open(server.ws, encoding="zstd")
+        deadline = time.monotonic() + 30
+        while time.monotonic() < deadline:
+            await c.pump(0.5, steer=True)
+            links = [t["link"] for t in c.texts if t["type"] == "stats" and t["link"]["rate_mbit_per_s"]]
+            if links:
+                return links[-1]
+        raise AssertionError(f"no stats with a measured link in 30 s: {[t for t in c.texts if t['type'] == 'stats']}")
+
+    link = run(go())
+    assert link["rate_mbit_per_s"] > 0 and link["min_rtt_ms"] > 0, link
+    assert 0 <= link["in_flight_bytes"] and link["window_bytes"] >= link["delta_budget_bytes"] > 0, link
+    assert set(link) >= {"rate_mbit_per_s", "min_rtt_ms", "in_flight_bytes", "window_bytes", "delta_budget_bytes",
+                         "probing"}, link
+
+    class Seen:  # what a viewer's Stream holds
+        server_stats, last_encoding = {"type": "stats", "link": link}, "zstd"
+    text = link_text(Seen())
+    assert f"link est. {link['rate_mbit_per_s']:g} Mbit/s" in text and f"RTT {link['min_rtt_ms']:g} ms" in text, text
+    assert text.endswith("| zstd"), text
+
+
 def test_05_shared_sessions_share_camera_and_view_separate_ones_do_not(server):
     async def go():
         a = await Client.open(server.ws, session="demo")

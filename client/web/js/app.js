@@ -249,6 +249,13 @@ function updateHud(now) {
   $('hud-oldest').textContent = oldest.length ? fmt(oldest[Math.floor(oldest.length / 2)], 0) : '–';
   if (s.oldestAges.length > 1000) s.oldestAges.splice(0, s.oldestAges.length - 1000);
   $('hud-seq').textContent = String(client.cameraSeq);
+  // The server's estimate of this link (stats.link, PROTOCOL.md) and what the stream sends.
+  const link = client.serverStats?.link ?? {};
+  $('hud-link-rate').textContent = fmt(link.rate_mbit_per_s ?? NaN, 1);
+  $('hud-link-rtt').textContent = fmt(link.min_rtt_ms ?? NaN, 0);
+  $('hud-link-flight').textContent = link.in_flight_bytes === undefined ? '–'
+    : `${fmt(link.in_flight_bytes / 1e3, 0)} / ${fmt(link.window_bytes / 1e3, 0)}`;
+  $('hud-encoding').textContent = s.encoding ?? '–';
   if (s.latencies.length > 1000) s.latencies.splice(0, s.latencies.length - 1000);
   Object.assign(state, { fps: frames / dt, latencies: [...s.latencies] });
   hudStats = { deltas: s.deltas, bytes: s.bytes, pixels: s.pixels };

@@ -67,6 +67,7 @@ export class StreamClient {
       this.stats.bytes += bytes;
       this.stats.pixels += rgb.length / 3;
       this.noteLatency(delta);
+      this.stats.encoding = delta.encoding;
       this.ondelta(delta, rgb);
       this.drawnUnacked.push(delta.sequence);
     }).catch((e) => this.onerror(e));
@@ -88,6 +89,8 @@ export class StreamClient {
       this.onstillprogress(m);
     } else if (m.type === 'error') {
       this.onservererror(m);
+    } else if (m.type === 'stats') {
+      this.serverStats = m; // the server's estimate of this link, for the HUD
     }
   }
 
