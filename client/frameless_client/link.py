@@ -58,84 +58,23 @@ class LinkSpec:
                 "buffer_bytes_up": self.buffer_bytes(self.up_mbit)}
 
 
-class Direction:
-    """One direction of the link: reader -> bottleneck queue -> wire (delay) -> writer."""
+class Sink:
+    """One connection's end of a direction: what the bottleneck let through, on the wire for the
+    one-way delay, then written to that connection's far side."""
 
-    def __init__(self, mbit: float, delay_s: float, buffer_bytes: int):
-        self.bytes_per_s = mbit * 1e6 / 8
-        self.delay_s = delay_s
-        self.buffer_bytes = buffer_bytes
-        # What the wire may hold past the bottleneck: its rate times its delay, and 5 ms more
-        # (the event loop's own lateness, which would otherwise cost the link its rate).
-        self.wire_bytes_max = int(self.bytes_per_s * (delay_s + 0.005)) + 4 * MTU
-        self.queue = collections.deque()
-        self.queued = 0
-        self.wire = collections.deque()  # (arrival time, packet)
+    def __init__(self, direction: "Direction"):
+        self.direction = direction
+        self.wire = collections.deque()  # (arrival time, packet); (None, b"") ends it
         self.on_wire = 0
         self.changed = asyncio.Event()
-        self.eof = False
-        self.delivered = 0
-
-    def _notify(self):
-        self.changed.set()
-
-    async def _wait(self):
-        self.changed.clear()
-        await self.changed.wait()
-
-    async def read_from(self, reader: asyncio.StreamReader):
-        while True:
-            while self.queued >= self.buffer_bytes:  # full: stop reading, TCP backs the sender off
-                await self._wait()
-            data = await reader.read(min(65536, self.buffer_bytes - self.queued))
-            if not data:
-                self.eof = True
-                self._notify()
-                return
-            for i in range(0, len(data), MTU):
-                packet = data[i:i + MTU]
-                self.queue.append(packet)
-                self.queued += len(packet)
-            self._notify()
-
-    async def serialize(self):
-        """The bottleneck: a packet leaves at the link's rate, on an absolute schedule (asyncio's
-        sleeps are coarse; a late wake-up sends what was due together)."""
-        loop = asyncio.get_running_loop()
-        next_free = loop.time()
-        while True:
-            while not self.queue or self.on_wire >= self.wire_bytes_max:
-                if self.eof and not self.queue:
-                    self.wire.append((None, b""))
-                    self._notify()
-                    return
-                await self._wait()
-                next_free = max(next_free, loop.time())
-            # Every packet due by now goes at once (one wake-up of the writer for them all).
-            now = loop.time()
-            start = max(next_free, now - 0.002)
-            moved = 0
-            while self.queue and self.on_wire < self.wire_bytes_max:
-                depart = start + len(self.queue[0]) / self.bytes_per_s
-                if depart > now + 0.001 and moved:
-                    break
-                if depart > now + 0.001:
-                    await asyncio.sleep(depart - now)
-                    now = loop.time()
-                packet = self.queue.popleft()
-                self.queued -= len(packet)
-                self.wire.append((depart + self.delay_s, packet))
-                self.on_wire += len(packet)
-                start = next_free = depart
-                moved += 1
-            self._notify()
 
     async def write_to(self, writer: asyncio.StreamWriter):
         loop = asyncio.get_running_loop()
         try:
             while True:
                 while not self.wire:
-                    await self._wait()
+                    self.changed.clear()
+                    await self.changed.wait()
                 arrival, packet = self.wire[0]
                 if arrival is None:
                     break
@@ -150,8 +89,8 @@ class Direction:
                 writer.write(data)
                 await writer.drain()  # the far side does not read: the wire stops delivering
                 self.on_wire -= len(data)
-                self.delivered += len(data)
-                self._notify()
+                self.direction.delivered += len(data)
+                self.direction._notify()
         finally:
             try:
                 writer.close()
@@ -159,19 +98,116 @@ class Direction:
                 pass
 
 
-class Link:
-    """The proxy: listens on 127.0.0.1, forwards each connection to target (loopback only)."""
+class Direction:
+    """One direction of the link: readers -> one bottleneck queue -> each connection's wire
+    (delay) -> its writer. Several connections may share a Direction: their packets then queue
+    at one bottleneck, first come first served, as flows through one home link do."""
 
-    def __init__(self, spec: LinkSpec, target_host: str, target_port: int):
+    def __init__(self, mbit: float, delay_s: float, buffer_bytes: int, shared: bool = False):
+        self.bytes_per_s = mbit * 1e6 / 8
+        # Shared, each reader takes one packet of the room at a time and queues behind the
+        # others, so packets of several connections arrive interleaved, as at a real bottleneck;
+        # alone, it takes all the room at once (fewer wake-ups at high rates).
+        self.read_max = MTU if shared else 65536
+        self.delay_s = delay_s
+        self.buffer_bytes = buffer_bytes
+        # What a wire may hold past the bottleneck: its rate times its delay, and 5 ms more
+        # (the event loop's own lateness, which would otherwise cost the link its rate).
+        self.wire_bytes_max = int(self.bytes_per_s * (delay_s + 0.005)) + 4 * MTU
+        self.queue = collections.deque()  # (packet, sink); an empty packet: that reader's end
+        self.queued = 0
+        self.changed = asyncio.Event()
+        self.delivered = 0
+        self.closed = False  # no more connections: serialize() returns once the queue is empty
+
+    def _notify(self):
+        self.changed.set()
+
+    async def _wait(self):
+        self.changed.clear()
+        await self.changed.wait()
+
+    async def read_from(self, reader: asyncio.StreamReader, sink: Sink):
+        while True:
+            while self.queued >= self.buffer_bytes:  # full: stop reading, TCP backs the sender off
+                await self._wait()
+            data = await reader.read(min(self.read_max, self.buffer_bytes - self.queued))
+            if not data:
+                self.queue.append((b"", sink))
+                self._notify()
+                return
+            for i in range(0, len(data), MTU):
+                packet = data[i:i + MTU]
+                self.queue.append((packet, sink))
+                self.queued += len(packet)
+            self._notify()
+            if self.read_max == MTU:
+                await asyncio.sleep(0)  # the next reader's turn
+
+    async def serialize(self):
+        """The bottleneck: a packet leaves at the link's rate, on an absolute schedule (asyncio's
+        sleeps are coarse; a late wake-up sends what was due together)."""
+        loop = asyncio.get_running_loop()
+        next_free = loop.time()
+        while True:
+            while not self.queue or self.queue[0][1].on_wire >= self.wire_bytes_max:
+                if self.closed and not self.queue:
+                    return
+                await self._wait()
+                next_free = max(next_free, loop.time())
+            # Every packet due by now goes at once (one wake-up of the writers for them all).
+            now = loop.time()
+            start = max(next_free, now - 0.002)
+            moved = 0
+            while self.queue and self.queue[0][1].on_wire < self.wire_bytes_max:
+                packet, sink = self.queue[0]
+                if not packet:  # a reader's end: after what it sent, its writer closes
+                    self.queue.popleft()
+                    sink.wire.append((None, b""))
+                    sink.changed.set()
+                    continue
+                depart = start + len(packet) / self.bytes_per_s
+                if depart > now + 0.001 and moved:
+                    break
+                if depart > now + 0.001:
+                    await asyncio.sleep(depart - now)
+                    now = loop.time()
+                self.queue.popleft()
+                self.queued -= len(packet)
+                sink.wire.append((depart + self.delay_s, packet))
+                sink.on_wire += len(packet)
+                sink.changed.set()
+                start = next_free = depart
+                moved += 1
+            self._notify()
+
+
+class Link:
+    """The proxy: listens on 127.0.0.1, forwards each connection to target (loopback only). Each
+    connection has a link of its own, or with shared=True all share one: one bottleneck each
+    way, as the devices of one home share its line."""
+
+    def __init__(self, spec: LinkSpec, target_host: str, target_port: int, shared: bool = False):
         if not ipaddress.ip_address(target_host if target_host != "localhost" else "127.0.0.1").is_loopback:
             raise ValueError(f"the link emulator forwards to loopback only, not {target_host}")
-        self.spec, self.target = spec, (target_host, target_port)
+        self.spec, self.target, self.shared = spec, (target_host, target_port), shared
         self.server = None
         self.port = None
         self.connections = 0
         self.tasks = set()
+        self.directions = None  # (up, down) when shared
+
+    def _directions(self):
+        half = self.spec.rtt_ms / 2000
+        return (Direction(self.spec.up_mbit, half, self.spec.buffer_bytes(self.spec.up_mbit), self.shared),
+                Direction(self.spec.down_mbit, half, self.spec.buffer_bytes(self.spec.down_mbit), self.shared))
 
     async def start(self):
+        if self.shared:
+            self.directions = self._directions()
+            for d in self.directions:
+                t = asyncio.ensure_future(d.serialize())
+                self.tasks.add(t)
         self.server = await asyncio.start_server(self._connection, "127.0.0.1", 0)
         self.port = self.server.sockets[0].getsockname()[1]
         return self
@@ -190,17 +226,19 @@ class Link:
         except OSError:
             client_writer.close()
             return
-        half = self.spec.rtt_ms / 2000
-        up = Direction(self.spec.up_mbit, half, self.spec.buffer_bytes(self.spec.up_mbit))
-        down = Direction(self.spec.down_mbit, half, self.spec.buffer_bytes(self.spec.down_mbit))
-        parts = [up.read_from(client_reader), up.serialize(), up.write_to(server_writer),
-                 down.read_from(server_reader), down.serialize(), down.write_to(client_writer)]
+        own = self.directions is None
+        up, down = self._directions() if own else self.directions
+        up_sink, down_sink = Sink(up), Sink(down)
+        parts = [up.read_from(client_reader, up_sink), up_sink.write_to(server_writer),
+                 down.read_from(server_reader, down_sink), down_sink.write_to(client_writer)]
+        if own:
+            parts += [up.serialize(), down.serialize()]
         tasks = [asyncio.ensure_future(p) for p in parts]
         self.tasks.update(tasks)
         try:
-            await asyncio.wait(tasks, return_when=asyncio.FIRST_EXCEPTION)
+            await asyncio.wait(tasks[:4], return_when=asyncio.FIRST_EXCEPTION)  # not the serializers: they never end
             # Either side closing ends the connection once what is on the wire has arrived.
-            await asyncio.wait([tasks[2], tasks[5]], timeout=self.spec.rtt_ms / 1000 + 5,
+            await asyncio.wait([tasks[1], tasks[3]], timeout=self.spec.rtt_ms / 1000 + 5,
                                return_when=asyncio.FIRST_COMPLETED)
         finally:
             for t in tasks:

@@ -194,8 +194,8 @@ def print_table(result):
     n = c["clients"]
     print(f"frameless-load: {n} client{'s' if n != 1 else ''}, {c['session_mode']} sessions, {c['motion']}, "
           f"{c['encoding']}, {c['measured_s']:.1f} s measured after {c['warmup_s']:g} s of warm-up, against {c['url']}"
-          + (f" through a {result['link']['down_mbit']:g}/{result['link']['up_mbit']:g} Mbit/s, "
-             f"{result['link']['rtt_ms']:g} ms link" if result.get("link") else ""))
+          + (f" through {'one shared' if result['link'].get('shared') else 'a'} {result['link']['down_mbit']:g}/"
+             f"{result['link']['up_mbit']:g} Mbit/s, {result['link']['rtt_ms']:g} ms link" if result.get("link") else ""))
     print(" ".join(f"{h:>{w}}" for h, w, _ in COLUMNS) + "  status")
     for r in rows(result):
         print(" ".join(f"{v(r):>{w}}" for _, w, v in COLUMNS) + f"  {status(r, result)}")
@@ -300,7 +300,7 @@ async def run(args):
     if args.link:
         # The clients go through the emulated link; /metrics is read directly.
         parsed = urllib.parse.urlsplit(args.url)
-        link = await Link(args.link, parsed.hostname, parsed.port or 80).start()
+        link = await Link(args.link, parsed.hostname, parsed.port or 80, shared=args.shared_link).start()
         args.client_url = urllib.parse.urlunsplit(parsed._replace(netloc=f"127.0.0.1:{link.port}"))
     else:
         args.client_url = args.url
@@ -349,6 +349,8 @@ def main(argv=None) -> int:
     parser.add_argument("--csv", metavar="OUT", help="write the table as CSV")
     parser.add_argument("--plot", metavar="OUT.png", help="plot update rate and latency over time")
     parser.add_argument("--allow-remote", action="store_true", help="allow a server that is not on loopback")
+    parser.add_argument("--shared-link", action="store_true",
+                        help="all clients through one emulated link (one home's line), not one link each")
     parser.add_argument("--geometry", action="store_true",
                         help="ask for geometry (and no server reprojection), as the warping viewers do")
     parser.add_argument("--size", metavar="WxH", help="the View's size, e.g. 1280x720 (default: the server's)")
@@ -382,12 +384,14 @@ def main(argv=None) -> int:
         parser.error("--rate must be in [0.1, 1000]")
     if not args.allow_remote and not is_loopback(args.url):
         parser.error(f"{args.url} is not a loopback address; pass --allow-remote to load a remote server")
+    if args.shared_link and not args.link:
+        parser.error("--shared-link needs --link")
     if args.link and not is_loopback(args.url):
         parser.error("--link emulates a link in front of a server on loopback only")
     results, seconds, server = asyncio.run(run(args))
     result = report(results, args, seconds)
     result["server"] = server
-    result["link"] = args.link.as_json() if args.link else None
+    result["link"] = {**args.link.as_json(), "shared": args.shared_link} if args.link else None
     print_table(result)
     if args.json:
         with open(args.json, "w") as f:

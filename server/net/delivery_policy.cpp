@@ -14,16 +14,40 @@ size_t DeliveryPolicy::window_bytes(double now_s) {
 }
 
 size_t DeliveryPolicy::delta_budget_bytes(double now_s) {
+  // While the round trip is measured afresh, deltas are small: a sample is then the round trip
+  // and not a big delta's serialization.
+  if (probe_rtt_until_ && now_s < *probe_rtt_until_) return kMinDeltaBytes;
   const std::optional<double> rate = link_.rate_bytes_per_s(now_s);
   if (!rate) return kInitialWindowBytes / 2;
   return size_t(std::clamp(*rate * kDeltaInterval, double(kMinDeltaBytes), 1e12));
 }
 
+bool DeliveryPolicy::probing_rtt(double now_s) {
+  if (probe_rtt_until_) {
+    if (now_s < *probe_rtt_until_) return true;
+    // What the drain measured is the least round trip now, even if more than before: the old
+    // one may have been another flow's empty queue, long gone.
+    link_.restart_rtt_from(probe_rtt_started_);
+    probe_rtt_until_.reset();
+    return false;
+  }
+  const std::optional<double> age = link_.min_rtt_age_s(now_s);
+  if (age && *age > kProbeRttIntervalS) {
+    probe_rtt_started_ = now_s;
+    probe_rtt_until_ = now_s + std::max(kProbeRttS, link_.min_rtt_s(now_s).value_or(0.0));
+    return true;
+  }
+  return false;
+}
+
 bool DeliveryPolicy::may_send(double now_s) {
   const size_t deltas = link_.in_flight_deltas();
   if (deltas >= max_in_flight_) return false;
+  if (probing_rtt(now_s)) return deltas == 0;  // one small delta at a time: the queue drains
   if (deltas < kAlwaysInFlight) return true;
-  return link_.in_flight_bytes() + delta_budget_bytes(now_s) <= window_bytes(now_s);
+  // Under the window before it goes (it may end up to a delta past it): a delta's own
+  // serialization is part of its round trip, so the pipe holds a BDP and the delta being sent.
+  return link_.in_flight_bytes() < window_bytes(now_s);
 }
 
 nlohmann::json DeliveryPolicy::report(double now_s) {
@@ -36,7 +60,8 @@ nlohmann::json DeliveryPolicy::report(double now_s) {
           {"in_flight_bytes", link_.in_flight_bytes()},
           {"window_bytes", window_bytes(now_s)},
           {"delta_budget_bytes", delta_budget_bytes(now_s)},
-          {"probing", !link_.pipe_full()}};
+          {"probing", !link_.pipe_full()},
+          {"probing_rtt", probe_rtt_until_.has_value()}};
 }
 
 }  // namespace frameless::net

@@ -30,15 +30,22 @@ class DeliveryPolicy {
   // A delta carries about this much of the link's time: at 20 Mbit/s, 83 kB; on loopback, all.
   static constexpr double kDeltaInterval = 1.0 / 30.0;
   // The smallest delta budget and the window before the first ack measured anything.
-  static constexpr size_t kMinDeltaBytes = 8 * 1024;
+  static constexpr size_t kMinDeltaBytes = 2 * 1024;
   static constexpr size_t kInitialWindowBytes = 64 * 1024;
   // BBR's gains on the bandwidth-delay product: 2/ln 2 while the rate still grows (it doubles
   // each round trip), 1.25 once it stopped (it probes for a quarter more each round).
   static constexpr double kStartupGain = 2.885;
   static constexpr double kSteadyGain = 1.25;
   // Deltas in flight at once are also capped by count (the hello's max_unacked), and two may
-  // always be in flight, so a link with a long reply path still pipelines.
+  // always be in flight (but while ProbeRTT drains), so a link with a long reply path pipelines.
   static constexpr uint32_t kAlwaysInFlight = 2;
+  // BBR's ProbeRTT: when the least round trip is this old, keep one small delta in flight for
+  // kProbeRttS (or a round trip, if longer), so the queue drains and the round trip is measured
+  // afresh. Without it, clients sharing a line each take the others' queue for their propagation
+  // delay, keep a window that big, and the queue only grows. Clients sharing a bottleneck drain
+  // together: one's drain gives the others a new least round trip, so their next ones align.
+  static constexpr double kProbeRttIntervalS = 5.0;
+  static constexpr double kProbeRttS = 0.2;
 
   explicit DeliveryPolicy(uint32_t max_in_flight) : max_in_flight_(max_in_flight) {}
 
@@ -58,8 +65,13 @@ class DeliveryPolicy {
   LinkEstimator& link() { return link_; }
 
  private:
+  // Whether the window is held at one delta to measure the round trip afresh (and until when).
+  bool probing_rtt(double now_s);
+
   uint32_t max_in_flight_;
   LinkEstimator link_;
+  std::optional<double> probe_rtt_until_;
+  double probe_rtt_started_ = 0.0;
 };
 
 }  // namespace frameless::net

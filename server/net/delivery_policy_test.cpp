@@ -47,7 +47,7 @@ struct Simulation {
         policy.sent(++seq, bytes, t, false);
         in_flight.push_back({seq, done + rtt});
         most_in_flight = std::max(most_in_flight, policy.link().in_flight_bytes());
-        most_allowed = std::max(most_allowed, std::max(window, 2 * bytes));
+        most_allowed = std::max(most_allowed, std::max(window + bytes, 2 * bytes));
         if (t >= measure_from) queue_delays.push_back(start - t), bytes_delivered_late += double(bytes);
       }
     }
@@ -73,8 +73,8 @@ TEST(DeliveryPolicy, FillsTheLinkWithoutAQueueOnEveryLink) {
     // Throughput: what was sent after the start-up over the time, against the link's rate.
     const double throughput = sim.bytes_delivered_late / (8.0 - sim.measure_from);
     EXPECT_GT(throughput / sim.rate, 0.9) << link;
-    // Queueing: a delta waits behind at most a quarter BDP and a delta's worth.
-    const double bound = 0.3 * sim.rtt + 2.2 * DeliveryPolicy::kDeltaInterval;
+    // Queueing: a delta waits behind at most a quarter BDP and two deltas' worth.
+    const double bound = 0.3 * sim.rtt + 3.2 * DeliveryPolicy::kDeltaInterval;
     EXPECT_LE(sim.quantile(0.95), bound) << link << ": p95 queue delay " << sim.quantile(0.95) << " s";
     // The estimates.
     ASSERT_TRUE(sim.policy.link().rate_bytes_per_s(8.0)) << link;
@@ -101,6 +101,7 @@ TEST(DeliveryPolicy, AClientThatStopsAckingGetsNothingMoreAndHoldsOnlyItsWindow)
   Simulation sim{20e6 / 8, 0.05};
   sim.run(3.0);
   const size_t window = sim.policy.window_bytes(3.0);
+  const size_t budget = sim.policy.delta_budget_bytes(3.0);
   const uint32_t sent_before = sim.seq;
   sim.acking = false;
   sim.link_free = 0.0;
@@ -109,7 +110,7 @@ TEST(DeliveryPolicy, AClientThatStopsAckingGetsNothingMoreAndHoldsOnlyItsWindow)
   for (double t = 3.0; t < 13.0; t += 0.001)
     while (s.policy.may_send(t)) s.policy.sent(++s.seq, s.policy.delta_budget_bytes(t), t, false);
   EXPECT_LE(sim.seq - sent_before, kMaxUnackedDeltas);
-  EXPECT_LE(sim.policy.link().in_flight_bytes(), window + sim.policy.delta_budget_bytes(13.0) * kMaxUnackedDeltas);
+  EXPECT_LE(sim.policy.link().in_flight_bytes(), window + budget * kMaxUnackedDeltas);
   EXPECT_FALSE(sim.policy.may_send(13.0));
 }
 

@@ -35,6 +35,16 @@ class WindowedExtreme {
     if (samples_.empty()) return std::nullopt;
     return samples_.front().value;
   }
+  // Forgets the samples before t (the newest stays): a fresh measurement replaces them.
+  void forget_before(double t) {
+    while (samples_.size() > 1 && samples_.front().time_s < t) samples_.pop_front();
+  }
+  // When the extreme get() gives was sampled.
+  std::optional<double> time_of_extreme(double now_s) {
+    expire(now_s);
+    if (samples_.empty()) return std::nullopt;
+    return samples_.front().time_s;
+  }
   static constexpr size_t kMaxSamples = 1024;
 
  private:
@@ -63,6 +73,14 @@ class LinkEstimator {
   void acked(uint32_t seq, double now_s);
   std::optional<double> rate_bytes_per_s(double now_s) { return rate_.get(now_s); }
   std::optional<double> min_rtt_s(double now_s) { return rtt_.get(now_s); }
+  // The least round trip is measured afresh from t on (after a drain: BBR's ProbeRTT).
+  void restart_rtt_from(double t) { rtt_.forget_before(t); }
+  // How long ago the least round trip was measured (none: never).
+  std::optional<double> min_rtt_age_s(double now_s) {
+    std::optional<double> at = rtt_.time_of_extreme(now_s);
+    if (!at) return std::nullopt;
+    return now_s - *at;
+  }
   // rate x min RTT; nothing before the first ack.
   std::optional<double> bdp_bytes(double now_s);
   size_t in_flight_bytes() const { return in_flight_bytes_; }

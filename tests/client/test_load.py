@@ -110,3 +110,25 @@ def test_04_a_failed_client_fails_the_run_and_the_table_says_so(tmp_path):
     assert "failed (1 of 1 clients)" in total, total
     rows = (tmp_path / "load.csv").read_text().splitlines()
     assert rows[0].startswith("client,deltas/s,Mpx/s,MB/s,Mbit/s") and rows[-1].startswith("total,"), rows
+
+
+def test_05_four_clients_on_one_slow_link_each_get_a_fair_share(tmp_path):
+    """Issue 35's sharing: four viewers behind one 4 Mbit/s line (the emulator's shared link),
+    each its own session; the link, not the renderer, is the limit. Each client's bytes within
+    20% of the mean: one client's flow control does not take another's share."""
+    s = LiveServer(width=320, height=240)
+    try:
+        out = tmp_path / "load.json"
+        r = subprocess.run([str(LOAD), s.ws, "--clients", "4", "--duration", "6", "--warmup", "2", "--json", str(out),
+                            "--link", "4/1/40", "--shared-link"], capture_output=True, text=True, timeout=120)
+        assert r.returncode == 0, r.stdout + r.stderr
+        result = json.loads(out.read_text())
+    finally:
+        s.stop()
+    assert result["link"]["shared"] and result["total"]["connection_failures"] == 0, result["total"]
+    rates = [c["bytes_per_s"] for c in result["clients"]]
+    mean = sum(rates) / len(rates)
+    assert all(abs(x / mean - 1) <= 0.2 for x in rates), f"bytes/s per client {rates}, mean {mean:.0f}"
+    # Together they fill the line and no more (4 Mbit/s is 500,000 bytes/s).
+    assert sum(rates) <= 500_000 * 1.05, rates
+    assert all(c["link"] and c["link"]["rate_mbit_per_s"] for c in result["clients"]), "each client's link was measured"
