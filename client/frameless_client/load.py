@@ -35,6 +35,8 @@ async def run_client(index, args, start, results):
             settings = {}
             if args.geometry:  # as the viewers do: they warp, so the server need not reproject
                 settings.update(geometry=True, reproject=False)
+            if args.lossy_while_moving:
+                settings.update(lossy_while_moving=True)
             if args.size:
                 settings.update(width=args.size[0], height=args.size[1])
             if settings:
@@ -141,7 +143,8 @@ def report(results, args, seconds):
         total["settle_s"] = None if None in settles or not settles else max(settles)
     config = {"url": args.url, "clients": args.clients, "duration_s": args.duration, "warmup_s": args.warmup,
               "session_mode": args.session_mode, "motion": args.motion, "encoding": args.encoding,
-              "geometry": args.geometry, "size": list(args.size) if args.size else None,
+              "geometry": args.geometry, "lossy_while_moving": args.lossy_while_moving,
+              "size": list(args.size) if args.size else None,
               "settle_window_s": args.settle, "measured_s": seconds}
     return {"config": config, "total": total, "clients": clients}
 
@@ -353,6 +356,8 @@ def main(argv=None) -> int:
                         help="all clients through one emulated link (one home's line), not one link each")
     parser.add_argument("--geometry", action="store_true",
                         help="ask for geometry (and no server reprojection), as the warping viewers do")
+    parser.add_argument("--lossy-while-moving", action="store_true",
+                        help="take JPEG while the camera moves on a slow link, exact tiles at rest (as the viewers do)")
     parser.add_argument("--size", metavar="WxH", help="the View's size, e.g. 1280x720 (default: the server's)")
     parser.add_argument("--orbit-speed", type=float, default=0.4, help="radians a second (orbit)")
     parser.add_argument("--settle", type=float, default=0.0, metavar="S",

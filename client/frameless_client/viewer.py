@@ -97,7 +97,8 @@ class Network(threading.Thread):
                     if self.geometry:
                         # Warping here makes the server's own reprojection redundant: in a View of
                         # its own this client turns it off (a shared session's is left to all).
-                        await stream.send_settings(geometry=True, **({} if self.session else {"reproject": False}))
+                        await stream.send_settings(geometry=True, lossy_while_moving=True,
+                                                   **({} if self.session else {"reproject": False}))
                     await asyncio.gather(stream.receive(lock=self.lock), self.send_loop(stream))
             except asyncio.CancelledError:
                 return

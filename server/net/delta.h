@@ -44,11 +44,15 @@ struct DeltaGeometry {
   static constexpr size_t kMaxCameras = 255;
 };
 
-// What one client is sent: its encoding, its JPEG quality, and whether it wants geometry.
+// What one client is sent: its encoding, its JPEG quality, and whether it wants geometry; and
+// whether it takes JPEG while the camera moves on a link too slow for its encoding (then each
+// tile again in its own once the camera holds still). The last is the client's policy, not
+// part of what a delta is built from.
 struct DeltaFormat {
   Encoding encoding = Encoding::raw;
   int jpeg_quality = 80;
   bool geometry = false;
+  bool lossy_while_moving = false;
   bool operator==(const DeltaFormat&) const = default;
 };
 

@@ -28,6 +28,8 @@ void DeltaStream::reset(const engine::View& view) {
       chunk_pixels_[c] += uint64_t(grid_.tile_width(int(t))) * uint64_t(grid_.tile_height(int(t)));
   chunk_sent_at_.assign(chunk_tiles_.size(), last_sent_);
   sent_signature_.assign(size_t(grid_.count()), Signature{});
+  lossy_.assign(chunk_tiles_.size(), 0);
+  lossy_chunks_ = 0;
   partial_ = false;
   // Deltas of the old View still in flight do not count against the new one.
   last_acked_ = last_sent_;
@@ -77,32 +79,41 @@ void set_client_fields(std::vector<uint8_t>& bytes, uint32_t sequence, std::pair
 std::optional<std::vector<uint8_t>> DeltaStream::next(const engine::View& view, const ChunkSnapshot& snapshot,
                                                       const DeltaFormat& format, double server_time_ms,
                                                       DeltaStats* stats, TileCache* cache, SharedDeltas* shared,
-                                                      size_t budget_bytes) {
+                                                      size_t budget_bytes, const DeltaFormat* over_budget) {
   if (!can_send() || sent_versions_.empty() || snapshot.versions.size() != sent_versions_.size())
     return std::nullopt;
   if (!partial_ && snapshot.id == baseline_) return std::nullopt;
+  // What changed since this client got it, and what it has only lossy (to be sent exact).
   changed_.clear();
   for (uint32_t c = 0; c < sent_versions_.size(); ++c)
-    if (snapshot.versions[c] != sent_versions_[c]) changed_.push_back(c);
+    if (snapshot.versions[c] != sent_versions_[c] || (lossy_[c] && !over_budget)) changed_.push_back(c);
   const size_t all_changed = changed_.size();
-  if (view.mode() == engine::Mode::frameless && budget_bytes != std::numeric_limits<size_t>::max())
-    choose_within(view, budget_bytes, format);
+  const bool budgeted = view.mode() == engine::Mode::frameless && budget_bytes != std::numeric_limits<size_t>::max();
+  // Over budget in the client's own encoding while the camera moves: JPEG (over_budget), so
+  // more of the moving picture goes per delta; the exact tiles follow once it holds still.
+  const bool lossy = budgeted && over_budget && estimated_bytes(format) > double(budget_bytes);
+  const DeltaFormat& chosen = lossy ? *over_budget : format;
+  if (budgeted) choose_within(view, budget_bytes, chosen);
   const bool whole = changed_.size() == all_changed;
   // A delta of the whole change from a snapshot is the same for every client sent that snapshot
-  // before: built once. One of a budget's choice is this client's own.
-  const bool shareable = shared && whole && !partial_;
-  const SharedDeltas::Key key{baseline_, snapshot.id, format};
+  // before: built once. One of a budget's choice, or lossy, is this client's own.
+  const bool shareable = shared && whole && !partial_ && !lossy;
+  const SharedDeltas::Key key{baseline_, snapshot.id, chosen};
   const SharedDeltas::Entry* entry = shareable ? shared->find(key) : nullptr;
   if (entry) {
     ++shared->reused;
   } else {
-    SharedDeltas::Entry built = build(view, snapshot, format, cache, changed_);
+    SharedDeltas::Entry built = build(view, snapshot, chosen, cache, changed_);
     entry = shareable ? &shared->put(key, std::move(built)) : &(scratch_ = std::move(built));
   }
   // Whether built now or by another client, this client has now been sent these chunks.
-  for (uint32_t c : changed_) sent_versions_[c] = snapshot.versions[c];
-  partial_ = !whole;
-  if (whole) baseline_ = snapshot.id;
+  for (uint32_t c : changed_) {
+    sent_versions_[c] = snapshot.versions[c];
+    lossy_chunks_ += size_t(lossy) - size_t(lossy_[c]);
+    lossy_[c] = uint8_t(lossy);
+  }
+  partial_ = !whole || lossy_chunks_ > 0;
+  if (!partial_) baseline_ = snapshot.id;
   if (entry->bytes.empty()) return std::nullopt;
 
   ++last_sent_;
@@ -111,7 +122,7 @@ std::optional<std::vector<uint8_t>> DeltaStream::next(const engine::View& view, 
     for (uint32_t t : chunk_tiles_[c]) sent_signature_[t] = signature_of(view, t);
   }
   if (entry->stats.pixels > 0) {
-    double& bpp = bytes_per_pixel(format);
+    double& bpp = bytes_per_pixel(chosen);
     const double measured = double(entry->bytes.size()) / double(entry->stats.pixels);
     bpp = bpp > 0.0 ? 0.7 * bpp + 0.3 * measured : measured;
   }
@@ -123,6 +134,7 @@ std::optional<std::vector<uint8_t>> DeltaStream::next(const engine::View& view, 
   if (stats) {
     *stats = entry->stats;
     stats->chunks_left = all_changed - changed_.size();
+    stats->encoding = chosen.encoding;
   }
   return bytes;
 }
@@ -147,14 +159,22 @@ DeltaStream::Signature DeltaStream::signature_of(const engine::View& view, uint3
   return s;
 }
 
-void DeltaStream::choose_within(const engine::View& view, size_t budget_bytes, const DeltaFormat& format) {
+double DeltaStream::estimated_bytes_per_pixel(const DeltaFormat& format) {
   // Before this client's first delta of a format, guess from what the encodings usually make.
   static constexpr double kFirstGuess[kEncodingCount] = {3.0, 1.5, 0.4};
-  double bpp = bytes_per_pixel(format);
-  if (bpp <= 0.0) bpp = kFirstGuess[size_t(format.encoding)] + (format.geometry ? 0.5 : 0.0);
-  double total = 0.0;
-  for (uint32_t c : changed_) total += double(chunk_pixels_[c]) * bpp;
-  if (total <= double(budget_bytes)) return;
+  const double bpp = bytes_per_pixel(format);
+  return bpp > 0.0 ? bpp : kFirstGuess[size_t(format.encoding)] + (format.geometry ? 0.1 : 0.0);
+}
+
+double DeltaStream::estimated_bytes(const DeltaFormat& format) {
+  double pixels = 0.0;
+  for (uint32_t c : changed_) pixels += double(chunk_pixels_[c]);
+  return pixels * estimated_bytes_per_pixel(format);
+}
+
+void DeltaStream::choose_within(const engine::View& view, size_t budget_bytes, const DeltaFormat& format) {
+  const double bpp = estimated_bytes_per_pixel(format);
+  if (estimated_bytes(format) <= double(budget_bytes)) return;
   // What a chunk's claim is: how far its tiles are now from what this client has of them, plus
   // the deltas it waited (one waited delta weighs as much as 1 in every sample's channel).
   static constexpr double kWaitWeight = 48.0;

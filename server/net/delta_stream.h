@@ -58,6 +58,7 @@ struct DeltaStats {
   uint64_t pixels = 0;
   uint64_t coalesced_updates = 0;  // chunk updates merged into this delta beyond one per chunk
   uint64_t chunks_left = 0;        // changed chunks the budget left for the next deltas
+  Encoding encoding = Encoding::raw;  // what this delta was encoded with
 };
 
 // The chunk versions (and cameras) of a View at one moment. A session takes one at most every
@@ -111,8 +112,12 @@ class DeltaStream {
   // The next delta carries every tile again (the client's format changed).
   void resend_all() {
     std::fill(sent_versions_.begin(), sent_versions_.end(), 0);
+    std::fill(lossy_.begin(), lossy_.end(), 0);
+    lossy_chunks_ = 0;
     baseline_ = 0;
   }
+  // Chunks this client has only as a lossy stand-in (over_budget's JPEG), to send again exact.
+  size_t lossy_chunks() const { return lossy_chunks_; }
 
   // A camera this client sent, with the session-wide sequence the View knows it by.
   void camera_sent(uint32_t session_sequence, uint32_t client_sequence, double client_time);
@@ -130,7 +135,8 @@ class DeltaStream {
                                            const DeltaFormat& format, double server_time_ms,
                                            DeltaStats* stats = nullptr, TileCache* cache = nullptr,
                                            SharedDeltas* shared = nullptr,
-                                           size_t budget_bytes = std::numeric_limits<size_t>::max());
+                                           size_t budget_bytes = std::numeric_limits<size_t>::max(),
+                                           const DeltaFormat* over_budget = nullptr);
   // Takes a snapshot of its own and builds against it (a client with a View to itself, tests).
   std::optional<std::vector<uint8_t>> next(const engine::View& view, const DeltaFormat& format,
                                            double server_time_ms, DeltaStats* stats = nullptr,
@@ -148,8 +154,11 @@ class DeltaStream {
   // The 4x4-sample signature of a tile as the framebuffer holds it now.
   using Signature = std::array<uint8_t, 48>;
   Signature signature_of(const engine::View& view, uint32_t tile) const;
-  // Estimated encoded bytes a pixel, learned from this client's deltas.
+  // Estimated encoded bytes a pixel, learned from this client's deltas (or a first guess), and
+  // of the chunks in changed_.
   double& bytes_per_pixel(const DeltaFormat& format);
+  double estimated_bytes_per_pixel(const DeltaFormat& format);
+  double estimated_bytes(const DeltaFormat& format);
 
   // Each pixel's depth and camera for the tiles, from the View's point cache, and its colour
   // into rgb (the raw payload) where it has a sample: a warping client needs the two to match.
@@ -177,6 +186,8 @@ class DeltaStream {
   std::vector<Signature> sent_signature_;  // per tile, as last sent
   double bytes_per_pixel_[kEncodingCount][2] = {};  // by encoding, without/with geometry; 0: none yet
   bool partial_ = false;  // a budget left changes unsent: sent_versions_ is no snapshot's
+  std::vector<uint8_t> lossy_;  // per chunk: what this client has of it was sent lossy
+  size_t lossy_chunks_ = 0;
   std::vector<int64_t> tile_chunk_;    // the one chunk a tile is, or -1 when chunks are not tiles
   std::deque<SentCamera> cameras_;
   ChunkSnapshot own_snapshot_;

@@ -49,7 +49,7 @@ CameraMessage parse_camera(const JsonReader& r) {
 
 SettingsMessage parse_settings(const JsonReader& r) {
   r.expect_keys({"type", "alpha", "jitter", "shadows", "reproject", "encoding", "jpeg_quality", "geometry",
-                 "width", "height", "isovalues"});
+                 "lossy_while_moving", "width", "height", "isovalues"});
   SettingsMessage m;
   if (auto v = r.find("alpha")) m.alpha = float(v->number_in(0, 1, true, false));
   if (auto v = r.find("jitter")) m.jitter = v->boolean();
@@ -58,6 +58,7 @@ SettingsMessage parse_settings(const JsonReader& r) {
   if (auto v = r.find("encoding")) m.encoding = encoding_from_string(v->one_of(encoding_names()));
   if (auto v = r.find("jpeg_quality")) m.jpeg_quality = int(v->integer_in(1, 100));
   if (auto v = r.find("geometry")) m.geometry = v->boolean();
+  if (auto v = r.find("lossy_while_moving")) m.lossy_while_moving = v->boolean();
   if (r.has("width") != r.has("height")) r.fail("width and height go together");
   if (auto v = r.find("width")) m.width = int(v->integer_in(kMinSize, kMaxWidth));
   if (auto v = r.find("height")) m.height = int(v->integer_in(kMinSize, kMaxHeight));
@@ -145,6 +146,7 @@ nlohmann::json client_settings_json(const nlohmann::json& session_settings, cons
   m["encoding"] = to_string(format.encoding);
   m["jpeg_quality"] = format.jpeg_quality;
   m["geometry"] = format.geometry;
+  m["lossy_while_moving"] = format.lossy_while_moving;
   return m;
 }
 

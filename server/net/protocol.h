@@ -44,6 +44,7 @@ struct SettingsMessage {
   std::optional<Encoding> encoding;
   std::optional<int> jpeg_quality;
   std::optional<bool> geometry;  // this client only
+  std::optional<bool> lossy_while_moving;  // this client only
   std::optional<int> width, height;
   // One per volume of the session's scene (hello.scene.volumes); checked against the scene by
   // the session.

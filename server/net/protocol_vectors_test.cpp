@@ -208,7 +208,7 @@ TEST(ProtocolVectors, ClientMessagesParseOrAreRefusedNamingTheField) {
     }
     ++checked;
   }
-  EXPECT_EQ(checked, 18);
+  EXPECT_EQ(checked, 19);
 }
 
 TEST(ProtocolVectors, FirstMessagesThatFailTheirChecksCloseWithWhatFailed) {

@@ -24,6 +24,10 @@ constexpr size_t kMaxQueuedReplies = 256;
 // A close handshake the peer does not complete in this time ends with the socket shut, so a
 // stalled client cannot hold its connection, session and View after it was closed.
 constexpr auto kCloseDeadline = 2s;
+// The camera stands once no camera came for this long (a 60 Hz client sends every 17 ms); then
+// a client that took JPEG while it moved gets its own encoding again, every lossy tile exact.
+constexpr double kStillAfterS = 0.15;
+constexpr int kMovingJpegQuality = 70;
 constexpr auto kShutdownCloseDeadline = 500ms;
 
 template <class... Ts>
@@ -207,6 +211,7 @@ void Server::Impl::Connection::handle(const std::string& text) {
                    }
                    if (settings.encoding) format_.encoding = *settings.encoding;
                    if (settings.jpeg_quality) format_.jpeg_quality = *settings.jpeg_quality;
+                   if (settings.lossy_while_moving) format_.lossy_while_moving = *settings.lossy_while_moving;
                    if (settings.geometry && *settings.geometry != format_.geometry) {
                      format_.geometry = *settings.geometry;
                      // What was sent without geometry is sent again with it.
@@ -365,6 +370,9 @@ nlohmann::json Server::Impl::Connection::link_report() {
   int unsent = 0;
   if (::ioctl(beast::get_lowest_layer(ws_).socket().native_handle(), SIOCOUTQ, &unsent) == 0)
     report["kernel_unsent_bytes"] = unsent;
+  // What the stream chose last, and how many tiles this client holds only as JPEG stand-ins.
+  report["encoding"] = to_string(last_encoding_);
+  report["lossy_tiles"] = stream_.lossy_chunks();
   return report;
 }
 
@@ -421,11 +429,18 @@ void Server::Impl::Connection::write() {
   if (now - last_delta_time_ < kMinDeltaInterval) return;  // the poll timer comes back
   const double now_s = seconds_now();
   if (!stream_.can_send() || !delivery_.may_send(now_s)) return;  // an ack or the poll comes back
+  // The camera moves while its sequence changes; it stands once none came for kStillAfter.
+  const uint32_t camera_seq = session_->view()->camera().sequence;
+  if (camera_seq != seen_camera_seq_) seen_camera_seq_ = camera_seq, moving_until_s_ = now_s + kStillAfterS;
+  // A client that takes JPEG while moving gets it when its encoding would not fit the budget.
+  const DeltaFormat moving_format{Encoding::jpeg, kMovingJpegQuality, format_.geometry, true};
+  const bool lossy_allowed = format_.lossy_while_moving && format_.encoding != Encoding::jpeg && now_s < moving_until_s_;
   DeltaStats stats;
   auto delta = stream_.next(*session_->view(), session_->snapshot(), format_, unix_ms(), &stats,
                             &session_->tile_cache(), &session_->shared_deltas(),
-                            delivery_.delta_budget_bytes(now_s));
+                            delivery_.delta_budget_bytes(now_s), lossy_allowed ? &moving_format : nullptr);
   if (!delta) return;
+  last_encoding_ = stats.encoding;
   writing_ = true;
   last_delta_time_ = now;
   outgoing_delta_ = std::move(*delta);
@@ -434,7 +449,7 @@ void Server::Impl::Connection::write() {
   Metrics& m = server_.metrics;
   ++m.deltas_sent;
   m.delta_bytes_sent += outgoing_delta_.size();
-  m.bytes_by_encoding[size_t(format_.encoding)] += outgoing_delta_.size();
+  m.bytes_by_encoding[size_t(stats.encoding)] += outgoing_delta_.size();
   m.pixels_sent += stats.pixels;
   m.coalesced_chunk_updates += stats.coalesced_updates;
   ++deltas_sent_;

@@ -104,6 +104,9 @@ class Server::Impl::Connection : public std::enable_shared_from_this<Connection>
   bool hello_sent_ = false, polling_ = false;
   uint64_t deltas_sent_ = 0, bytes_sent_ = 0, last_pixels_ = 0;
   std::chrono::steady_clock::time_point last_delta_time_{};
+  uint32_t seen_camera_seq_ = 0;
+  double moving_until_s_ = 0.0;
+  Encoding last_encoding_ = Encoding::raw;  // of the newest delta, for the stats
 };
 
 }  // namespace frameless::net

@@ -124,5 +124,7 @@ def test_07_running_out_of_memory_is_one_line_not_a_crash(frameless_bin, tmp_pat
         r = subprocess.run([str(frameless_bin), "render", str(scene), "-o", str(tmp_path / "o.png"), "--width", "8",
                             "--height", "8", "--threads", "1"], capture_output=True, text=True, timeout=300,
                            preexec_fn=limit)
-        lines = r.stderr.strip().splitlines()
+        # Progress lines ("frameless info: ...") come when a phase takes over a second, as on a
+        # loaded machine; the error itself is one line.
+        lines = [l for l in r.stderr.strip().splitlines() if not l.startswith("frameless info:")]
         assert r.returncode in (1, 2) and len(lines) == 1 and "out of memory" in lines[0], (limit_mib, r)

@@ -4,6 +4,7 @@ another client keeps streaming, metrics and clean shutdown. Every loop is bounde
 import asyncio
 import io
 import json
+import math
 import signal
 import subprocess
 import time
@@ -156,6 +157,52 @@ def test_04b_stats_report_the_link_the_server_measured_from_the_acks(server):
     text = link_text(Seen())
     assert f"link est. {link['rate_mbit_per_s']:g} Mbit/s" in text and f"RTT {link['min_rtt_ms']:g} ms" in text, text
     assert text.endswith("| zstd"), text
+
+
+def test_04c_lossy_while_moving_on_a_slow_link_then_every_tile_exact_at_rest(server, tmp_path):
+    """lossy_while_moving (PROTOCOL.md, "settings"): through a link too slow for zstd while the
+    camera orbits, the server sends JPEG; once the camera stands, every tile comes again in the
+    client's own encoding, and the picture is exactly `frameless render` of that camera."""
+    from frameless_client.link import Link, LinkSpec
+    want = still_image(tmp_path)
+
+    async def go():
+        link = await Link(LinkSpec.parse("2/2/20"), "127.0.0.1", server.port).start()
+        try:
+            c = await Client.open(f"ws://127.0.0.1:{link.port}/ws", encoding="zstd")
+            await c.ws.send(p.settings(lossy_while_moving=True))
+            await c.pump(1.0)
+            # Orbit for 2 s at 60 Hz: every tile changes faster than 2 Mbit/s carries zstd.
+            hello_camera = c.hello["camera"]
+            start = time.monotonic()
+            while time.monotonic() - start < 2.0:
+                c.camera_seq += 1
+                a = 2.0 * (time.monotonic() - start)
+                eye = [hello_camera["eye"][0] + math.sin(a), *hello_camera["eye"][1:]]
+                await c.ws.send(p.camera(c.camera_seq, time.monotonic() * 1000, eye, hello_camera["look_at"],
+                                         hello_camera["up"], hello_camera["fov"]))
+                await c.pump(1 / 60)
+            moving = list(c.deltas)
+            await c.send_camera(0.0)  # back to the scene's own camera, and stand
+            deadline = time.monotonic() + 60
+            while time.monotonic() < deadline and not np.array_equal(c.fb.pixels, want):
+                await c.pump(0.25)
+            # The next stats message (once a second) says no tile is left lossy.
+            seen = len(c.texts)
+            while time.monotonic() < deadline and not any(t["type"] == "stats" for t in c.texts[seen:]):
+                await c.pump(0.25)
+            return moving, c
+        finally:
+            await link.stop()
+
+    moving, c = run(go())
+    encodings = {d.encoding for d in moving}
+    assert "jpeg" in encodings, f"no JPEG while moving on a 2 Mbit/s link: {encodings}"
+    assert np.array_equal(c.fb.pixels, want), \
+        f"at rest the picture is exact: {int((c.fb.pixels != want).any(axis=2).sum())} pixels differ"
+    assert c.deltas[-1].encoding == "zstd", "the refinement comes in the client's own encoding"
+    stats = [t for t in c.texts if t["type"] == "stats"]
+    assert stats and stats[-1]["link"]["lossy_tiles"] == 0, stats[-1:]
 
 
 def test_05_shared_sessions_share_camera_and_view_separate_ones_do_not(server):

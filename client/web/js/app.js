@@ -88,7 +88,12 @@ client.onhello = (h) => {
   display.warping = $('warp').checked;
   // Geometry lets the page warp to the camera it shows; in a View of its own the server's
   // reprojection is then redundant (a shared session's is left to all).
-  if (display.warping) client.sendSettings(session ? { geometry: true } : { geometry: true, reproject: false });
+  // Warping, it wants geometry, takes JPEG while the camera moves on a slow link (every tile
+  // exact once it stands), and needs no server reprojection (unless others share the session).
+  if (display.warping) {
+    client.sendSettings(session ? { geometry: true, lossy_while_moving: true }
+      : { geometry: true, lossy_while_moving: true, reproject: false });
+  }
   // The menu offers what this server encodes (the hello's list), with the one in use selected.
   const menu = $('encoding');
   menu.replaceChildren(...h.encodings.map((name) => new Option(name, name, false, name === h.encoding)));
