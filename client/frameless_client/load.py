@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import collections
 import json
 import math
 import os
@@ -29,6 +30,13 @@ async def run_client(index, args, start, results):
                           token=args.token) as stream:
             record["connected"] = True
             record["stats"] = stream.stats
+            if args.geometry and not args.apply:
+                # A warping viewer rebuilds each pixel's point on its GPU; rebuilt here in numpy
+                # it would cost this machine's CPU (taken from the server's render threads) and
+                # its acks would pace the server as a slow client's. So each delta is counted from
+                # its header and tile list, as the motion benchmark's warping client records them.
+                stream.recorded = collections.deque(maxlen=1)
+                stream.apply_deltas = False
             # The server's view of this client's link, from its stats messages (once a second).
             stream.on_text = lambda m: (record.update(link=m.get("link"))
                                         if m.get("type") == "stats" and "end" not in record else None)
@@ -144,6 +152,7 @@ def report(results, args, seconds):
     config = {"url": args.url, "clients": args.clients, "duration_s": args.duration, "warmup_s": args.warmup,
               "session_mode": args.session_mode, "motion": args.motion, "encoding": args.encoding,
               "geometry": args.geometry, "lossy_while_moving": args.lossy_while_moving,
+              "applied_on_this_cpu": not args.geometry or args.apply,
               "size": list(args.size) if args.size else None,
               "settle_window_s": args.settle, "measured_s": seconds}
     return {"config": config, "total": total, "clients": clients}
@@ -356,6 +365,9 @@ def main(argv=None) -> int:
                         help="all clients through one emulated link (one home's line), not one link each")
     parser.add_argument("--geometry", action="store_true",
                         help="ask for geometry (and no server reprojection), as the warping viewers do")
+    parser.add_argument("--apply", action="store_true",
+                        help="with --geometry, decode and apply every delta on this CPU (default: count them, "
+                             "as a GPU viewer's stand-in)")
     parser.add_argument("--lossy-while-moving", action="store_true",
                         help="take JPEG while the camera moves on a slow link, exact tiles at rest (as the viewers do)")
     parser.add_argument("--size", metavar="WxH", help="the View's size, e.g. 1280x720 (default: the server's)")
