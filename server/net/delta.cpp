@@ -11,27 +11,12 @@
 #include <memory>
 
 #include "net/geometry_codec.h"
+#include "net/wire_bytes.h"
 #include "util/check.h"
 #include "util/zstd_contexts.h"
 
 namespace frameless::net {
 namespace {
-
-// The protocol is little-endian, as is every machine we build for; these keep it explicit.
-static_assert(std::endian::native == std::endian::little, "deltas are encoded little-endian");
-
-template <typename T>
-void put(std::vector<uint8_t>& out, T value) {
-  const auto* bytes = reinterpret_cast<const uint8_t*>(&value);
-  out.insert(out.end(), bytes, bytes + sizeof(T));
-}
-
-template <typename T>
-T get(const uint8_t* p) {
-  T v;
-  std::memcpy(&v, p, sizeof(T));
-  return v;
-}
 
 struct JpegCompressor {
   tjhandle handle = tjInitCompress();
@@ -68,25 +53,25 @@ std::vector<uint8_t> encode_delta(const Delta& d, int jpeg_quality) {
   std::vector<uint8_t> out;
   out.reserve(kDeltaHeaderBytes + 4 * d.tiles.size() + (d.encoding == Encoding::raw ? d.rgb.size() : d.rgb.size() / 4));
   for (char c : {'F', 'L', 'D', '2'}) out.push_back(uint8_t(c));
-  put<uint8_t>(out, uint8_t(d.encoding));
-  put<uint8_t>(out, d.geometry ? kDeltaHasGeometry : 0);
-  put<uint16_t>(out, d.tile_size);
-  put<uint32_t>(out, d.sequence);
-  put<uint32_t>(out, d.camera_sequence);
-  put<double>(out, d.camera_client_time);
-  put<double>(out, d.server_time_ms);
-  put<uint32_t>(out, d.oldest_camera_sequence);
+  put_le<uint8_t>(out, uint8_t(d.encoding));
+  put_le<uint8_t>(out, d.geometry ? kDeltaHasGeometry : 0);
+  put_le<uint16_t>(out, d.tile_size);
+  put_le<uint32_t>(out, d.sequence);
+  put_le<uint32_t>(out, d.camera_sequence);
+  put_le<double>(out, d.camera_client_time);
+  put_le<double>(out, d.server_time_ms);
+  put_le<uint32_t>(out, d.oldest_camera_sequence);
   std::vector<uint8_t> geometry;
   if (d.geometry) {
     FRAMELESS_CHECK(d.geometry->depth.size() == d.rgb.size() / 3);
     geometry = encode_geometry(*d.geometry, grid, d.tiles);
   }
-  put<uint32_t>(out, uint32_t(geometry.size()));
-  put<double>(out, d.oldest_camera_client_time);
-  put<uint32_t>(out, d.width);
-  put<uint32_t>(out, d.height);
-  put<uint32_t>(out, uint32_t(d.tiles.size()));
-  for (uint32_t t : d.tiles) put<uint32_t>(out, t);
+  put_le<uint32_t>(out, uint32_t(geometry.size()));
+  put_le<double>(out, d.oldest_camera_client_time);
+  put_le<uint32_t>(out, d.width);
+  put_le<uint32_t>(out, d.height);
+  put_le<uint32_t>(out, uint32_t(d.tiles.size()));
+  for (uint32_t t : d.tiles) put_le<uint32_t>(out, t);
   out.insert(out.end(), geometry.begin(), geometry.end());
 
   switch (d.encoding) {
@@ -142,18 +127,18 @@ DecodeResult decode_delta(const uint8_t* data, size_t size) {
   d.encoding = Encoding(encoding);
   const uint8_t flags = data[5];
   if (flags & ~kDeltaHasGeometry) return fail(fmt::format("unknown flags {:#x}", flags));
-  const uint32_t geometry_bytes = get<uint32_t>(data + 36);
+  const uint32_t geometry_bytes = get_le<uint32_t>(data + 36);
   if (!(flags & kDeltaHasGeometry) && geometry_bytes != 0) return fail("geometry length without the geometry flag");
-  d.tile_size = get<uint16_t>(data + 6);
-  d.sequence = get<uint32_t>(data + 8);
-  d.camera_sequence = get<uint32_t>(data + 12);
-  d.camera_client_time = get<double>(data + 16);
-  d.server_time_ms = get<double>(data + 24);
-  d.oldest_camera_sequence = get<uint32_t>(data + 32);
-  d.oldest_camera_client_time = get<double>(data + 40);
-  d.width = get<uint32_t>(data + 48);
-  d.height = get<uint32_t>(data + 52);
-  uint32_t n = get<uint32_t>(data + 56);
+  d.tile_size = get_le<uint16_t>(data + 6);
+  d.sequence = get_le<uint32_t>(data + 8);
+  d.camera_sequence = get_le<uint32_t>(data + 12);
+  d.camera_client_time = get_le<double>(data + 16);
+  d.server_time_ms = get_le<double>(data + 24);
+  d.oldest_camera_sequence = get_le<uint32_t>(data + 32);
+  d.oldest_camera_client_time = get_le<double>(data + 40);
+  d.width = get_le<uint32_t>(data + 48);
+  d.height = get_le<uint32_t>(data + 52);
+  uint32_t n = get_le<uint32_t>(data + 56);
   if (d.tile_size == 0 || d.width == 0 || d.height == 0 || d.width > 65536 || d.height > 65536)
     return fail("bad image or tile size");
   // Bounds before anything is sized from the header: the tile count must fit the grid's int,
@@ -164,7 +149,7 @@ DecodeResult decode_delta(const uint8_t* data, size_t size) {
   const TileGrid grid(int(d.width), int(d.height), d.tile_size);
   if (n > uint32_t(grid.count()) || size < kDeltaHeaderBytes + 4 * size_t(n)) return fail("bad tile count");
   for (uint32_t i = 0; i < n; ++i) {
-    uint32_t t = get<uint32_t>(data + kDeltaHeaderBytes + 4 * i);
+    uint32_t t = get_le<uint32_t>(data + kDeltaHeaderBytes + 4 * i);
     if (t >= uint32_t(grid.count()) || (i > 0 && t <= d.tiles.back())) return fail("tile indices not ascending in range");
     d.tiles.push_back(t);
   }

@@ -5,23 +5,11 @@
 #include <cstring>
 
 #include "util/check.h"
+#include "net/wire_bytes.h"
 #include "util/zstd_contexts.h"
 
 namespace frameless::net {
 namespace {
-
-template <typename T>
-void put(std::vector<uint8_t>& out, T value) {
-  const auto* bytes = reinterpret_cast<const uint8_t*>(&value);
-  out.insert(out.end(), bytes, bytes + sizeof(T));
-}
-
-template <typename T>
-T get(const uint8_t* p) {
-  T v;
-  std::memcpy(&v, p, sizeof(T));
-  return v;
-}
 
 uint16_t zigzag(int32_t r) { return uint16_t(r >= 0 ? 2 * r : -2 * r - 1); }
 int32_t unzigzag(uint16_t z) { return (z & 1) ? -int32_t(z >> 1) - 1 : int32_t(z >> 1); }
@@ -135,17 +123,17 @@ std::vector<uint8_t> encode_geometry(const DeltaGeometry& g, const TileGrid& gri
     size_t run = 1;
     while (i + run < pixels && run < 65535 && g.camera_of[i + run] == g.camera_of[i] && kind_of(i + run) == kind_of(i))
       ++run;
-    put<uint8_t>(content, g.camera_of[i]);
-    put<uint8_t>(content, kind_of(i));
-    put<uint16_t>(content, uint16_t(run));
+    put_le<uint8_t>(content, g.camera_of[i]);
+    put_le<uint8_t>(content, kind_of(i));
+    put_le<uint16_t>(content, uint16_t(run));
     i += run;
   }
 
   std::vector<uint8_t> out;
-  put<uint32_t>(out, uint32_t(g.cameras.size()));
+  put_le<uint32_t>(out, uint32_t(g.cameras.size()));
   for (const auto& c : g.cameras)
-    for (float f : c) put<float>(out, f);
-  put<float>(out, scale);
+    for (float f : c) put_le<float>(out, f);
+  put_le<float>(out, scale);
   const size_t base = out.size();
   out.resize(base + ZSTD_compressBound(content.size()));
   const size_t n = ZSTD_compressCCtx(ZstdCompressor::of_this_thread(), out.data() + base, out.size() - base,
@@ -160,15 +148,15 @@ std::optional<std::string> decode_geometry(const uint8_t* data, size_t size, con
   size_t pixels = 0;
   for (uint32_t t : tiles) pixels += size_t(grid.tile_width(int(t))) * size_t(grid.tile_height(int(t)));
   if (size < 4) return "geometry shorter than its camera count";
-  const uint32_t cameras = get<uint32_t>(data);
+  const uint32_t cameras = get_le<uint32_t>(data);
   if (cameras > DeltaGeometry::kMaxCameras) return "more than 255 geometry cameras";
   const size_t fixed = 4 + 48 * size_t(cameras) + 4;
   if (size < fixed) return "geometry shorter than its cameras and scale";
   g.cameras.resize(cameras);
   const uint8_t* p = data + 4;
   for (auto& c : g.cameras)
-    for (float& f : c) f = get<float>(p), p += 4;
-  const float scale = get<float>(p);
+    for (float& f : c) f = get_le<float>(p), p += 4;
+  const float scale = get_le<float>(p);
   if (!(scale > 0.0f) || !std::isfinite(scale)) return "geometry depth scale not a positive number";
   p += 4;
   // The frame must say its content size, and that must be the planes and whole runs, no more
@@ -190,7 +178,7 @@ std::optional<std::string> decode_geometry(const uint8_t* data, size_t size, con
   kinds.reserve(pixels);
   for (size_t r = 2 * pixels; r < content.size(); r += kRunBytes) {
     const uint8_t camera = content[r], kind = content[r + 1];
-    const uint16_t run = get<uint16_t>(&content[r + 2]);
+    const uint16_t run = get_le<uint16_t>(&content[r + 2]);
     if (run == 0) return "a geometry camera run of length 0";
     if (camera != DeltaGeometry::kNoCamera && camera >= cameras) return "geometry camera index out of range";
     if (kind > kBackground || (kind == kBackground && camera == DeltaGeometry::kNoCamera))
