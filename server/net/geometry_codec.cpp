@@ -95,8 +95,8 @@ std::vector<uint8_t> encode_geometry(const DeltaGeometry& g, const TileGrid& gri
     codes.assign(size_t(w) * size_t(h), 0);
     // Near-lossless DPCM (as JPEG-LS's NEAR): the residual is quantised in steps of
     // 2 kDepthCodeNear + 1 against the prediction from reconstructed codes, so the encoder
-    // predicts from exactly what the decoder will have, and every code is off by kDepthCodeNear
-    // at most; on a surface the rounding noise of the codes then costs nothing.
+    // predicts from exactly what the decoder will have, and every code is off the exact one by
+    // kDepthCodeNear + 0.5 at most.
     for (int y = 0; y < h; ++y)
       for (int x = 0; x < w; ++x) {
         const size_t i = size_t(y * w + x), p = offset + i;
