@@ -264,7 +264,14 @@ def link_text(stream) -> str:
     figure = lambda v, unit: "-" if v is None else f"{v:g} {unit}"
     return (f" | link est. {figure(link.get('rate_mbit_per_s'), 'Mbit/s')}, RTT {figure(link.get('min_rtt_ms'), 'ms')}"
             f", {link.get('in_flight_bytes', 0) / 1e3:.0f} of {link.get('window_bytes', 0) / 1e3:.0f} kB in flight"
-            f" | {stream.last_encoding or '-'}")
+            f" | {encoding_text(stream.last_encoding, link)}")
+
+
+def encoding_text(encoding: str | None, link: dict) -> str:
+    """The newest delta's encoding, with the quality the server chose when it is JPEG."""
+    if encoding == "jpeg" and link.get("jpeg_quality"):
+        return f"jpeg q{link['jpeg_quality']}"
+    return encoding or "-"
 
 
 class Hud:

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
+#include <iterator>
 
 namespace frameless::net {
 
@@ -48,6 +50,21 @@ bool DeliveryPolicy::may_send(double now_s) {
   // Under the window before it goes (it may end up to a delta past it): a delta's own
   // serialization is part of its round trip, so the pipe holds a BDP and the delta being sent.
   return link_.in_flight_bytes() < window_bytes(now_s);
+}
+
+void DeliveryPolicy::lossy_sent(size_t chunks_sent, size_t chunks_changed, size_t bytes, size_t budget_bytes) {
+  if (chunks_changed == 0) return;
+  const double left_out = 1.0 - double(chunks_sent) / double(chunks_changed);
+  const int vote = left_out > kLeftOutForLower                                            ? -1
+                   : left_out == 0.0 && double(bytes) <= kUsedForHigher * double(budget_bytes) ? 1
+                                                                                             : 0;
+  if (vote == 0 || (quality_votes_ != 0 && (vote > 0) != (quality_votes_ > 0))) quality_votes_ = 0;
+  quality_votes_ += vote;
+  const size_t last_step = std::size(kMovingJpegQualities) - 1;
+  if (std::abs(quality_votes_) < kQualityVotes) return;
+  if (quality_votes_ < 0 && quality_step_ > 0) --quality_step_;
+  if (quality_votes_ > 0 && quality_step_ < last_step) ++quality_step_;
+  quality_votes_ = 0;
 }
 
 nlohmann::json DeliveryPolicy::report(double now_s) {

@@ -11,6 +11,10 @@
 // - what: a delta holds what the link carries in kDeltaInterval, the tiles that changed most
 //   since this client last got them first (DeltaStream), so its age is about a round trip plus
 //   its own serialization, however slow the link, instead of growing with it.
+// - how compressed: a client that takes JPEG while moving gets it at a quality the link allows,
+//   a step down while lossy deltas still leave much of the change unsent (while the camera
+//   moves, a picture current everywhere is worth more than a sharp one in places), a step up
+//   while they carry all of it in half their budget.
 //
 // A client that stops acking has its window fill and gets nothing more; what changes meanwhile
 // coalesces. Time is passed in (seconds, any origin), so tests replay recorded traces.
@@ -46,6 +50,15 @@ class DeliveryPolicy {
   // together: one's drain gives the others a new least round trip, so their next ones align.
   static constexpr double kProbeRttIntervalS = 5.0;
   static constexpr double kProbeRttS = 0.2;
+  // The JPEG qualities of a delta sent lossy while moving, and the one a client starts at.
+  // A step down once kQualityVotes lossy deltas in a row left more than kLeftOutForLower of
+  // the changed chunks unsent; a step up once as many carried all of it in at most
+  // kUsedForHigher of their budget. The votes keep one odd delta from moving it.
+  static constexpr int kMovingJpegQualities[] = {35, 50, 65, 80, 90};
+  static constexpr size_t kFirstQualityStep = 2;
+  static constexpr int kQualityVotes = 3;
+  static constexpr double kLeftOutForLower = 0.25;
+  static constexpr double kUsedForHigher = 0.5;
 
   explicit DeliveryPolicy(uint32_t max_in_flight) : max_in_flight_(max_in_flight) {}
 
@@ -60,6 +73,11 @@ class DeliveryPolicy {
   }
   void acked(uint32_t seq, double now_s) { link_.acked(seq, now_s); }
 
+  // The JPEG quality for the next delta sent lossy while moving, and what one such delta did:
+  // chunks_sent of chunks_changed, in bytes of budget_bytes.
+  int moving_jpeg_quality() const { return kMovingJpegQualities[quality_step_]; }
+  void lossy_sent(size_t chunks_sent, size_t chunks_changed, size_t bytes, size_t budget_bytes);
+
   // The estimates, for the client's stats message and /metrics.
   nlohmann::json report(double now_s);
   LinkEstimator& link() { return link_; }
@@ -72,6 +90,8 @@ class DeliveryPolicy {
   LinkEstimator link_;
   std::optional<double> probe_rtt_until_;
   double probe_rtt_started_ = 0.0;
+  size_t quality_step_ = kFirstQualityStep;
+  int quality_votes_ = 0;  // > 0: deltas in a row that asked for higher, < 0: for lower
 };
 
 }  // namespace frameless::net

@@ -127,5 +127,40 @@ TEST(DeliveryPolicy, BeforeAnyAckTwoSmallDeltasMayGo) {
   EXPECT_EQ(report["in_flight_bytes"], DeliveryPolicy::kInitialWindowBytes);
 }
 
+// The JPEG quality while moving follows what lossy deltas did with their budget: lower while they
+// leave much of the change unsent, higher while they carry all of it with room to spare, never
+// off its ladder, and one odd delta moves nothing.
+TEST(DeliveryPolicy, MovingJpegQualityFollowsWhatTheBudgetCarries) {
+  DeliveryPolicy policy(kMaxUnackedDeltas);
+  const auto& ladder = DeliveryPolicy::kMovingJpegQualities;
+  EXPECT_EQ(policy.moving_jpeg_quality(), ladder[DeliveryPolicy::kFirstQualityStep]);
+  // Half the change left out, each time: down a step every kQualityVotes deltas, to the bottom.
+  std::vector<int> seen;
+  for (int i = 0; i < 20; ++i) {
+    policy.lossy_sent(50, 100, 10000, 10000);
+    seen.push_back(policy.moving_jpeg_quality());
+  }
+  EXPECT_EQ(seen[DeliveryPolicy::kQualityVotes - 2], ladder[DeliveryPolicy::kFirstQualityStep])
+      << "fewer than kQualityVotes deltas moved it";
+  EXPECT_EQ(seen[DeliveryPolicy::kQualityVotes - 1], ladder[DeliveryPolicy::kFirstQualityStep - 1]);
+  EXPECT_EQ(seen.back(), ladder[0]) << "it stays on its ladder";
+  // Alternating verdicts: no step.
+  for (int i = 0; i < 20; ++i) {
+    policy.lossy_sent(50, 100, 10000, 10000);
+    policy.lossy_sent(100, 100, 1000, 10000);
+  }
+  EXPECT_EQ(policy.moving_jpeg_quality(), ladder[0]) << "alternating deltas moved it";
+  // All of it in a tenth of the budget: up to the top.
+  for (int i = 0; i < 30; ++i) policy.lossy_sent(100, 100, 1000, 10000);
+  EXPECT_EQ(policy.moving_jpeg_quality(), ladder[std::size(ladder) - 1]);
+  // All of it, using most of the budget: where it is (the right quality).
+  for (int i = 0; i < 30; ++i) policy.lossy_sent(100, 100, 9000, 10000);
+  EXPECT_EQ(policy.moving_jpeg_quality(), ladder[std::size(ladder) - 1]);
+  // A little left out (under kLeftOutForLower): no change either.
+  for (int i = 0; i < 30; ++i) policy.lossy_sent(90, 100, 10000, 10000);
+  EXPECT_EQ(policy.moving_jpeg_quality(), ladder[std::size(ladder) - 1]);
+  policy.lossy_sent(0, 0, 0, 10000);  // nothing changed: no verdict, no crash
+}
+
 }  // namespace
 }  // namespace frameless::net

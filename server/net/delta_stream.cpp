@@ -133,13 +133,17 @@ std::optional<std::vector<uint8_t>> DeltaStream::next(const engine::View& view, 
                     server_time_ms);
   if (stats) {
     *stats = entry->stats;
+    stats->chunks_sent = changed_.size();
     stats->chunks_left = all_changed - changed_.size();
     stats->encoding = chosen.encoding;
+    stats->jpeg_quality = chosen.encoding == Encoding::jpeg ? std::clamp(chosen.jpeg_quality, 1, 100) : 0;
   }
   return bytes;
 }
 
 double& DeltaStream::bytes_per_pixel(const DeltaFormat& format) {
+  if (format.encoding == Encoding::jpeg)
+    return jpeg_bytes_per_pixel_[std::clamp(format.jpeg_quality, 1, 100)][format.geometry ? 1 : 0];
   return bytes_per_pixel_[size_t(format.encoding)][format.geometry ? 1 : 0];
 }
 
@@ -159,11 +163,33 @@ DeltaStream::Signature DeltaStream::signature_of(const engine::View& view, uint3
   return s;
 }
 
+namespace {
+
+// About how JPEG's size goes with quality, for a first guess only (the first delta at a quality
+// measures it): libjpeg scales its quantisation tables by 50/q below 50 and by 2 - q/50 above;
+// size goes about as that scale to the -0.6 (q35 0.65x the size of q65, q90 2.1x).
+double jpeg_size_factor(int quality) {
+  const double scale = quality < 50 ? 50.0 / quality : 2.0 - quality / 50.0;
+  return std::pow(std::max(scale, 0.02), -0.6);
+}
+
+}  // namespace
+
 double DeltaStream::estimated_bytes_per_pixel(const DeltaFormat& format) {
   // Before this client's first delta of a format, guess from what the encodings usually make.
   static constexpr double kFirstGuess[kEncodingCount] = {3.0, 1.5, 0.4};
   const double bpp = bytes_per_pixel(format);
-  return bpp > 0.0 ? bpp : kFirstGuess[size_t(format.encoding)] + (format.geometry ? 0.1 : 0.0);
+  if (bpp > 0.0) return bpp;
+  // A JPEG quality not sent yet: what the nearest one sent made, scaled, until one delta
+  // measures it.
+  if (format.encoding == Encoding::jpeg) {
+    const int q = std::clamp(format.jpeg_quality, 1, 100), g = format.geometry ? 1 : 0;
+    for (int d = 1; d < 100; ++d)
+      for (int near : {q - d, q + d})
+        if (near >= 1 && near <= 100 && jpeg_bytes_per_pixel_[near][g] > 0.0)
+          return jpeg_bytes_per_pixel_[near][g] * jpeg_size_factor(q) / jpeg_size_factor(near);
+  }
+  return kFirstGuess[size_t(format.encoding)] + (format.geometry ? 0.1 : 0.0);
 }
 
 double DeltaStream::estimated_bytes(const DeltaFormat& format) {

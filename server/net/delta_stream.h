@@ -57,8 +57,10 @@ struct DeltaStats {
   uint64_t tiles = 0;
   uint64_t pixels = 0;
   uint64_t coalesced_updates = 0;  // chunk updates merged into this delta beyond one per chunk
+  uint64_t chunks_sent = 0;        // changed chunks this delta carries
   uint64_t chunks_left = 0;        // changed chunks the budget left for the next deltas
   Encoding encoding = Encoding::raw;  // what this delta was encoded with
+  int jpeg_quality = 0;               // and at what quality, for jpeg (else 0)
 };
 
 // The chunk versions (and cameras) of a View at one moment. A session takes one at most every
@@ -184,7 +186,9 @@ class DeltaStream {
   std::vector<uint64_t> chunk_pixels_;
   std::vector<uint32_t> chunk_sent_at_;  // the delta sequence that last carried each chunk
   std::vector<Signature> sent_signature_;  // per tile, as last sent
-  double bytes_per_pixel_[kEncodingCount][2] = {};  // by encoding, without/with geometry; 0: none yet
+  // By encoding (JPEG: by quality, [1, 100]), without/with geometry; 0: none yet.
+  double bytes_per_pixel_[kEncodingCount][2] = {};
+  double jpeg_bytes_per_pixel_[101][2] = {};
   bool partial_ = false;  // a budget left changes unsent: sent_versions_ is no snapshot's
   std::vector<uint8_t> lossy_;  // per chunk: what this client has of it was sent lossy
   size_t lossy_chunks_ = 0;

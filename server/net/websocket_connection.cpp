@@ -12,11 +12,13 @@ namespace {
 using namespace std::chrono_literals;
 
 // How often a connection looks for changed tiles when it may send, and the least time between
-// two deltas to one client: changes coalesce for at least this long, so a fast client gets at
-// most 125 deltas a second (twice a 60 Hz display) instead of a stream of tiny ones, each with
-// its own header (and, for JPEG, its own encoder setup), for at most this much added latency.
+// two deltas to one client: changes coalesce for about this long, so a fast client gets about
+// 125 deltas a second (twice a 60 Hz display) instead of a stream of tiny ones, each with its
+// own header (and, for JPEG, its own encoder setup), for at most this much added latency. The
+// poll is re-armed before a delta is built, so building one does not stretch the interval, and
+// the least interval is a little under the poll's, so a poll on time always finds it passed.
 constexpr auto kPollInterval = 8ms;
-constexpr auto kMinDeltaInterval = 8ms;
+constexpr auto kMinDeltaInterval = 7ms;
 // Replies waiting to go out to one client (each answers one of its own messages); a client that
 // lets more pile up is not reading, and is closed. Forwarded cameras, settings and stats never
 // pile up: each kind keeps only its newest unsent message.
@@ -27,7 +29,6 @@ constexpr auto kCloseDeadline = 2s;
 // The camera stands once no camera came for this long (a 60 Hz client sends every 17 ms); then
 // a client that took JPEG while it moved gets its own encoding again, every lossy tile exact.
 constexpr double kStillAfterS = 0.15;
-constexpr int kMovingJpegQuality = 70;
 constexpr auto kShutdownCloseDeadline = 500ms;
 
 template <class... Ts>
@@ -341,8 +342,8 @@ void Server::Impl::Connection::poll() {
   poll_.expires_after(kPollInterval);
   poll_.async_wait([self = shared_from_this()](beast::error_code ec) {
     if (ec || self->closing_) return;
-    self->write();
     self->poll();
+    self->write();
   });
 }
 
@@ -372,6 +373,7 @@ nlohmann::json Server::Impl::Connection::link_report() {
     report["kernel_unsent_bytes"] = unsent;
   // What the stream chose last, and how many tiles this client holds only as JPEG stand-ins.
   report["encoding"] = to_string(last_encoding_);
+  report["jpeg_quality"] = last_jpeg_quality_ > 0 ? nlohmann::json(last_jpeg_quality_) : nlohmann::json(nullptr);
   report["lossy_tiles"] = stream_.lossy_chunks();
   return report;
 }
@@ -433,14 +435,19 @@ void Server::Impl::Connection::write() {
   const uint32_t camera_seq = session_->view()->camera().sequence;
   if (camera_seq != seen_camera_seq_) seen_camera_seq_ = camera_seq, moving_until_s_ = now_s + kStillAfterS;
   // A client that takes JPEG while moving gets it when its encoding would not fit the budget.
-  const DeltaFormat moving_format{Encoding::jpeg, kMovingJpegQuality, format_.geometry, true};
+  const DeltaFormat moving_format{Encoding::jpeg, delivery_.moving_jpeg_quality(), format_.geometry, true};
   const bool lossy_allowed = format_.lossy_while_moving && format_.encoding != Encoding::jpeg && now_s < moving_until_s_;
   DeltaStats stats;
+  const size_t budget = delivery_.delta_budget_bytes(now_s);
   auto delta = stream_.next(*session_->view(), session_->snapshot(), format_, unix_ms(), &stats,
-                            &session_->tile_cache(), &session_->shared_deltas(),
-                            delivery_.delta_budget_bytes(now_s), lossy_allowed ? &moving_format : nullptr);
+                            &session_->tile_cache(), &session_->shared_deltas(), budget,
+                            lossy_allowed ? &moving_format : nullptr);
   if (!delta) return;
   last_encoding_ = stats.encoding;
+  last_jpeg_quality_ = stats.jpeg_quality;
+  // What that quality made of the budget chooses the next one (DeliveryPolicy).
+  if (lossy_allowed && stats.encoding == Encoding::jpeg)
+    delivery_.lossy_sent(stats.chunks_sent, stats.chunks_sent + stats.chunks_left, delta->size(), budget);
   writing_ = true;
   last_delta_time_ = now;
   outgoing_delta_ = std::move(*delta);

@@ -107,6 +107,7 @@ class Server::Impl::Connection : public std::enable_shared_from_this<Connection>
   uint32_t seen_camera_seq_ = 0;
   double moving_until_s_ = 0.0;
   Encoding last_encoding_ = Encoding::raw;  // of the newest delta, for the stats
+  int last_jpeg_quality_ = 0;               // and its quality, when JPEG
 };
 
 }  // namespace frameless::net

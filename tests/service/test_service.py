@@ -203,6 +203,13 @@ def test_04c_lossy_while_moving_on_a_slow_link_then_every_tile_exact_at_rest(ser
     assert c.deltas[-1].encoding == "zstd", "the refinement comes in the client's own encoding"
     stats = [t for t in c.texts if t["type"] == "stats"]
     assert stats and stats[-1]["link"]["lossy_tiles"] == 0, stats[-1:]
+    # The quality the stream chose is reported with JPEG, from the policy's ladder, and only then.
+    for s in stats:
+        link = s["link"]
+        if link["encoding"] == "jpeg":
+            assert link["jpeg_quality"] in (35, 50, 65, 80, 90), link
+        else:
+            assert link["jpeg_quality"] is None, link
 
 
 def test_05_shared_sessions_share_camera_and_view_separate_ones_do_not(server):

@@ -260,7 +260,9 @@ function updateHud(now) {
   $('hud-link-rtt').textContent = fmt(link.min_rtt_ms ?? NaN, 0);
   $('hud-link-flight').textContent = link.in_flight_bytes === undefined ? '–'
     : `${fmt(link.in_flight_bytes / 1e3, 0)} / ${fmt(link.window_bytes / 1e3, 0)}`;
-  $('hud-encoding').textContent = s.encoding ?? '–';
+  // The quality is the server's choice for JPEG while moving (stats.link.jpeg_quality).
+  $('hud-encoding').textContent = s.encoding === 'jpeg' && link.jpeg_quality
+    ? `jpeg q${link.jpeg_quality}` : (s.encoding ?? '–');
   if (s.latencies.length > 1000) s.latencies.splice(0, s.latencies.length - 1000);
   Object.assign(state, { fps: frames / dt, latencies: [...s.latencies] });
   hudStats = { deltas: s.deltas, bytes: s.bytes, pixels: s.pixels };
