@@ -37,6 +37,13 @@ async def run_client(index, args, start, results):
                 # its header and tile list, as the motion benchmark's warping client records them.
                 stream.recorded = collections.deque(maxlen=1)
                 stream.apply_deltas = False
+            if args.exact is not None:
+                # The picture is compared with the reference: every delta's colour is applied
+                # (its geometry, which only a warp needs, is not decoded).
+                stream.recorded = None
+                stream.apply_deltas = True
+                stream.framebuffer.keep_points = False
+                stream.on_framebuffer = lambda: check_exact(stream, record, args.exact)
             # The server's view of this client's link, from its stats messages (once a second).
             stream.on_text = lambda m: (record.update(link=m.get("link"))
                                         if m.get("type") == "stats" and "end" not in record else None)
@@ -54,7 +61,7 @@ async def run_client(index, args, start, results):
                      asyncio.create_task(start_measuring(stream, record, start + args.warmup))]
             tasks.append(asyncio.create_task(stop_measuring(stream, record, until)))
             if args.motion == "orbit":
-                tasks.append(asyncio.create_task(orbit(stream, index, args, until)))
+                tasks.append(asyncio.create_task(orbit(stream, index, args, until, record)))
             done, pending = await asyncio.wait(tasks, return_when=asyncio.FIRST_EXCEPTION)
             for t in pending:
                 t.cancel()
@@ -76,6 +83,15 @@ async def run_client(index, args, start, results):
             s.close_code = code
 
 
+def check_exact(stream, record, reference):
+    """After the camera went home (--exact), the first moment the client's picture is the
+    reference's, pixel for pixel: the seconds from that camera."""
+    if "home_sent" in record and "exact_s" not in record and \
+            stream.framebuffer.pixels.shape == reference.shape and \
+            (stream.framebuffer.pixels == reference).all():
+        record["exact_s"] = time.monotonic() - record["home_sent"]
+
+
 async def start_measuring(stream, record, at):
     """At the end of the warm-up, the figures start over: connecting and the first whole images
     are not what a steady stream looks like."""
@@ -95,7 +111,7 @@ async def stop_measuring(stream, record, at):
                                 latencies_ms=list(s.latencies_ms), oldest_ages_ms=list(s.oldest_ages_ms))
 
 
-async def orbit(stream, index, args, until):
+async def orbit(stream, index, args, until, record):
     c = stream.hello["camera"]
     eye, look_at = c["eye"], c["look_at"]
     radius = math.hypot(eye[0] - look_at[0], eye[2] - look_at[2])
@@ -107,6 +123,10 @@ async def orbit(stream, index, args, until):
         await stream.send_camera([look_at[0] + radius * math.sin(a), eye[1], look_at[2] + radius * math.cos(a)],
                                  look_at, c["up"], c["fov"])
         await asyncio.sleep(frame)
+    if args.exact is not None:
+        # Home: the scene's own camera, which the reference was rendered from, and stand.
+        record["home_sent"] = time.monotonic()
+        await stream.send_camera(eye, look_at, c["up"], c["fov"])
 
 
 def summarize(stats: StreamStats, seconds, base=(0, 0, 0)):
@@ -130,7 +150,7 @@ def report(results, args, seconds):
         clients.append({"client": r["client"], "session": r["session"], "connected": r["connected"],
                         "close_code": r["stats"].close_code, "error": r["stats"].error,
                         **summarize(s, seconds, r.get("base", (s.deltas, s.pixels, s.bytes))),
-                        "settle_s": r.get("settle_s"), "link": r.get("link")})
+                        "settle_s": r.get("settle_s"), "exact_s": r.get("exact_s"), "link": r.get("link")})
     merged = StreamStats()
     for r in results:
         s = r.get("end") or r["stats"]
@@ -149,12 +169,16 @@ def report(results, args, seconds):
         settles = [c["settle_s"] for c in clients]
         # None: some client had not settled within --settle
         total["settle_s"] = None if None in settles or not settles else max(settles)
+    if args.exact is not None:
+        exacts = [c["exact_s"] for c in clients]
+        # None: some client's picture was not the reference's within --settle
+        total["exact_s"] = None if None in exacts or not exacts else max(exacts)
     config = {"url": args.url, "clients": args.clients, "duration_s": args.duration, "warmup_s": args.warmup,
               "session_mode": args.session_mode, "motion": args.motion, "encoding": args.encoding,
               "geometry": args.geometry, "lossy_while_moving": args.lossy_while_moving,
               "applied_on_this_cpu": not args.geometry or args.apply,
               "size": list(args.size) if args.size else None,
-              "settle_window_s": args.settle, "measured_s": seconds}
+              "settle_window_s": args.settle, "exact_reference": args.exact_path, "measured_s": seconds}
     return {"config": config, "total": total, "clients": clients}
 
 
@@ -176,6 +200,7 @@ COLUMNS = [  # (header, width, value of a row)
     ("old p50 ms", 10, lambda r: fmt(r["oldest_camera_age_ms"]["p50"])),
     ("old p95 ms", 10, lambda r: fmt(r["oldest_camera_age_ms"]["p95"])),
     ("settle s", 8, lambda r: fmt(r.get("settle_s"), 2)),
+    ("exact s", 7, lambda r: fmt(r.get("exact_s"), 2)),
     # what the server estimated of the client's link (its last stats message while moving)
     ("est Mbit/s", 10, lambda r: fmt(link_figure(r, "rate_mbit_per_s"))),
     ("est RTT ms", 10, lambda r: fmt(link_figure(r, "min_rtt_ms"))),
@@ -315,6 +340,17 @@ def server_figures(before, after, seconds):
     return out
 
 
+def load_reference(parser, path):
+    """The --exact image as RGB8 rows, top first (as the client's framebuffer holds them)."""
+    import numpy as np
+    from PIL import Image
+    try:
+        with Image.open(path) as image:
+            return np.asarray(image.convert("RGB"))
+    except OSError as e:
+        parser.error(f"--exact: {path}: {e}")
+
+
 async def run(args):
     results = []
     link = None
@@ -381,6 +417,10 @@ def main(argv=None) -> int:
                         help="take JPEG while the camera moves on a slow link, exact tiles at rest (as the viewers do)")
     parser.add_argument("--size", metavar="WxH", help="the View's size, e.g. 1280x720 (default: the server's)")
     parser.add_argument("--orbit-speed", type=float, default=0.4, help="radians a second (orbit)")
+    parser.add_argument("--exact", metavar="REF.png", dest="exact_path",
+                        help="after the motion, send the scene's own camera and time until the picture equals "
+                             "this image pixel for pixel (`frameless render` of the scene at the stream's size); "
+                             "needs --settle, --motion orbit")
     parser.add_argument("--settle", type=float, default=0.0, metavar="S",
                         help="after the run, stop moving and wait up to S seconds for the picture to settle")
     parser.add_argument("--link", metavar="DOWN/UP/RTT",
@@ -406,6 +446,15 @@ def main(argv=None) -> int:
         args.size = (int(m.group(1)), int(m.group(2)))
     if not 0 <= args.settle <= 60:
         parser.error("--settle must be in [0, 60] seconds")
+    args.exact = None
+    if args.exact_path:
+        if not args.settle or args.motion != "orbit":
+            parser.error("--exact needs --settle and --motion orbit")
+        args.exact = load_reference(parser, args.exact_path)
+        height, width = args.exact.shape[:2]
+        if args.size and args.size != (width, height):
+            parser.error(f"--exact: {args.exact_path} is {width}x{height}, not the --size {args.size[0]}x{args.size[1]}")
+        args.size = (width, height)
     if not 0.1 <= args.rate <= 1000:
         parser.error("--rate must be in [0.1, 1000]")
     if not args.allow_remote and not is_loopback(args.url):

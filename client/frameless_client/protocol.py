@@ -112,7 +112,7 @@ def raw_payload_bytes(width: int, height: int, tile_size: int, tiles: list[int])
     return total
 
 
-def decode_delta(data: bytes, payload: bool = True) -> Delta:
+def decode_delta(data: bytes, payload: bool = True, geometry: bool = True) -> Delta:
     """Parses a binary delta, decoding its payload back to raw RGB8 tiles; with payload False,
     its header and tile list only (rgb empty, no geometry), for a client that keeps the bytes
     to apply later."""
@@ -143,8 +143,9 @@ def decode_delta(data: bytes, payload: bool = True) -> Delta:
     if not payload:
         return Delta(ENCODINGS[enc], seq, cam_seq, cam_time, server_time, width, height, tile_size, tiles, b"",
                      oldest_seq, oldest_time, None)
+    # geometry False: a client that draws the colour only skips decoding it (geometry None).
     geometry = (_decode_geometry(data[start:start + geometry_bytes], width, height, tile_size, tiles)
-                if flags & HAS_GEOMETRY else None)
+                if flags & HAS_GEOMETRY and geometry else None)
     payload = data[start + geometry_bytes:]
     encoding = ENCODINGS[enc]
     if encoding == "raw":

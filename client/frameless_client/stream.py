@@ -184,7 +184,7 @@ class Stream:
 
     def _take_delta(self, data: bytes, lock):
         deferred = self.recorded is not None and not self.apply_deltas
-        delta = protocol.decode_delta(data, payload=not deferred)
+        delta = protocol.decode_delta(data, payload=not deferred, geometry=self.framebuffer.keep_points)
         if self.recorded is not None:
             self.recorded.append(data)
         now = self.clock()

@@ -21,7 +21,19 @@ size_t DeliveryPolicy::delta_budget_bytes(double now_s) {
   if (probe_rtt_until_ && now_s < *probe_rtt_until_) return kMinDeltaBytes;
   const std::optional<double> rate = link_.rate_bytes_per_s(now_s);
   if (!rate) return kInitialWindowBytes / 2;
-  return size_t(std::clamp(*rate * kDeltaInterval, double(kMinDeltaBytes), 1e12));
+  // On a link that carries every delta at once the estimate is only what was sent: probe above
+  // it. On a busy one, no more than it carries in kDeltaInterval (more would only queue, and
+  // its round trips, serialization included, would inflate the least round trip).
+  const double gain = link_busy(now_s) ? 1.0 : kSteadyGain;
+  return size_t(std::clamp(gain * *rate * kDeltaInterval, double(kMinDeltaBytes), 1e12));
+}
+
+void DeliveryPolicy::acked(uint32_t seq, double now_s) {
+  const std::optional<double> before = link_.last_rtt_sample();
+  link_.acked(seq, now_s);
+  const std::optional<double> least = link_.min_rtt_s(now_s), newest = link_.last_rtt_sample();
+  if (probe_rtt_until_ || now_s < calm_until_s_) return;  // a drain, or the catch-up after one
+  if (least && newest && newest != before && *newest > *least + kBusyRttExcess) busy_until_s_ = now_s + kBusyHoldS;
 }
 
 bool DeliveryPolicy::probing_rtt(double now_s) {
@@ -30,6 +42,10 @@ bool DeliveryPolicy::probing_rtt(double now_s) {
     // What the drain measured is the least round trip now, even if more than before: the old
     // one may have been another flow's empty queue, long gone.
     link_.restart_rtt_from(probe_rtt_started_);
+    // What waited through the drain goes next, in deltas whose round trips are their own
+    // serialization, not a busy link: those round trips do not mark it busy.
+    calm_until_s_ = now_s + std::max(kProbeRttS, link_.min_rtt_s(now_s).value_or(0.0)) +
+                    link_.min_rtt_s(now_s).value_or(0.0);
     probe_rtt_until_.reset();
     return false;
   }

@@ -11,7 +11,14 @@
 // - what: a delta holds what the link carries in kDeltaInterval, the tiles that changed most
 //   since this client last got them first (DeltaStream), so its age is about a round trip plus
 //   its own serialization, however slow the link, instead of growing with it.
-// - how compressed: a client that takes JPEG while moving gets it at a quality the link allows,
+// - how much: on a link that is not busy (below), the budget is 1.25 times what the link was
+//   seen to carry in kDeltaInterval, so a stream whose changes grow past what it sent before
+//   probes for more and its estimate follows (an estimate from deltas that carried all there
+//   was is only a floor); on a busy link, what it carries.
+// - how compressed: JPEG while moving only when the link is busy (the newest round trip is more
+//   than half a delta interval over the least: deltas queue or take long to serialize); on a
+//   link that carries every delta at once, the client's own encoding, whatever the estimate.
+//   A client that takes JPEG while moving gets it at a quality the link allows,
 //   a step down while lossy deltas still leave much of the change unsent (while the camera
 //   moves, a picture current everywhere is worth more than a sharp one in places), a step up
 //   while they carry all of it in half their budget.
@@ -64,6 +71,12 @@ class DeliveryPolicy {
 
   // Whether a delta may be sent now.
   bool may_send(double now_s);
+  // Whether the link is what holds the stream back: a round trip in the last kBusyHoldS was
+  // over the least by more than kBusyRttExcess (a queue, or deltas that take that long to
+  // serialize). The hold keeps the small deltas JPEG makes from reading as an idle link.
+  bool link_busy(double now_s) const { return now_s < busy_until_s_; }
+  static constexpr double kBusyRttExcess = kDeltaInterval / 2;
+  static constexpr double kBusyHoldS = 0.5;
   // The most bytes the next delta should take (its tiles are chosen to fit).
   size_t delta_budget_bytes(double now_s);
   size_t window_bytes(double now_s);
@@ -71,7 +84,7 @@ class DeliveryPolicy {
   void sent(uint32_t seq, size_t bytes, double now_s, bool app_limited) {
     link_.sent(seq, bytes, now_s, app_limited);
   }
-  void acked(uint32_t seq, double now_s) { link_.acked(seq, now_s); }
+  void acked(uint32_t seq, double now_s);
 
   // The JPEG quality for the next delta sent lossy while moving, and what one such delta did:
   // chunks_sent of chunks_changed, in bytes of budget_bytes.
@@ -90,6 +103,8 @@ class DeliveryPolicy {
   LinkEstimator link_;
   std::optional<double> probe_rtt_until_;
   double probe_rtt_started_ = 0.0;
+  double busy_until_s_ = -1e300;
+  double calm_until_s_ = -1e300;  // round trips until then do not mark the link busy
   size_t quality_step_ = kFirstQualityStep;
   int quality_votes_ = 0;  // > 0: deltas in a row that asked for higher, < 0: for lower
 };

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <deque>
+#include <functional>
 #include <vector>
 
 #include "net/protocol.h"
@@ -31,12 +32,37 @@ struct Simulation {
   std::vector<double> queue_delays;   // per delta sent after `measure_from`
   double measure_from = 0.0;
   bool acking = true;
+  // 0: the sender always has changes (each delta the budget). Else the bytes of change the
+  // source makes per second at time t: a delta carries what accrued, up to the budget, at most
+  // one per kPoll, and counts as app-limited when it carried all of it.
+  std::function<double(double)> source;
+  static constexpr double kPoll = 0.008;
+  double accrued = 0.0, last_delta_s = -1.0;
+  size_t deltas_cut = 0, deltas_whole = 0;  // after measure_from
+  size_t busy_polls = 0, polls = 0;         // after measure_from
 
   void run(double until_s, double step_s = 0.0005) {
     for (double t = 0.0; t < until_s; t += step_s) {
       while (acking && !in_flight.empty() && in_flight.front().acked_s <= t) {
         policy.acked(in_flight.front().seq, in_flight.front().acked_s);
         in_flight.pop_front();
+      }
+      if (source) {
+        accrued += source(t) * step_s;
+        if (t - last_delta_s < kPoll) continue;
+        last_delta_s = t;
+        if (t >= measure_from) ++polls, busy_polls += policy.link_busy(t);
+        if (accrued < 1.0 || !policy.may_send(t)) continue;
+        const size_t budget = policy.delta_budget_bytes(t);
+        const size_t bytes = size_t(std::min(accrued, double(budget)));
+        const bool whole = bytes >= size_t(accrued);
+        accrued -= double(bytes);
+        if (t >= measure_from) ++(whole ? deltas_whole : deltas_cut);
+        const double start = std::max(t, link_free);
+        link_free = start + double(bytes) / rate;
+        policy.sent(++seq, bytes, t, whole);
+        in_flight.push_back({seq, link_free + rtt});
+        continue;
       }
       while (policy.may_send(t)) {
         const size_t bytes = policy.delta_budget_bytes(t);
@@ -125,6 +151,34 @@ TEST(DeliveryPolicy, BeforeAnyAckTwoSmallDeltasMayGo) {
   nlohmann::json report = policy.report(0.0);
   EXPECT_TRUE(report["rate_mbit_per_s"].is_null());
   EXPECT_EQ(report["in_flight_bytes"], DeliveryPolicy::kInitialWindowBytes);
+}
+
+// A stream whose deltas carried all there was (app-limited) has an estimate that is only a floor:
+// when its changes grow past it on a link with room, the budget probes above it and the estimate
+// follows, so the deltas are soon whole again, and the link is never called busy (no JPEG).
+TEST(DeliveryPolicy, AnAppLimitedEstimateRisesWhenTheChangesGrowAndTheLinkHasRoom) {
+  Simulation sim{100e6 / 8, 0.020};
+  sim.source = [](double t) { return t < 3.0 ? 0.5e6 : 3e6; };  // bytes/s: 4, then 24 Mbit/s
+  sim.measure_from = 4.0;
+  sim.run(7.0);
+  EXPECT_LT(double(sim.deltas_cut), 0.1 * double(sim.deltas_cut + sim.deltas_whole))
+      << sim.deltas_cut << " of " << sim.deltas_cut + sim.deltas_whole << " deltas cut a second after the jump";
+  EXPECT_GE(*sim.policy.link().rate_bytes_per_s(7.0), 3e6 * 0.9) << "the estimate followed the source";
+  EXPECT_LT(double(sim.busy_polls), 0.1 * double(sim.polls)) << sim.busy_polls << " of " << sim.polls << " busy";
+}
+
+// On a link slower than the changes, deltas fill the budget and take most of a delta interval to
+// serialize: the link is busy (JPEG may go while moving).
+TEST(DeliveryPolicy, ALinkSlowerThanTheChangesIsBusy) {
+  for (const Link& l : {Link{5, 100}, Link{20, 50}}) {
+    Simulation sim{l.mbit * 1e6 / 8, l.rtt_ms / 1000};
+    sim.source = [](double) { return 10e6; };  // 80 Mbit/s of change
+    sim.measure_from = 3.0;
+    sim.run(6.0);
+    EXPECT_GT(double(sim.busy_polls), 0.9 * double(sim.polls)) << l.mbit << " Mbit/s: " << sim.busy_polls << " of "
+                                                               << sim.polls << " busy";
+    EXPECT_GT(sim.deltas_cut, sim.deltas_whole) << l.mbit << " Mbit/s";
+  }
 }
 
 // The JPEG quality while moving follows what lossy deltas did with their budget: lower while they

@@ -436,7 +436,8 @@ void Server::Impl::Connection::write() {
   if (camera_seq != seen_camera_seq_) seen_camera_seq_ = camera_seq, moving_until_s_ = now_s + kStillAfterS;
   // A client that takes JPEG while moving gets it when its encoding would not fit the budget.
   const DeltaFormat moving_format{Encoding::jpeg, delivery_.moving_jpeg_quality(), format_.geometry, true};
-  const bool lossy_allowed = format_.lossy_while_moving && format_.encoding != Encoding::jpeg && now_s < moving_until_s_;
+  const bool lossy_allowed = format_.lossy_while_moving && format_.encoding != Encoding::jpeg &&
+                             now_s < moving_until_s_ && delivery_.link_busy(now_s);
   DeltaStats stats;
   const size_t budget = delivery_.delta_budget_bytes(now_s);
   auto delta = stream_.next(*session_->view(), session_->snapshot(), format_, unix_ms(), &stats,

@@ -132,3 +132,46 @@ def test_05_four_clients_on_one_slow_link_each_get_a_fair_share(tmp_path):
     # Together they fill the line and no more (4 Mbit/s is 500,000 bytes/s).
     assert sum(rates) <= 500_000 * 1.05, rates
     assert all(c["link"] and c["link"]["rate_mbit_per_s"] for c in result["clients"]), "each client's link was measured"
+
+
+def test_06_exact_times_the_picture_to_frameless_render_and_says_when_it_never_gets_there(tmp_path):
+    """--exact (issue 35's "exact within 1 s of the camera stopping", measured): through a link too
+    slow for zstd, with JPEG while moving, the client's picture after the camera went home equals
+    `frameless render` of the scene pixel for pixel, and the run says how long that took; against
+    an image one pixel off, it is never exact (None), not a figure."""
+    from PIL import Image
+    ref = tmp_path / "ref.png"
+    subprocess.run([str(ROOT / "build" / "bin" / "frameless"), "render", "-o", str(ref), "--width", "160",
+                    "--height", "120"], check=True, capture_output=True, timeout=120)
+    wrong = tmp_path / "wrong.png"
+    image = Image.open(ref).convert("RGB")
+    image.putpixel((80, 60), tuple((v + 1) % 256 for v in image.getpixel((80, 60))))
+    image.save(wrong)
+    s = LiveServer(width=160, height=120)
+    try:
+        results = {}
+        for name, path in (("right", ref), ("wrong", wrong)):
+            out = tmp_path / f"{name}.json"
+            r = subprocess.run([str(LOAD), s.ws, "--clients", "1", "--duration", "2", "--warmup", "0.5",
+                                "--geometry", "--lossy-while-moving", "--link", "1/1/20", "--settle", "8",
+                                "--exact", str(path), "--json", str(out)], capture_output=True, text=True, timeout=120)
+            assert r.returncode == 0, r.stdout + r.stderr
+            results[name] = json.loads(out.read_text())
+    finally:
+        s.stop()
+    right, wrong_result = results["right"], results["wrong"]
+    assert right["config"]["size"] == [160, 120], right["config"]
+    exact = right["clients"][0]["exact_s"]
+    assert exact is not None and 0 < exact <= 8, right["clients"][0]
+    assert right["total"]["exact_s"] == exact
+    assert wrong_result["clients"][0]["exact_s"] is None, wrong_result["clients"][0]
+    assert wrong_result["total"]["exact_s"] is None
+
+
+def test_07_exact_refuses_what_it_cannot_time(tmp_path):
+    missing = subprocess.run([str(LOAD), "ws://127.0.0.1:9/ws", "--settle", "2", "--exact", str(tmp_path / "no.png")],
+                             capture_output=True, text=True, timeout=60)
+    assert missing.returncode == 2 and "--exact" in missing.stderr, missing.stderr
+    no_settle = subprocess.run([str(LOAD), "ws://127.0.0.1:9/ws", "--exact", str(tmp_path / "no.png")],
+                               capture_output=True, text=True, timeout=60)
+    assert no_settle.returncode == 2 and "needs --settle" in no_settle.stderr, no_settle.stderr
