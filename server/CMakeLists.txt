@@ -6,8 +6,8 @@ set(builtin_scene_cpp ${CMAKE_CURRENT_BINARY_DIR}/builtin_scene.cpp)
 add_custom_command(
   OUTPUT ${builtin_scene_cpp}
   COMMAND ${CMAKE_COMMAND} -DINPUT=${builtin_scene_json} -DOUTPUT=${builtin_scene_cpp}
-          -P ${CMAKE_CURRENT_SOURCE_DIR}/scene/embed_scene.cmake
-  DEPENDS ${builtin_scene_json} ${CMAKE_CURRENT_SOURCE_DIR}/scene/embed_scene.cmake
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/formats/embed_scene.cmake
+  DEPENDS ${builtin_scene_json} ${CMAKE_CURRENT_SOURCE_DIR}/formats/embed_scene.cmake
   COMMENT "Embedding the built-in scene")
 
 add_library(frameless_core STATIC
@@ -25,9 +25,14 @@ add_library(frameless_core STATIC
   scene/camera_path.cpp
   scene/scene.cpp
   scene/scene_catalog.cpp
-  scene/scene_file.cpp
-  scene/mesh_file.cpp
-  scene/ply_header.cpp
+  formats/scene_file.cpp
+  formats/mesh_file.cpp
+  formats/guarded_io.cpp
+  formats/model_file.cpp
+  formats/model_materials.cpp
+  formats/model_scene.cpp
+  scene/emitter_light.cpp
+  formats/ply_header.cpp
   scene/mesh_generators.cpp
   scene/sphere_set.cpp
   scene/sphere_groups.cpp
@@ -42,7 +47,7 @@ add_library(frameless_core STATIC
   scene/scalar_volume.cpp
   scene/isosurface.cpp
   scene/nurbs.cpp
-  scene/bpt_file.cpp
+  formats/bpt_file.cpp
   ${builtin_scene_cpp}
   shading/material.cpp
   shading/perlin_noise.cpp
@@ -143,8 +148,9 @@ add_executable(frameless_tests
   bench/memory_latency_test.cpp
   scene/camera_test.cpp
   scene/scene_test.cpp
-  scene/scene_file_test.cpp
-  scene/ply_header_test.cpp
+  formats/scene_file_test.cpp
+  formats/model_file_test.cpp
+  formats/ply_header_test.cpp
   shading/fresnel_test.cpp
   shading/ambient_test.cpp
   shading/texture_test.cpp

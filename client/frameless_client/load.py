@@ -16,6 +16,8 @@ import sys
 import time
 import urllib.parse
 
+import numpy as np
+
 from . import protocol
 from .link import Link, LinkSpec
 from .stream import Stream, StreamStats, is_loopback, percentile, websocket_url
@@ -38,12 +40,15 @@ async def run_client(index, args, start, results):
                 stream.recorded = collections.deque(maxlen=1)
                 stream.apply_deltas = False
             if args.exact is not None:
-                # The picture is compared with the reference: every delta's colour is applied
-                # (its geometry, which only a warp needs, is not decoded).
-                stream.recorded = None
-                stream.apply_deltas = True
-                stream.framebuffer.keep_points = False
-                stream.on_framebuffer = lambda: check_exact(stream, record, args.exact)
+                # Each delta after the camera went home is kept with when it came, acked on
+                # receipt as the others are; after the run they are applied in turn and the
+                # first whose picture is the reference's timed (applied here, their acks would
+                # pace the server as a slow client's).
+                stream.recorded = collections.deque(maxlen=1)
+                stream.apply_deltas = False
+                record["after_home"] = []
+                stream.on_framebuffer = lambda: ("home_sent" in record and record["after_home"].append(
+                    (time.monotonic(), stream.recorded[-1])))
             # The server's view of this client's link, from its stats messages (once a second).
             stream.on_text = lambda m: (record.update(link=m.get("link"))
                                         if m.get("type") == "stats" and "end" not in record else None)
@@ -75,6 +80,9 @@ async def run_client(index, args, start, results):
                 stopped = until
                 quiet = last is not None and time.monotonic() - last >= 1.0
                 record["settle_s"] = (max(0.0, last - stopped) if quiet else None)
+            if args.exact is not None:
+                record["exact_s"] = time_to_exact(record, args.exact)
+                del record["after_home"]
     except Exception as e:  # a failure is a figure, not a crash of the whole run
         s = record["stats"]
         s.error = f"{type(e).__name__}: {e}"
@@ -83,13 +91,21 @@ async def run_client(index, args, start, results):
             s.close_code = code
 
 
-def check_exact(stream, record, reference):
-    """After the camera went home (--exact), the first moment the client's picture is the
-    reference's, pixel for pixel: the seconds from that camera."""
-    if "home_sent" in record and "exact_s" not in record and \
-            stream.framebuffer.pixels.shape == reference.shape and \
-            (stream.framebuffer.pixels == reference).all():
-        record["exact_s"] = time.monotonic() - record["home_sent"]
+def time_to_exact(record, reference):
+    """--exact: the deltas that came after the camera went home, applied in turn to an empty
+    picture (the home camera changes every tile, so each comes again); the seconds from that
+    camera to the first delta after which the picture is the reference's, pixel for pixel, or
+    None if it never was."""
+    height, width = reference.shape[:2]
+    picture = protocol.Framebuffer(width, height, keep_points=False)
+    for received, data in record.get("after_home", []):
+        delta = protocol.decode_delta(data, geometry=False)
+        if (delta.width, delta.height) != (width, height):
+            continue  # a delta of the size before the settings came
+        picture.apply(delta)
+        if np.array_equal(picture.pixels, reference):
+            return received - record["home_sent"]
+    return None
 
 
 async def start_measuring(stream, record, at):
@@ -342,7 +358,6 @@ def server_figures(before, after, seconds):
 
 def load_reference(parser, path):
     """The --exact image as RGB8 rows, top first (as the client's framebuffer holds them)."""
-    import numpy as np
     from PIL import Image
     try:
         with Image.open(path) as image:

@@ -6,17 +6,23 @@
 #include <fmt/format.h>
 #include <thread>
 
-#include "scene/scene_file.h"
+#include "formats/model_file.h"
+#include "formats/scene_file.h"
 #include "util/json_reader.h"
 #include "util/log.h"
 #include "util/user_error.h"
 
 namespace frameless::cmd {
 
-Scene load_scene_argument(const std::string& path, const SceneOverrides& overrides) {
+namespace {
+
+Scene load_with_overrides(const std::string& path, const SceneOverrides& overrides) {
   if (!overrides.any()) return path.empty() ? load_builtin_scene() : load_scene_file(path);
   const std::string name = path.empty() ? "<built-in scene>" : path;
-  nlohmann::json document = path.empty() ? parse_json_text(kBuiltinSceneJson, name) : parse_json_file(path);
+  const bool model = !path.empty() && is_model_file(path);
+  nlohmann::json document = path.empty() ? parse_json_text(kBuiltinSceneJson, name)
+                            : model       ? model_scene_document(path)
+                                          : parse_json_file(path);
   // Applied to the document, so the loader checks the result as it checks any scene.
   if (!overrides.shadows.empty() || overrides.shadow_rays) {
     nlohmann::json& shadows = document["shadows"];
@@ -32,7 +38,16 @@ Scene load_scene_argument(const std::string& path, const SceneOverrides& overrid
           object["generate"].is_object())
         object["generate"]["count"] = overrides.sphere_count;
   std::filesystem::path base = path.empty() ? std::filesystem::current_path() : std::filesystem::path(path).parent_path();
-  return load_scene_json(document, name, base);
+  return load_scene_json(document, name, base, model);
+}
+
+}  // namespace
+
+Scene load_scene_argument(const std::string& path, const SceneOverrides& overrides) {
+  Scene scene = load_with_overrides(path, overrides);
+  // What was not taken as authored (a model's default light, an unreadable texture): said once.
+  for (const std::string& note : scene.notes) log::warning("{}: {}", path.empty() ? "<built-in scene>" : path, note);
+  return scene;
 }
 
 SceneCatalog load_scene_catalog(const std::vector<std::string>& paths, const SceneOverrides& overrides) {
@@ -55,9 +70,10 @@ SceneCatalog load_scene_catalog(const std::vector<std::string>& paths, const Sce
     }
     std::vector<std::string> files;
     for (const auto& entry : std::filesystem::directory_iterator(path, ec))
-      if (entry.path().extension() == ".json" && entry.is_regular_file(ec)) files.push_back(entry.path().string());
+      if ((entry.path().extension() == ".json" || is_model_file(entry.path().string())) && entry.is_regular_file(ec))
+        files.push_back(entry.path().string());
     if (ec) throw UserError({path, ""}, fmt::format("cannot list the folder: {}", ec.message()));
-    if (files.empty()) throw UserError({path, ""}, "the folder has no scene files (*.json)");
+    if (files.empty()) throw UserError({path, ""}, "the folder has no scene or model files (*.json, *.gltf, *.glb, *.obj, ...)");
     // In name order, but the folder's default.json first: the scene a new session starts with.
     std::sort(files.begin(), files.end(), [](const std::string& a, const std::string& b) {
       auto is_default = [](const std::string& f) { return std::filesystem::path(f).stem() == "default"; };

@@ -11,7 +11,7 @@
 #include "engine/engine.h"
 #include "engine/test_scenes.h"
 #include "render/still.h"
-#include "scene/scene_file.h"
+#include "formats/scene_file.h"
 
 namespace frameless::engine {
 namespace {

@@ -10,7 +10,7 @@
 #include "engine/view.h"
 #include "engine/test_scenes.h"
 #include "render/still.h"
-#include "scene/scene_file.h"
+#include "formats/scene_file.h"
 
 namespace frameless::engine {
 namespace {

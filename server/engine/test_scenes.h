@@ -8,7 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include "render/still.h"
-#include "scene/scene_file.h"
+#include "formats/scene_file.h"
 
 namespace frameless::engine {
 

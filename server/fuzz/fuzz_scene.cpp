@@ -16,7 +16,7 @@
 
 #include "scene/camera_path.h"
 #include "scene/scene_budget.h"
-#include "scene/scene_file.h"
+#include "formats/scene_file.h"
 #include "util/json_reader.h"
 #include "util/user_error.h"
 

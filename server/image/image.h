@@ -57,6 +57,10 @@ std::vector<uint8_t> encode_png(const Image& image);
 // kMaxImageSide on a side are refused in any case.
 inline constexpr int kMaxImageSide = 16384;
 Image read_image(const std::string& path, const std::function<void(int width, int height)>& before_decoding = {});
+// The same from an image file's bytes (a texture embedded in a GLB); `name` says where it came
+// from in messages, and its extension (".png", ".jpg") the format.
+Image read_image_bytes(const std::string& bytes, const std::string& name,
+                       const std::function<void(int width, int height)>& before_decoding = {});
 
 // Per-channel differences on the 0..255 scale, for regression tests and their messages.
 struct ImageDifference {

@@ -106,9 +106,11 @@ std::string one_line(std::string text) {
   return text;
 }
 
-Image read_image_file(const std::string& path, const std::function<void(int width, int height)>& before_decoding) {
+// From a file, or from memory through `proxy` (then `path` only names it and its format).
+Image read_image_from(const std::string& path, OIIO::Filesystem::IOProxy* proxy,
+                      const std::function<void(int width, int height)>& before_decoding) {
   StderrCapture library_chatter;  // libpng and friends print their own errors
-  auto in = OIIO::ImageInput::open(path);
+  auto in = OIIO::ImageInput::open(path, nullptr, proxy);
   if (!in) {
     library_chatter.release();
     throw UserError({path, ""}, fmt::format("cannot read image: {}", one_line(OIIO::geterror())));
@@ -131,6 +133,16 @@ Image read_image_file(const std::string& path, const std::function<void(int widt
   return image;
 }
 
+Image read_image_file(const std::string& path, const std::function<void(int width, int height)>& before_decoding) {
+  return read_image_from(path, nullptr, before_decoding);
+}
+
+Image read_image_memory(const std::string& bytes, const std::string& name,
+                        const std::function<void(int width, int height)>& before_decoding) {
+  OIIO::Filesystem::IOMemReader proxy(bytes.data(), bytes.size());
+  return read_image_from(name, &proxy, before_decoding);
+}
+
 bool can_write(const std::string& path) {
   std::unique_ptr<OIIO::ImageOutput> out = OIIO::ImageOutput::create(path);
   if (!out) OIIO::geterror();  // clear OIIO's pending message
@@ -142,6 +154,7 @@ const ImageCodec kCodec{
     .encode_png = png_in_memory,
     .write_image = write_image_file,
     .read_image = read_image_file,
+    .read_image_memory = read_image_memory,
     .can_write = can_write,
 };
 

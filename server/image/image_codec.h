@@ -21,11 +21,14 @@ struct ImageCodec {
   void (*write_image)(const Image& image, const std::string& path, const PixelChannels* channels,
                       const std::vector<Aov>& aovs);
   Image (*read_image)(const std::string& path, const std::function<void(int width, int height)>& before_decoding);
+  // The same from an encoded file's bytes in memory; `name`'s extension picks the format.
+  Image (*read_image_memory)(const std::string& bytes, const std::string& name,
+                             const std::function<void(int width, int height)>& before_decoding);
   bool (*can_write)(const std::string& path);  // whether the extension names a format it writes
 };
 
 // Bump when ImageCodec or the types it passes change.
-inline constexpr int kImageCodecVersion = 1;
+inline constexpr int kImageCodecVersion = 2;
 inline constexpr const char* kImageCodecEntryPoint = "frameless_image_codec";
 inline constexpr const char* kImageCodecFileName = "libframeless_image_codec.so";
 

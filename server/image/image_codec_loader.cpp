@@ -75,6 +75,11 @@ Image read_image(const std::string& path, const std::function<void(int width, in
   return image_codec().read_image(path, before_decoding);
 }
 
+Image read_image_bytes(const std::string& bytes, const std::string& name,
+                       const std::function<void(int width, int height)>& before_decoding) {
+  return image_codec().read_image_memory(bytes, name, before_decoding);
+}
+
 bool can_write_image(const std::string& path) { return image_codec().can_write(path); }
 
 }  // namespace frameless

@@ -10,7 +10,7 @@
 #include <filesystem>
 
 #include "render/still.h"
-#include "scene/scene_file.h"
+#include "formats/scene_file.h"
 #include "util/user_error.h"
 
 namespace frameless {

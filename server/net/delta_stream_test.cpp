@@ -14,7 +14,7 @@
 
 #include "engine/engine.h"
 #include "net/geometry_codec.h"
-#include "scene/scene_file.h"
+#include "formats/scene_file.h"
 
 namespace frameless::net {
 namespace {

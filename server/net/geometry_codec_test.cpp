@@ -9,7 +9,7 @@
 
 #include "engine/engine.h"
 #include "net/delta_stream.h"
-#include "scene/scene_file.h"
+#include "formats/scene_file.h"
 
 namespace frameless::net {
 namespace {

@@ -9,7 +9,7 @@
 #include <condition_variable>
 #include <mutex>
 
-#include "scene/scene_file.h"
+#include "formats/scene_file.h"
 #include "util/json_reader.h"
 
 namespace frameless::net {

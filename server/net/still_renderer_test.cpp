@@ -9,7 +9,7 @@
 #include <fstream>
 #include <mutex>
 
-#include "scene/scene_file.h"
+#include "formats/scene_file.h"
 
 namespace frameless::net {
 namespace {

@@ -9,6 +9,7 @@
 
 #include "embree/packet_width.h"
 #include "embree/ray_packet.h"
+#include "scene/emitter_light.h"
 #include "util/check.h"
 #include "util/orthonormal_basis.h"
 
@@ -43,8 +44,13 @@ float ShadowTester::visibility(glm::vec3 point, glm::vec3 normal, size_t light_i
     switch (scene_.shadows.method) {
       case ShadowMethod::hard: break;
       case ShadowMethod::beam: return beam(r.origin, light, scene_.beam(light_index), to_light, context);
-      case ShadowMethod::approximate: return approximate(r.origin, light_index, to_light, r.distance, context);
-      case ShadowMethod::stochastic: return stochastic(r.origin, light, to_light, r.distance, context);
+      case ShadowMethod::approximate:
+        // The paper's approximation is of a spherical light; an emitter's surface is sampled.
+        if (light.emitter) return beam(r.origin, light, scene_.beam(light_index), to_light, context);
+        return approximate(r.origin, light_index, to_light, r.distance, context);
+      case ShadowMethod::stochastic:
+        if (light.emitter) return stochastic_on_emitter(r.origin, *light.emitter, context);
+        return stochastic(r.origin, light, to_light, r.distance, context);
     }
   }
   ++context.counts.shadow;
@@ -147,6 +153,17 @@ float ShadowTester::stochastic(glm::vec3 origin, const Light& light, glm::vec3 t
   float a = 2.0f * std::numbers::pi_v<float> * context.random.uniform();
   glm::vec3 offset = to_light * distance + r * (std::cos(a) * u + std::sin(a) * w);
   float length = glm::length(offset);
+  ++context.counts.shadow;
+  return scene_.occluded(origin, offset / length, 0.0f, length * (1.0f - 1e-5f), context.state) ? 0.0f : 1.0f;
+}
+
+float ShadowTester::stochastic_on_emitter(glm::vec3 origin, const EmitterSurface& emitter,
+                                          SampleContext& context) const {
+  // A point uniform in area on the emitter; the ray ends just short of it.
+  const glm::vec3 target = emitter.point_at(context.random.uniform(), context.random.uniform(), context.random.uniform());
+  const glm::vec3 offset = target - origin;
+  const float length = glm::length(offset);
+  if (!(length > 0.0f)) return 1.0f;
   ++context.counts.shadow;
   return scene_.occluded(origin, offset / length, 0.0f, length * (1.0f - 1e-5f), context.state) ? 0.0f : 1.0f;
 }

@@ -51,6 +51,7 @@ class ShadowTester {
                      SampleContext& context) const;
   float stochastic(glm::vec3 origin, const Light& light, glm::vec3 to_light, float distance,
                    SampleContext& context) const;
+  float stochastic_on_emitter(glm::vec3 origin, const EmitterSurface& emitter, SampleContext& context) const;
   float approximate(glm::vec3 origin, size_t light_index, glm::vec3 to_light, float distance,
                     SampleContext& context) const;
 

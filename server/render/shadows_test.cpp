@@ -9,7 +9,7 @@
 #include "render/still.h"
 #include "scene/mesh_generators.h"
 #include "scene/penumbra_scene.h"
-#include "scene/scene_file.h"
+#include "formats/scene_file.h"
 #include "embree/handles.h"
 #include "util/orthonormal_basis.h"
 #include "util/splitmix64.h"

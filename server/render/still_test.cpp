@@ -2,7 +2,7 @@
 
 #include <gtest/gtest.h>
 
-#include "scene/scene_file.h"
+#include "formats/scene_file.h"
 
 namespace frameless {
 namespace {

@@ -41,8 +41,9 @@ glm::vec3 WhittedTracer::shade_primary_hit(const Ray& ray, const SurfaceHit& hit
 namespace {
 
 // Whether shade() asks for the lights' shadow terms at a hit with this material: all but the
-// inside of a dielectric (light there arrives only through its surface).
+// inside of a dielectric (light there arrives only through its surface) and an emitter.
 bool shades_with_lights(const shading::Material& material, bool front) {
+  if (std::holds_alternative<shading::Emissive>(material)) return false;
   return front || !std::holds_alternative<shading::Dielectric>(material);
 }
 
@@ -155,6 +156,8 @@ glm::vec3 WhittedTracer::shade(const Ray& ray, const SurfaceHit& hit, int depth,
                     });
       return L + ks * reflect_along(ks);
     }
+
+    glm::vec3 operator()(const shading::Emissive& m) const { return m.color; }
 
     glm::vec3 operator()(const shading::Dielectric& m) const {
       // n faces the incoming ray; entering the medium when the ray meets the outward side.

@@ -7,7 +7,7 @@
 
 #include "render/packet_tracer.h"
 #include "render/still.h"
-#include "scene/scene_file.h"
+#include "formats/scene_file.h"
 
 namespace frameless {
 namespace {

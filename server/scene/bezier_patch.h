@@ -10,7 +10,7 @@
 #include <glm/vec4.hpp>
 #include <vector>
 
-#include "scene/mesh_file.h"
+#include "scene/triangle_mesh.h"
 #include "scene/scene.h"
 
 namespace frameless {

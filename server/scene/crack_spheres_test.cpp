@@ -6,7 +6,7 @@
 #include <filesystem>
 
 #include "scene/scene_budget.h"
-#include "scene/scene_file.h"
+#include "formats/scene_file.h"
 #include "util/json_reader.h"
 #include "util/user_error.h"
 

@@ -12,7 +12,7 @@
 
 #include "scene/camera.h"
 #include "scene/scalar_volume.h"
-#include "scene/scene_file.h"
+#include "formats/scene_file.h"
 #include "util/json_reader.h"
 #include "util/splitmix64.h"
 #include "util/user_error.h"

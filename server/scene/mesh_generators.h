@@ -2,7 +2,7 @@
 // Procedural triangle meshes, so scenes (and benchmarks) can have heavy, exactly reproducible
 // geometry without shipping mesh files.
 
-#include "scene/mesh_file.h"
+#include "scene/triangle_mesh.h"
 
 namespace frameless {
 

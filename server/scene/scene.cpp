@@ -1,5 +1,7 @@
 #include "scene/scene.h"
 
+#include "scene/emitter_light.h"
+
 #include <fmt/format.h>
 
 #include <algorithm>
@@ -210,6 +212,12 @@ LightBeam make_beam(const Light& light, const Bounds& bounds, int rays) {
   for (int i = 0; i < rays; ++i) {
     float r = std::sqrt((float(i) + 0.5f) / float(rays)), a = float(i) * golden_angle;
     beam.disc.emplace_back(r * std::cos(a), r * std::sin(a));
+  }
+  // An emitter: points on its own surface, the same for every shaded point.
+  if (light.emitter) {
+    beam.fixed = true;
+    beam.points = light.emitter->spread_points(rays);
+    return beam;
   }
   if (bounds.empty()) return beam;
   // Far: every point of the scene sees the light within about 5 degrees of one direction, so

@@ -24,10 +24,15 @@
 
 namespace frameless {
 
+class EmitterSurface;
+
 struct Light {
   glm::vec3 position{0.0f};
   float radius = 0.0f;  // 0: a point light; > 0: a spherical light (soft shadows by the scene's method)
   glm::vec3 color{1.0f};
+  // A surface that is the light (scene/emitter_light.h): the soft methods sample its triangles,
+  // not a sphere; null for point and spherical lights.
+  std::shared_ptr<const EmitterSurface> emitter;
 };
 // Every hit asks every light, and each soft light under the approximate method builds BVHs of its
 // own over the occluders: a scene file's lights are bounded.
@@ -111,6 +116,9 @@ class Scene {
   RenderSettings settings;
   ShadowSettings shadows;
   DynamicObjects dynamic;  // moving objects, outside the BVH
+  // What the loader did not take as authored, or chose in the file's place (a model's default
+  // light): one line each, said on stderr and in the hello.
+  std::vector<std::string> notes;
 
   const Bounds& bounds() const { return bounds_; }
   size_t object_count() const { return object_count_; }

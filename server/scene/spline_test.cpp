@@ -10,7 +10,7 @@
 #include <random>
 
 #include "scene/bezier_patch.h"
-#include "scene/bpt_file.h"
+#include "formats/bpt_file.h"
 #include "scene/nurbs.h"
 #include "scene/scene.h"
 #include "scene/spline_geometry.h"

@@ -18,6 +18,7 @@ struct Describe {
   std::string operator()(const Polished& m) const {
     return fmt::format("polished{{color={}, ior={}, phong_exponent={}}}", rgb(m.color), m.ior, m.phong_exponent);
   }
+  std::string operator()(const Emissive& m) const { return "emissive{color=" + rgb(m.color) + "}"; }
 };
 }  // namespace
 

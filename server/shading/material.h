@@ -40,7 +40,15 @@ struct Polished {
   int texture = -1;  // >= 0: kd comes from the scene's texture of this index
 };
 
-using Material = std::variant<Diffuse, Metal, Dielectric, Polished>;
+// A surface that shines (a model's emitter: MTL Ke, glTF emissive): seen, it is its colour; no
+// light shades it. The scene's lights made from such surfaces (scene/emitter_light.h) are what
+// light the rest.
+struct Emissive {
+  glm::vec3 color{1.0f};  // the radiance seen, in the picture's values
+  int texture = -1;       // always -1
+};
+
+using Material = std::variant<Diffuse, Metal, Dielectric, Polished, Emissive>;
 
 std::string to_string(const Material& material);
 

@@ -6,7 +6,7 @@
 #include <glm/geometric.hpp>
 
 #include "image/image.h"
-#include "scene/scene_file.h"
+#include "formats/scene_file.h"
 
 namespace frameless::shading {
 namespace {

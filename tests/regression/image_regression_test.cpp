@@ -11,7 +11,7 @@
 
 #include "image/image.h"
 #include "render/still.h"
-#include "scene/scene_file.h"
+#include "formats/scene_file.h"
 
 namespace frameless {
 namespace {

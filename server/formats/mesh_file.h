@@ -1,19 +1,11 @@
 #pragma once
 // Triangle meshes from files through Assimp (OBJ, PLY, glTF and the rest it reads).
 
-#include <glm/vec2.hpp>
-#include <glm/vec3.hpp>
 #include <string>
-#include <vector>
+
+#include "scene/triangle_mesh.h"
 
 namespace frameless {
-
-struct TriangleMesh {
-  std::vector<glm::vec3> vertices;
-  std::vector<glm::uvec3> triangles;
-  std::vector<glm::vec3> normals;  // per vertex, or empty
-  std::vector<glm::vec2> uvs;      // per vertex texture coordinates, or empty
-};
 
 // All triangles of every mesh in the file, with node transforms applied. Throws UserError
 // (located at `json_path` of `scene_file`) when the file cannot be read or holds no triangles.

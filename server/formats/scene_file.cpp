@@ -1,4 +1,4 @@
-#include "scene/scene_file.h"
+#include "formats/scene_file.h"
 
 #include <fmt/format.h>
 #include <glm/geometric.hpp>
@@ -8,8 +8,10 @@
 #include <map>
 
 #include "scene/bezier_patch.h"
-#include "scene/bpt_file.h"
-#include "scene/mesh_file.h"
+#include "formats/bpt_file.h"
+#include "formats/mesh_file.h"
+#include "formats/model_file.h"
+#include "formats/model_scene.h"
 #include "scene/nurbs.h"
 #include "scene/mesh_generators.h"
 #include "image/image.h"
@@ -55,7 +57,11 @@ class Loader {
                        "materials", "objects"});
     Scene& s = builder_.scene();
     s.name = root_.has("name") ? root_.at("name").string() : std::filesystem::path(name_).stem().string();
-    s.camera = read_camera(root_.at("camera"));
+    // A camera given in full is read now; one that names a model's camera (or none, with a
+    // model) once the models are in.
+    const std::optional<JsonReader> camera = root_.find("camera");
+    const bool camera_given = camera && camera->raw().is_object();
+    if (camera_given) s.camera = read_camera(*camera);
     if (auto r = root_.find("render")) s.settings = read_render(*r);
     if (auto sh = root_.find("shadows")) s.shadows = read_shadows(*sh);
     if (auto a = root_.find("ambient")) s.ambient = read_ambient(*a);
@@ -65,12 +71,93 @@ class Loader {
       for (size_t i = 0; i < l->size(); ++i) s.lights.push_back(read_light((*l)[i]));
     }
     if (auto t = root_.find("textures")) read_textures(*t);
-    read_materials(root_.at("materials"));
+    if (auto m = root_.find("materials")) read_materials(*m);
     JsonReader objects = root_.at("objects");
     if (objects.size() == 0) objects.fail("the scene has no objects");
     for (size_t i = 0; i < objects.size(); ++i) read_object(objects[i]);
+    if (!camera_given) s.camera = model_camera(camera);
+    light_models(s);
     charge_penumbra(s);
     return builder_.finish();
+  }
+
+  // The scene's camera when the document gives none in full: the models' camera it names (by
+  // index or name), else their first, else one that frames the scene as the viewers' fit does.
+  CameraSpec model_camera(const std::optional<JsonReader>& named) {
+    if (!named && !models_placed_) root_.at("camera");  // a scene without models needs its camera: the error
+    if (named) {
+      std::string known;
+      for (size_t i = 0; i < model_cameras_.size(); ++i)
+        known += fmt::format("{}{} \"{}\"", i ? ", " : "", i, model_cameras_[i].name);
+      if (known.empty()) known = "none";
+      if (named->raw().is_number_integer()) {
+        const int64_t i = named->integer();
+        if (i < 0 || size_t(i) >= model_cameras_.size())
+          named->fail(fmt::format("no model camera {} (the models' cameras: {})", i, known));
+        return model_cameras_[size_t(i)].spec;
+      }
+      if (!named->raw().is_string()) named->fail("expected a camera, or a model camera's index or name");
+      const std::string name = named->string();
+      for (const ModelCamera& c : model_cameras_)
+        if (c.name == name) return c.spec;
+      named->fail(fmt::format("no model camera \"{}\" (the models' cameras: {})", name, known));
+    }
+    if (!model_cameras_.empty()) return model_cameras_.front().spec;
+    return framing_camera(builder_.scene().bounds());
+  }
+
+  // The models' lights join the document's; a scene with models and no light at all gets a
+  // default one above the camera, and says so.
+  void light_models(Scene& s) {
+    if (!models_placed_) return;
+    for (Light& l : model_lights_) {
+      if (s.lights.size() >= kMaxLights) {
+        s.notes.push_back(fmt::format("more than {} lights: the models' last ones are left out", kMaxLights));
+        break;
+      }
+      s.lights.push_back(std::move(l));
+    }
+    if (!s.lights.empty()) return;
+    const Bounds& b = s.bounds();
+    Light light;
+    light.position = s.camera.eye + 0.25f * std::max(b.diagonal(), 1e-3f) * glm::normalize(s.camera.up);
+    s.lights.push_back(light);
+    s.notes.push_back("the model has no lights: a default white point light above the camera");
+  }
+
+  void read_model(const JsonReader& r) {
+    r.expect_keys({"type", "file", "transform", "materials"});
+    JsonReader file = r.at("file");
+    // A model file given as the scene itself: its problems are the file's, not a JSON path's.
+    const InputLocation where = whole_model_ ? InputLocation{name_, ""} : file.location();
+    const std::string path = (base_ / file.string()).string();
+    Model model = whole_model_ ? load_model_file(path, name_, "") : load_model_file(path, name_, file.path());
+    ModelPlacement placement;
+    if (auto t = r.find("transform")) placement.transform = read_transform(*t);
+    if (auto overrides = r.find("materials")) {
+      overrides->expect_object();
+      for (const auto& [name, unused] : overrides->raw().items()) {
+        // The materials the model's parts wear (Assimp adds a default one that none may).
+        auto worn = [&](size_t i) {
+          return std::ranges::any_of(model.parts, [&](const ModelPart& p) { return p.material == i; });
+        };
+        bool known = false;
+        std::string names;
+        for (size_t i = 0; i < model.materials.size(); ++i) {
+          if (!worn(i)) continue;
+          known |= model.materials[i].name == name;
+          names += (names.empty() ? "\"" : ", \"") + model.materials[i].name + "\"";
+        }
+        if (!known) {
+          overrides->at(name).fail(fmt::format("the model has no material \"{}\" (its materials: {})", name, names));
+        }
+        placement.material_overrides[name] = id_of(overrides->at(name), material_ids_, "material");
+      }
+    }
+    PlacedModel placed = add_model(builder_, budget_, model, placement, where);
+    for (ModelCamera& c : placed.cameras) model_cameras_.push_back(std::move(c));
+    for (Light& l : placed.lights) model_lights_.push_back(std::move(l));
+    models_placed_ = true;
   }
 
  private:
@@ -373,8 +460,9 @@ class Loader {
   }
 
   void read_object(const JsonReader& r) {
-    std::string type = r.at("type").one_of(
-        {"sphere", "plane", "quad", "box", "mesh", "sphere_set", "bezier_patches", "nurbs", "nurbs_set", "volume"});
+    std::string type = r.at("type").one_of({"sphere", "plane", "quad", "box", "mesh", "model", "sphere_set",
+                                            "bezier_patches", "nurbs", "nurbs_set", "volume"});
+    if (type == "model") return read_model(r);
     if (type == "bezier_patches" || type == "nurbs" || type == "nurbs_set") return read_splines(r, type);
     if (type == "volume") return read_volume(r);
     if (type == "sphere") {
@@ -724,17 +812,36 @@ class Loader {
   SceneBudget budget_;
   std::map<std::string, uint32_t> material_ids_;
   std::map<std::string, int> texture_ids_;
+  std::vector<ModelCamera> model_cameras_;
+  std::vector<Light> model_lights_;
+  bool models_placed_ = false;
+
+ public:
+  bool whole_model_ = false;  // the document stands for a model file given as the scene
 };
 
 }  // namespace
 
-Scene load_scene_json(const nlohmann::json& document, const std::string& name, const std::filesystem::path& base_dir) {
-  return Loader(document, name, base_dir).load();
+Scene load_scene_json(const nlohmann::json& document, const std::string& name, const std::filesystem::path& base_dir,
+                      bool model_file) {
+  Loader loader(document, name, base_dir);
+  loader.whole_model_ = model_file;
+  return loader.load();
+}
+
+nlohmann::json model_scene_document(const std::string& path) {
+  // The beam method: the same picture every time. The ambient stands for what a path tracer's
+  // bounces would add, which these lights do not: what the lights miss is dim, not black.
+  return {{"name", std::filesystem::path(path).stem().string()},
+          {"shadows", {{"method", "beam"}}},
+          {"ambient", {{"type", "constant"}, {"color", {0.15, 0.15, 0.15}}}},
+          {"objects", {{{"type", "model"}, {"file", std::filesystem::path(path).filename().string()}}}}};
 }
 
 Scene load_scene_file(const std::string& path) {
-  nlohmann::json document = parse_json_file(path);
-  return load_scene_json(document, path, std::filesystem::path(path).parent_path());
+  const std::filesystem::path base = std::filesystem::path(path).parent_path();
+  if (is_model_file(path)) return load_scene_json(model_scene_document(path), path, base, true);
+  return load_scene_json(parse_json_file(path), path, base);
 }
 
 Scene load_builtin_scene() {

@@ -1,4 +1,4 @@
-#include "scene/ply_header.h"
+#include "formats/ply_header.h"
 
 #include <gtest/gtest.h>
 

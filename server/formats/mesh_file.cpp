@@ -1,12 +1,10 @@
-#include "scene/mesh_file.h"
+#include "formats/mesh_file.h"
 
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>
 #include <fmt/format.h>
 
-#include <assimp/IOSystem.hpp>
 #include <assimp/Importer.hpp>
-#include <assimp/MemoryIOWrapper.h>
 #include <algorithm>
 #include <cctype>
 #include <cmath>
@@ -15,7 +13,7 @@
 #include <memory>
 #include <string_view>
 
-#include "scene/ply_header.h"
+#include "formats/guarded_io.h"
 #include "util/check.h"
 #include "util/input_file.h"
 #include "util/isolated_call.h"
@@ -27,58 +25,6 @@ namespace {
 
 constexpr std::string_view kMeshExtensions[] = {".obj", ".ply", ".stl", ".off", ".gltf", ".glb"};
 
-// Assimp reads every file through this: only regular files, within the mesh's own folder, read
-// whole into memory (no parser waits on a FIFO or reads /dev/zero), and no more bytes in all
-// than one mesh file may have.
-class GuardedIOSystem : public Assimp::IOSystem {
- public:
-  explicit GuardedIOSystem(std::filesystem::path folder) : folder_(std::move(folder)) {}
-
-  bool Exists(const char* file) const override {
-    std::error_code ec;
-    return inside_folder(file) && std::filesystem::is_regular_file(file, ec);
-  }
-  char getOsSeparator() const override { return '/'; }
-
-  Assimp::IOStream* Open(const char* file, const char* mode) override {
-    if (std::string_view(mode).find_first_of("wa+") != std::string_view::npos || !inside_folder(file)) return nullptr;
-    try {
-      auto bytes = std::make_unique<std::string>(read_input_file(file, kMaxMeshFileBytes - read_, {file, ""}, "mesh file"));
-      // Assimp's PLY reader loops forever on some malformed headers: only well-formed ones reach it.
-      if (bytes->rfind("ply", 0) == 0) {
-        if (std::string problem = find_ply_header_problem(*bytes); !problem.empty()) {
-          problem_ = problem;
-          return nullptr;
-        }
-      }
-      read_ += bytes->size();
-      auto* stream = new Assimp::MemoryIOStream(reinterpret_cast<const uint8_t*>(bytes->data()), bytes->size());
-      buffers_.push_back(std::move(bytes));
-      return stream;
-    } catch (const UserError& e) {
-      problem_ = e.problem();
-      return nullptr;
-    }
-  }
-  void Close(Assimp::IOStream* stream) override { delete stream; }
-
-  const std::string& problem() const { return problem_; }
-
- private:
-  bool inside_folder(const char* file) const {
-    std::error_code ec;
-    std::filesystem::path p = std::filesystem::weakly_canonical(file, ec);
-    if (ec) return false;
-    auto rel = p.lexically_relative(folder_);
-    return !rel.empty() && *rel.begin() != "..";
-  }
-
-  std::filesystem::path folder_;
-  std::vector<std::unique_ptr<std::string>> buffers_;
-  size_t read_ = 0;
-  std::string problem_;
-};
-
 }  // namespace
 
 // In this process; load_mesh_file runs it in a child.
@@ -87,9 +33,7 @@ TriangleMesh load_mesh_file_here(const std::string& path, const std::string& sce
   // The file itself, checked here so that its problem is the message (not Assimp's guess).
   check_input_file(path, kMaxMeshFileBytes, where, "mesh file");
   // Assimp reads some forty formats; each is code that sees hostile bytes. Meshes come in these.
-  std::string extension = std::filesystem::path(path).extension().string();
-  for (char& c : extension) c = char(std::tolower(static_cast<unsigned char>(c)));
-  if (std::find(std::begin(kMeshExtensions), std::end(kMeshExtensions), extension) == std::end(kMeshExtensions))
+  if (!has_extension(path, kMeshExtensions))
     throw UserError(where, fmt::format("mesh file \"{}\": the mesh formats are .obj, .ply, .stl, .off, .gltf and .glb",
                                        path));
   std::error_code ec;

@@ -11,11 +11,19 @@
 
 namespace frameless {
 
+// A scene file (JSON) or a model file.
 Scene load_scene_file(const std::string& path);
 
 // `name` is what errors call the document; relative file paths resolve against base_dir.
+// model_file: the document is model_scene_document's, for the model file `name` (its problems
+// are then the file's, without a JSON path).
 Scene load_scene_json(const nlohmann::json& document, const std::string& name,
-                      const std::filesystem::path& base_dir);
+                      const std::filesystem::path& base_dir, bool model_file = false);
+
+// The scene a model file (formats/model_file.h: .gltf, .glb, .obj, ...) is on its own: the model,
+// its cameras and lights, soft shadows sampled on its emitters. load_scene_file takes a model
+// file through it.
+nlohmann::json model_scene_document(const std::string& path);
 
 // The built-in default scene (scenes/default.json, compiled into the binary).
 Scene load_builtin_scene();

@@ -1,4 +1,4 @@
-#include "scene/bpt_file.h"
+#include "formats/bpt_file.h"
 
 #include <algorithm>
 #include <cerrno>
