@@ -399,7 +399,9 @@ def parse_variant(text: str) -> tuple[str, dict]:
 
 def configurations(args):
     variants = [("", {})] + [parse_variant(v) for v in args.variant]
-    return [(mode, name, settings) for mode in args.modes.split(",") for name, settings in variants]
+    skipped = set(filter(None, (args.skip or "").split(",")))
+    return [(mode, name, settings) for mode in args.modes.split(",") for name, settings in variants
+            if config_name(mode, name) not in skipped]
 
 
 def config_name(mode, variant):
@@ -513,6 +515,8 @@ def main(argv=None) -> int:
     p.add_argument("--modes", default="frameless,sync", help="comma-separated render modes")
     p.add_argument("--variant", action="append", default=[],
                    help="another configuration of each mode, NAME:key=value,... (settings members), repeatable")
+    p.add_argument("--skip", metavar="CONFIGS",
+                   help="comma-separated configurations not to run, as the table names them (e.g. frameless,sync+warp)")
     p.add_argument("--repeats", type=int, default=3)
     p.add_argument("--width", type=int, default=320)
     p.add_argument("--height", type=int, default=240)

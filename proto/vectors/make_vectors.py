@@ -261,7 +261,7 @@ def main():
              "max_unacked": 8, "mode": "frameless",
              "scene": {"name": "default", "title": "default", "bounds": {"min": [-30, 0, -30], "max": [30, 2, 30]},
                        "camera": {"eye": [0, 1.6, 6.2], "look_at": [0, 0.8, 0], "up": [0, 1, 0], "fov": 40},
-                       "volumes": []},
+                       "volumes": [], "cameras": [], "notes": []},
              "scenes": ["default", "bouncing", "knot", "iso"],
              "camera": {"seq": 0, "eye": [0, 1.6, 6.2], "look_at": [0, 0.8, 0], "up": [0, 1, 0], "fov": 40},
              "scene_time": 12.5,

@@ -76,6 +76,7 @@ class Loader {
     if (objects.size() == 0) objects.fail("the scene has no objects");
     for (size_t i = 0; i < objects.size(); ++i) read_object(objects[i]);
     if (!camera_given) s.camera = model_camera(camera);
+    for (const ModelCamera& c : model_cameras_) s.viewpoints.push_back({c.name, c.spec});
     light_models(s);
     charge_penumbra(s);
     return builder_.finish();

@@ -1,8 +1,8 @@
 // libFuzzer target: the scene loader and every file it reads, and the camera paths of
 // `render --camera-path`. The first byte picks what the rest is: a scene document itself, one
 // of the files a fixed scene names (PLY, OBJ, sphere set, Bezier patches, a NURBS surface file,
-// a PNG texture, a NRRD volume, raw volume samples), written to a private folder, or a camera
-// path file. A load either succeeds or
+// a PNG texture, a NRRD volume, raw volume samples, a glTF or GLB model, the MTL of an OBJ
+// model), written to a private folder, or a camera path file. A load either succeeds or
 // throws a UserError; anything else (a crash, a hang, an allocation past the lowered scene
 // budget) is a bug.
 #include <unistd.h>
@@ -40,7 +40,16 @@ const Kind kKinds[] = {
     {"cameras.json", ""},  // a camera path, read by itself
     {"in.nrrd", R"({"type": "volume", "file": "in.nrrd", "material": "m"})"},
     {"in.raw", R"({"type": "volume", "file": "in.raw", "raw": {"size": [4, 4, 4], "type": "uint16"}, "material": "m"})"},
+    // Models as authored (formats/model_file): a glTF, a GLB, and the MTL of a fixed OBJ.
+    {"in.gltf", R"({"type": "model", "file": "in.gltf"})"},
+    {"in.glb", R"({"type": "model", "file": "in.glb"})"},
+    {"in.mtl", R"({"type": "model", "file": "with_mtl.obj"})"},
 };
+
+// The OBJ the MTL input is read through: a textured, two-material quad.
+constexpr const char* kObjWithMtl =
+    "mtllib in.mtl\nv 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\n"
+    "usemtl a\nf 1/1 2/2 3/3\nusemtl b\nf 1/1 3/3 4/4\n";
 
 // The fuzzer's files, in a folder of its own removed when it exits.
 struct FuzzFolder {
@@ -55,6 +64,8 @@ struct FuzzFolder {
 
 const std::filesystem::path& folder() {
   static const FuzzFolder f;
+  static const bool obj_written = [] { return bool(std::ofstream(f.path / "with_mtl.obj") << kObjWithMtl); }();
+  (void)obj_written;
   return f.path;
 }
 

@@ -243,6 +243,14 @@ nlohmann::json Session::hello_json() const {
   for (const auto& v : scene.volumes())
     volumes.push_back({{"min", as_json_number(v->range().x)}, {"max", as_json_number(v->range().y)},
                        {"isovalue", as_json_number(v->isovalue())}});
+  nlohmann::json viewpoints = nlohmann::json::array();
+  for (const Scene::Viewpoint& v : scene.viewpoints) {
+    nlohmann::json c = camera_json(v.camera, 0);
+    c.erase("type");
+    c.erase("seq");
+    c["name"] = v.name;
+    viewpoints.push_back(std::move(c));
+  }
   return {{"type", "hello"},
           {"version", kProtocolVersion},
           {"session", name_},
@@ -259,7 +267,9 @@ nlohmann::json Session::hello_json() const {
             {"title", scene.name},
             {"bounds", {{"min", vec(scene.bounds().lower)}, {"max", vec(scene.bounds().upper)}}},
             {"camera", home},
-            {"volumes", volumes}}},
+            {"volumes", volumes},
+            {"cameras", viewpoints},
+            {"notes", scene.notes}}},
           {"scenes", context_.scenes.names()},
           {"camera", cam},
           {"scene_time", view_->scene_time()},

@@ -119,6 +119,13 @@ class Scene {
   // What the loader did not take as authored, or chose in the file's place (a model's default
   // light): one line each, said on stderr and in the hello.
   std::vector<std::string> notes;
+  // The cameras a model file holds, by name (the hello lists them; a client picks one by sending
+  // it as its camera). The scene's camera is the first, unless the scene file chose another.
+  struct Viewpoint {
+    std::string name;
+    CameraSpec camera;
+  };
+  std::vector<Viewpoint> viewpoints;
 
   const Bounds& bounds() const { return bounds_; }
   size_t object_count() const { return object_count_; }

@@ -3,6 +3,7 @@
 shipped scenes, every hostile input the tests know (tests/hostile_inputs.py) and the bad client
 messages the service tests send. Deterministic; run it again after adding a reproducer and
 commit what changes:  .venv/bin/python tests/fuzz/make_corpus.py"""
+import base64
 import json
 import pathlib
 import shutil
@@ -15,7 +16,7 @@ from hostile_inputs import IMAGE_FILES, MESH_FILES, SPHERE_SET_FILES  # noqa: E4
 
 CORPUS = ROOT / "tests" / "fuzz" / "corpus"
 # The first byte of a scene-target input picks the kind (server/fuzz/fuzz_scene.cpp).
-SCENE, PLY, OBJ, SPHERES, BPT, NURBS, PNG, CAMERA_PATH, NRRD, RAW_VOLUME = range(10)
+SCENE, PLY, OBJ, SPHERES, BPT, NURBS, PNG, CAMERA_PATH, NRRD, RAW_VOLUME, GLTF, GLB, MTL = range(13)
 
 
 def client_message_seeds():
@@ -94,6 +95,41 @@ def scene_seeds():
     seeds["nrrd_constant"] = bytes([NRRD]) + nrrd + bytes(27)
     seeds["raw_good"] = bytes([RAW_VOLUME]) + b"".join(struct.pack("<H", i * 97 % 65536) for i in range(64))
     seeds["raw_nan_free_odd_length"] = bytes([RAW_VOLUME]) + bytes(127)
+    seeds.update(model_seeds())
+    return seeds
+
+
+def model_seeds():
+    """glTF, GLB and MTL inputs (formats/model_file): a good one of each and the cases the
+    model tests refuse."""
+    positions = struct.pack("<9f", 0, 0, 0, 1, 0, 0, 0, 1, 0)
+    gltf = {"asset": {"version": "2.0"}, "scene": 0, "scenes": [{"nodes": [0, 1]}],
+            "nodes": [{"name": "t", "mesh": 0, "translation": [1, 0, 0]}, {"name": "c", "camera": 0}],
+            "cameras": [{"type": "perspective", "perspective": {"yfov": 0.8, "znear": 0.1}}],
+            "buffers": [{"uri": "data:application/octet-stream;base64," + base64.b64encode(positions).decode(),
+                         "byteLength": 36}],
+            "bufferViews": [{"buffer": 0, "byteLength": 36}],
+            "accessors": [{"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3",
+                           "min": [0, 0, 0], "max": [1, 1, 0]}],
+            "meshes": [{"primitives": [{"attributes": {"POSITION": 0}, "material": 0}]}],
+            "materials": [{"name": "m", "emissiveFactor": [1, 0.5, 0.2],
+                           "pbrMetallicRoughness": {"baseColorFactor": [0.5, 0.5, 0.5, 1], "metallicFactor": 0}}]}
+    text = json.dumps(gltf).encode()
+    seeds = {"gltf_good": bytes([GLTF]) + text}
+    seeds["gltf_truncated"] = bytes([GLTF]) + text[:len(text) // 2]
+    seeds["gltf_index_past_the_buffer"] = bytes([GLTF]) + text.replace(b'"count": 3', b'"count": 3000000')
+    seeds["gltf_texture_outside"] = bytes([GLTF]) + json.dumps({**gltf, "images": [{"uri": "../../etc/passwd"}],
+        "textures": [{"source": 0}], "materials": [{"pbrMetallicRoughness": {"baseColorTexture": {"index": 0}}}]}).encode()
+    seeds["gltf_deep_nodes"] = bytes([GLTF]) + json.dumps({**gltf, "scenes": [{"nodes": [0]}], "nodes":
+        [{"children": [i + 1]} for i in range(200)] + [{"mesh": 0}]}).encode()
+    chunk = text + b" " * (-len(text) % 4)
+    glb = struct.pack("<III", 0x46546C67, 2, 20 + len(chunk)) + struct.pack("<II", len(chunk), 0x4E4F534A) + chunk
+    seeds["glb_good"] = bytes([GLB]) + glb
+    seeds["glb_truncated"] = bytes([GLB]) + glb[:40]
+    seeds["glb_length_lies"] = bytes([GLB]) + glb[:8] + struct.pack("<I", 1 << 30) + glb[12:]
+    seeds["mtl_good"] = bytes([MTL]) + b"newmtl a\nKd 0.6 0.1 0.1\nKs 0.5 0.5 0.5\nNs 50\nillum 3\n" \
+        b"newmtl b\nKe 17 12 4\nmap_Kd missing.png\n"
+    seeds["mtl_glass"] = bytes([MTL]) + b"newmtl a\nNi 1e30\nd 0.2\nillum 7\nnewmtl b\nKd nan inf -1\n"
     return seeds
 
 

@@ -24,6 +24,7 @@ const canvas = $('view');
 const display = new Display(canvas);
 const client = new StreamClient(new Transport(wsUrl), { encoding: $('encoding').value, jpegDecoder: decodeJpegInBrowser });
 let controls = null;
+let viewpoints = [];  // the scene's model cameras (hello scene.cameras), as the controls hold cameras
 // While warping, the camera sent is the one this page expects to show when its pixels arrive.
 const predictor = new CameraPredictor();
 let sentCamera = null;
@@ -79,6 +80,13 @@ client.onhello = (h) => {
   const scenes = h.scenes || [h.scene.name];
   $('scene').replaceChildren(...scenes.map((name) => new Option(name, name, false, name === h.scene.name)));
   $('scene-label').hidden = scenes.length < 2;
+  // A model file's own cameras (hello scene.cameras): picking one sends it as this camera.
+  viewpoints = (h.scene.cameras || []).map(toControls);
+  $('viewpoint').replaceChildren(new Option('–', ''),
+    ...(h.scene.cameras || []).map((c, i) => new Option(c.name || `camera ${i}`, String(i))));
+  $('viewpoint-label').hidden = viewpoints.length === 0;
+  $('scene-notes').textContent = (h.scene.notes || []).join('\n');
+  $('scene-notes').hidden = !(h.scene.notes || []).length;
   $('alpha').value = h.settings.alpha;
   $('alpha-value').textContent = h.settings.alpha;
   $('jitter').checked = h.settings.jitter;
@@ -299,6 +307,13 @@ $('save-png').addEventListener('click', () => {
 // (the session's again on its hello, or on a refusal), so N pressed twice while a View is built
 // steps twice, not to the same scene again.
 $('scene').addEventListener('change', (e) => client.switchScene(e.target.value));
+$('viewpoint').addEventListener('change', (e) => {
+  const chosen = viewpoints[Number(e.target.value)];
+  if (!chosen || !controls) return;
+  controls.set(chosen);
+  controls.changed = true;
+  controls.jumped = true;
+});
 canvas.addEventListener('keydown', (e) => {
   if (e.key.toLowerCase() !== 'n' || !client.hello || !client.hello.scenes || client.hello.scenes.length < 2) return;
   const names = client.hello.scenes;
