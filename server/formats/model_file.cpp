@@ -182,8 +182,11 @@ Model load_model_file_here(const std::string& path, const std::string& scene_fil
   importer.SetIOHandler(io);  // the importer owns it
   // The scene graph stays (no PreTransformVertices): instances and cameras need their nodes.
   // Normals are the file's; a file without them is shaded flat, as glTF asks.
-  const aiScene* ai = importer.ReadFile(path, aiProcess_ValidateDataStructure | aiProcess_Triangulate |
-                                                  aiProcess_JoinIdenticalVertices | aiProcess_SortByPType);
+  // glTF is indexed already: joining identical vertices would only hash them all (a third of
+  // the load of a million-triangle GLB). OBJ and the others come a corner at a time.
+  const unsigned join = gltf ? 0u : unsigned(aiProcess_JoinIdenticalVertices);
+  const aiScene* ai =
+      importer.ReadFile(path, aiProcess_ValidateDataStructure | aiProcess_Triangulate | join | aiProcess_SortByPType);
   // A file Assimp read whole but without a mesh (a camera alone) it calls incomplete.
   if (ai && ai->mRootNode && ai->mNumMeshes == 0 && io->problem().empty())
     throw UserError(where, fmt::format("model \"{}\" holds no triangles", path));
@@ -320,34 +323,52 @@ Model load_model_file_here(const std::string& path, const std::string& scene_fil
 
 namespace {
 
-// The model across the child's pipe: CBOR, the arrays as binary.
-template <class T>
-nlohmann::json::binary_t blob(const std::vector<T>& v) {
-  const auto* bytes = reinterpret_cast<const uint8_t*>(v.data());
-  return nlohmann::json::binary_t(std::vector<uint8_t>(bytes, bytes + v.size() * sizeof(T)));
-}
-
-template <class T>
-std::vector<T> unblob(const nlohmann::json& j) {
-  const std::vector<uint8_t>& bytes = j.get_binary();
-  if (bytes.size() % sizeof(T) != 0) throw std::runtime_error("a blob of the wrong size");
-  std::vector<T> v(bytes.size() / sizeof(T));
-  if (!v.empty()) std::memcpy(v.data(), bytes.data(), bytes.size());
-  return v;
-}
+// The model across the child's pipe: its description as CBOR, then every array's bytes raw
+// (the JSON holds their byte counts; CBOR's byte-at-a-time binary reader took a fifth of a
+// million-triangle model's load), and the same for embedded textures.
+struct Blobs {
+  std::string bytes;
+  size_t read = 0;
+  template <class T>
+  size_t put(const std::vector<T>& v) {
+    bytes.append(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(T));
+    return v.size() * sizeof(T);
+  }
+  size_t put(const std::string& s) {
+    bytes += s;
+    return s.size();
+  }
+  template <class T>
+  std::vector<T> take(const nlohmann::json& length) {
+    const size_t n = length.get<size_t>();
+    if (n % sizeof(T) != 0 || n > bytes.size() - read) throw std::runtime_error("a blob past the end");
+    std::vector<T> v(n / sizeof(T));
+    if (n) std::memcpy(v.data(), bytes.data() + read, n);
+    read += n;
+    return v;
+  }
+  std::string take_string(const nlohmann::json& length) {
+    const size_t n = length.get<size_t>();
+    if (n > bytes.size() - read) throw std::runtime_error("a blob past the end");
+    std::string s = bytes.substr(read, n);
+    read += n;
+    return s;
+  }
+};
 
 nlohmann::json vec(glm::vec3 v) { return {v.x, v.y, v.z}; }
 glm::vec3 vec(const nlohmann::json& j) { return {j.at(0).get<float>(), j.at(1).get<float>(), j.at(2).get<float>()}; }
 
 std::string to_bytes(const Model& model) {
   nlohmann::json j;
+  Blobs blobs;
   for (const ModelPart& p : model.parts)
     j["parts"].push_back({{"material", p.material},
                           {"node", p.node},
-                          {"vertices", blob(p.mesh.vertices)},
-                          {"triangles", blob(p.mesh.triangles)},
-                          {"normals", blob(p.mesh.normals)},
-                          {"uvs", blob(p.mesh.uvs)}});
+                          {"vertices", blobs.put(p.mesh.vertices)},
+                          {"triangles", blobs.put(p.mesh.triangles)},
+                          {"normals", blobs.put(p.mesh.normals)},
+                          {"uvs", blobs.put(p.mesh.uvs)}});
   for (const AuthoredMaterial& m : model.materials)
     j["materials"].push_back({{"name", m.name},
                               {"gltf", m.gltf},
@@ -367,7 +388,7 @@ std::string to_bytes(const Model& model) {
   for (const ModelTexture& t : model.textures)
     j["textures"].push_back({{"name", t.name},
                              {"file", t.file},
-                             {"bytes", nlohmann::json::binary_t(std::vector<uint8_t>(t.bytes.begin(), t.bytes.end()))},
+                             {"bytes", blobs.put(t.bytes)},
                              {"format", t.format},
                              {"wrap", {int(t.wrap_u), int(t.wrap_v)}}});
   for (const ModelCamera& c : model.cameras)
@@ -384,11 +405,20 @@ std::string to_bytes(const Model& model) {
                            {"color", vec(l.color)}});
   j["warnings"] = model.warnings;
   std::vector<uint8_t> cbor = nlohmann::json::to_cbor(j);
-  return std::string(cbor.begin(), cbor.end());
+  std::string out(8, '\0');
+  const uint64_t length = cbor.size();
+  std::memcpy(out.data(), &length, 8);
+  out.append(cbor.begin(), cbor.end());
+  return out + blobs.bytes;
 }
 
 Model from_bytes(const std::string& bytes) {
-  const nlohmann::json j = nlohmann::json::from_cbor(bytes);
+  uint64_t length = 0;
+  if (bytes.size() < 8) throw std::runtime_error("a model message without its length");
+  std::memcpy(&length, bytes.data(), 8);
+  if (length > bytes.size() - 8) throw std::runtime_error("a model message shorter than it says");
+  const nlohmann::json j = nlohmann::json::from_cbor(bytes.begin() + 8, bytes.begin() + 8 + std::ptrdiff_t(length));
+  Blobs blobs{bytes.substr(8 + length)};
   Model model;
   auto each = [&](const char* key, auto&& f) {
     if (j.contains(key))
@@ -398,10 +428,10 @@ Model from_bytes(const std::string& bytes) {
     ModelPart p;
     p.material = e.at("material").get<uint32_t>();
     p.node = e.at("node").get<std::string>();
-    p.mesh.vertices = unblob<glm::vec3>(e.at("vertices"));
-    p.mesh.triangles = unblob<glm::uvec3>(e.at("triangles"));
-    p.mesh.normals = unblob<glm::vec3>(e.at("normals"));
-    p.mesh.uvs = unblob<glm::vec2>(e.at("uvs"));
+    p.mesh.vertices = blobs.take<glm::vec3>(e.at("vertices"));
+    p.mesh.triangles = blobs.take<glm::uvec3>(e.at("triangles"));
+    p.mesh.normals = blobs.take<glm::vec3>(e.at("normals"));
+    p.mesh.uvs = blobs.take<glm::vec2>(e.at("uvs"));
     model.parts.push_back(std::move(p));
   });
   each("materials", [&](const nlohmann::json& e) {
@@ -427,8 +457,7 @@ Model from_bytes(const std::string& bytes) {
     ModelTexture t;
     t.name = e.at("name").get<std::string>();
     t.file = e.at("file").get<std::string>();
-    const std::vector<uint8_t>& b = e.at("bytes").get_binary();
-    t.bytes.assign(b.begin(), b.end());
+    t.bytes = blobs.take_string(e.at("bytes"));
     t.format = e.at("format").get<std::string>();
     t.wrap_u = shading::Wrap(e.at("wrap").at(0).get<int>());
     t.wrap_v = shading::Wrap(e.at("wrap").at(1).get<int>());
