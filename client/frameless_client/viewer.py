@@ -81,7 +81,7 @@ class Network(threading.Thread):
         backoff = 0.25
         while not self.stop_requested.is_set():
             try:
-                stream = Stream(self.url, self.session, self.encoding, ack_policy="drawn", client="frameless-view/1",
+                stream = Stream(self.url, self.session, self.encoding, client="frameless-view/1",
                                 token=self.token)
                 async with stream:
                     with self.lock:

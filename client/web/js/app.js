@@ -242,7 +242,6 @@ function frame(now) {
   }
   display.draw(controls && controls.camera);
   if (streamedOnce && state.connection !== 'streaming') showOffline();
-  client.acknowledgeDrawn();
   frames += 1;
   if (now - hudTime >= 500) updateHud(now);
   requestAnimationFrame(frame);

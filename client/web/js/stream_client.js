@@ -1,6 +1,8 @@
 // The protocol's state machine over a Transport: hello, then deltas in and camera, settings and
 // acks out. One failure path (the transport's close) leads back to connecting. Decoding is
-// serialized through a queue so deltas apply in order; each is acknowledged once drawn.
+// serialized through a queue so deltas apply in order; each is acknowledged once applied (the
+// server measures the link by the acks: one held until the next frame is drawn would add up to
+// a display frame to every round trip it sees, PROTOCOL.md "ack").
 import * as protocol from './protocol.js';
 import { REFUSALS } from './transport.js';
 
@@ -16,7 +18,6 @@ export class StreamClient {
     this.sentCameras = new Map();  // seq -> client time, until a delta reflects it
     this.reflectedSeq = 0;
     this.decoding = Promise.resolve();
-    this.drawnUnacked = [];
     this.stats = { deltas: 0, bytes: 0, pixels: 0, latencies: [], oldestAges: [] };
     this.onhello = () => {};
     this.ondelta = () => {};     // (delta, rgb): apply to the display
@@ -40,8 +41,7 @@ export class StreamClient {
       const closed = code ? `closed (${code}${reason ? ': ' + reason : ''})` : '';
       if (retrying) this.setState('connecting', closed ? `${closed}, reconnecting` : 'reconnecting');
       else this.setState(REFUSALS.includes(code) ? 'refused' : 'closed', closed);
-      this.drawnUnacked = [];
-    };
+      };
   }
 
   start() { this.transport.connect(); }
@@ -69,7 +69,7 @@ export class StreamClient {
       this.noteLatency(delta);
       this.stats.encoding = delta.encoding;
       this.ondelta(delta, rgb);
-      this.drawnUnacked.push(delta.sequence);
+      if (this.state === 'streaming') this.transport.send(protocol.ack(delta.sequence));
     }).catch((e) => this.onerror(e));
   }
 
@@ -78,8 +78,7 @@ export class StreamClient {
     try { m = protocol.parseServerMessage(text); } catch (e) { return this.onerror(e); }
     if (m.type === 'hello') {
       this.hello = m;
-      this.drawnUnacked = [];
-      this.setState('streaming', `session ${m.session}, ${m.width}x${m.height}`);
+        this.setState('streaming', `session ${m.session}, ${m.width}x${m.height}`);
       this.onhello(m);
     } else if (m.type === 'camera') {
       this.oncamera({ eye: m.eye, lookAt: m.look_at, up: m.up, fov: m.fov });
@@ -105,13 +104,6 @@ export class StreamClient {
     this.reflectedSeq = delta.cameraSequence;
     const sent = this.sentCameras.get(delta.cameraSequence);
     if (sent !== undefined) this.stats.latencies.push(this.now() - sent);
-  }
-
-  // Called after the display drew: acknowledge what it showed.
-  acknowledgeDrawn() {
-    if (!this.drawnUnacked.length || this.state !== 'streaming') return;
-    this.transport.send(protocol.ack(this.drawnUnacked[this.drawnUnacked.length - 1]));
-    this.drawnUnacked = [];
   }
 
   sendCamera(camera) {
