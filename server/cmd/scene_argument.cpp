@@ -73,7 +73,9 @@ SceneCatalog load_scene_catalog(const std::vector<std::string>& paths, const Sce
       if ((entry.path().extension() == ".json" || is_model_file(entry.path().string())) && entry.is_regular_file(ec))
         files.push_back(entry.path().string());
     if (ec) throw UserError({path, ""}, fmt::format("cannot list the folder: {}", ec.message()));
-    if (files.empty()) throw UserError({path, ""}, "the folder has no scene or model files (*.json, *.gltf, *.glb, *.obj, ...)");
+    if (files.empty())
+      throw UserError({path, ""},
+                      "the folder has no scene files (*.json) or model files (.gltf, .glb, .obj, .ply, .stl, .off)");
     // In name order, but the folder's default.json first: the scene a new session starts with.
     std::sort(files.begin(), files.end(), [](const std::string& a, const std::string& b) {
       auto is_default = [](const std::string& f) { return std::filesystem::path(f).stem() == "default"; };

@@ -61,7 +61,13 @@ class Loader {
     // model) once the models are in.
     const std::optional<JsonReader> camera = root_.find("camera");
     const bool camera_given = camera && camera->raw().is_object();
-    if (camera_given) s.camera = read_camera(*camera);
+    // Without a model, a scene needs its camera in full: said before anything else is read.
+    const nlohmann::json& objects_raw = root_.raw().contains("objects") ? root_.raw()["objects"] : nlohmann::json();
+    const bool has_models = objects_raw.is_array() && std::ranges::any_of(objects_raw, [](const nlohmann::json& o) {
+      return o.is_object() && o.contains("type") && o["type"] == "model";
+    });
+    if (!has_models) s.camera = read_camera(root_.at("camera"));
+    else if (camera_given) s.camera = read_camera(*camera);
     if (auto r = root_.find("render")) s.settings = read_render(*r);
     if (auto sh = root_.find("shadows")) s.shadows = read_shadows(*sh);
     if (auto a = root_.find("ambient")) s.ambient = read_ambient(*a);
@@ -75,7 +81,7 @@ class Loader {
     JsonReader objects = root_.at("objects");
     if (objects.size() == 0) objects.fail("the scene has no objects");
     for (size_t i = 0; i < objects.size(); ++i) read_object(objects[i]);
-    if (!camera_given) s.camera = model_camera(camera);
+    if (has_models && !camera_given) s.camera = model_camera(camera);
     for (const ModelCamera& c : model_cameras_) s.viewpoints.push_back({c.name, c.spec});
     light_models(s);
     charge_penumbra(s);
@@ -85,7 +91,6 @@ class Loader {
   // The scene's camera when the document gives none in full: the models' camera it names (by
   // index or name), else their first, else one that frames the scene as the viewers' fit does.
   CameraSpec model_camera(const std::optional<JsonReader>& named) {
-    if (!named && !models_placed_) root_.at("camera");  // a scene without models needs its camera: the error
     if (named) {
       std::string known;
       for (size_t i = 0; i < model_cameras_.size(); ++i)
