@@ -108,8 +108,9 @@ TEST(ModelMaterials, EachRowOfTheTable) {
   {  // emission first, whatever else: seen clamped
     AuthoredMaterial m = mtl({0.78f, 0.78f, 0.78f}, {0, 0, 0}, 10, 2);
     m.emission = {17, 12, 0.5f};
-    auto* e = std::get_if<shading::Emissive>(&(const shading::Material&)project_material(m));
-    ASSERT_TRUE(e) << shading::to_string(project_material(m));
+    const shading::Material material = project_material(m);
+    auto* e = std::get_if<shading::Emissive>(&material);
+    ASSERT_TRUE(e) << shading::to_string(material);
     EXPECT_EQ(e->color, glm::vec3(1, 1, 0.5f));
   }
   {  // MTL illum 7 (the Cornell Sphere's glass): a dielectric of its Ni
