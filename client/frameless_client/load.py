@@ -20,7 +20,7 @@ import numpy as np
 
 from . import protocol
 from .link import Link, LinkSpec
-from .stream import Stream, StreamStats, is_loopback, percentile, websocket_url
+from .stream import Stream, StreamStats, encoding_text, is_loopback, percentile, websocket_url
 
 
 async def run_client(index, args, start, results):
@@ -221,16 +221,9 @@ COLUMNS = [  # (header, width, value of a row)
     ("est Mbit/s", 10, lambda r: fmt(link_figure(r, "rate_mbit_per_s"))),
     ("est RTT ms", 10, lambda r: fmt(link_figure(r, "min_rtt_ms"))),
     ("window kB", 9, lambda r: fmt(link_figure(r, "window_bytes", 1e-3))),
-    ("encoding", 9, lambda r: encoding_chosen(r)),
+    # what the stream chose for the newest delta (the server's stats)
+    ("encoding", 9, lambda r: encoding_text((r.get("link") or {}).get("encoding"), r.get("link") or {})),
 ]
-
-
-def encoding_chosen(row):
-    """What the stream chose for a client's newest delta, with the quality when JPEG."""
-    link = row.get("link") or {}
-    if not link.get("encoding"):
-        return "-"
-    return f"jpeg q{link['jpeg_quality']}" if link.get("jpeg_quality") else link["encoding"]
 
 
 def link_figure(row, key, scale=1.0):

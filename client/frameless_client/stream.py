@@ -221,6 +221,14 @@ class Stream:
         self.on_framebuffer()
 
 
+def encoding_text(encoding: str | None, link: dict) -> str:
+    """A delta's encoding as the viewers and frameless-load show it: with the quality the server
+    chose when it is JPEG (stats.link.jpeg_quality)."""
+    if encoding == "jpeg" and link.get("jpeg_quality"):
+        return f"jpeg q{link['jpeg_quality']}"
+    return encoding or "-"
+
+
 def percentile(values, q):
     """The q-quantile (0..1) by nearest rank; None for no values."""
     if not values:

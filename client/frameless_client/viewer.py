@@ -24,7 +24,7 @@ from .asked_settings import AskedSettings
 from .camera_controls import CameraControls
 from .camera_prediction import CameraPredictor, sample_age_s
 from .gl_warp import GLWarp
-from .stream import Stream, percentile, websocket_url
+from .stream import Stream, encoding_text, percentile, websocket_url
 
 VERTEX = """#version 330
 in vec2 corner;
@@ -265,13 +265,6 @@ def link_text(stream) -> str:
     return (f" | link est. {figure(link.get('rate_mbit_per_s'), 'Mbit/s')}, RTT {figure(link.get('min_rtt_ms'), 'ms')}"
             f", {link.get('in_flight_bytes', 0) / 1e3:.0f} of {link.get('window_bytes', 0) / 1e3:.0f} kB in flight"
             f" | {encoding_text(stream.last_encoding, link)}")
-
-
-def encoding_text(encoding: str | None, link: dict) -> str:
-    """The newest delta's encoding, with the quality the server chose when it is JPEG."""
-    if encoding == "jpeg" and link.get("jpeg_quality"):
-        return f"jpeg q{link['jpeg_quality']}"
-    return encoding or "-"
 
 
 class Hud:
